@@ -1,0 +1,1 @@
+"""The ``beamtrack`` command line (typer): thin wrappers that parse, call the stages, print."""

@@ -1,0 +1,114 @@
+"""Settings shared by all commands, error handling and progress display."""
+
+from __future__ import annotations
+
+import functools
+import os
+import sys
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TypeVar
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+from pipeline.artifacts import ArtifactStore
+from pipeline.errors import InputError, StageError
+from pipeline.stages import StageContext
+
+T = TypeVar("T")
+F = TypeVar("F", bound=Callable[..., Any])
+
+err_console = Console(stderr=True)
+
+
+@dataclass
+class Settings:
+    """Global options (see ``beamtrack --help``)."""
+
+    results: Path
+    scenarios: Path
+    debug: bool = False
+
+
+def settings(ctx: typer.Context) -> Settings:
+    """The global settings stored on the root context."""
+    obj = ctx.find_root().obj
+    if isinstance(obj, Settings):
+        return obj
+    return Settings(
+        Path(os.environ.get("BEAMTRACK_RESULTS", "results")),
+        Path(os.environ.get("BEAMTRACK_SCENARIOS", "scenarios")),
+    )
+
+
+def stage_context(ctx: typer.Context, force: bool = False) -> StageContext:
+    """A :class:`StageContext` on the configured results directory."""
+    s = settings(ctx)
+    return StageContext(
+        ArtifactStore(s.results, ["beamtrack", *sys.argv[1:]]),
+        force=force,
+        echo=lambda m: typer.echo(m, err=True),
+    )
+
+
+def fail(message: str, code: int) -> typer.Exit:
+    """Print ``error: message`` on stderr and return the exit to raise."""
+    typer.echo(f"error: {message}", err=True)
+    return typer.Exit(code)
+
+
+def handle_errors(func: F) -> F:
+    """Turn library errors into one line on stderr and an exit code (2 input, 1 other).
+
+    With ``--debug`` the original exception propagates with its traceback.
+    """
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        ctx = kwargs.get("ctx") or next((a for a in args if isinstance(a, typer.Context)), None)
+        debug = settings(ctx).debug if ctx is not None else False
+        try:
+            return func(*args, **kwargs)
+        except (typer.Exit, typer.Abort):
+            raise
+        except InputError as exc:
+            if debug:
+                raise
+            raise fail(str(exc), 2) from None
+        except StageError as exc:
+            if debug:
+                raise
+            raise fail(str(exc), 1) from None
+        except KeyboardInterrupt:
+            raise fail("interrupted", 130) from None
+        except Exception as exc:  # any other failure: one line, exit 1
+            if debug:
+                raise
+            raise fail(
+                f"{type(exc).__name__}: {exc} (run with --debug for a traceback)", 1
+            ) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def progress_iter(items: Iterable[T], description: str, total: int | None = None) -> Iterator[T]:
+    """Iterate with a progress bar on stderr; quiet when stderr is not a terminal."""
+    progress = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        console=err_console,
+        disable=not err_console.is_terminal,
+        transient=True,
+    )
+    with progress:
+        seq = list(items)
+        task = progress.add_task(description, total=total or len(seq))
+        for item in seq:
+            progress.update(task, description=f"{description} {item}")
+            yield item
+            progress.advance(task)

@@ -1,0 +1,57 @@
+"""Entry point: ``beamtrack [--results DIR] [--scenarios DIR] [--debug] COMMAND``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from . import artifacts_cmd, scenario_cmd, stage_cmd
+from .common import Settings
+
+app = typer.Typer(
+    name="beamtrack",
+    help=(
+        "Reproduce, check and extend 'Trajectory Tracking among Landmarks and Binary "
+        "Sensor-Beams' (Tovar & Murphey). Stages: scenario build → optimize → simulate → "
+        "report; each writes a versioned artifact under the results directory."
+    ),
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+
+
+@app.callback()
+def root(
+    ctx: typer.Context,
+    results: Path = typer.Option(
+        Path("results"),
+        "--results",
+        envvar="BEAMTRACK_RESULTS",
+        help="Results directory: artifacts are read from and written to it.",
+    ),
+    scenarios: Path = typer.Option(
+        Path("scenarios"),
+        "--scenarios",
+        envvar="BEAMTRACK_SCENARIOS",
+        help="Directory of scenario files, for NAME arguments.",
+    ),
+    debug: bool = typer.Option(False, "--debug", help="Show tracebacks of failures."),
+) -> None:
+    """Global options."""
+    ctx.obj = Settings(results=results, scenarios=scenarios, debug=debug)
+
+
+app.add_typer(scenario_cmd.app, name="scenario")
+app.add_typer(artifacts_cmd.app, name="artifacts")
+stage_cmd.register(app)
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,105 @@
+"""``beamtrack optimize | simulate | report | reproduce``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from pipeline.io.scenario import find_scenario, list_scenarios, load_scenario
+from pipeline.stages import run_report, run_through
+
+from .common import handle_errors, progress_iter, settings, stage_context
+
+
+def _path(ctx: typer.Context, name: str) -> Path:
+    return find_scenario(name, settings(ctx).scenarios)
+
+
+@handle_errors
+def optimize(
+    ctx: typer.Context,
+    scenario: str = typer.Argument(..., help="Scenario name or file."),
+    force: bool = typer.Option(False, "--force", help="Recompute even if the artifact exists."),
+) -> None:
+    """Compute the switching schedule of a scenario.
+
+    Reads the scenario and its build artifact (made if missing); writes
+    results/optimize/NAME/KEY/schedule.json."""
+    res = run_through(stage_context(ctx, force), _path(ctx, scenario), "optimize")[-1]
+    typer.echo(str(res.path))
+
+
+@handle_errors
+def simulate(
+    ctx: typer.Context,
+    scenario: str = typer.Argument(..., help="Scenario name or file."),
+    seeds: int | None = typer.Option(
+        None,
+        "--seeds",
+        min=1,
+        help="Number of seeded runs (default: the scenario's simulation.seeds).",
+    ),
+    seed: int | None = typer.Option(
+        None, "--seed", min=0, help="Root seed (default: the scenario's simulation.seed)."
+    ),
+    force: bool = typer.Option(False, "--force", help="Recompute even if the artifact exists."),
+) -> None:
+    """Simulate the scenario under its schedule.
+
+    Reads the build and optimize artifacts (made if missing); writes
+    results/simulate/NAME/KEY/ (runs.csv, trajectory.csv, crossings.csv)."""
+    res = run_through(stage_context(ctx, force), _path(ctx, scenario), "simulate", seeds, seed)[-1]
+    typer.echo(str(res.path))
+
+
+@handle_errors
+def report(
+    ctx: typer.Context,
+    scenarios: list[str] | None = typer.Argument(
+        None, help="Scenario names (default: all with a simulate artifact)."
+    ),
+    force: bool = typer.Option(False, "--force", help="Recompute even if the artifact exists."),
+) -> None:
+    """Tables (CSV + Markdown) and PNG figures.
+
+    Reads the newest simulate artifact of each scenario (and its inputs); writes
+    results/report/GROUP/KEY/ and results/report.md."""
+    sctx = stage_context(ctx, force)
+    if scenarios:
+        names = [load_scenario(_path(ctx, s)).name for s in scenarios]
+        group = "all" if not scenarios else "+".join(sorted(names))
+    else:
+        root = sctx.store.root / "simulate"
+        names = sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
+        group = "all"
+    res = run_report(sctx, names, group)
+    typer.echo(str(sctx.store.root / "report.md"))
+    typer.echo(str(res.path), err=True)
+
+
+@handle_errors
+def reproduce(
+    ctx: typer.Context,
+    force: bool = typer.Option(False, "--force", help="Recompute every stage."),
+) -> None:
+    """Run every stage for every scenario, then the report.
+
+    Reads scenarios/*.toml; writes every stage's artifacts under the results directory and
+    results/report.md. Stages whose artifacts exist are skipped, so a second run takes seconds."""
+    s = settings(ctx)
+    files = list_scenarios(s.scenarios)
+    sctx = stage_context(ctx, force)
+    names = []
+    for f in progress_iter(files, "reproduce"):
+        names.append(run_through(sctx, f, "simulate")[-1].scenario)
+    run_report(sctx, names, "all")
+    typer.echo(str(sctx.store.root / "report.md"))
+
+
+def register(app: typer.Typer) -> None:
+    """Add the stage commands to the root app."""
+    app.command("optimize")(optimize)
+    app.command("simulate")(simulate)
+    app.command("report")(report)
+    app.command("reproduce")(reproduce)

@@ -1,0 +1,337 @@
+"""Content-addressed, immutable artifacts under ``results/<stage>/<scenario>/<key>/``.
+
+* The key is the SHA-256 of canonical JSON of the stage name, the input artifacts' keys, the
+  stage's resolved parameters and the code version (:func:`artifact_key`).
+* Files are written into a private staging directory, each to a temporary name, flushed, fsynced
+  and ``os.replace``-d; ``manifest.json`` is written last; then the staging directory is renamed
+  to its final name in one step. A directory without a manifest is incomplete and never read; a
+  killed run leaves at most a staging directory, which the next run removes.
+* ``results/<stage>/<scenario>/latest`` names the newest key.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import json
+import math
+import os
+import shutil
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from ..errors import StageError
+from .provenance import code_version, environment, git_state
+
+MANIFEST = "manifest.json"
+LATEST = "latest"
+STAGING_PREFIX = ".staging-"
+
+
+def canonical_json(value: Any) -> bytes:
+    """Canonical JSON: sorted keys, no spaces, UTF-8, finite floats only."""
+    return json.dumps(
+        value, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False
+    ).encode("utf-8")
+
+
+def artifact_key(stage: str, inputs: dict[str, str], params: dict[str, Any]) -> str:
+    """SHA-256 (hex) of canonical JSON of (stage, input keys, parameters, code version)."""
+    payload = {"stage": stage, "inputs": inputs, "params": params, "code": code_version()}
+    return hashlib.sha256(canonical_json(payload)).hexdigest()
+
+
+def sha256_file(path: Path) -> str:
+    """SHA-256 (hex) of a file's bytes."""
+    h = hashlib.sha256()
+    with path.open("rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _fsync_dir(path: Path) -> None:
+    with contextlib.suppress(OSError):
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same directory."""
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with tmp.open("wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+@dataclass
+class ArtifactWriter:
+    """Collects the files of one artifact in its staging directory (see :meth:`ArtifactStore.
+    open`)."""
+
+    stage: str
+    scenario: str
+    key: str
+    staging: Path
+    final: Path
+    started: str
+    outputs: dict[str, dict[str, Any]] = field(default_factory=dict)
+    t0: float = field(default_factory=time.perf_counter)
+
+    def write_bytes(self, name: str, data: bytes) -> Path:
+        """Add a file (``name`` may contain sub-directories)."""
+        if name == MANIFEST:
+            raise ValueError("manifest.json is written by commit()")
+        target = self.staging / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(target, data)
+        self.outputs[name] = {"sha256": hashlib.sha256(data).hexdigest(), "size": len(data)}
+        return target
+
+    def write_text(self, name: str, text: str) -> Path:
+        """Add a UTF-8 text file."""
+        return self.write_bytes(name, text.encode("utf-8"))
+
+    def write_json(self, name: str, value: Any) -> Path:
+        """Add a JSON file (pretty, sorted keys, finite numbers only)."""
+        text = json.dumps(value, indent=2, sort_keys=True, allow_nan=False) + "\n"
+        return self.write_text(name, text)
+
+    def write_figure(self, name: str, figure: Any) -> Path:
+        """Add a matplotlib figure as PNG (metadata stripped so equal figures give equal bytes)."""
+        buf = io.BytesIO()
+        figure.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+        return self.write_bytes(name, buf.getvalue())
+
+
+@dataclass(frozen=True)
+class ArtifactInfo:
+    """One artifact directory found in the store."""
+
+    stage: str
+    scenario: str
+    key: str
+    path: Path
+    complete: bool
+    manifest: dict[str, Any] | None
+
+
+class ArtifactStore:
+    """The results directory.
+
+    Parameters
+    ----------
+    root
+        The results directory (created on first write).
+    argv
+        The command line recorded in manifests.
+    """
+
+    def __init__(self, root: Path, argv: list[str] | None = None) -> None:
+        self.root = Path(root)
+        self.argv = list(argv if argv is not None else sys.argv)
+
+    # ------------------------------------------------------------------ paths
+    def directory(self, stage: str, scenario: str, key: str) -> Path:
+        """Final directory of an artifact."""
+        return self.root / stage / scenario / key
+
+    def exists(self, stage: str, scenario: str, key: str) -> bool:
+        """Whether a complete artifact (with manifest) is stored under this key."""
+        return (self.directory(stage, scenario, key) / MANIFEST).is_file()
+
+    def latest(self, stage: str, scenario: str) -> str | None:
+        """The newest key of ``stage`` for ``scenario`` whose artifact is complete, if any."""
+        marker = self.root / stage / scenario / LATEST
+        try:
+            key = marker.read_text().strip()
+        except OSError:
+            return None
+        return key if key and self.exists(stage, scenario, key) else None
+
+    def manifest(self, stage: str, scenario: str, key: str) -> dict[str, Any]:
+        """The manifest of a complete artifact."""
+        path = self.directory(stage, scenario, key) / MANIFEST
+        try:
+            value: dict[str, Any] = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise StageError(f"{path}: cannot read manifest: {exc}") from None
+        return value
+
+    # ------------------------------------------------------------------ writing
+    @contextlib.contextmanager
+    def open(self, stage: str, scenario: str, key: str) -> Iterator[ArtifactWriter]:
+        """Stage a new artifact; call :meth:`commit` inside the block to publish it.
+
+        Leaving the block without committing (an exception) removes the staging directory.
+        """
+        parent = self.root / stage / scenario
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+            self.clean_stale(parent)
+            staging = parent / f"{STAGING_PREFIX}{key[:16]}-{os.getpid()}-{time.time_ns()}"
+            staging.mkdir()
+        except OSError as exc:
+            raise StageError(f"cannot write to {parent}: {exc.strerror or exc}") from None
+        started = datetime.now(UTC).isoformat(timespec="milliseconds")
+        writer = ArtifactWriter(stage, scenario, key, staging, parent / key, started)
+        try:
+            yield writer
+        except OSError as exc:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise StageError(f"cannot write to {parent}: {exc.strerror or exc}") from None
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+        finally:
+            if staging.exists():
+                shutil.rmtree(staging, ignore_errors=True)
+
+    def commit(
+        self,
+        writer: ArtifactWriter,
+        *,
+        params: dict[str, Any],
+        inputs: dict[str, str],
+        seed: int | None = None,
+        extra: dict[str, Any] | None = None,
+    ) -> Path:
+        """Write the manifest, then publish the staging directory under its key."""
+        finished = datetime.now(UTC).isoformat(timespec="milliseconds")
+        manifest = {
+            "format": 1,
+            "stage": writer.stage,
+            "scenario": writer.scenario,
+            "key": writer.key,
+            "argv": self.argv,
+            "params": params,
+            "inputs": inputs,
+            "outputs": dict(sorted(writer.outputs.items())),
+            "code_version": code_version(),
+            "git": git_state(),
+            "environment": environment(),
+            "seed": seed,
+            "started": writer.started,
+            "finished": finished,
+            "wall_time_s": round(time.perf_counter() - writer.t0, 6),
+            **(extra or {}),
+        }
+        text = json.dumps(manifest, indent=2, sort_keys=True, allow_nan=False) + "\n"
+        atomic_write_bytes(writer.staging / MANIFEST, text.encode())
+        _fsync_dir(writer.staging)
+        final = writer.final
+        try:
+            if final.exists() and not (final / MANIFEST).is_file():
+                shutil.rmtree(final)  # an incomplete directory: never read, safe to replace
+            os.rename(writer.staging, final)
+        except OSError:
+            if not (final / MANIFEST).is_file():  # lost a race only if the winner is complete
+                raise
+        _fsync_dir(final.parent)
+        atomic_write_bytes(final.parent / LATEST, (writer.key + "\n").encode())
+        return final
+
+    def clean_stale(self, parent: Path) -> list[Path]:
+        """Remove staging directories of dead processes and artifact dirs without manifest."""
+        removed: list[Path] = []
+        if not parent.is_dir():
+            return removed
+        for entry in parent.iterdir():
+            if not entry.is_dir():
+                continue
+            if entry.name.startswith(STAGING_PREFIX):
+                parts = entry.name[len(STAGING_PREFIX) :].split("-")
+                pid = int(parts[1]) if len(parts) > 1 and parts[1].isdigit() else -1
+                if pid > 0 and _pid_alive(pid) and pid != os.getpid():
+                    continue
+                if pid == os.getpid():
+                    continue
+            elif (entry / MANIFEST).is_file():
+                continue
+            shutil.rmtree(entry, ignore_errors=True)
+            removed.append(entry)
+        return removed
+
+    # ------------------------------------------------------------------ reading
+    def iter_artifacts(self) -> list[ArtifactInfo]:
+        """Every artifact directory (complete or not), sorted by stage, scenario and time."""
+        out: list[ArtifactInfo] = []
+        if not self.root.is_dir():
+            return out
+        for stage_dir in sorted(p for p in self.root.iterdir() if p.is_dir()):
+            for scen_dir in sorted(p for p in stage_dir.iterdir() if p.is_dir()):
+                for art in sorted(p for p in scen_dir.iterdir() if p.is_dir()):
+                    if art.name.startswith("."):
+                        continue
+                    mpath = art / MANIFEST
+                    manifest = None
+                    if mpath.is_file():
+                        try:
+                            manifest = json.loads(mpath.read_text())
+                        except (OSError, ValueError):
+                            manifest = None
+                    out.append(
+                        ArtifactInfo(
+                            stage_dir.name,
+                            scen_dir.name,
+                            art.name,
+                            art,
+                            manifest is not None,
+                            manifest,
+                        )
+                    )
+        out.sort(key=lambda a: (a.stage, a.scenario, (a.manifest or {}).get("finished", "")))
+        return out
+
+    def verify(self) -> list[str]:
+        """Re-hash every file against its manifest; one line per problem found."""
+        problems: list[str] = []
+        for art in self.iter_artifacts():
+            rel = art.path.relative_to(self.root)
+            if not art.complete or art.manifest is None:
+                problems.append(f"{rel}: incomplete (no readable manifest)")
+                continue
+            outputs: dict[str, Any] = art.manifest.get("outputs", {})
+            for name, meta in outputs.items():
+                path = art.path / name
+                if not path.is_file():
+                    problems.append(f"{rel}/{name}: missing")
+                    continue
+                size = path.stat().st_size
+                if size != meta.get("size"):
+                    problems.append(f"{rel}/{name}: size {size} != {meta.get('size')}")
+                elif sha256_file(path) != meta.get("sha256"):
+                    problems.append(f"{rel}/{name}: SHA-256 mismatch")
+            listed = set(outputs) | {MANIFEST}
+            for path in art.path.rglob("*"):
+                if path.is_file() and path.relative_to(art.path).as_posix() not in listed:
+                    problems.append(f"{rel}/{path.relative_to(art.path)}: not in the manifest")
+        return problems
+
+
+def finite_or_none(x: float) -> float | None:
+    """A float for JSON (None for NaN or infinity)."""
+    return x if math.isfinite(x) else None

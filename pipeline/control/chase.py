@@ -1,0 +1,209 @@
+"""Chase-landmark motion primitives: the LQR law of eqs. (10)-(14) closed around eq. (1).
+
+For landmark ``p`` and state ``x = (q^x, q^y, θ, v, ω)`` let ``r = p − q``, ``d = ‖r‖`` (m),
+``β = atan2(r_y, r_x)`` and ``φ = wrap(β − θ)`` (rad, in (−π, π]). The primitive applies the
+infinite-horizon LQR gain ``K`` of the linear model (eq. 14 with P from the CARE) to the features
+
+    z(x) = (d·|cos φ|^k, v, g(d)·φ, ω)
+
+so ``u = −K z(x)`` and ``ẋ = (v cos θ, v sin θ, ω, u^v, u^θ)``. ``k = 0`` is eq. (14); ``k ≥ 1``
+is eq. (17), which makes the robot turn in place when it does not face the landmark.
+
+Near the landmark the bearing is undefined. ``g(d) = d²/(d² + ε²)`` fades the bearing channel
+within ``ε`` metres (default 1 mm) so the field is smooth and finite there; exactly at ``d = 0``
+the distance's (non-existent) gradient is taken as zero. The field is never NaN.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..switching.modes import Mode
+from .lqr import chase_linear_model, lqr_gain
+
+#: Default LQR weights: unit weights on (d, v, φ, ω) and on (u^v, u^θ).
+DEFAULT_Q = (1.0, 1.0, 1.0, 1.0)
+DEFAULT_R = (1.0, 1.0)
+#: Radius (m) within which the bearing channel fades out.
+DEFAULT_FADE = 1e-3
+
+
+@dataclass(frozen=True)
+class ChaseParameters:
+    """Parameters shared by all chase primitives of a scenario.
+
+    Attributes
+    ----------
+    q, r
+        Diagonals of the LQR weights Q (on d, v, φ, ω) and R (on u^v, u^θ), eq. (12).
+    cos_power
+        Exponent k of eq. (17); 0 gives the plain linear law of eq. (14).
+    fade
+        Bearing-fade radius ε (m).
+    """
+
+    q: tuple[float, float, float, float] = DEFAULT_Q
+    r: tuple[float, float] = DEFAULT_R
+    cos_power: float = 0.0
+    fade: float = DEFAULT_FADE
+
+    def gain(self) -> NDArray[np.float64]:
+        """The LQR gain K (2, 4) for the linear model of eqs. (10)-(11)."""
+        a, b = chase_linear_model()
+        k, _ = lqr_gain(a, b, np.diag(self.q), np.diag(self.r))
+        return k
+
+
+def _wrap(angle: NDArray[np.float64] | float) -> NDArray[np.float64]:
+    return np.asarray(np.arctan2(np.sin(angle), np.cos(angle)))
+
+
+def chase_values(
+    x: NDArray[np.float64], landmark: tuple[float, float], cos_power: float, fade: float
+) -> NDArray[np.float64]:
+    """The features ``z(x) = (d·|cos φ|^k, v, g(d)·φ, ω)`` (4,) at one state (fast path)."""
+    rx, ry = landmark[0] - x[0], landmark[1] - x[1]
+    d2 = rx * rx + ry * ry
+    d = math.sqrt(d2)
+    a = math.atan2(ry, rx) - x[2]
+    phi = math.atan2(math.sin(a), math.cos(a))
+    h = abs(math.cos(phi)) ** cos_power if cos_power else 1.0
+    e2 = fade * fade
+    g = d2 / (d2 + e2) if d2 + e2 > 0 else 1.0
+    return np.array([d * h, x[3], g * phi, x[4]])
+
+
+def chase_features(
+    x: NDArray[np.float64], landmark: ArrayLike, cos_power: float, fade: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The features ``z(x)`` (4,), their gradients (4, 5) and Hessians (4, 5, 5) at one state."""
+    p = np.asarray(landmark, dtype=float)
+    rx, ry = p[0] - x[0], p[1] - x[1]
+    d2 = rx * rx + ry * ry
+    d = float(np.sqrt(d2))
+    phi = float(_wrap(np.arctan2(ry, rx) - x[2]))
+
+    grad_d = np.zeros(5)
+    hess_d = np.zeros((5, 5))
+    grad_phi = np.zeros(5)
+    hess_phi = np.zeros((5, 5))
+    grad_phi[2] = -1.0
+    if d > 0.0:
+        grad_d[:2] = (-rx / d, -ry / d)
+        hess_d[:2, :2] = (np.eye(2) - np.outer((rx, ry), (rx, ry)) / d2) / d
+        grad_phi[:2] = (ry / d2, -rx / d2)
+        d4 = d2 * d2
+        hess_phi[:2, :2] = (
+            np.array([[2 * rx * ry, ry * ry - rx * rx], [ry * ry - rx * rx, -2 * rx * ry]]) / d4
+        )
+
+    k = float(cos_power)
+    c, s = np.cos(phi), np.sin(phi)
+    if k == 0.0:
+        h, h1, h2 = 1.0, 0.0, 0.0
+    else:
+        ac = abs(c)
+        h = ac**k
+        h1 = -k * ac ** (k - 2) * c * s if ac > 0 else 0.0
+        h2 = k * (k - 1) * ac ** (k - 2) * s * s - k * ac**k if ac > 0 else 0.0
+    e2 = fade * fade
+    den = d2 + e2
+    g = d2 / den if den > 0 else 1.0
+    g1 = 2 * d * e2 / den**2 if den > 0 else 0.0
+    g2 = 2 * e2 * (e2 - 3 * d2) / den**3 if den > 0 else 0.0
+
+    z = np.array([d * h, x[3], g * phi, x[4]])
+    grads = np.zeros((4, 5))
+    hess = np.zeros((4, 5, 5))
+    grads[0] = h * grad_d + d * h1 * grad_phi
+    hess[0] = (
+        h * hess_d
+        + h1 * (np.outer(grad_d, grad_phi) + np.outer(grad_phi, grad_d))
+        + d * h2 * np.outer(grad_phi, grad_phi)
+        + d * h1 * hess_phi
+    )
+    grads[1, 3] = 1.0
+    grads[2] = phi * g1 * grad_d + g * grad_phi
+    hess[2] = (
+        phi * (g2 * np.outer(grad_d, grad_d) + g1 * hess_d)
+        + g1 * (np.outer(grad_d, grad_phi) + np.outer(grad_phi, grad_d))
+        + g * hess_phi
+    )
+    grads[3, 4] = 1.0
+    return z, grads, hess
+
+
+@dataclass(frozen=True)
+class ChaseField:
+    """The closed-loop vector field chasing one landmark (see the module docstring)."""
+
+    landmark: tuple[float, float]
+    gain: NDArray[np.float64]
+    cos_power: float = 0.0
+    fade: float = DEFAULT_FADE
+
+    def control(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The commanded accelerations ``u = −K z(x)`` (m/s², rad/s²)."""
+        z = chase_values(x, self.landmark, self.cos_power, self.fade)
+        return np.asarray(-self.gain @ z)
+
+    def f(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``ẋ`` of eq. (1) under the chase law."""
+        u = self.control(x)
+        th, v, w = x[2], x[3], x[4]
+        return np.array([v * math.cos(th), v * math.sin(th), w, u[0], u[1]])
+
+    def jac(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``∂f/∂x`` (5, 5)."""
+        _, grads, _ = chase_features(x, self.landmark, self.cos_power, self.fade)
+        th, v = x[2], x[3]
+        out = np.zeros((5, 5))
+        out[0, 2], out[0, 3] = -v * np.sin(th), np.cos(th)
+        out[1, 2], out[1, 3] = v * np.cos(th), np.sin(th)
+        out[2, 4] = 1.0
+        out[3:] = -self.gain @ grads
+        return out
+
+    def hess(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``∂²f_i/∂x_j∂x_k`` (5, 5, 5)."""
+        _, _, hz = chase_features(x, self.landmark, self.cos_power, self.fade)
+        th, v = x[2], x[3]
+        out = np.zeros((5, 5, 5))
+        out[0, 2, 2] = -v * np.cos(th)
+        out[0, 2, 3] = out[0, 3, 2] = -np.sin(th)
+        out[1, 2, 2] = -v * np.sin(th)
+        out[1, 2, 3] = out[1, 3, 2] = np.cos(th)
+        out[3:] = -np.einsum("ij,jkl->ikl", self.gain, hz)
+        return out
+
+
+def chase_modes(
+    landmarks: ArrayLike,
+    params: ChaseParameters | None = None,
+    names: Sequence[str] | None = None,
+) -> list[Mode]:
+    """One chase mode per landmark (shape (n, 2), m), eqs. (14) or (17).
+
+    Parameters
+    ----------
+    landmarks
+        Landmark positions, world frame (m).
+    params
+        LQR weights, exponent k and fade radius; defaults to :class:`ChaseParameters`.
+    names
+        Mode names (default: the landmark indices).
+    """
+    prm = params or ChaseParameters()
+    gain = prm.gain()
+    pts = np.asarray(landmarks, dtype=float).reshape(-1, 2)
+    labels = list(names) if names is not None else [str(i) for i in range(len(pts))]
+    modes = []
+    for label, p in zip(labels, pts, strict=True):
+        field = ChaseField((float(p[0]), float(p[1])), gain, prm.cos_power, prm.fade)
+        modes.append(Mode(field.f, field.jac, field.hess, label))
+    return modes

@@ -1,0 +1,1 @@
+"""I/O shell: scenario files, tables, logs."""

@@ -1,0 +1,507 @@
+"""Scenario files: TOML in ``scenarios/``, parsed into frozen objects and validated completely.
+
+Units everywhere: metres, seconds, radians. Every problem raises :class:`InputError` naming the
+file and the field (``error: FILE: FIELD: what is wrong`` on the command line). The README
+documents every field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from ..errors import InputError
+from ..geometry import BEAM_KINDS, Beam
+from .reader import TableReader
+
+TrajectoryKind = Literal["primitives", "line", "circle", "lemniscate", "polyline"]
+TRAJECTORY_KINDS: tuple[str, ...] = ("primitives", "line", "circle", "lemniscate", "polyline")
+ROBOT_MODELS: tuple[str, ...] = ("unicycle", "epuck")
+
+
+@dataclass(frozen=True)
+class Landmark:
+    """A named landmark at ``(x, y)`` (m, world frame)."""
+
+    name: str
+    x: float
+    y: float
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """The robot model and its parameters.
+
+    ``unicycle`` is eq. (1). The ``epuck`` fields (sec. V) are nominal values from the e-puck's
+    public simulator models and documentation (see ``pipeline/robots``): wheel radius 20.5 mm and
+    axle 53 mm (ARGoS, GCtronic), 1000 encoder steps per revolution and at most 1000 steps/s
+    (e-puck documentation), ground sensors 30 mm ahead of the axle at −9, 0, +9 mm (ARGoS/Webots).
+    """
+
+    model: str = "unicycle"
+    wheel_radius: float = 0.0205
+    axle_length: float = 0.053
+    steps_per_revolution: int = 1000
+    max_steps_per_second: float = 1000.0
+    sensor_forward: float = 0.030
+    sensor_lateral: tuple[float, ...] = (-0.009, 0.0, 0.009)
+
+
+@dataclass(frozen=True)
+class ControlSpec:
+    """Chase-primitive parameters: LQR weight diagonals (eq. 12) and the exponent k of eq. (17)."""
+
+    q: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    r: tuple[float, float] = (1.0, 1.0)
+    cos_power: float = 0.0
+    fade: float = 1e-3
+
+
+@dataclass(frozen=True)
+class TrajectorySpec:
+    """The desired trajectory ``x_d``.
+
+    ``kind`` selects which fields matter: ``primitives`` (``sequence`` of landmark names and the
+    interior switching ``times``, s); ``line`` (``start``, ``heading``, ``speed``); ``circle``
+    (``center``, ``radius``, ``speed``, ``start_angle``, ``direction``); ``lemniscate``
+    (``center``, ``half_width``, ``period``); ``polyline`` (``points``, ``speed``, ``closed``).
+    """
+
+    kind: str
+    sequence: tuple[str, ...] = ()
+    times: tuple[float, ...] = ()
+    start: tuple[float, float] = (0.0, 0.0)
+    heading: float = 0.0
+    speed: float = 0.0
+    center: tuple[float, float] = (0.0, 0.0)
+    radius: float = 0.0
+    start_angle: float = 0.0
+    direction: int = 1
+    half_width: float = 0.0
+    period: float = 0.0
+    points: tuple[tuple[float, float], ...] = ()
+    closed: bool = False
+
+
+@dataclass(frozen=True)
+class ScheduleSpec:
+    """An explicit switching schedule: landmark names and the interior switching times (s)."""
+
+    sequence: tuple[str, ...]
+    times: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class NoiseSpec:
+    """Noise of the true motion (sec. V; the noiseless unicycle ignores it).
+
+    ``wheel_speed_sigma`` is the standard deviation of a multiplicative per-wheel speed error
+    (dimensionless, per control step); the ``*_scale`` fields are systematic ratios of the true to
+    the nominal left/right wheel radius and axle length; ``initial_position_sigma`` (m) and
+    ``initial_heading_sigma`` (rad) are the standard deviations of the initial estimate error.
+    """
+
+    wheel_speed_sigma: float = 0.0
+    left_wheel_scale: float = 1.0
+    right_wheel_scale: float = 1.0
+    axle_scale: float = 1.0
+    initial_position_sigma: float = 0.0
+    initial_heading_sigma: float = 0.0
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """Time step ``dt`` (s), ``duration`` (s), number of ``seeds`` and the root ``seed``."""
+
+    dt: float
+    duration: float
+    seeds: int = 1
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class OptimizeSpec:
+    """Weights ``W`` (diagonal over x, y, θ, v, ω) of the tracking cost (eq. 16, squared)."""
+
+    weight: tuple[float, float, float, float, float] = (1.0, 1.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A fully validated scenario."""
+
+    name: str
+    description: str
+    figure: str
+    landmarks: tuple[Landmark, ...]
+    beams: tuple[Beam, ...]
+    robot: RobotSpec
+    control: ControlSpec
+    trajectory: TrajectorySpec
+    initial: tuple[float, float, float, float, float] | None
+    noise: NoiseSpec
+    simulation: SimulationSpec
+    schedule: ScheduleSpec | None
+    optimize: OptimizeSpec = field(default_factory=OptimizeSpec)
+
+    def landmark_index(self, name: str) -> int:
+        """Index of the landmark called ``name``."""
+        for i, lm in enumerate(self.landmarks):
+            if lm.name == name:
+                return i
+        raise KeyError(name)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dictionary of every resolved field (the build stage's parameters)."""
+        out: dict[str, Any] = _jsonable(dataclasses.asdict(self))
+        return out
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+# ---------------------------------------------------------------------- parsing
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate one scenario file.
+
+    Raises
+    ------
+    InputError
+        For an unreadable file, bad TOML or any invalid field.
+    """
+    p = Path(path)
+    source = str(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise InputError(source, "<file>", "no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(source, "<file>", f"cannot read: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(source, "<toml>", f"not valid TOML: {exc}") from None
+    return parse_scenario(data, source, default_name=p.stem)
+
+
+def parse_scenario(data: Any, source: str, default_name: str = "scenario") -> Scenario:
+    """Validate a TOML document (already parsed into dicts) and build the :class:`Scenario`."""
+    top = TableReader(data, source)
+    name = top.string("name", default_name)
+    if not name or not all(ch.isalnum() or ch in "-_." for ch in name):
+        raise top.error("name", "use letters, digits, '-', '_' or '.' only")
+    description = top.string("description", "")
+    figure = top.string("figure", "")
+
+    landmarks = _landmarks(top)
+    lm_names = {lm.name for lm in landmarks}
+    beams = _beams(top)
+    robot = _robot(top.table("robot"))
+    control = _control(top.table("control"))
+    simulation = _simulation(top.table("simulation", required=True))
+    trajectory = _trajectory(top.table("trajectory", required=True), lm_names, simulation)
+    initial = _initial(top)
+    noise = _noise(top.table("noise"))
+    schedule = None
+    if top.has("schedule"):
+        schedule = _schedule(top.table("schedule"), lm_names, simulation)
+    optimize = _optimize(top.table("optimize"))
+    top.done()
+    return Scenario(
+        name,
+        description,
+        figure,
+        landmarks,
+        beams,
+        robot,
+        control,
+        trajectory,
+        initial,
+        noise,
+        simulation,
+        schedule,
+        optimize,
+    )
+
+
+def _unique(reader: TableReader, key: str, index: int, name: str, seen: set[str]) -> None:
+    if name in seen:
+        raise InputError(reader.source, f"{key}[{index}].name", f"duplicate name {name!r}")
+    if not name:
+        raise InputError(reader.source, f"{key}[{index}].name", "must not be empty")
+    seen.add(name)
+
+
+def _landmarks(top: TableReader) -> tuple[Landmark, ...]:
+    out: list[Landmark] = []
+    seen: set[str] = set()
+    for i, t in enumerate(top.tables("landmarks", [])):
+        name = t.string("name")
+        _unique(top, "landmarks", i, name, seen)
+        out.append(Landmark(name, t.number("x"), t.number("y")))
+        t.done()
+    return tuple(out)
+
+
+def _beams(top: TableReader) -> tuple[Beam, ...]:
+    out: list[Beam] = []
+    seen: set[str] = set()
+    for i, t in enumerate(top.tables("beams", [])):
+        name = t.string("name")
+        _unique(top, "beams", i, name, seen)
+        kind = t.string("kind", "line", choices=BEAM_KINDS)
+        out.append(_one_beam(t, name, kind))
+        t.done()
+    return tuple(out)
+
+
+def _one_beam(t: TableReader, name: str, kind: str) -> Beam:
+    has_coeffs = any(k in t.data for k in ("a", "b", "c"))
+    if kind == "line":
+        if has_coeffs and "points" in t.data:
+            raise t.error("points", "give either a, b, c or points, not both")
+        if has_coeffs:
+            a, b, c = t.number("a"), t.number("b"), t.number("c")
+            if math.hypot(a, b) == 0.0:
+                raise t.error("a", "a and b must not both be zero")
+            return Beam.from_coefficients(name, a, b, c)
+        p, q = _two_points(t)
+        return Beam.from_points(name, p, q, "line")
+    if has_coeffs:
+        key = next(k for k in ("a", "b", "c") if k in t.data)
+        raise t.error(key, f"a {kind} is given by points, not by coefficients")
+    if kind == "segment":
+        p, q = _two_points(t)
+        return Beam.from_points(name, p, q, "segment")
+    # ray: origin + direction, or points (origin, a second point)
+    if "origin" in t.data or "direction" in t.data:
+        o = t.point("origin")
+        d = t.point("direction")
+        if math.hypot(*d) == 0.0:
+            raise t.error("direction", "must not be the zero vector")
+        return Beam.ray(name, o, d)
+    p, q = _two_points(t)
+    return Beam.from_points(name, p, q, "ray")
+
+
+def _two_points(t: TableReader) -> tuple[tuple[float, float], tuple[float, float]]:
+    pts = t.points("points", min_length=2)
+    if len(pts) != 2:
+        raise t.error("points", f"expected exactly 2 points, got {len(pts)}")
+    p, q = pts
+    if math.hypot(q[0] - p[0], q[1] - p[1]) == 0.0:
+        raise t.error("points", "the two points coincide (zero length)")
+    return p, q
+
+
+def _robot(t: TableReader) -> RobotSpec:
+    d = RobotSpec()
+    spec = RobotSpec(
+        model=t.string("model", d.model, choices=ROBOT_MODELS),
+        wheel_radius=t.number("wheel_radius", d.wheel_radius, positive=True),
+        axle_length=t.number("axle_length", d.axle_length, positive=True),
+        steps_per_revolution=t.integer("steps_per_revolution", d.steps_per_revolution, low=1),
+        max_steps_per_second=t.number(
+            "max_steps_per_second", d.max_steps_per_second, positive=True
+        ),
+        sensor_forward=t.number("sensor_forward", d.sensor_forward),
+        sensor_lateral=t.numbers("sensor_lateral", list(d.sensor_lateral), min_length=1),
+    )
+    t.done()
+    return spec
+
+
+def _control(t: TableReader) -> ControlSpec:
+    d = ControlSpec()
+    q = t.numbers("q", list(d.q), length=4, positive=True)
+    r = t.numbers("r", list(d.r), length=2, positive=True)
+    spec = ControlSpec(
+        q=(q[0], q[1], q[2], q[3]),
+        r=(r[0], r[1]),
+        cos_power=t.number("cos_power", d.cos_power, low=0.0, high=16.0),
+        fade=t.number("fade", d.fade, positive=True),
+    )
+    t.done()
+    return spec
+
+
+def _simulation(t: TableReader) -> SimulationSpec:
+    dt = t.number("dt", positive=True)
+    duration = t.number("duration", positive=True)
+    if dt >= duration:
+        raise t.error("dt", f"must be smaller than duration ({duration:g} s)")
+    if duration / dt > 5e6:
+        raise t.error("dt", "more than 5,000,000 steps: use a larger dt")
+    spec = SimulationSpec(dt, duration, t.integer("seeds", 1, low=1), t.integer("seed", 0, low=0))
+    t.done()
+    return spec
+
+
+def _sequence(t: TableReader, names: set[str]) -> tuple[str, ...]:
+    seq = t.strings("sequence", min_length=1)
+    for i, s in enumerate(seq):
+        if s not in names:
+            raise InputError(t.source, f"{t.field('sequence')}[{i}]", f"undefined landmark {s!r}")
+    return seq
+
+
+def _trajectory(t: TableReader, names: set[str], sim: SimulationSpec) -> TrajectorySpec:
+    kind = t.string("kind", choices=TRAJECTORY_KINDS)
+    if kind == "primitives":
+        seq = _sequence(t, names)
+        times = _times_required(t, "times", len(seq) - 1, sim)
+        spec = TrajectorySpec(kind, sequence=seq, times=times)
+    elif kind == "line":
+        spec = TrajectorySpec(
+            kind,
+            start=t.point("start"),
+            heading=t.number("heading"),
+            speed=t.number("speed", positive=True),
+        )
+    elif kind == "circle":
+        direction = t.integer("direction", 1)
+        if direction not in (-1, 1):
+            raise t.error("direction", "must be 1 (counter-clockwise) or -1 (clockwise)")
+        spec = TrajectorySpec(
+            kind,
+            center=t.point("center"),
+            radius=t.number("radius", positive=True),
+            speed=t.number("speed", positive=True),
+            start_angle=t.number("start_angle", 0.0),
+            direction=direction,
+        )
+    elif kind == "lemniscate":
+        spec = TrajectorySpec(
+            kind,
+            center=t.point("center"),
+            half_width=t.number("half_width", positive=True),
+            period=t.number("period", positive=True),
+        )
+    else:
+        pts = t.points("points", min_length=2)
+        for i, (p, q) in enumerate(itertools.pairwise(pts)):
+            if p == q:
+                raise InputError(
+                    t.source,
+                    f"{t.field('points')}[{i + 1}]",
+                    "repeats the previous point (zero-length segment)",
+                )
+        spec = TrajectorySpec(
+            kind,
+            points=pts,
+            speed=t.number("speed", positive=True),
+            closed=t.boolean("closed", False),
+        )
+    t.done()
+    return spec
+
+
+def _times_required(t: TableReader, key: str, n: int, sim: SimulationSpec) -> tuple[float, ...]:
+    if n == 0:
+        times = t.numbers(key, [], length=0)
+        return times
+    times = t.numbers(key, length=n)
+    for i, (a, b) in enumerate(itertools.pairwise(times)):
+        if not b > a:
+            raise InputError(
+                t.source, f"{t.field(key)}[{i + 1}]", f"times out of order ({b:g} after {a:g})"
+            )
+    for i, x in enumerate(times):
+        if not 0.0 < x < sim.duration:
+            raise InputError(
+                t.source,
+                f"{t.field(key)}[{i}]",
+                f"must lie strictly inside (0, duration = {sim.duration:g} s)",
+            )
+    return times
+
+
+def _initial(top: TableReader) -> tuple[float, float, float, float, float] | None:
+    if not top.has("initial"):
+        return None
+    t = top.table("initial")
+    x = (
+        t.number("x"),
+        t.number("y"),
+        t.number("theta", 0.0),
+        t.number("v", 0.0),
+        t.number("omega", 0.0),
+    )
+    t.done()
+    return x
+
+
+def _noise(t: TableReader) -> NoiseSpec:
+    d = NoiseSpec()
+    spec = NoiseSpec(
+        wheel_speed_sigma=t.number(
+            "wheel_speed_sigma", d.wheel_speed_sigma, nonnegative=True, high=1.0
+        ),
+        left_wheel_scale=t.number("left_wheel_scale", d.left_wheel_scale, positive=True),
+        right_wheel_scale=t.number("right_wheel_scale", d.right_wheel_scale, positive=True),
+        axle_scale=t.number("axle_scale", d.axle_scale, positive=True),
+        initial_position_sigma=t.number(
+            "initial_position_sigma", d.initial_position_sigma, nonnegative=True
+        ),
+        initial_heading_sigma=t.number(
+            "initial_heading_sigma", d.initial_heading_sigma, nonnegative=True
+        ),
+    )
+    t.done()
+    return spec
+
+
+def _schedule(t: TableReader, names: set[str], sim: SimulationSpec) -> ScheduleSpec:
+    """Explicit ``times``, or ``dwell``: the sequence repeated with equal dwell to the end."""
+    seq = _sequence(t, names)
+    if t.has("dwell"):
+        if t.has("times"):
+            raise t.error("times", "give either times or dwell, not both")
+        dwell = t.number("dwell", positive=True)
+        n = math.ceil(sim.duration / dwell - 1e-9)
+        if n > 100_000:
+            raise t.error("dwell", "more than 100,000 switches: use a longer dwell")
+        t.done()
+        full = tuple(seq[i % len(seq)] for i in range(n))
+        times = tuple(dwell * (i + 1) for i in range(n - 1))
+        return ScheduleSpec(full, times)
+    times = _times_required(t, "times", len(seq) - 1, sim)
+    t.done()
+    return ScheduleSpec(seq, times)
+
+
+def _optimize(t: TableReader) -> OptimizeSpec:
+    w = t.numbers("weight", list(OptimizeSpec().weight), length=5, nonnegative=True)
+    if sum(w) == 0:
+        raise t.error("weight", "at least one weight must be positive")
+    t.done()
+    return OptimizeSpec((w[0], w[1], w[2], w[3], w[4]))
+
+
+def find_scenario(name_or_file: str, scenario_dir: Path) -> Path:
+    """Resolve a scenario name (``scenarios/NAME.toml``) or a path to a file."""
+    p = Path(name_or_file)
+    if p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise InputError(name_or_file, "<file>", "no such file")
+        return p
+    candidate = scenario_dir / f"{name_or_file}.toml"
+    if candidate.is_file():
+        return candidate
+    known = ", ".join(sorted(x.stem for x in scenario_dir.glob("*.toml"))) or "none"
+    raise InputError(name_or_file, "<name>", f"no scenario of that name (known: {known})")
+
+
+def list_scenarios(scenario_dir: Path) -> list[Path]:
+    """The scenario files of a directory, sorted by name."""
+    return sorted(scenario_dir.glob("*.toml"))

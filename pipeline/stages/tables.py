@@ -1,0 +1,37 @@
+"""Reading and writing tables of artifacts (CSV with a Markdown rendering)."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import pandas as pd
+
+from ..artifacts import ArtifactWriter
+from ..errors import StageError
+
+
+def table_bytes(df: pd.DataFrame) -> bytes:
+    """CSV bytes with a fixed float format, so equal tables give equal files."""
+    buf = io.StringIO()
+    df.to_csv(buf, index=False, float_format="%.10g", lineterminator="\n")
+    return buf.getvalue().encode("utf-8")
+
+
+def markdown(df: pd.DataFrame, floatfmt: str = ".4g") -> str:
+    """A GitHub-flavoured Markdown rendering of a table."""
+    return str(df.to_markdown(index=False, floatfmt=floatfmt)) + "\n"
+
+
+def write_table(writer: ArtifactWriter, name: str, df: pd.DataFrame) -> None:
+    """Write ``name.csv`` and ``name.md`` into an artifact."""
+    writer.write_bytes(f"{name}.csv", table_bytes(df))
+    writer.write_text(f"{name}.md", markdown(df))
+
+
+def read_table(path: Path) -> pd.DataFrame:
+    """Read a CSV table of an artifact."""
+    try:
+        return pd.read_csv(path)
+    except (OSError, ValueError) as exc:
+        raise StageError(f"{path}: cannot read table: {exc}") from None

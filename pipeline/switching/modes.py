@@ -1,0 +1,34 @@
+"""Autonomous modes of a switched system, paper eq. (9)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+Vector = NDArray[np.float64]
+VectorField = Callable[[Vector], Vector]
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One mode ``ẋ = f(x)`` of a switched system with its first and second derivatives.
+
+    Attributes
+    ----------
+    f
+        The vector field, state (n,) → (n,).
+    jac
+        Its Jacobian ``∂f/∂x``, state (n,) → (n, n).
+    hess
+        Its second derivative, state (n,) → (n, n, n) with ``hess(x)[i, j, k] = ∂²f_i/∂x_j∂x_k``.
+    name
+        A label (for chase modes, the landmark's name).
+    """
+
+    f: VectorField
+    jac: Callable[[Vector], NDArray[np.float64]]
+    hess: Callable[[Vector], NDArray[np.float64]]
+    name: str = ""

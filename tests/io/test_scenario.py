@@ -1,0 +1,211 @@
+"""Scenario parsing: every shipped file is valid, and every validation rule rejects bad input."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from pipeline.errors import InputError
+from pipeline.io.scenario import find_scenario, load_scenario, parse_scenario
+
+from ..conftest import SCENARIOS, SMALL
+
+PAPER_FIGURES = {"fig1", "fig3", "fig4", "fig5", "fig6", "fig7"}
+
+
+def base() -> dict:
+    return tomllib.loads(SMALL)
+
+
+def parse(doc: dict):
+    return parse_scenario(doc, "test.toml", "test")
+
+
+def expect(doc: dict, field: str, fragment: str) -> None:
+    with pytest.raises(InputError) as info:
+        parse(doc)
+    assert info.value.field == field, str(info.value)
+    assert fragment in info.value.message, str(info.value)
+    assert str(info.value).startswith("test.toml: ")
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.toml")), ids=lambda p: p.stem)
+def test_shipped_scenarios_are_valid(path: Path) -> None:
+    sc = load_scenario(path)
+    assert sc.name == path.stem
+    assert sc.simulation.duration > sc.simulation.dt > 0
+
+
+def test_one_scenario_per_paper_figure() -> None:
+    figures = {load_scenario(p).figure for p in SCENARIOS.glob("*.toml")}
+    assert PAPER_FIGURES <= figures
+
+
+def test_small_scenario_resolves_defaults() -> None:
+    sc = parse(base())
+    assert [lm.name for lm in sc.landmarks] == ["A", "B"]
+    assert sc.beams[0].a == pytest.approx(1.0) and sc.beams[0].c == pytest.approx(-0.5)
+    assert sc.robot.model == "unicycle"
+    assert sc.control.q == (1.0, 1.0, 1.0, 1.0)
+    assert sc.initial == (0.0, 0.0, 0.0, 0.0, 0.0)
+    assert sc.schedule is None
+
+
+def test_unknown_key_top_and_nested() -> None:
+    doc = base()
+    doc["colour"] = "red"
+    expect(doc, "colour", "unknown field")
+    doc = base()
+    doc["simulation"]["stepsize"] = 1
+    expect(doc, "simulation.stepsize", "unknown field")
+    doc = base()
+    doc["landmarks"][1]["z"] = 0.0
+    expect(doc, "landmarks[1].z", "unknown field")
+
+
+def test_missing_keys() -> None:
+    doc = base()
+    del doc["simulation"]
+    expect(doc, "simulation", "missing")
+    doc = base()
+    del doc["simulation"]["dt"]
+    expect(doc, "simulation.dt", "missing")
+    doc = base()
+    del doc["landmarks"][0]["x"]
+    expect(doc, "landmarks[0].x", "missing")
+
+
+def test_wrong_types() -> None:
+    doc = base()
+    doc["simulation"]["dt"] = "fast"
+    expect(doc, "simulation.dt", "expected a number")
+    doc = base()
+    doc["simulation"]["seeds"] = 2.5
+    expect(doc, "simulation.seeds", "expected an integer")
+    doc = base()
+    doc["landmarks"][0]["x"] = True
+    expect(doc, "landmarks[0].x", "expected a number")
+    doc = base()
+    doc["landmarks"] = {"name": "A"}
+    expect(doc, "landmarks", "expected an array of tables")
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_nan_and_infinity(bad: float) -> None:
+    doc = base()
+    doc["landmarks"][0]["y"] = bad
+    expect(doc, "landmarks[0].y", "finite")
+
+
+def test_non_positive_durations_and_steps() -> None:
+    for field, value in (("dt", 0.0), ("dt", -0.1), ("duration", 0), ("duration", -3.0)):
+        doc = base()
+        doc["simulation"][field] = value
+        expect(doc, f"simulation.{field}", "positive")
+    doc = base()
+    doc["simulation"]["dt"] = 10.0
+    expect(doc, "simulation.dt", "smaller than duration")
+
+
+def test_beam_with_zero_normal() -> None:
+    doc = base()
+    doc["beams"][0].update(a=0.0, b=0.0)
+    expect(doc, "beams[0].a", "must not both be zero")
+
+
+def test_segment_of_zero_length() -> None:
+    doc = base()
+    doc["beams"] = [{"name": "s", "kind": "segment", "points": [[1.0, 1.0], [1.0, 1.0]]}]
+    expect(doc, "beams[0].points", "zero length")
+
+
+def test_ray_needs_direction() -> None:
+    doc = base()
+    doc["beams"] = [{"name": "r", "kind": "ray", "origin": [0.0, 0.0], "direction": [0, 0]}]
+    expect(doc, "beams[0].direction", "zero vector")
+
+
+def test_duplicate_names() -> None:
+    doc = base()
+    doc["landmarks"][1]["name"] = "A"
+    expect(doc, "landmarks[1].name", "duplicate")
+    doc = base()
+    doc["beams"].append(dict(doc["beams"][0]))
+    expect(doc, "beams[1].name", "duplicate")
+
+
+def test_undefined_landmark_reference() -> None:
+    doc = base()
+    doc["trajectory"]["sequence"] = ["A", "Z"]
+    expect(doc, "trajectory.sequence[1]", "undefined landmark 'Z'")
+    doc = base()
+    doc["schedule"] = {"sequence": ["Q"], "times": []}
+    expect(doc, "schedule.sequence[0]", "undefined landmark")
+
+
+def test_times_out_of_order_and_out_of_range() -> None:
+    doc = base()
+    doc["trajectory"]["sequence"] = ["A", "B", "A"]
+    doc["trajectory"]["times"] = [3.0, 2.0]
+    expect(doc, "trajectory.times[1]", "out of order")
+    doc = base()
+    doc["trajectory"]["times"] = [7.0]
+    expect(doc, "trajectory.times[0]", "inside (0, duration")
+    doc = base()
+    doc["trajectory"]["times"] = [1.0, 2.0]
+    expect(doc, "trajectory.times", "expected 1 numbers")
+
+
+def test_choices_and_bounds() -> None:
+    doc = base()
+    doc["trajectory"]["kind"] = "spiral"
+    expect(doc, "trajectory.kind", "must be one of")
+    doc = base()
+    doc["robot"] = {"model": "roomba"}
+    expect(doc, "robot.model", "must be one of")
+    doc = base()
+    doc["control"] = {"q": [1.0, 1.0, 1.0]}
+    expect(doc, "control.q", "expected 4 numbers")
+    doc = base()
+    doc["noise"] = {"wheel_speed_sigma": -0.1}
+    expect(doc, "noise.wheel_speed_sigma", "negative")
+    doc = base()
+    doc["trajectory"] = {
+        "kind": "circle",
+        "center": [0, 0],
+        "radius": 1,
+        "speed": 1,
+        "direction": 2,
+    }
+    expect(doc, "trajectory.direction", "must be 1")
+
+
+def test_schedule_dwell_expands_cyclically() -> None:
+    doc = base()
+    doc["schedule"] = {"sequence": ["A", "B"], "dwell": 1.5}
+    sc = parse(doc)
+    assert sc.schedule is not None
+    assert sc.schedule.sequence == ("A", "B", "A", "B")
+    assert sc.schedule.times == (1.5, 3.0, 4.5)
+    doc["schedule"]["times"] = [1.0]
+    expect(doc, "schedule.times", "either times or dwell")
+
+
+def test_bad_toml_and_missing_file(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = [unclosed\n")
+    with pytest.raises(InputError) as info:
+        load_scenario(bad)
+    assert info.value.field == "<toml>"
+    with pytest.raises(InputError, match="no such file"):
+        load_scenario(tmp_path / "nope.toml")
+
+
+def test_find_scenario_by_name_and_unknown_name() -> None:
+    assert find_scenario("fig3", SCENARIOS).name == "fig3.toml"
+    with pytest.raises(InputError, match="no scenario of that name"):
+        find_scenario("fig99", SCENARIOS)
