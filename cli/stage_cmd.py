@@ -8,6 +8,7 @@ import typer
 
 from pipeline.io.scenario import find_scenario, list_scenarios, load_scenario
 from pipeline.stages import run_report, run_through
+from pipeline.stages.filtering import DEFAULT_SEED, DEFAULT_TRIALS, run_filtering
 
 from .common import handle_errors, progress_iter, settings, stage_context
 
@@ -82,6 +83,12 @@ def report(
 def reproduce(
     ctx: typer.Context,
     force: bool = typer.Option(False, "--force", help="Recompute every stage."),
+    filtering_trials: int = typer.Option(
+        DEFAULT_TRIALS,
+        "--filtering-trials",
+        min=10,
+        help="Trials per beam source of the sec. III checks.",
+    ),
 ) -> None:
     """Run every stage for every scenario, then the report.
 
@@ -93,8 +100,24 @@ def reproduce(
     names = []
     for f in progress_iter(files, "reproduce"):
         names.append(run_through(sctx, f, "simulate")[-1].scenario)
+    run_filtering(sctx, filtering_trials)
     run_report(sctx, names, "all")
     typer.echo(str(sctx.store.root / "report.md"))
+
+
+@handle_errors
+def filtering(
+    ctx: typer.Context,
+    trials: int = typer.Option(DEFAULT_TRIALS, "--trials", min=10, help="Trials per beam source."),
+    seed: int = typer.Option(DEFAULT_SEED, "--seed", min=0, help="Root seed."),
+    force: bool = typer.Option(False, "--force", help="Recompute even if the artifact exists."),
+) -> None:
+    """Check the filtering claims of sec. III on random beams and paths.
+
+    Reads nothing but its options; writes results/filtering/sec3/KEY/ (claims, no_compass,
+    compass, kalman tables and the swap-line example), which the report includes."""
+    res = run_filtering(stage_context(ctx, force), trials, seed)
+    typer.echo(str(res.path))
 
 
 def register(app: typer.Typer) -> None:
@@ -102,4 +125,5 @@ def register(app: typer.Typer) -> None:
     app.command("optimize")(optimize)
     app.command("simulate")(simulate)
     app.command("report")(report)
+    app.command("filtering")(filtering)
     app.command("reproduce")(reproduce)

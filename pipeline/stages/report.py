@@ -18,8 +18,11 @@ import pandas as pd
 from ..artifacts import atomic_write_bytes
 from ..errors import StageError
 from ..plots import beam_from_dict, tracking_figure
+from ..plots.swaplines import swap_lines_figure
 from .build import STAGE as BUILD
 from .context import StageContext, StageResult, done, existing
+from .filtering import GROUP as FILTERING_GROUP
+from .filtering import STAGE as FILTERING
 from .optimize import STAGE as OPTIMIZE
 from .simulate import STAGE as SIMULATE
 from .tables import markdown, read_table, write_table
@@ -121,7 +124,27 @@ def tracking_section(results: list[ScenarioResults]) -> Section:
     return sec
 
 
-SECTIONS = (tracking_section,)
+def filtering_section(ctx: StageContext) -> tuple[Section, str] | None:
+    """The sec. III claim checks, from the newest filtering artifact (if any)."""
+    key = ctx.store.latest(FILTERING, FILTERING_GROUP)
+    if key is None:
+        return None
+    d = ctx.store.directory(FILTERING, FILTERING_GROUP, key)
+    manifest = ctx.store.manifest(FILTERING, FILTERING_GROUP, key)
+    sec = Section("Filtering from beam crossings (sec. III)")
+    prm = manifest["params"]
+    sec.text.append(
+        f"{prm['trials']} random trials per beam source (seed {prm['seed']}): random beams, "
+        "a smooth random unit-speed path, the exact crossings; 'signs' means the crossing "
+        "directions are used. Fractions are of trials."
+    )
+    for name in ("claims", "no_compass", "compass", "kalman"):
+        sec.tables[name] = read_table(d / f"{name}.csv")
+    lms = read_table(d / "swap_landmarks.csv")
+    path = read_table(d / "swap_path.csv")
+    events = read_table(d / "swap_events.csv")
+    sec.figures["swap_lines.png"] = swap_lines_figure(lms, path, events)
+    return sec, key
 
 
 def run_report(ctx: StageContext, names: list[str], group: str = "all") -> StageResult:
@@ -130,12 +153,20 @@ def run_report(ctx: StageContext, names: list[str], group: str = "all") -> Stage
         raise StageError("nothing to report: no scenarios given or found")
     results = [load_results(ctx, n) for n in names]
     inputs = {f"{SIMULATE}/{r.name}": r.keys[SIMULATE] for r in results}
+    filtering = filtering_section(ctx)
+    if filtering is not None:
+        inputs[f"{FILTERING}/{FILTERING_GROUP}"] = filtering[1]
     params = {"scenarios": list(names)}
     key, found = existing(ctx, STAGE, group, inputs, params)
     if found:
         write_index(ctx, found.path)
+        if filtering is not None:
+            for fig in filtering[0].figures.values():
+                plt.close(fig)
         return found
-    sections = [make(results) for make in SECTIONS]
+    sections = [tracking_section(results)]
+    if filtering is not None:
+        sections.append(filtering[0])
     with ctx.store.open(STAGE, group, key) as w:
         for sec in sections:
             for tname, df in sec.tables.items():

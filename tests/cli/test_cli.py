@@ -124,3 +124,10 @@ def test_stages_then_verify_and_list(tmp_path: Path, small_scenario: Path) -> No
 def test_bad_option_values_are_usage_errors(opt: str, small_scenario: Path) -> None:
     res = run("simulate", str(small_scenario), opt, "-1")
     assert res.exit_code == 2
+
+
+def test_filtering_command_writes_claims(tmp_path: Path) -> None:
+    res = run("--results", str(tmp_path), "filtering", "--trials", "10", "--seed", "4")
+    assert res.exit_code == 0, res.output
+    claims = next((tmp_path / "filtering" / "sec3").glob("*/claims.csv"))
+    assert "Lemma 2" in claims.read_text()

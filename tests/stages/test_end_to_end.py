@@ -17,7 +17,18 @@ def test_four_stages_end_to_end(tmp_path: Path, small_scenario: Path) -> None:
     runner = CliRunner()
     results = tmp_path / "results"
     scen_dir = small_scenario.parent
-    res = runner.invoke(app, ["--results", str(results), "--scenarios", str(scen_dir), "reproduce"])
+    res = runner.invoke(
+        app,
+        [
+            "--results",
+            str(results),
+            "--scenarios",
+            str(scen_dir),
+            "reproduce",
+            "--filtering-trials",
+            "20",
+        ],
+    )
     assert res.exit_code == 0, res.output
     report = (results / "report.md").read_text()
     assert "| small" in report
@@ -44,6 +55,18 @@ def test_four_stages_end_to_end(tmp_path: Path, small_scenario: Path) -> None:
     table = pd.read_csv(next((results / "report" / "all").glob("*/tracking.csv")))
     assert table.loc[0, "scenario"] == "small" and table.loc[0, "modes"] == 2
 
-    res = runner.invoke(app, ["--results", str(results), "--scenarios", str(scen_dir), "reproduce"])
+    res = runner.invoke(
+        app,
+        [
+            "--results",
+            str(results),
+            "--scenarios",
+            str(scen_dir),
+            "reproduce",
+            "--filtering-trials",
+            "20",
+        ],
+    )
     assert res.exit_code == 0
-    assert res.stderr.count("skipped") == 4
+    assert res.stderr.count("skipped") == 5
+    assert "Lemma 2" in report and "fails" in report

@@ -1,0 +1,86 @@
+"""Localization with a compass from beam crossings, paper sec. III-A (Lemma 1, Corollary 1).
+
+With a compass the odometry displacement is known in the world frame. If the robot crossed the
+line ``a_i·x + b_i·y + c_i = 0`` and has since moved by ``(Δx_i, Δy_i)``, its current position lies
+on ``a_i·x + b_i·y + c_i + d_i = 0`` with ``d_i = −a_i·Δx_i − b_i·Δy_i`` (eq. 2). Two non-parallel
+crossings fix the position (eq. 3); more give a least-squares point.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .lines import normalize_lines
+
+#: Condition number above which beams count as (near-)parallel.
+MAX_CONDITION = 1e6
+
+
+def intercept_offsets(lines: ArrayLike, displacements: ArrayLike) -> NDArray[np.float64]:
+    """Eq. (2): ``d_i = −a_i·Δx_i − b_i·Δy_i`` for each crossing (units of the line's c)."""
+    arr = np.asarray(lines, dtype=float).reshape(-1, 3)
+    disp = np.asarray(displacements, dtype=float).reshape(-1, 2)
+    return np.asarray(-(arr[:, 0] * disp[:, 0] + arr[:, 1] * disp[:, 1]))
+
+
+def eq3_fix(line1: ArrayLike, line2: ArrayLike, d1: float) -> NDArray[np.float64]:
+    """Eq. (3) as printed: the position at the moment of the second crossing.
+
+    ``q^x = (b1·c2 − b2·(c1 + d1)) / (a1·b2 − a2·b1)``,
+    ``q^y = (a2·(c1 + d1) − a1·c2) / (a1·b2 − a2·b1)``.
+    """
+    a1, b1, c1 = np.asarray(line1, dtype=float)
+    a2, b2, c2 = np.asarray(line2, dtype=float)
+    den = a1 * b2 - a2 * b1
+    if den == 0.0:
+        raise ValueError("parallel beams: a1·b2 − a2·b1 = 0")
+    return np.array([(b1 * c2 - b2 * (c1 + d1)) / den, (a2 * (c1 + d1) - a1 * c2) / den])
+
+
+def fix_with_compass(
+    lines: ArrayLike, displacements: ArrayLike, max_condition: float = MAX_CONDITION
+) -> NDArray[np.float64]:
+    """Current position (2,) from k ≥ 2 crossings with a compass (eqs. 2-3, Corollary 1).
+
+    Parameters
+    ----------
+    lines
+        Shape (k, 3): rows ``(a, b, c)`` of the crossed beams' lines, in crossing order.
+    displacements
+        Shape (k, 2): odometry displacement in the world frame (m) from crossing i to now; zero
+        for a crossing happening now.
+    max_condition
+        Largest accepted condition number of the stacked, normalized normals.
+
+    Returns
+    -------
+    ndarray (2,)
+        For k = 2 the intersection of eq. (3); for k > 2 the least-squares point of the k lines
+        ``a_i x + b_i y + c_i + d_i = 0`` (distances in metres, since lines are normalized).
+
+    Raises
+    ------
+    ValueError
+        Fewer than two crossings, or parallel / near-parallel beams (the message gives the
+        condition number).
+    """
+    arr = normalize_lines(lines)
+    disp = np.asarray(displacements, dtype=float).reshape(-1, 2)
+    if arr.shape[0] != disp.shape[0]:
+        raise ValueError("lines and displacements must have the same length")
+    if arr.shape[0] < 2:
+        raise ValueError("a compass fix needs at least two crossings")
+    normals = arr[:, :2]
+    sv = np.linalg.svd(normals, compute_uv=False)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
+    if cond > max_condition:
+        raise ValueError(
+            f"parallel or near-parallel beams: condition number {cond:.3g} > {max_condition:.3g}"
+        )
+    d = intercept_offsets(arr, disp)
+    if arr.shape[0] == 2:
+        # eq. (3); a displacement since the second crossing shifts its intercept the same way
+        return eq3_fix(arr[0], arr[1] + np.array([0.0, 0.0, d[1]]), d[0])
+    sol, *_ = np.linalg.lstsq(normals, -(arr[:, 2] + d), rcond=None)
+    return np.asarray(sol)

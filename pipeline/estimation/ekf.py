@@ -1,0 +1,117 @@
+"""A recursive estimator for a moving robot: odometry prediction, an update at every crossing.
+
+State ``s = (x, y, θ)`` (m, m, rad, world frame) with covariance ``P``. Odometry gives, per step,
+the travelled distance ``Δs`` (m) and heading change ``Δθ`` (rad) in the robot frame; the
+prediction is the midpoint rule
+
+    x⁺ = x + Δs cos(θ + Δθ/2),  y⁺ = y + Δs sin(θ + Δθ/2),  θ⁺ = θ + Δθ,
+
+with process noise from the variances of ``Δs`` and ``Δθ`` propagated through its Jacobian. A
+crossing of the beam ``a·x + b·y + c = 0`` seen by a sensor at ``(f, l)`` in the robot frame (f
+forward, l to the left; the e-puck's ground sensors sit ~30 mm ahead of the axle) is the
+measurement ``h(s) = a·(x + f cos θ − l sin θ) + b·(y + f sin θ + l cos θ) + c = 0`` (eqs. 5-6
+moved to the sensor), processed by the extended Kalman update (eq. 7 generalized).
+
+The functions here are the numpy implementation; :class:`FilterpyBeamEKF` is the reference built
+on filterpy's ``ExtendedKalmanFilter``, and the tests check that the two agree.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+from numpy.typing import ArrayLike, NDArray
+
+
+def odometry_predict(
+    s: ArrayLike, P: ArrayLike, ds: float, dth: float, var_ds: float, var_dth: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Propagate ``(s, P)`` by one odometry increment (see the module docstring)."""
+    st = np.asarray(s, dtype=float)
+    cov = np.asarray(P, dtype=float)
+    th_m = st[2] + 0.5 * dth
+    c, sn = np.cos(th_m), np.sin(th_m)
+    new = st + np.array([ds * c, ds * sn, dth])
+    F = np.array([[1.0, 0.0, -ds * sn], [0.0, 1.0, ds * c], [0.0, 0.0, 1.0]])
+    G = np.array([[c, -0.5 * ds * sn], [sn, 0.5 * ds * c], [0.0, 1.0]])
+    Q = G @ np.diag([var_ds, var_dth]) @ G.T
+    return new, F @ cov @ F.T + Q
+
+
+def beam_measurement(
+    s: ArrayLike, line: ArrayLike, offset: ArrayLike = (0.0, 0.0)
+) -> tuple[float, NDArray[np.float64]]:
+    """``(h(s), ∂h/∂s)`` of a crossing seen at sensor ``offset = (f, l)`` (m, robot frame)."""
+    st = np.asarray(s, dtype=float)
+    a, b, c = np.asarray(line, dtype=float)
+    f, lat = np.asarray(offset, dtype=float)
+    ct, snt = np.cos(st[2]), np.sin(st[2])
+    sx = st[0] + f * ct - lat * snt
+    sy = st[1] + f * snt + lat * ct
+    h = a * sx + b * sy + c
+    dh = np.array([a, b, a * (-f * snt - lat * ct) + b * (f * ct - lat * snt)])
+    return float(h), dh
+
+
+def ekf_beam_update(
+    s: ArrayLike, P: ArrayLike, line: ArrayLike, offset: ArrayLike, r: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Extended Kalman update at a crossing (measurement ``z = 0``, variance ``r``, m²)."""
+    st = np.asarray(s, dtype=float)
+    cov = np.asarray(P, dtype=float)
+    h, H = beam_measurement(st, line, offset)
+    PH = cov @ H
+    S = float(H @ PH) + r
+    K = PH / S
+    new = st + K * (0.0 - h)
+    I_KH = np.eye(3) - np.outer(K, H)
+    return new, I_KH @ cov @ I_KH.T + r * np.outer(K, K)
+
+
+class FilterpyBeamEKF:
+    """The same estimator on filterpy's ``ExtendedKalmanFilter`` (the reference implementation).
+
+    Parameters
+    ----------
+    s0, P0
+        Initial estimate (3,) and covariance (3, 3).
+    """
+
+    def __init__(self, s0: ArrayLike, P0: ArrayLike) -> None:
+        self.ekf = ExtendedKalmanFilter(dim_x=3, dim_z=1)
+        self.ekf.x = np.asarray(s0, dtype=float).reshape(3, 1).copy()
+        self.ekf.P = np.asarray(P0, dtype=float).copy()
+
+    @property
+    def s(self) -> NDArray[np.float64]:
+        """Current estimate (3,)."""
+        return np.asarray(self.ekf.x, dtype=float).reshape(3)
+
+    @property
+    def P(self) -> NDArray[np.float64]:
+        """Current covariance (3, 3)."""
+        return np.asarray(self.ekf.P, dtype=float)
+
+    def predict(self, ds: float, dth: float, var_ds: float, var_dth: float) -> None:
+        """Odometry prediction (filterpy's ``predict_x`` overridden by the midpoint model)."""
+        st = self.s
+        th_m = st[2] + 0.5 * dth
+        c, sn = np.cos(th_m), np.sin(th_m)
+        F = np.array([[1.0, 0.0, -ds * sn], [0.0, 1.0, ds * c], [0.0, 0.0, 1.0]])
+        G = np.array([[c, -0.5 * ds * sn], [sn, 0.5 * ds * c], [0.0, 1.0]])
+        self.ekf.F = F
+        self.ekf.Q = G @ np.diag([var_ds, var_dth]) @ G.T
+        self.ekf.x = (st + np.array([ds * c, ds * sn, dth])).reshape(3, 1)
+        self.ekf.predict_x = lambda u=0: None  # the state was advanced above
+        self.ekf.predict()
+
+    def update(self, line: ArrayLike, offset: ArrayLike, r: float) -> None:
+        """Beam-crossing update through ``ExtendedKalmanFilter.update``."""
+
+        def hx(x: NDArray[np.float64]) -> NDArray[np.float64]:
+            return np.array([[beam_measurement(x.reshape(3), line, offset)[0]]])
+
+        def hjac(x: NDArray[np.float64]) -> NDArray[np.float64]:
+            return beam_measurement(x.reshape(3), line, offset)[1].reshape(1, 3)
+
+        self.ekf.update(np.array([[0.0]]), hjac, hx, R=np.array([[r]]))

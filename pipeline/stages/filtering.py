@@ -1,0 +1,66 @@
+"""The filtering-claims stage (paper sec. III): random trials with a fixed seed, tabulated.
+
+Writes ``results/filtering/sec3/KEY/``: ``claims`` (one row per claim: what we find, the verdict),
+``no_compass`` and ``no_compass_by_distinct`` (fractions of trials with 1, 2, … candidate poses
+after k crossings, with and without crossing directions), ``compass`` (fix after k crossings),
+``kalman`` (filterpy vs eqs. 3, 4, 7), and the data of the swap-line figure
+(``swap_landmarks.csv``, ``swap_path.csv``, ``swap_events.csv``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from ..claims import filtering as fc
+from .context import StageContext, StageResult, done, existing
+from .tables import table_bytes, write_table
+
+STAGE = "filtering"
+GROUP = "sec3"
+DEFAULT_TRIALS = 1000
+DEFAULT_SEED = 20100503
+
+
+def run_filtering(
+    ctx: StageContext, trials: int = DEFAULT_TRIALS, seed: int = DEFAULT_SEED
+) -> StageResult:
+    """Run the sec. III checks (skipped when the artifact exists)."""
+    params = {"trials": trials, "seed": seed, "sources": list(fc.BEAM_SOURCES), "ks": list(fc.KS)}
+    key, found = existing(ctx, STAGE, GROUP, {}, params)
+    if found:
+        return found
+    streams = np.random.SeedSequence(seed).spawn(3 + len(fc.BEAM_SOURCES))
+    rngs = [np.random.default_rng(s) for s in streams]
+    raw = pd.concat(
+        [
+            fc.no_compass_trials(rng, trials, src)
+            for rng, src in zip(rngs[3:], fc.BEAM_SOURCES, strict=True)
+        ],
+        ignore_index=True,
+    )
+    no_compass = fc.summarize_no_compass(raw)
+    by_distinct = fc.summarize_no_compass(raw, by_distinct=True)
+    compass = fc.summarize_compass(fc.compass_trials(rngs[0], trials))
+    kalman = fc.kalman_checks(rngs[1], trials)
+    claims = fc.claims_table(compass, no_compass, by_distinct, kalman)
+    landmarks, path, events = fc.swap_line_example(rngs[2])
+    with ctx.store.open(STAGE, GROUP, key) as w:
+        write_table(w, "claims", claims)
+        write_table(w, "no_compass", no_compass)
+        write_table(w, "no_compass_by_distinct", by_distinct)
+        write_table(w, "compass", compass)
+        write_table(w, "kalman", kalman)
+        w.write_bytes(
+            "swap_landmarks.csv",
+            table_bytes(
+                pd.DataFrame({"name": list("ABCD"), "x": landmarks[:, 0], "y": landmarks[:, 1]})
+            ),
+        )
+        w.write_bytes(
+            "swap_path.csv",
+            table_bytes(pd.DataFrame({"t": path.t, "x": path.xy[:, 0], "y": path.xy[:, 1]})),
+        )
+        w.write_bytes("swap_events.csv", table_bytes(events))
+        path_out = ctx.store.commit(w, params=params, inputs={}, seed=seed)
+    return done(ctx, STAGE, GROUP, key, path_out)
