@@ -8,6 +8,7 @@ sequence are sampled by the build stage and wrapped in :class:`SampledReference`
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -141,7 +142,8 @@ class PolylineReference:
 
 @dataclass(frozen=True)
 class SampledReference:
-    """A reference known at samples ``t`` (N,), ``x`` (N, 5); linear interpolation between."""
+    """A reference known at samples ``t`` (N,), ``x`` (N, 5); linear interpolation between,
+    held constant outside."""
 
     t: NDArray[np.float64]
     x: NDArray[np.float64]
@@ -150,3 +152,22 @@ class SampledReference:
         tt = np.asarray(t, dtype=float)
         cols = [np.interp(tt, self.t, self.x[:, j]) for j in range(self.x.shape[1])]
         return np.stack(cols, axis=-1)
+
+    def at(self, t: float) -> NDArray[np.float64]:
+        """``x_d(t)`` at one time (fast path of :meth:`sample`)."""
+        ts = self.t
+        if t <= ts[0]:
+            return np.asarray(self.x[0].copy())
+        if t >= ts[-1]:
+            return np.asarray(self.x[-1].copy())
+        i = int(np.searchsorted(ts, t, side="right")) - 1
+        w = (t - ts[i]) / (ts[i + 1] - ts[i])
+        return np.asarray((1.0 - w) * self.x[i] + w * self.x[i + 1])
+
+
+def reference_function(ref: Reference) -> Callable[[float], NDArray[np.float64]]:
+    """A scalar-time function ``t ↦ x_d(t)`` (5,), using a fast path where there is one."""
+    at = getattr(ref, "at", None)
+    if callable(at):
+        return at  # type: ignore[no-any-return]
+    return lambda t: np.asarray(ref.sample(np.array([t]))[0])

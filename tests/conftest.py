@@ -24,6 +24,9 @@ kind = "primitives"
 sequence = ["A", "B"]
 times = [2.0]
 
+[optimize]
+method = "given"
+
 [simulation]
 dt = 0.02
 duration = 5.0

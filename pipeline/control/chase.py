@@ -59,10 +59,6 @@ class ChaseParameters:
         return k
 
 
-def _wrap(angle: NDArray[np.float64] | float) -> NDArray[np.float64]:
-    return np.asarray(np.arctan2(np.sin(angle), np.cos(angle)))
-
-
 def chase_values(
     x: NDArray[np.float64], landmark: tuple[float, float], cos_power: float, fade: float
 ) -> NDArray[np.float64]:
@@ -81,59 +77,60 @@ def chase_values(
 def chase_features(
     x: NDArray[np.float64], landmark: ArrayLike, cos_power: float, fade: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """The features ``z(x)`` (4,), their gradients (4, 5) and Hessians (4, 5, 5) at one state."""
-    p = np.asarray(landmark, dtype=float)
-    rx, ry = p[0] - x[0], p[1] - x[1]
-    d2 = rx * rx + ry * ry
-    d = float(np.sqrt(d2))
-    phi = float(_wrap(np.arctan2(ry, rx) - x[2]))
+    """The features ``z(x)`` (4,), their gradients (4, 5) and Hessians (4, 5, 5) at one state.
 
-    grad_d = np.zeros(5)
-    hess_d = np.zeros((5, 5))
-    grad_phi = np.zeros(5)
-    hess_phi = np.zeros((5, 5))
-    grad_phi[2] = -1.0
+    Only ``(q^x, q^y, θ)`` enter d and φ, so the non-trivial blocks are 3×3.
+    """
+    px, py = (float(v) for v in np.asarray(landmark, dtype=float).reshape(2))
+    rx, ry = px - float(x[0]), py - float(x[1])
+    d2 = rx * rx + ry * ry
+    d = math.sqrt(d2)
+    a = math.atan2(ry, rx) - float(x[2])
+    phi = math.atan2(math.sin(a), math.cos(a))
+
+    # gradients and Hessians over (qx, qy, θ)
+    gd = np.zeros(3)
+    Hd = np.zeros((3, 3))
+    gp = np.array([0.0, 0.0, -1.0])
+    Hp = np.zeros((3, 3))
     if d > 0.0:
-        grad_d[:2] = (-rx / d, -ry / d)
-        hess_d[:2, :2] = (np.eye(2) - np.outer((rx, ry), (rx, ry)) / d2) / d
-        grad_phi[:2] = (ry / d2, -rx / d2)
+        ux, uy = rx / d, ry / d
+        gd[0], gd[1] = -ux, -uy
+        Hd[0, 0], Hd[0, 1], Hd[1, 1] = (1 - ux * ux) / d, -ux * uy / d, (1 - uy * uy) / d
+        Hd[1, 0] = Hd[0, 1]
+        gp[0], gp[1] = ry / d2, -rx / d2
         d4 = d2 * d2
-        hess_phi[:2, :2] = (
-            np.array([[2 * rx * ry, ry * ry - rx * rx], [ry * ry - rx * rx, -2 * rx * ry]]) / d4
-        )
+        Hp[0, 0], Hp[0, 1], Hp[1, 1] = 2 * rx * ry / d4, (ry * ry - rx * rx) / d4, -2 * rx * ry / d4
+        Hp[1, 0] = Hp[0, 1]
 
     k = float(cos_power)
-    c, s = np.cos(phi), np.sin(phi)
     if k == 0.0:
         h, h1, h2 = 1.0, 0.0, 0.0
     else:
+        c, s = math.cos(phi), math.sin(phi)
         ac = abs(c)
         h = ac**k
-        h1 = -k * ac ** (k - 2) * c * s if ac > 0 else 0.0
-        h2 = k * (k - 1) * ac ** (k - 2) * s * s - k * ac**k if ac > 0 else 0.0
+        if ac > 0:
+            h1 = -k * ac ** (k - 2) * c * s
+            h2 = k * (k - 1) * ac ** (k - 2) * s * s - k * ac**k
+        else:
+            h1 = h2 = 0.0
     e2 = fade * fade
     den = d2 + e2
     g = d2 / den if den > 0 else 1.0
     g1 = 2 * d * e2 / den**2 if den > 0 else 0.0
     g2 = 2 * e2 * (e2 - 3 * d2) / den**3 if den > 0 else 0.0
 
-    z = np.array([d * h, x[3], g * phi, x[4]])
+    z = np.array([d * h, float(x[3]), g * phi, float(x[4])])
     grads = np.zeros((4, 5))
     hess = np.zeros((4, 5, 5))
-    grads[0] = h * grad_d + d * h1 * grad_phi
-    hess[0] = (
-        h * hess_d
-        + h1 * (np.outer(grad_d, grad_phi) + np.outer(grad_phi, grad_d))
-        + d * h2 * np.outer(grad_phi, grad_phi)
-        + d * h1 * hess_phi
-    )
+    cross = np.outer(gd, gp)
+    cross += cross.T
+    grads[0, :3] = h * gd + d * h1 * gp
+    hess[0, :3, :3] = h * Hd + h1 * cross + d * h2 * np.outer(gp, gp) + d * h1 * Hp
     grads[1, 3] = 1.0
-    grads[2] = phi * g1 * grad_d + g * grad_phi
-    hess[2] = (
-        phi * (g2 * np.outer(grad_d, grad_d) + g1 * hess_d)
-        + g1 * (np.outer(grad_d, grad_phi) + np.outer(grad_phi, grad_d))
-        + g * hess_phi
-    )
+    grads[2, :3] = phi * g1 * gd + g * gp
+    hess[2, :3, :3] = phi * (g2 * np.outer(gd, gd) + g1 * Hd) + g1 * cross + g * Hp
     grads[3, 4] = 1.0
     return z, grads, hess
 
@@ -160,26 +157,33 @@ class ChaseField:
 
     def jac(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """``∂f/∂x`` (5, 5)."""
-        _, grads, _ = chase_features(x, self.landmark, self.cos_power, self.fade)
-        th, v = x[2], x[3]
-        out = np.zeros((5, 5))
-        out[0, 2], out[0, 3] = -v * np.sin(th), np.cos(th)
-        out[1, 2], out[1, 3] = v * np.cos(th), np.sin(th)
-        out[2, 4] = 1.0
-        out[3:] = -self.gain @ grads
-        return out
+        return self.derivatives(x)[1]
 
     def hess(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """``∂²f_i/∂x_j∂x_k`` (5, 5, 5)."""
-        _, _, hz = chase_features(x, self.landmark, self.cos_power, self.fade)
-        th, v = x[2], x[3]
-        out = np.zeros((5, 5, 5))
-        out[0, 2, 2] = -v * np.cos(th)
-        out[0, 2, 3] = out[0, 3, 2] = -np.sin(th)
-        out[1, 2, 2] = -v * np.sin(th)
-        out[1, 2, 3] = out[1, 3, 2] = np.cos(th)
-        out[3:] = -np.einsum("ij,jkl->ikl", self.gain, hz)
-        return out
+        return self.derivatives(x)[2]
+
+    def derivatives(
+        self, x: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``(f, ∂f/∂x, ∂²f/∂x²)`` from one evaluation of the features."""
+        z, grads, hz = chase_features(x, self.landmark, self.cos_power, self.fade)
+        th, v, w = x[2], x[3], x[4]
+        c, s = math.cos(th), math.sin(th)
+        f = np.array([v * c, v * s, w, 0.0, 0.0])
+        f[3:] = -self.gain @ z
+        jac = np.zeros((5, 5))
+        jac[0, 2], jac[0, 3] = -v * s, c
+        jac[1, 2], jac[1, 3] = v * c, s
+        jac[2, 4] = 1.0
+        jac[3:] = -self.gain @ grads
+        hess = np.zeros((5, 5, 5))
+        hess[0, 2, 2] = -v * c
+        hess[0, 2, 3] = hess[0, 3, 2] = -s
+        hess[1, 2, 2] = -v * s
+        hess[1, 2, 3] = hess[1, 3, 2] = c
+        hess[3:] = -np.einsum("ij,jkl->ikl", self.gain, hz)
+        return f, jac, hess
 
 
 def chase_modes(
@@ -205,5 +209,5 @@ def chase_modes(
     modes = []
     for label, p in zip(labels, pts, strict=True):
         field = ChaseField((float(p[0]), float(p[1])), gain, prm.cos_power, prm.fade)
-        modes.append(Mode(field.f, field.jac, field.hess, label))
+        modes.append(Mode(field.f, field.jac, field.hess, label, field.derivatives))
     return modes

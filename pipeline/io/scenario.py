@@ -124,11 +124,34 @@ class SimulationSpec:
     seed: int = 0
 
 
+OPTIMIZE_METHODS: tuple[str, ...] = ("given", "times", "heuristic")
+
+
 @dataclass(frozen=True)
 class OptimizeSpec:
-    """Weights ``W`` (diagonal over x, y, θ, v, ω) of the tracking cost (eq. 16, squared)."""
+    """How the optimize stage builds the schedule (sec. IV).
+
+    ``method``: ``given`` evaluates the scenario's ``[schedule]`` as written; ``times`` optimizes
+    its switching times (trust-region Newton, sec. IV-B); ``heuristic`` builds the mode sequence
+    too (sec. IV-C). Default: ``times`` when a ``[schedule]`` is given, else ``heuristic``.
+    ``weight``: W (diagonal over x, y, θ, v, ω) of the cost (eq. 16, squared). The rest are the
+    optimizer's and heuristic's parameters (see ``pipeline.switching``).
+    """
 
     weight: tuple[float, float, float, float, float] = (1.0, 1.0, 0.0, 0.0, 0.0)
+    method: str = ""
+    steps: int = 30
+    window: float = 0.0
+    gtol: float = 1e-8
+    max_iter: int = 50
+    switches_per_segment: int = 4
+    min_dwell: float = 0.05
+    insert_threshold: float = 0.01
+    epsilon: float = 1e-4
+    max_rounds: int = 8
+    max_modes: int = 30
+    min_segment: float = 1.0
+    inner_max_iter: int = 15
 
 
 @dataclass(frozen=True)
@@ -215,7 +238,10 @@ def parse_scenario(data: Any, source: str, default_name: str = "scenario") -> Sc
     schedule = None
     if top.has("schedule"):
         schedule = _schedule(top.table("schedule"), lm_names, simulation)
-    optimize = _optimize(top.table("optimize"))
+    has_schedule = schedule is not None or trajectory.kind == "primitives"
+    optimize = _optimize(top.table("optimize"), has_schedule, simulation)
+    if optimize.method == "heuristic" and len(landmarks) < 2:
+        raise top.error("landmarks", "the heuristic needs at least two landmarks")
     top.done()
     return Scenario(
         name,
@@ -480,12 +506,35 @@ def _schedule(t: TableReader, names: set[str], sim: SimulationSpec) -> ScheduleS
     return ScheduleSpec(seq, times)
 
 
-def _optimize(t: TableReader) -> OptimizeSpec:
-    w = t.numbers("weight", list(OptimizeSpec().weight), length=5, nonnegative=True)
+def _optimize(t: TableReader, has_schedule: bool, sim: SimulationSpec) -> OptimizeSpec:
+    d = OptimizeSpec()
+    w = t.numbers("weight", list(d.weight), length=5, nonnegative=True)
     if sum(w) == 0:
         raise t.error("weight", "at least one weight must be positive")
+    method = t.string("method", "times" if has_schedule else "heuristic", choices=OPTIMIZE_METHODS)
+    if method in ("given", "times") and not has_schedule:
+        raise t.error("method", f"{method!r} needs a [schedule] table")
+    window = t.number("window", sim.duration, positive=True)
+    if window > sim.duration:
+        raise t.error("window", f"longer than the duration ({sim.duration:g} s)")
+    spec = OptimizeSpec(
+        weight=(w[0], w[1], w[2], w[3], w[4]),
+        method=method,
+        steps=t.integer("steps", d.steps, low=2),
+        window=window,
+        gtol=t.number("gtol", d.gtol, positive=True),
+        max_iter=t.integer("max_iter", d.max_iter, low=1),
+        switches_per_segment=t.integer("switches_per_segment", d.switches_per_segment, low=0),
+        min_dwell=t.number("min_dwell", d.min_dwell, nonnegative=True),
+        insert_threshold=t.number("insert_threshold", d.insert_threshold, nonnegative=True),
+        epsilon=t.number("epsilon", d.epsilon, nonnegative=True),
+        max_rounds=t.integer("max_rounds", d.max_rounds, low=1),
+        max_modes=t.integer("max_modes", d.max_modes, low=1),
+        min_segment=t.number("min_segment", d.min_segment, nonnegative=True),
+        inner_max_iter=t.integer("inner_max_iter", d.inner_max_iter, low=1),
+    )
     t.done()
-    return OptimizeSpec((w[0], w[1], w[2], w[3], w[4]))
+    return spec
 
 
 def find_scenario(name_or_file: str, scenario_dir: Path) -> Path:

@@ -1,8 +1,11 @@
-"""Stage 2, optimize: the switching schedule of a scenario.
+"""Stage 2, optimize: the switching schedule of a scenario (paper sec. IV).
 
-This stage takes the schedule given explicitly in the scenario (``[schedule]``, or the generating
-sequence of a ``primitives`` trajectory), simulates it with the noiseless unicycle of eq. (1) under
-the chase primitives, and evaluates the tracking cost. It writes ``schedule.json``.
+``optimize.method`` says how: ``given`` evaluates the ``[schedule]`` as written; ``times``
+optimizes its switching times with the trust-region Newton method and exact derivatives
+(sec. IV-B); ``heuristic`` builds the mode sequence with the sec. IV-C heuristic, window by window.
+Writes ``schedule.json`` (sequence, times, costs, iterations, history, tracking error) and
+``initial.csv`` / ``final.csv`` (the initial and final schedules simulated on the grid:
+t, x, y, mode).
 """
 
 from __future__ import annotations
@@ -10,32 +13,33 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from ..errors import InputError
 from ..io.scenario import Scenario, ScheduleSpec
-from ..sim import tracking_metrics
-from ..switching import simulate_schedule
+from ..planning import plan_schedule, simulate_plan
 from ..trajectories import SampledReference
-from ..world import initial_state, scenario_modes, sequence_indices
 from .build import STAGE as BUILD
 from .context import StageContext, StageResult, done, existing
-from .tables import read_table
+from .tables import read_table, table_bytes
 
 STAGE = "optimize"
 
 
-def given_schedule(scenario: Scenario, source: str) -> ScheduleSpec:
+def given_schedule(scenario: Scenario, source: str) -> ScheduleSpec | None:
     """The schedule written in the scenario, or the generating sequence of ``primitives``."""
     if scenario.schedule is not None:
         return scenario.schedule
     if scenario.trajectory.kind == "primitives":
         return ScheduleSpec(scenario.trajectory.sequence, scenario.trajectory.times)
-    raise InputError(
-        source,
-        "schedule",
-        "missing: this trajectory kind needs a [schedule] "
-        "table (sequence of landmark names and interior switching times)",
-    )
+    if scenario.optimize.method in ("given", "times"):
+        raise InputError(
+            source,
+            "schedule",
+            "missing: this trajectory kind needs a [schedule] "
+            "table (sequence of landmark names and interior switching times)",
+        )
+    return None
 
 
 def load_reference(ctx: StageContext, scenario: str, build_key: str) -> SampledReference:
@@ -45,56 +49,79 @@ def load_reference(ctx: StageContext, scenario: str, build_key: str) -> SampledR
     return SampledReference(arr[:, 0], arr[:, 1:])
 
 
-def evaluate_schedule(
-    scenario: Scenario, schedule: ScheduleSpec, reference: SampledReference
-) -> dict[str, Any]:
-    """Simulate a schedule from the initial state and measure it against the reference."""
-    sim = scenario.simulation
-    traj = simulate_schedule(
-        scenario_modes(scenario),
-        sequence_indices(scenario, schedule.sequence),
-        schedule.times,
-        initial_state(scenario, reference),
-        0.0,
-        sim.duration,
-        sim.dt,
+def _path_table(traj: Any, sequence: list[str]) -> pd.DataFrame:
+    return pd.DataFrame(
+        {
+            "t": traj.t,
+            "x": traj.x[:, 0],
+            "y": traj.x[:, 1],
+            "mode": [sequence[i] for i in traj.mode],
+        }
     )
-    m = tracking_metrics(
-        traj.t, traj.x, reference.sample(traj.t), np.array(scenario.optimize.weight)
-    )
-    return {"cost": m.cost, "tracking_rms": m.rms, "tracking_max": m.max, "tracking_final": m.final}
 
 
 def run_optimize(ctx: StageContext, scenario: Scenario, build_key: str, source: str) -> StageResult:
     """Produce the schedule artifact for ``scenario`` (skipped when it exists)."""
     schedule = given_schedule(scenario, source)
+    opt = scenario.optimize
     params: dict[str, Any] = {
-        "method": "given",
-        "sequence": list(schedule.sequence),
-        "times": list(schedule.times),
-        "weight": list(scenario.optimize.weight),
+        "method": opt.method,
+        "schedule": None
+        if schedule is None
+        else {"sequence": list(schedule.sequence), "times": list(schedule.times)},
+        "optimize": scenario.to_dict()["optimize"],
     }
     inputs = {BUILD: build_key}
     key, found = existing(ctx, STAGE, scenario.name, inputs, params)
     if found:
         return found
     reference = load_reference(ctx, scenario.name, build_key)
-    evaluation = evaluate_schedule(scenario, schedule, reference)
-    result = {
-        "method": "given",
-        "sequence": list(schedule.sequence),
-        "times": list(schedule.times),
+    plan = plan_schedule(scenario, reference, schedule)
+    traj, _, metrics = simulate_plan(scenario, reference, plan.sequence, plan.times)
+    result: dict[str, Any] = {
+        "method": plan.method,
+        "sequence": plan.sequence,
+        "times": plan.times,
         "t0": 0.0,
         "tf": scenario.simulation.duration,
-        "modes": len(schedule.sequence),
-        "switches": len(schedule.times),
-        "initial_cost": evaluation["cost"],
-        "iterations": 0,
-        "converged": None,
-        "history": [],
-        **evaluation,
+        "modes": len(plan.sequence),
+        "switches": len(plan.times),
+        "initial_sequence": plan.initial_sequence,
+        "initial_times": plan.initial_times,
+        "initial_cost": plan.initial_cost,
+        "cost": plan.cost,
+        "iterations": plan.iterations,
+        "evaluations": plan.evaluations,
+        "converged": plan.converged,
+        "wall_time_s": plan.wall_time,
+        "history": _jsonable(plan.history),
+        **metrics,
     }
+    tr = scenario.trajectory
+    if tr.kind == "primitives" and list(tr.sequence) == plan.sequence:
+        err = np.abs(np.array(plan.times) - np.array(tr.times))
+        result["true_times"] = list(tr.times)
+        result["time_error_max"] = float(err.max()) if err.size else 0.0
     with ctx.store.open(STAGE, scenario.name, key) as w:
         w.write_json("schedule.json", result)
+        w.write_bytes("final.csv", table_bytes(_path_table(traj, plan.sequence)))
+        if plan.initial_times or len(plan.initial_sequence) == 1:
+            init, _, _ = simulate_plan(
+                scenario, reference, plan.initial_sequence, plan.initial_times
+            )
+            w.write_bytes("initial.csv", table_bytes(_path_table(init, plan.initial_sequence)))
         path = ctx.store.commit(w, params=params, inputs=inputs)
     return done(ctx, STAGE, scenario.name, key, path)
+
+
+def _jsonable(value: Any) -> Any:
+    """Plain JSON types (numpy scalars and non-finite floats made safe)."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value

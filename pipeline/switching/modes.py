@@ -26,9 +26,20 @@ class Mode:
         Its second derivative, state (n,) → (n, n, n) with ``hess(x)[i, j, k] = ∂²f_i/∂x_j∂x_k``.
     name
         A label (for chase modes, the landmark's name).
+    derivatives
+        Optional: all three at once (faster when they share work).
     """
 
     f: VectorField
     jac: Callable[[Vector], NDArray[np.float64]]
     hess: Callable[[Vector], NDArray[np.float64]]
     name: str = ""
+    derivatives: (
+        Callable[[Vector], tuple[Vector, NDArray[np.float64], NDArray[np.float64]]] | None
+    ) = None
+
+    def all(self, x: Vector) -> tuple[Vector, NDArray[np.float64], NDArray[np.float64]]:
+        """``(f(x), jac(x), hess(x))``, in one pass when the mode provides ``derivatives``."""
+        if self.derivatives is not None:
+            return self.derivatives(x)
+        return self.f(x), self.jac(x), self.hess(x)

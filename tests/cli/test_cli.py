@@ -76,13 +76,18 @@ def test_unknown_scenario_name_is_exit_2(tmp_path: Path) -> None:
 
 def test_missing_schedule_is_a_clear_error(tmp_path: Path) -> None:
     f = tmp_path / "line.toml"
-    f.write_text(
+    body = (
         'landmarks = [ { name = "A", x = 1, y = 1 } ]\n[trajectory]\nkind = "line"\n'
         "start = [0, 0]\nheading = 0\nspeed = 1\n[simulation]\ndt = 0.1\nduration = 2\n"
     )
+    f.write_text(body + '[optimize]\nmethod = "times"\n')
     res = run("--results", str(tmp_path / "r"), "optimize", str(f))
     assert res.exit_code == 2
-    assert "schedule: missing" in res.stderr
+    assert res.stderr.strip() == f"error: {f}: optimize.method: 'times' needs a [schedule] table"
+    f.write_text(body)  # the default method, the heuristic, needs two landmarks
+    res = run("--results", str(tmp_path / "r"), "optimize", str(f))
+    assert res.exit_code == 2
+    assert "landmarks: the heuristic needs at least two landmarks" in res.stderr
 
 
 def test_other_failure_is_exit_1_without_traceback(tmp_path: Path) -> None:

@@ -41,7 +41,10 @@ def test_four_stages_end_to_end(tmp_path: Path, small_scenario: Path) -> None:
         next((results / "optimize" / "small").glob("*/schedule.json")).read_text()
     )
     assert schedule["sequence"] == ["A", "B"] and schedule["times"] == [2.0]
-    assert schedule["cost"] < 1e-12
+    # the cost comes from the optimizer's own RK4 (30 steps per mode) against the sampled x_d:
+    # zero up to integration error; on the simulation grid the schedule retraces x_d exactly
+    assert schedule["cost"] < 1e-5
+    assert schedule["tracking_max"] < 1e-9
     # Chasing A = (1, 0) from the origin crosses the beam x = 0.5 exactly once, going +x.
     crossings = pd.read_csv(sim_dir / "crossings.csv")
     assert list(crossings["beam"]) == ["x_half"]

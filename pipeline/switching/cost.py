@@ -1,0 +1,239 @@
+"""Switching-time cost with exact first and second derivatives (paper eqs. 15-16; [10]).
+
+For the switched system ``ẋ = f_{σ(i)}(x)`` on ``[τ_i, τ_{i+1})`` (eq. 9) with interior switching
+times ``τ_1 ≤ … ≤ τ_K`` and the squared tracking cost
+
+    J(τ) = ∫_{t0}^{tf} (x − x_d(t))ᵀ W (x − x_d(t)) dt                                  (eq. 16²)
+
+the derivatives follow from forward sensitivities. Switch k goes from mode "bef" to mode "aft";
+``Δf_k = f_bef(x(τ_k)) − f_aft(x(τ_k))``, ``A = ∂f/∂x`` and ``∇²f`` of the active mode,
+``e = x − x_d``:
+
+* ``S_k = ∂x/∂τ_k`` is zero before ``τ_k``, starts at ``Δf_k`` and obeys ``Ṡ_k = A S_k``;
+  ``∂J/∂τ_k = ∫_{τ_k}^{tf} 2 eᵀ W S_k dt``.
+* ``S_jk = ∂²x/∂τ_j∂τ_k`` (j ≤ k) is zero before ``τ_k`` and obeys
+  ``Ṡ_jk = A S_jk + ∇²f[S_j, S_k]``; it starts at ``(A_bef − A_aft) S_j(τ_k)`` for j < k and at
+  ``A_bef f_bef − 2 A_aft f_bef + A_aft f_aft`` for j = k.
+* ``∂²J/∂τ_j∂τ_k = ∫_{τ_k}^{tf} 2 (S_jᵀ W S_k + eᵀ W S_jk) dt``, minus ``2 e(τ_k)ᵀ W Δf_k`` when
+  j = k (the moving lower limit).
+
+x, every S, every S_jk and the three integrals are integrated together with classical RK4, one
+segment per mode, each segment split into the same number of equal steps so that every switch is
+an exact end point and the discretized cost is a smooth function of τ.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .modes import Mode
+
+Reference = Callable[[float], NDArray[np.float64]]
+
+#: Default number of RK4 steps per segment.
+DEFAULT_STEPS = 40
+
+
+@dataclass(frozen=True)
+class QuadraticTracking:
+    """The cost ``J = ∫ (x − x_d(t))ᵀ W (x − x_d(t)) dt`` (eq. 16 with the norm squared).
+
+    Attributes
+    ----------
+    weight
+        W, shape (n, n), symmetric positive semi-definite (a 1-D array is taken as a diagonal).
+    reference
+        ``t ↦ x_d(t)``, shape (n,).
+    """
+
+    weight: NDArray[np.float64]
+    reference: Reference
+
+    def matrix(self) -> NDArray[np.float64]:
+        """W as an (n, n) array."""
+        w = np.asarray(self.weight, dtype=float)
+        return np.diag(w) if w.ndim == 1 else w
+
+
+@dataclass(frozen=True)
+class CostEvaluation:
+    """J, its gradient (K,) and Hessian (K, K) in the interior switching times, and the state
+    at the end of the horizon."""
+
+    cost: float
+    gradient: NDArray[np.float64]
+    hessian: NDArray[np.float64]
+    final_state: NDArray[np.float64]
+    segment_costs: NDArray[np.float64]
+
+
+def _pairs(k: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Index pairs (j, k') with j ≤ k' < k, ordered by k' then j."""
+    js, ks = [], []
+    for kk in range(k):
+        for j in range(kk + 1):
+            js.append(j)
+            ks.append(kk)
+    return np.array(js, dtype=np.int64), np.array(ks, dtype=np.int64)
+
+
+State = tuple[NDArray[np.float64], ...]
+
+
+def _segment_rhs(
+    mode: Mode,
+    ns: int,
+    npairs: int,
+    pj: NDArray[np.int64],
+    pk: NDArray[np.int64],
+    W: NDArray[np.float64],
+    ref: Reference,
+) -> Callable[[float, State], State]:
+    """Right-hand side of (x, S, S_jk, J, ∂J, ∂²J) on one segment, ``ns`` switches behind."""
+
+    def rhs(t: float, y: State) -> State:
+        xs, Ss, Sjks = y[0], y[1], y[2]
+        e = xs - ref(t)
+        We = W @ e
+        dJ = np.array([e @ We])
+        if ns == 0:
+            return (mode.f(xs), Ss, Sjks, dJ, np.zeros(0), np.zeros(0))
+        if npairs == 0:
+            f, A = mode.f(xs), mode.jac(xs)
+            return (f, Ss @ A.T, Sjks, dJ, 2.0 * (Ss @ We), np.zeros(0))
+        f, A, Hf = mode.all(xs)
+        Sa, Sb = Ss[pj], Ss[pk]
+        dSjk = Sjks @ A.T + np.einsum("ijk,pj,pk->pi", Hf, Sa, Sb)
+        dH = 2.0 * (np.einsum("pi,ij,pj->p", Sa, W, Sb) + Sjks @ We)
+        return (f, Ss @ A.T, dSjk, dJ, 2.0 * (Ss @ We), dH)
+
+    return rhs
+
+
+def evaluate_switching_cost(
+    modes: Sequence[Mode],
+    sequence: Sequence[int],
+    x0: ArrayLike,
+    t0: float,
+    tf: float,
+    tau: ArrayLike,
+    cost: QuadraticTracking,
+    order: int = 2,
+    steps: int = DEFAULT_STEPS,
+) -> CostEvaluation:
+    """J and, for ``order ≥ 1`` / ``order = 2``, its exact gradient and Hessian in τ.
+
+    Parameters
+    ----------
+    modes
+        The available modes.
+    sequence
+        Mode indices, one per segment (m of them).
+    x0
+        State at ``t0``.
+    t0, tf
+        Horizon (s).
+    tau
+        The m − 1 interior switching times, non-decreasing in ``[t0, tf]``.
+    cost
+        The tracking cost.
+    order
+        0: cost only; 1: and gradient; 2: and Hessian.
+    steps
+        RK4 steps per segment (the integration tolerance: error O((segment / steps)⁴)).
+    """
+    tt = np.asarray(tau, dtype=float).reshape(-1)
+    m = len(sequence)
+    K = m - 1
+    if tt.size != K:
+        raise ValueError(f"need {K} switching times for {m} modes, got {tt.size}")
+    bounds = np.concatenate([[t0], tt, [tf]])
+    if np.any(np.diff(bounds) < 0):
+        raise ValueError("switching times must be non-decreasing inside [t0, tf]")
+    W = cost.matrix()
+    ref = cost.reference
+    x = np.asarray(x0, dtype=float).copy()
+    n = x.size
+    Kd = K if order >= 1 else 0
+    Kh = K if order >= 2 else 0
+    pj_all, pk_all = _pairs(Kh)
+    S = np.zeros((Kd, n))
+    Sjk = np.zeros((len(pj_all), n))
+    J = 0.0
+    G = np.zeros(Kd)
+    H = np.zeros(len(pj_all))
+    per_segment = np.zeros(m)
+
+    for seg in range(m):
+        J_start = J
+        mode = modes[sequence[seg]]
+        a, b = bounds[seg], bounds[seg + 1]
+        ns = min(seg, Kd)  # active sensitivities: switches 0..seg-1 have happened
+        npairs = ns * (ns + 1) // 2 if order >= 2 else 0
+        pj, pk = pj_all[:npairs], pk_all[:npairs]
+        if b > a:
+            h = (b - a) / steps
+
+            rhs = _segment_rhs(mode, ns, npairs, pj, pk, W, ref)
+
+            y = (x, S[:ns], Sjk[:npairs], np.array([J]), G[:ns], H[:npairs])
+            t = a
+            for _ in range(steps):
+                k1 = rhs(t, y)
+                k2 = rhs(t + h / 2, tuple(u + (h / 2) * v for u, v in zip(y, k1, strict=True)))
+                k3 = rhs(t + h / 2, tuple(u + (h / 2) * v for u, v in zip(y, k2, strict=True)))
+                k4 = rhs(t + h, tuple(u + h * v for u, v in zip(y, k3, strict=True)))
+                y = tuple(
+                    u + (h / 6) * (p + 2 * q + 2 * r + s)
+                    for u, p, q, r, s in zip(y, k1, k2, k3, k4, strict=True)
+                )
+                t = a + h * (_ + 1)
+            x = y[0]
+            S[:ns], Sjk[:npairs] = y[1], y[2]
+            J = float(y[3][0])
+            G[:ns], H[:npairs] = y[4], y[5]
+        per_segment[seg] = J - J_start
+        if seg == m - 1 or seg >= Kd:
+            continue
+        # switch number `seg` (0-based) at τ = b, from this mode to the next
+        k = seg
+        nxt = modes[sequence[seg + 1]]
+        f_bef, f_aft = mode.f(x), nxt.f(x)
+        dfk = f_bef - f_aft
+        S[k] = dfk
+        if order >= 2:
+            A_bef, A_aft = mode.jac(x), nxt.jac(x)
+            start = k * (k + 1) // 2
+            dA = A_bef - A_aft
+            for j in range(k):
+                Sjk[start + j] = dA @ S[j]
+            Sjk[start + k] = A_bef @ f_bef - 2.0 * (A_aft @ f_bef) + A_aft @ f_aft
+            e = x - ref(b)
+            H[start + k] = -2.0 * float(e @ (W @ dfk))
+    hess = np.zeros((Kh, Kh))
+    if Kh:
+        hess[pj_all, pk_all] = H
+        hess[pk_all, pj_all] = H
+    return CostEvaluation(J, G.copy() if order >= 1 else np.zeros(0), hess, x, per_segment)
+
+
+def switching_cost(
+    modes: Sequence[Mode],
+    sequence: Sequence[int],
+    x0: ArrayLike,
+    t0: float,
+    tf: float,
+    tau: ArrayLike,
+    cost: QuadraticTracking,
+    steps: int = DEFAULT_STEPS,
+) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
+    """``(J, ∂J/∂τ, ∂²J/∂τ²)`` of eq. (16) (squared) at the interior switching times ``tau``.
+
+    See :func:`evaluate_switching_cost` for the parameters and the method.
+    """
+    ev = evaluate_switching_cost(modes, sequence, x0, t0, tf, tau, cost, 2, steps)
+    return ev.cost, ev.gradient, ev.hessian

@@ -1,0 +1,269 @@
+"""Switching-time optimization by a trust-region Newton method with exact Hessians ([10], [15]).
+
+The variables are the mode durations ``δ_i = τ_i − τ_{i−1} ≥ 0`` (i = 1..m) with
+``Σ δ_i = tf − t0``; the switching times stay ordered inside ``[t0, tf]`` by construction. A
+mode whose duration reaches zero is an *active bound*: the step that reaches it is cut exactly
+there (never clipped silently) and recorded in the history; a bound is released when its
+Lagrange multiplier says that reopening the mode would lower the cost. On the face defined by
+the active bounds, each step solves the trust-region subproblem exactly with the (possibly
+indefinite) reduced Hessian. Converged when the reduced gradient is below ``gtol`` and every
+active bound's multiplier is non-negative (the KKT conditions), or when the Newton decrement is
+below what the integration resolves.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .cost import DEFAULT_STEPS, QuadraticTracking, evaluate_switching_cost
+from .modes import Mode
+from .trust_region import solve_trust_region
+
+
+@dataclass(frozen=True)
+class SwitchingResult:
+    """Outcome of :func:`optimize_switching_times`.
+
+    Attributes
+    ----------
+    tau
+        Optimized interior switching times (s), shape (m − 1,).
+    cost
+        J at ``tau``.
+    iterations
+        Newton iterations taken (accepted or not).
+    converged
+        Whether the KKT conditions hold to tolerance.
+    history
+        One dict per iteration: cost, reduced-gradient norm, radius, ratio, accepted, active
+        bounds (indices of zero-length modes), step norm.
+    evaluations
+        Number of trajectory simulations (cost evaluations with or without derivatives).
+    message
+        Why the iteration stopped.
+    gradient
+        ∂J/∂τ at ``tau``.
+    durations
+        Mode durations (s), shape (m,).
+    wall_time
+        Seconds spent.
+    """
+
+    tau: NDArray[np.float64]
+    cost: float
+    iterations: int
+    converged: bool
+    history: list[dict[str, Any]]
+    evaluations: int
+    message: str
+    gradient: NDArray[np.float64]
+    durations: NDArray[np.float64]
+    wall_time: float = 0.0
+    initial_cost: float = float("nan")
+    active: tuple[int, ...] = field(default_factory=tuple)
+
+
+def _to_tau(delta: NDArray[np.float64], t0: float, tf: float) -> NDArray[np.float64]:
+    """Switching times from durations (rounding of the cumulative sum kept inside [t0, tf])."""
+    tau = np.maximum.accumulate(t0 + np.cumsum(delta)[:-1]) if delta.size > 1 else np.zeros(0)
+    return np.asarray(np.clip(tau, t0, tf))
+
+
+def _face_basis(free: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """Orthonormal basis (m, f − 1) of {p : Σp = 0, p_i = 0 for bound i}."""
+    idx = np.flatnonzero(free)
+    m = free.size
+    f = idx.size
+    if f <= 1:
+        return np.zeros((m, 0))
+    # Helmert-like basis of the sum-zero subspace of R^f via QR of [1, I]
+    A = np.eye(f) - 1.0 / f
+    q, r = np.linalg.qr(A)
+    keep = np.abs(np.diag(r)) > 1e-10
+    Zf = q[:, keep][:, : f - 1]
+    Z = np.zeros((m, Zf.shape[1]))
+    Z[idx] = Zf
+    return Z
+
+
+def _newton_decrement(g: NDArray[np.float64], H: NDArray[np.float64]) -> float:
+    """``½ gᵀH⁻¹g`` when H is positive definite, else infinity."""
+    if g.size == 0:
+        return 0.0
+    try:
+        c = np.linalg.cholesky(0.5 * (H + H.T))
+    except np.linalg.LinAlgError:
+        return float("inf")
+    y = np.linalg.solve(c, g)
+    return 0.5 * float(y @ y)
+
+
+def optimize_switching_times(
+    modes: Sequence[Mode],
+    sequence: Sequence[int],
+    x0: ArrayLike,
+    t0: float,
+    tf: float,
+    tau0: ArrayLike,
+    cost: QuadraticTracking,
+    *,
+    gtol: float = 1e-8,
+    ftol: float = 1e-10,
+    max_iter: int = 100,
+    radius: float | None = None,
+    steps: int = DEFAULT_STEPS,
+    eta: float = 1e-4,
+) -> SwitchingResult:
+    """Minimize J(τ) (eq. 16, squared) over ordered switching times in ``[t0, tf]``.
+
+    Parameters
+    ----------
+    modes, sequence, x0, t0, tf, cost, steps
+        As in :func:`pipeline.switching.cost.switching_cost`.
+    tau0
+        Initial interior switching times, non-decreasing in ``[t0, tf]``.
+    gtol
+        Tolerance on the reduced gradient (units of J per second).
+    ftol
+        Converged also when the Newton decrement ``½ gᵀH⁻¹g`` on the face (H positive definite)
+        is below ``ftol`` times the initial cost: the remaining decrease is below what the
+        integration resolves.
+    max_iter
+        Iteration limit.
+    radius
+        Initial trust radius (s); default a tenth of the horizon.
+    eta
+        Smallest actual/predicted reduction ratio for accepting a step.
+    """
+    started = time.perf_counter()
+    T = float(tf - t0)
+    tau = np.asarray(tau0, dtype=float).reshape(-1)
+    m = len(sequence)
+    if tau.size != m - 1:
+        raise ValueError(f"need {m - 1} initial switching times, got {tau.size}")
+    bounds = np.concatenate([[t0], tau, [tf]])
+    delta = np.diff(bounds)
+    if np.any(delta < 0):
+        raise ValueError("initial switching times must be ordered inside [t0, tf]")
+    L = np.zeros((m - 1, m))  # τ = t0 + L δ
+    for k in range(m - 1):
+        L[k, : k + 1] = 1.0
+    bound = delta <= 0.0
+    delta[bound] = 0.0
+    evals = 0
+
+    def evaluate(d: NDArray[np.float64], order: int) -> Any:
+        nonlocal evals
+        evals += 1
+        return evaluate_switching_cost(
+            modes, sequence, x0, t0, tf, _to_tau(d, t0, tf), cost, order, steps
+        )
+
+    ev = evaluate(delta, 2)
+    initial_cost = ev.cost
+    rad = 0.1 * T if radius is None else float(radius)
+    history: list[dict[str, Any]] = []
+    converged = False
+    message = "iteration limit"
+    it = 0
+    for it in range(1, max_iter + 1):
+        g = L.T @ ev.gradient
+        Hd = L.T @ ev.hessian @ L
+        free = ~bound
+        # multipliers of the active bounds: g = μ·1 + λ on the face, λ_i ≥ 0 at bound i
+        mu = float(np.mean(g[free])) if free.any() else 0.0
+        lam = np.where(bound, g - mu, 0.0)
+        release = np.flatnonzero(bound & (lam < -gtol))
+        Z = _face_basis(free)
+        gz = Z.T @ g
+        gnorm = float(np.linalg.norm(gz))
+        record: dict[str, Any] = {
+            "iteration": it,
+            "cost": ev.cost,
+            "gradient_norm": gnorm,
+            "radius": rad,
+            "active": [int(i) for i in np.flatnonzero(bound)],
+        }
+        Hz = Z.T @ Hd @ Z
+        decrement = _newton_decrement(gz, Hz)
+        record["newton_decrement"] = decrement
+        if release.size == 0 and (gnorm <= gtol or decrement <= ftol * max(initial_cost, 1e-300)):
+            converged = True
+            message = (
+                "KKT conditions hold"
+                if gnorm <= gtol
+                else "Newton decrement below ftol × initial cost"
+            )
+            record.update(accepted=False, ratio=None, step=0.0, event="converged")
+            history.append(record)
+            break
+        if gnorm <= gtol and release.size:
+            worst = int(release[np.argmin(lam[release])])
+            bound[worst] = False
+            record.update(
+                accepted=False, ratio=None, step=0.0, event=f"released bound on mode {worst}"
+            )
+            history.append(record)
+            continue
+        sub = solve_trust_region(gz, Hz, rad)
+        p = Z @ sub.p
+        # feasibility: cut the step where a duration first reaches zero
+        alpha, hit = 1.0, -1
+        for i in np.flatnonzero(free & (p < 0)):
+            a = -delta[i] / p[i]
+            if a < alpha:
+                alpha, hit = float(a), int(i)
+        trial = delta + alpha * p
+        if hit >= 0:
+            trial[hit] = 0.0
+        trial = np.maximum(trial, 0.0)
+        trial[free] += (T - trial.sum()) / max(int(free.sum()), 1)  # keep Σδ = T exactly
+        trial = np.maximum(trial, 0.0)
+        pred = -(alpha * float(g @ p) + 0.5 * alpha**2 * float(p @ Hd @ p))
+        new = evaluate(trial, 2)
+        actual = ev.cost - new.cost
+        ratio = actual / pred if pred > 0 else (1.0 if actual >= 0 else -1.0)
+        step_norm = alpha * float(np.linalg.norm(p))
+        if ratio < 0.25:
+            rad = 0.25 * max(step_norm, 1e-3 * rad)
+        elif ratio > 0.75 and step_norm >= 0.99 * rad:
+            rad = min(2.0 * rad, T)
+        accepted = ratio > eta and actual >= 0
+        record.update(
+            accepted=bool(accepted),
+            ratio=float(ratio),
+            step=step_norm,
+            event=f"mode {hit} collapsed" if (accepted and hit >= 0) else "",
+        )
+        history.append(record)
+        if accepted:
+            delta, ev = trial, new
+            if hit >= 0:
+                bound[hit] = True
+            bound |= delta <= 0.0
+        if rad < 1e-14 * T:
+            message = "trust region collapsed"
+            break
+        if accepted and abs(actual) <= 1e-15 * max(1.0, abs(ev.cost)) and step_norm < 1e-12 * T:
+            message = "no further progress"
+            break
+    return SwitchingResult(
+        tau=_to_tau(delta, t0, tf),
+        cost=ev.cost,
+        iterations=it,
+        converged=converged,
+        history=history,
+        evaluations=evals,
+        message=message,
+        gradient=ev.gradient,
+        durations=delta,
+        wall_time=time.perf_counter() - started,
+        initial_cost=initial_cost,
+        active=tuple(int(i) for i in np.flatnonzero(bound)),
+    )

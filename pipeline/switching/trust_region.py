@@ -1,0 +1,92 @@
+"""The trust-region subproblem ``min gᵀp + ½ pᵀHp, ‖p‖ ≤ Δ`` solved exactly ([15], sec. 4.3).
+
+H may be indefinite. With ``H = Q Λ Qᵀ`` the solution is ``p(λ) = −(H + λI)⁻¹ g`` for the
+``λ ≥ max(0, −λ_min)`` with ``‖p(λ)‖ = Δ`` (or λ = 0 if the Newton step is interior); in the
+"hard case" (g orthogonal to the eigenvectors of λ_min) a multiple of such an eigenvector is added
+to reach the boundary.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass(frozen=True)
+class TrustRegionStep:
+    """The subproblem's solution ``p``, its multiplier λ, the model decrease and whether the step
+    lies on the boundary."""
+
+    p: NDArray[np.float64]
+    lam: float
+    predicted: float
+    on_boundary: bool
+
+
+def solve_trust_region(
+    g: NDArray[np.float64], H: NDArray[np.float64], radius: float
+) -> TrustRegionStep:
+    """Exact solution of the trust-region subproblem (dense, for a few hundred variables)."""
+    n = g.size
+    if n == 0:
+        return TrustRegionStep(np.zeros(0), 0.0, 0.0, False)
+    Hs = 0.5 * (H + H.T)
+    evals, Q = np.linalg.eigh(Hs)
+    gq = Q.T @ g
+    lmin = float(evals[0])
+    scale = max(float(np.abs(evals).max()), 1e-300)
+
+    def step(lam: float) -> NDArray[np.float64]:
+        return np.asarray(-(gq / (evals + lam)))
+
+    def model(p: NDArray[np.float64]) -> float:
+        return float(g @ p + 0.5 * p @ Hs @ p)
+
+    if lmin > 1e-12 * scale:
+        pq = step(0.0)
+        if np.linalg.norm(pq) <= radius:
+            p = Q @ pq
+            return TrustRegionStep(p, 0.0, -model(p), False)
+    lo = max(0.0, -lmin)
+    small = np.abs(evals - lmin) <= 1e-10 * scale
+    g_on_min = float(np.linalg.norm(gq[small]))
+    if g_on_min <= 1e-12 * max(float(np.linalg.norm(g)), 1e-300):
+        # hard case candidate: p(λ = −λ_min) with the small components removed
+        pq = np.zeros(n)
+        rest = ~small
+        pq[rest] = -gq[rest] / (evals[rest] + lo)
+        norm = float(np.linalg.norm(pq))
+        if norm <= radius:
+            tau = np.sqrt(max(radius**2 - norm**2, 0.0))
+            idx = int(np.flatnonzero(small)[0])
+            pq[idx] += tau
+            p = Q @ pq
+            return TrustRegionStep(p, lo, -model(p), True)
+    # secular equation φ(λ) = 1/Δ − 1/‖p(λ)‖ = 0 on (lo, hi]: φ decreases from 1/Δ (or a
+    # positive value) to negative; safeguarded Newton (Moré-Sorensen) with bisection.
+    gnorm = float(np.linalg.norm(g))
+    left = lo
+    hi = lo + gnorm / radius + 1e-300
+    while float(np.linalg.norm(step(hi))) > radius:  # guarantee φ(hi) ≤ 0
+        hi = 2.0 * hi + 1e-300
+    lam = hi
+    for _ in range(200):
+        pq = step(lam)
+        norm = float(np.linalg.norm(pq))
+        phi = 1.0 / radius - 1.0 / norm
+        if abs(norm - radius) <= 1e-12 * radius:
+            break
+        if phi > 0:  # step longer than Δ: λ too small
+            left = lam
+        else:
+            hi = lam
+        dnorm = -float(np.sum(gq**2 / (evals + lam) ** 3)) / norm  # d‖p‖/dλ
+        dphi = dnorm / norm**2
+        newton = lam - phi / dphi if dphi != 0 else np.inf
+        lam = newton if left < newton < hi else 0.5 * (left + hi)
+        if hi - left <= 1e-15 * max(1.0, abs(hi)):
+            break
+    p = Q @ step(lam)
+    return TrustRegionStep(p, lam, -model(p), True)

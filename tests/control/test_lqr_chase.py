@@ -1,0 +1,100 @@
+"""LQR of the linearized chase model (eqs. 10-14) and the chase primitives (eqs. 14, 17)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from pipeline.control import (
+    ChaseParameters,
+    chase_linear_model,
+    chase_modes,
+    finite_horizon_riccati,
+    lqr_gain,
+)
+from pipeline.switching import simulate_schedule
+
+
+def test_linear_model_is_two_double_integrators() -> None:
+    A, B = chase_linear_model()
+    assert A.tolist() == [[0, -1, 0, 0], [0, 0, 0, 0], [0, 0, 0, -1], [0, 0, 0, 0]]
+    assert B.tolist() == [[0, 0], [1, 0], [0, 0], [0, 1]]
+
+
+@pytest.mark.parametrize("qd", [0.002, 0.1, 1.0, 10.0])
+def test_care_gain_stabilizes_and_solves_the_riccati_equation(qd: float) -> None:
+    A, B = chase_linear_model()
+    Q, R = np.diag([qd, 1.0, 2.0, 0.5]), np.diag([1.0, 3.0])
+    K, P = lqr_gain(A, B, Q, R)
+    residual = A.T @ P + P @ A - P @ B @ np.linalg.solve(R, B.T) @ P + Q
+    assert np.abs(residual).max() < 1e-9
+    assert np.linalg.eigvals(A - B @ K).real.max() < 0
+
+
+def test_finite_horizon_gain_tends_to_the_care_gain() -> None:
+    A, B = chase_linear_model()
+    Q, R = np.eye(4), np.eye(2)
+    K_inf, _ = lqr_gain(A, B, Q, R)
+    horizons = np.array([0.5, 2.0, 8.0, 30.0])
+    _, P = finite_horizon_riccati(A, B, Q, R, np.zeros((4, 4)), 30.0, horizons)
+    gaps = [np.abs(np.linalg.solve(R, B.T @ p) - K_inf).max() for p in P]
+    assert all(b < a for a, b in itertools.pairwise(gaps))
+    assert gaps[-1] < 1e-8
+    # and each P(t) satisfies the (correctly signed) Riccati equation
+    s = 3.0
+    _, (P1, P2) = finite_horizon_riccati(
+        A, B, Q, R, np.zeros((4, 4)), s + 1e-4, [s - 1e-4, s + 1e-4]
+    )
+    dP = (P2 - P1) / 2e-4
+    Pm = 0.5 * (P1 + P2)
+    rhs = A.T @ Pm + Pm @ A - Pm @ B @ np.linalg.solve(R, B.T) @ Pm + Q
+    assert np.abs(dP - rhs).max() < 1e-5
+
+
+@pytest.mark.parametrize("cos_power", [0.0, 1.0, 2.0])
+def test_jacobian_and_hessian_match_finite_differences(cos_power: float) -> None:
+    modes = chase_modes(
+        np.array([[0.3, -0.2], [1.0, 2.0]]),
+        ChaseParameters(q=(0.3, 1.0, 2.0, 1.0), cos_power=cos_power),
+    )
+    rng = np.random.default_rng(int(cos_power * 10))
+    eps = 1e-6
+    for mode in modes:
+        for _ in range(10):
+            x = rng.normal(size=5)
+            J = mode.jac(x)
+            fd = np.array(
+                [(mode.f(x + eps * e) - mode.f(x - eps * e)) / (2 * eps) for e in np.eye(5)]
+            ).T
+            assert np.abs(J - fd).max() < 1e-7
+            H = mode.hess(x)
+            fdh = np.array(
+                [(mode.jac(x + eps * e) - mode.jac(x - eps * e)) / (2 * eps) for e in np.eye(5)]
+            ).transpose(1, 2, 0)
+            assert np.abs(H - fdh).max() < 1e-6
+            assert np.allclose(H, H.transpose(0, 2, 1))
+            f, J2, _H2 = mode.all(x)
+            assert np.array_equal(f, mode.f(x)) and np.array_equal(J2, J)
+
+
+def test_defined_at_and_near_the_landmark() -> None:
+    (mode,) = chase_modes(np.array([[0.0, 0.0]]), ChaseParameters(cos_power=2.0))
+    for d in (0.0, 1e-12, 1e-6, 1e-3):
+        x = np.array([d, 0.0, 0.3, 0.1, -0.2])
+        for out in mode.all(x):
+            assert np.all(np.isfinite(out))
+
+
+@pytest.mark.parametrize("cos_power", [0.0, 2.0])
+def test_closed_loop_reaches_the_landmark_from_many_starts(cos_power: float) -> None:
+    (mode,) = chase_modes(np.array([[0.5, -0.5]]), ChaseParameters(cos_power=cos_power))
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x0 = np.concatenate(
+            [rng.uniform(-2, 2, 2), rng.uniform(-np.pi, np.pi, 1), rng.uniform(-0.3, 0.3, 2)]
+        )
+        traj = simulate_schedule([mode], [0], [], x0, 0.0, 40.0, 0.02)
+        assert np.hypot(*(traj.x[-1, :2] - [0.5, -0.5])) < 1e-2
+        assert abs(traj.x[-1, 3]) < 1e-2

@@ -1,0 +1,119 @@
+"""Switching-time optimization against published optima, with active bounds and quadratic
+convergence."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from pipeline.io.scenario import load_scenario
+from pipeline.switching import QuadraticTracking, linear_mode, optimize_switching_times
+from pipeline.trajectories import reference_function
+from pipeline.world import desired_trajectory, initial_state, scenario_modes, sequence_indices
+
+from ..conftest import SCENARIOS
+from .test_cost import A1, A2, ZERO, fishing_modes
+
+# SwitchTimeOpt.jl, test/linsys.jl: one switch, x0 = (1, 1), t in [0, 1], Q = I.
+LINSYS_TAU = 0.26486646235103123
+LINSYS_J = 5.2545429449272145
+# SwitchTimeOpt.jl, test/nonlinsys.jl (fishing): its reported optimum, and mintOC's relaxed
+# (lower-bound) optimum of the same problem.
+FISH_TAU = [
+    2.421870213176088,
+    4.226321109572359,
+    4.849789536945512,
+    5.22645871837055,
+    6.664835285791575,
+    6.788656479899535,
+    9.380548521585313,
+    9.404064767859301,
+]
+FISH_RELAXED = 1.34408
+
+
+def test_linear_benchmark_reproduces_switchtimeopt() -> None:
+    r = optimize_switching_times(
+        [linear_mode(A1), linear_mode(A2)], [0, 1], [1, 1], 0.0, 1.0, [0.5], ZERO, steps=200
+    )
+    assert r.converged
+    assert r.tau[0] == pytest.approx(LINSYS_TAU, abs=1e-6)
+    assert r.cost == pytest.approx(LINSYS_J, abs=1e-8)
+    assert r.iterations <= 10
+
+
+def test_quadratic_convergence_near_the_optimum() -> None:
+    r = optimize_switching_times(
+        [linear_mode(A1), linear_mode(A2)],
+        [0, 1, 0, 1],
+        [1, 1],
+        0.0,
+        1.0,
+        [0.2, 0.5, 0.8],
+        ZERO,
+        steps=200,
+        gtol=1e-11,
+    )
+    g = [h["gradient_norm"] for h in r.history]
+    assert r.converged
+    tail = [(a, b) for a, b in itertools.pairwise(g) if 1e-10 < b and a < 1e-1]
+    assert tail, g
+    for a, b in tail:  # ‖g_{k+1}‖ ≤ C ‖g_k‖²
+        assert b <= 50.0 * a * a, g
+
+
+def test_fishing_problem_from_the_published_switching_times() -> None:
+    modes = fishing_modes()
+    seq = [0, 1] * 4 + [0]
+    cost = QuadraticTracking(np.eye(2), lambda t: np.ones(2))
+    r = optimize_switching_times(modes, seq, [0.5, 0.7], 0.0, 12.0, FISH_TAU, cost, steps=120)
+    assert r.converged
+    # we find a KKT point at least as good as the published one, above the relaxed optimum
+    assert r.cost <= r.initial_cost
+    assert FISH_RELAXED - 1e-4 <= r.cost <= 1.3454
+    assert np.all(np.diff(r.tau) >= 0)
+
+
+def test_a_useless_mode_collapses_to_an_exact_active_bound() -> None:
+    decay, grow = linear_mode(-np.eye(2)), linear_mode(np.eye(2))
+    r = optimize_switching_times(
+        [decay, grow], [0, 1, 0], [1, 0.5], 0.0, 2.0, [0.5, 1.0], ZERO, steps=100
+    )
+    assert r.converged
+    assert r.durations[1] == 0.0  # exactly, not clipped to a small number
+    assert 1 in r.active
+    assert any("collapsed" in h.get("event", "") for h in r.history)
+
+
+def test_a_collapsed_mode_is_released_when_it_pays() -> None:
+    decay, grow = linear_mode(-np.eye(2)), linear_mode(np.eye(2))
+    # start with the decaying mode collapsed: reopening it lowers the cost
+    r = optimize_switching_times([grow, decay], [0, 1], [1, 0.5], 0.0, 2.0, [0.0], ZERO, steps=100)
+    assert r.converged and r.durations[0] == 0.0  # grow is useless: stays at zero length
+    r = optimize_switching_times(
+        [decay, grow], [1, 0, 1], [1, 0.5], 0.0, 2.0, [0.0, 0.0], ZERO, steps=100
+    )
+    assert r.converged
+    assert r.durations[1] > 1.9  # the decaying mode was reopened and takes the horizon
+
+
+def test_fig3_switching_times_are_recovered_in_few_iterations() -> None:
+    sc = load_scenario(SCENARIOS / "fig3.toml")
+    _traj, ref = desired_trajectory(sc)
+    cost = QuadraticTracking(np.array(sc.optimize.weight), reference_function(ref))
+    assert sc.schedule is not None
+    r = optimize_switching_times(
+        scenario_modes(sc),
+        sequence_indices(sc, sc.schedule.sequence),
+        initial_state(sc),
+        0.0,
+        sc.simulation.duration,
+        sc.schedule.times,
+        cost,
+        steps=30,
+    )
+    assert r.converged and r.iterations <= 15
+    assert np.abs(r.tau - np.array(sc.trajectory.times)).max() < 1e-4
+    assert r.cost < 1e-3 * r.initial_cost

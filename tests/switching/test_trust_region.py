@@ -1,0 +1,57 @@
+"""The exact trust-region subproblem solver, including indefinite and hard cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pipeline.switching import solve_trust_region
+
+
+def check_optimality(g, H, radius, step) -> None:  # type: ignore[no-untyped-def]
+    p, lam = step.p, step.lam
+    assert np.linalg.norm(p) <= radius * (1 + 1e-8)
+    assert lam >= -1e-12
+    assert np.linalg.eigvalsh(H + lam * np.eye(len(g))).min() >= -1e-8 * max(1, abs(lam))
+    assert np.abs((H + lam * np.eye(len(g))) @ p + g).max() < 1e-7 * max(1.0, np.abs(g).max())
+    if lam > 1e-10:
+        assert np.linalg.norm(p) == pytest.approx(radius, rel=1e-8)
+
+
+def test_interior_newton_step() -> None:
+    H, g = np.diag([2.0, 4.0]), np.array([1.0, 1.0])
+    s = solve_trust_region(g, H, 10.0)
+    assert s.p == pytest.approx([-0.5, -0.25]) and s.lam == 0.0 and not s.on_boundary
+
+
+def test_boundary_and_indefinite() -> None:
+    s = solve_trust_region(np.array([8.0]), np.array([[60.0]]), 0.1)
+    assert s.p == pytest.approx([-0.1]) and s.lam == pytest.approx(20.0)
+    s = solve_trust_region(np.array([1.0, 0.5]), np.diag([-1.0, 2.0]), 1.0)
+    check_optimality(np.array([1.0, 0.5]), np.diag([-1.0, 2.0]), 1.0, s)
+
+
+def test_hard_case() -> None:
+    g, H = np.array([0.0, 1.0]), np.diag([-2.0, 1.0])
+    s = solve_trust_region(g, H, 2.0)
+    assert s.lam == pytest.approx(2.0)
+    assert abs(s.p[1]) == pytest.approx(1 / 3)
+    assert np.linalg.norm(s.p) == pytest.approx(2.0)
+    check_optimality(g, H, 2.0, s)
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 8), radius=st.floats(1e-3, 10.0))
+def test_random_problems_satisfy_the_optimality_conditions(
+    seed: int, n: int, radius: float
+) -> None:
+    rng = np.random.default_rng(seed)
+    M = rng.normal(size=(n, n))
+    H = M + M.T
+    g = rng.normal(size=n)
+    s = solve_trust_region(g, H, radius)
+    check_optimality(g, H, radius, s)
+    cauchy = -radius * g / np.linalg.norm(g)  # the model decrease beats steepest descent
+    assert s.predicted >= -(g @ cauchy + 0.5 * cauchy @ H @ cauchy) - 1e-9
