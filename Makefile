@@ -24,7 +24,7 @@ test: setup
 
 bench: setup
 	@mkdir -p $(RESULTS)
-	$(BIN)/python -m pytest -q tests/bench -o python_files='bench_*.py' --benchmark-only \
+	$(BIN)/python -m pytest -q -s tests/bench -o python_files='bench_*.py' \
 		--benchmark-json=$(RESULTS)/bench.json
 
 lint: setup

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
 from pathlib import Path
 
 import typer
@@ -79,6 +82,15 @@ def report(
     typer.echo(str(res.path), err=True)
 
 
+def _reproduce_one(results: str, path: str, argv: list[str], force: bool) -> str:
+    """Worker: every stage but the report for one scenario (messages go to stderr)."""
+    from pipeline.artifacts import ArtifactStore
+    from pipeline.stages import StageContext
+
+    sctx = StageContext(ArtifactStore(Path(results), argv), force=force)
+    return run_through(sctx, Path(path), "simulate")[-1].scenario
+
+
 @handle_errors
 def reproduce(
     ctx: typer.Context,
@@ -89,6 +101,12 @@ def reproduce(
         min=10,
         help="Trials per beam source of the sec. III checks.",
     ),
+    workers: int = typer.Option(
+        min(2, os.cpu_count() or 1),
+        "--workers",
+        min=1,
+        help="Scenarios run in parallel processes (1: in this process).",
+    ),
 ) -> None:
     """Run every stage for every scenario, then the report.
 
@@ -96,10 +114,25 @@ def reproduce(
     results/report.md. Stages whose artifacts exist are skipped, so a second run takes seconds."""
     s = settings(ctx)
     files = list_scenarios(s.scenarios)
+    for f in files:  # validate everything before running anything
+        load_scenario(f)
     sctx = stage_context(ctx, force)
-    names = []
-    for f in progress_iter(files, "reproduce"):
-        names.append(run_through(sctx, f, "simulate")[-1].scenario)
+    # longest scenarios first, so the parallel run ends together
+    files.sort(key=lambda f: -load_scenario(f).simulation.duration)
+    names: list[str] = []
+    if workers == 1 or len(files) == 1:
+        for f in progress_iter(files, "reproduce"):
+            names.append(run_through(sctx, f, "simulate")[-1].scenario)
+    else:
+        argv = sctx.store.argv
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            futures = [
+                pool.submit(_reproduce_one, str(s.results), str(f), argv, force) for f in files
+            ]
+            for i, fut in enumerate(as_completed(futures), start=1):
+                names.append(fut.result())
+                sctx.report_progress("reproduce", i, len(futures))
+    names.sort()
     run_filtering(sctx, filtering_trials)
     run_report(sctx, names, "all")
     typer.echo(str(sctx.store.root / "report.md"))

@@ -28,6 +28,10 @@ class InputError(BeamtrackError):
         self.message = message
         super().__init__(f"{source}: {field}: {message}")
 
+    def __reduce__(self) -> tuple[type[InputError], tuple[str, str, str]]:
+        """Picklable, so that errors cross process boundaries (parallel runs) intact."""
+        return (InputError, (self.source, self.field, self.message))
+
 
 class StageError(BeamtrackError):
     """A stage could not complete for a reason other than bad input (exit code 1)."""

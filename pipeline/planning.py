@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -67,9 +68,13 @@ def _names(scenario: Scenario, idx: list[int]) -> list[str]:
 
 
 def plan_schedule(
-    scenario: Scenario, reference: SampledReference, schedule: ScheduleSpec | None
+    scenario: Scenario,
+    reference: SampledReference,
+    schedule: ScheduleSpec | None,
+    on_window: Callable[[int, int], None] | None = None,
 ) -> PlanResult:
-    """Find the schedule of ``scenario`` by its ``optimize.method``."""
+    """Find the schedule of ``scenario`` by its ``optimize.method``; ``on_window(done, total)``
+    is called as the heuristic's windows complete."""
     started = time.perf_counter()
     opt = scenario.optimize
     modes = scenario_modes(scenario)
@@ -134,7 +139,15 @@ def plan_schedule(
         steps=opt.steps,
     )
     wres = run_windowed_heuristic(
-        modes, landmark_array(scenario), reference.t, reference.x, x0, cost, opt.window, hopt
+        modes,
+        landmark_array(scenario),
+        reference.t,
+        reference.x,
+        x0,
+        cost,
+        opt.window,
+        hopt,
+        on_window,
     )
     history = []
     for w, window in enumerate(wres.windows):

@@ -27,11 +27,19 @@ class StageContext:
         Recompute even when an artifact with the same key exists.
     echo
         Receives one-line status messages (stderr by default).
+    progress
+        Receives ``(description, completed, total)`` during long work (a progress bar).
     """
 
     store: ArtifactStore
     force: bool = False
     echo: Callable[[str], None] = field(default=_stderr)
+    progress: Callable[[str, int, int], None] | None = None
+
+    def report_progress(self, description: str, completed: int, total: int) -> None:
+        """Tell the user how far long work has come (a no-op without a progress display)."""
+        if self.progress is not None:
+            self.progress(description, completed, total)
 
 
 @dataclass(frozen=True)

@@ -76,7 +76,12 @@ def run_optimize(ctx: StageContext, scenario: Scenario, build_key: str, source: 
     if found:
         return found
     reference = load_reference(ctx, scenario.name, build_key)
-    plan = plan_schedule(scenario, reference, schedule)
+    plan = plan_schedule(
+        scenario,
+        reference,
+        schedule,
+        lambda done_, total: ctx.report_progress(f"optimize {scenario.name}", done_, total),
+    )
     traj, _, metrics = simulate_plan(scenario, reference, plan.sequence, plan.times)
     result: dict[str, Any] = {
         "method": plan.method,

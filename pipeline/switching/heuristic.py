@@ -20,7 +20,7 @@ which is not inside the segment in general; we read it as the middle third.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -377,6 +377,7 @@ def run_windowed_heuristic(
     cost: QuadraticTracking,
     window: float,
     options: HeuristicOptions | None = None,
+    on_window: Callable[[int, int], None] | None = None,
 ) -> WindowedResult:
     """:func:`run_heuristic` over consecutive windows of ``window`` seconds.
 

@@ -136,3 +136,21 @@ def test_filtering_command_writes_claims(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.output
     claims = next((tmp_path / "filtering" / "sec3").glob("*/claims.csv"))
     assert "Lemma 2" in claims.read_text()
+
+
+def test_parallel_reproduce_reports_a_bad_scenario_as_exit_2(tmp_path: Path) -> None:
+    import pickle
+
+    from pipeline.errors import InputError
+
+    err = pickle.loads(pickle.dumps(InputError("f.toml", "a.b", "bad")))
+    assert (err.source, err.field, err.message) == ("f.toml", "a.b", "bad")
+    scen = tmp_path / "scen"
+    scen.mkdir()
+    (scen / "bad.toml").write_text("[simulation]\ndt = 1\n")
+    res = run(
+        "--scenarios", str(scen), "--results", str(tmp_path / "r"), "reproduce", "--workers", "2"
+    )
+    assert res.exit_code == 2
+    assert "bad.toml: simulation.duration: missing required field" in res.stderr
+    assert not (tmp_path / "r").exists()

@@ -17,6 +17,9 @@ def test_four_stages_end_to_end(tmp_path: Path, small_scenario: Path) -> None:
     runner = CliRunner()
     results = tmp_path / "results"
     scen_dir = small_scenario.parent
+    # a second scenario, so that reproduce runs its scenarios in two worker processes
+    twin = small_scenario.read_text().replace('name = "small"', 'name = "twin"')
+    (scen_dir / "twin.toml").write_text(twin.replace("duration = 5.0", "duration = 4.0"))
     res = runner.invoke(
         app,
         [
@@ -56,20 +59,22 @@ def test_four_stages_end_to_end(tmp_path: Path, small_scenario: Path) -> None:
     assert np.any(np.isclose(traj["t"], 2.0, atol=0, rtol=1e-15))
 
     table = pd.read_csv(next((results / "report" / "all").glob("*/tracking.csv")))
-    assert table.loc[0, "scenario"] == "small" and table.loc[0, "modes"] == 2
+    assert list(table["scenario"]) == ["small", "twin"] and table.loc[0, "modes"] == 2
 
-    res = runner.invoke(
-        app,
-        [
-            "--results",
-            str(results),
-            "--scenarios",
-            str(scen_dir),
-            "reproduce",
-            "--filtering-trials",
-            "20",
-        ],
-    )
+    manifests = {p: p.stat().st_mtime_ns for p in results.rglob("manifest.json")}
+    assert len(manifests) == 8  # 3 stages × 2 scenarios, filtering, report
+    args = [
+        "--results",
+        str(results),
+        "--scenarios",
+        str(scen_dir),
+        "reproduce",
+        "--filtering-trials",
+        "20",
+    ]
+    res = runner.invoke(app, args)
     assert res.exit_code == 0
-    assert res.stderr.count("skipped") == 5
+    # nothing recomputed (the workers' own "skipped" lines go to the real stderr)
+    assert {p: p.stat().st_mtime_ns for p in results.rglob("manifest.json")} == manifests
+    assert "report all: up to date" in res.stderr
     assert "Lemma 2" in report and "fails" in report
