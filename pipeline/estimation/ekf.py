@@ -92,21 +92,33 @@ class FilterpyBeamEKF:
         """Current covariance (3, 3)."""
         return np.asarray(self.ekf.P, dtype=float)
 
-    def predict(self, ds: float, dth: float, var_ds: float, var_dth: float) -> None:
-        """Odometry prediction (filterpy's ``predict_x`` overridden by the midpoint model)."""
+    def predict(
+        self,
+        ds: float,
+        dth: float,
+        var_ds: float,
+        var_dth: float,
+        noise_cov: NDArray[np.float64] | None = None,
+    ) -> None:
+        """Odometry prediction (filterpy's ``predict_x`` overridden by the midpoint model).
+
+        ``noise_cov`` (2, 2), when given, is the full covariance of (Δs, Δθ) and replaces the
+        two variances.
+        """
         st = self.s
         th_m = st[2] + 0.5 * dth
         c, sn = np.cos(th_m), np.sin(th_m)
         F = np.array([[1.0, 0.0, -ds * sn], [0.0, 1.0, ds * c], [0.0, 0.0, 1.0]])
         G = np.array([[c, -0.5 * ds * sn], [sn, 0.5 * ds * c], [0.0, 1.0]])
+        cov = np.diag([var_ds, var_dth]) if noise_cov is None else np.asarray(noise_cov)
         self.ekf.F = F
-        self.ekf.Q = G @ np.diag([var_ds, var_dth]) @ G.T
+        self.ekf.Q = G @ cov @ G.T
         self.ekf.x = (st + np.array([ds * c, ds * sn, dth])).reshape(3, 1)
         self.ekf.predict_x = lambda u=0: None  # the state was advanced above
         self.ekf.predict()
 
-    def update(self, line: ArrayLike, offset: ArrayLike, r: float) -> None:
-        """Beam-crossing update through ``ExtendedKalmanFilter.update``."""
+    def update(self, line: ArrayLike, offset: ArrayLike, r: float, z: float = 0.0) -> None:
+        """Beam-crossing update through ``ExtendedKalmanFilter.update`` (measurement ``z``)."""
 
         def hx(x: NDArray[np.float64]) -> NDArray[np.float64]:
             return np.array([[beam_measurement(x.reshape(3), line, offset)[0]]])
@@ -114,4 +126,4 @@ class FilterpyBeamEKF:
         def hjac(x: NDArray[np.float64]) -> NDArray[np.float64]:
             return beam_measurement(x.reshape(3), line, offset)[1].reshape(1, 3)
 
-        self.ekf.update(np.array([[0.0]]), hjac, hx, R=np.array([[r]]))
+        self.ekf.update(np.array([[z]]), hjac, hx, R=np.array([[r]]))

@@ -115,6 +115,41 @@ class NoiseSpec:
 
 
 @dataclass(frozen=True)
+class SensorSpec:
+    """Ground sensors and floor markings (sec. V).
+
+    ``marking_width`` (m): the markings' width (19 mm: common electrical tape); ``debounce`` (s):
+    least time between two detections of one marking; ``miss_probability``: chance that an entry
+    is not reported; ``false_rate`` (1/s): false detections per second; ``labelled``: whether
+    the robot knows which marking it saw (the paper's assumption) or must associate it;
+    ``sigma`` (m): standard deviation of the entry point across the marking's edge (footprint and
+    threshold of an IR ground sensor, a few mm).
+    """
+
+    marking_width: float = 0.019
+    debounce: float = 0.3
+    miss_probability: float = 0.0
+    false_rate: float = 0.0
+    labelled: bool = True
+    sigma: float = 0.003
+
+
+@dataclass(frozen=True)
+class EstimatorSpec:
+    """The estimator's own model (kept apart from the world's noise).
+
+    ``wheel_sigma``: the per-wheel multiplicative speed noise the filter assumes (it cannot know
+    the systematic errors and covers them with a larger random term); ``gate``: χ² (1 dof) gate
+    for associating anonymous detections (6.63: 99 %); ``lost_threshold`` (m): estimate error
+    above which a run counts as lost.
+    """
+
+    wheel_sigma: float = 0.05
+    gate: float = 6.63
+    lost_threshold: float = 0.05
+
+
+@dataclass(frozen=True)
 class SimulationSpec:
     """Time step ``dt`` (s), ``duration`` (s), number of ``seeds`` and the root ``seed``."""
 
@@ -171,6 +206,8 @@ class Scenario:
     simulation: SimulationSpec
     schedule: ScheduleSpec | None
     optimize: OptimizeSpec = field(default_factory=OptimizeSpec)
+    sensor: SensorSpec = field(default_factory=SensorSpec)
+    estimator: EstimatorSpec = field(default_factory=EstimatorSpec)
 
     def landmark_index(self, name: str) -> int:
         """Index of the landmark called ``name``."""
@@ -242,6 +279,8 @@ def parse_scenario(data: Any, source: str, default_name: str = "scenario") -> Sc
     optimize = _optimize(top.table("optimize"), has_schedule, simulation)
     if optimize.method == "heuristic" and len(landmarks) < 2:
         raise top.error("landmarks", "the heuristic needs at least two landmarks")
+    sensor = _sensor(top.table("sensor"))
+    estimator = _estimator(top.table("estimator"))
     top.done()
     return Scenario(
         name,
@@ -257,6 +296,8 @@ def parse_scenario(data: Any, source: str, default_name: str = "scenario") -> Sc
         simulation,
         schedule,
         optimize,
+        sensor,
+        estimator,
     )
 
 
@@ -532,6 +573,33 @@ def _optimize(t: TableReader, has_schedule: bool, sim: SimulationSpec) -> Optimi
         max_modes=t.integer("max_modes", d.max_modes, low=1),
         min_segment=t.number("min_segment", d.min_segment, nonnegative=True),
         inner_max_iter=t.integer("inner_max_iter", d.inner_max_iter, low=1),
+    )
+    t.done()
+    return spec
+
+
+def _sensor(t: TableReader) -> SensorSpec:
+    d = SensorSpec()
+    spec = SensorSpec(
+        marking_width=t.number("marking_width", d.marking_width, positive=True),
+        debounce=t.number("debounce", d.debounce, nonnegative=True),
+        miss_probability=t.number(
+            "miss_probability", d.miss_probability, nonnegative=True, high=1.0
+        ),
+        false_rate=t.number("false_rate", d.false_rate, nonnegative=True),
+        labelled=t.boolean("labelled", d.labelled),
+        sigma=t.number("sigma", d.sigma, positive=True),
+    )
+    t.done()
+    return spec
+
+
+def _estimator(t: TableReader) -> EstimatorSpec:
+    d = EstimatorSpec()
+    spec = EstimatorSpec(
+        wheel_sigma=t.number("wheel_sigma", d.wheel_sigma, nonnegative=True, high=1.0),
+        gate=t.number("gate", d.gate, positive=True),
+        lost_threshold=t.number("lost_threshold", d.lost_threshold, positive=True),
     )
     t.done()
     return spec

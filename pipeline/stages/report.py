@@ -17,9 +17,11 @@ import pandas as pd
 from ..artifacts import atomic_write_bytes
 from ..errors import StageError
 from ..plots import beam_from_dict, schedule_figure
+from ..plots.epuck import epuck_paths_figure, error_bands_figure, loops_figure
 from ..plots.swaplines import swap_lines_figure
 from .build import STAGE as BUILD
 from .context import StageContext, StageResult, done, existing
+from .epuck import ENGINE as EPUCK_ENGINE
 from .filtering import GROUP as FILTERING_GROUP
 from .filtering import STAGE as FILTERING
 from .optimize import STAGE as OPTIMIZE
@@ -37,12 +39,14 @@ class ScenarioResults:
     scenario: dict[str, Any]
     schedule: dict[str, Any]
     runs: pd.DataFrame
-    trajectory: pd.DataFrame
-    crossings: pd.DataFrame
+    trajectory: pd.DataFrame | None
+    crossings: pd.DataFrame | None
     keys: dict[str, str]
     desired: pd.DataFrame
     initial_path: pd.DataFrame | None
     final_path: pd.DataFrame
+    sim_dir: Path
+    engine: str
 
 
 @dataclass
@@ -81,13 +85,19 @@ def load_results(ctx: StageContext, name: str) -> ScenarioResults:
         scenario,
         schedule,
         read_table(sim_dir / "runs.csv"),
-        read_table(sim_dir / "trajectory.csv"),
-        read_table(sim_dir / "crossings.csv"),
+        _optional_table(sim_dir / "trajectory.csv"),
+        _optional_table(sim_dir / "crossings.csv"),
         {BUILD: build_key, OPTIMIZE: opt_key, SIMULATE: sim_key},
         read_table(store.directory(BUILD, name, build_key) / "desired.csv"),
         read_table(initial) if initial.is_file() else None,
         read_table(opt_dir / "final.csv"),
+        sim_dir,
+        str(manifest["params"].get("engine", "")),
     )
+
+
+def _optional_table(path: Path) -> pd.DataFrame | None:
+    return read_table(path) if path.is_file() else None
 
 
 def schedules_section(results: list[ScenarioResults]) -> Section:
@@ -126,27 +136,9 @@ def schedules_section(results: list[ScenarioResults]) -> Section:
     return sec
 
 
-def tracking_section(results: list[ScenarioResults]) -> Section:
-    """Per scenario: schedule size, cost and tracking error of the simulated runs."""
-    rows = []
-    sec = Section("Tracking")
+def schedule_figures(sec: Section, results: list[ScenarioResults]) -> None:
+    """The initial and final schedule of each scenario, like the paper's figs. 3-5."""
     for r in results:
-        runs = r.runs
-        rows.append(
-            {
-                "scenario": r.name,
-                "figure": r.scenario.get("figure", ""),
-                "schedule": r.schedule["method"],
-                "modes": r.schedule["modes"],
-                "switches": r.schedule["switches"],
-                "cost": r.schedule["cost"],
-                "seeds": len(runs),
-                "rms_error_m": float(runs["tracking_rms"].median()),
-                "max_error_m": float(runs["tracking_max"].median()),
-                "final_error_m": float(runs["tracking_final"].median()),
-                "crossings": int(runs["crossings"].median()),
-            }
-        )
         beams = [beam_from_dict(b) for b in r.scenario["beams"]]
         title = f"{r.name}: {r.scenario.get('description', '')}"
         sched = r.schedule
@@ -159,11 +151,109 @@ def tracking_section(results: list[ScenarioResults]) -> Section:
         sec.figures[f"{r.name}_schedule.png"] = schedule_figure(
             title, r.scenario["landmarks"], beams, r.desired.to_numpy(), panels
         )
+
+
+def tracking_section(results: list[ScenarioResults]) -> Section | None:
+    """Noiseless unicycle scenarios: schedule size, cost and tracking error."""
+    rows = []
+    sec = Section("Tracking with the noiseless unicycle (sec. IV)")
+    for r in results:
+        if r.engine == EPUCK_ENGINE:
+            continue
+        runs = r.runs
+        rows.append(
+            {
+                "scenario": r.name,
+                "figure": r.scenario.get("figure", ""),
+                "schedule": r.schedule["method"],
+                "modes": r.schedule["modes"],
+                "switches": r.schedule["switches"],
+                "cost": r.schedule["cost"],
+                "rms_error_m": float(runs["tracking_rms"].median()),
+                "max_error_m": float(runs["tracking_max"].median()),
+                "final_error_m": float(runs["tracking_final"].median()),
+                "crossings": int(runs["crossings"].median()),
+            }
+        )
+    if not rows:
+        return None
     sec.tables["tracking"] = pd.DataFrame(rows)
     sec.text.append(
-        "Median over seeds of the simulated runs; errors are the position error "
-        "‖q − q_d‖ in metres, cost is ∫(x − x_d)ᵀW(x − x_d)dt (eq. 16, squared)."
+        "The robot of eq. (1) under the final schedule, integrated at the scenario's dt; errors "
+        "are the position error ‖q − q_d‖ in metres, cost is ∫(x − x_d)ᵀW(x − x_d)dt "
+        "(eq. 16, squared); crossings are beam crossings of the path."
     )
+    return sec
+
+
+EPUCK_COLUMNS = [
+    "scenario",
+    "condition",
+    "seeds",
+    "fraction_lost",
+    "estimate_rms_m_median",
+    "estimate_rms_m_p5",
+    "estimate_rms_m_p95",
+    "estimate_max_m_median",
+    "estimate_final_m_median",
+    "heading_rms_rad_median",
+    "tracking_rms_m_median",
+    "detected_median",
+    "missed_median",
+    "misassociated_median",
+    "time_first_lost_s_median",
+]
+PAIRED_COLUMNS = [
+    "scenario",
+    "condition",
+    "seeds",
+    "estimate_rms_m_median",
+    "estimate_rms_m_ci95_low",
+    "estimate_rms_m_ci95_high",
+    "tracking_rms_m_median",
+    "tracking_rms_m_ci95_low",
+    "tracking_rms_m_ci95_high",
+]
+
+
+def epuck_section(results: list[ScenarioResults]) -> Section | None:
+    """The e-puck Monte Carlo (sec. V): both conditions, same seeds."""
+    ep = [r for r in results if r.engine == EPUCK_ENGINE]
+    if not ep:
+        return None
+    sec = Section("The e-puck experiments (sec. V)")
+    summaries = [read_table(r.sim_dir / "summary.csv") for r in ep]
+    summary = pd.concat(summaries, ignore_index=True)
+    paired = summary["condition"].str.startswith("paired")
+    sec.tables["epuck_summary"] = summary.loc[
+        ~paired, [c for c in EPUCK_COLUMNS if c in summary.columns]
+    ].reset_index(drop=True)
+    sec.tables["epuck_paired"] = summary.loc[
+        paired, [c for c in PAIRED_COLUMNS if c in summary.columns]
+    ].reset_index(drop=True)
+    sec.text.append(
+        "Each seed runs both conditions with the same random draws (paired). Estimate error is "
+        "the distance between the estimated and the true position; lost means it exceeded the "
+        "scenario's lost threshold at some time; tracking error is the true robot against x_d. "
+        "The paired rows give the median over seeds of (odometry-only − beam-updates) with a "
+        "95 % bootstrap interval. MCAP logs of the first seeds are in the simulate artifacts "
+        "(`logs/`)."
+    )
+    for r in ep:
+        beams = [beam_from_dict(b) for b in r.scenario["beams"]]
+        thr = float(r.scenario["estimator"]["lost_threshold"])
+        paths = read_table(r.sim_dir / "paths.csv")
+        sec.figures[f"{r.name}_epuck_paths.png"] = epuck_paths_figure(
+            f"{r.name}: {r.scenario.get('description', '')}", r.scenario["landmarks"], beams, paths
+        )
+        sec.figures[f"{r.name}_epuck_error.png"] = error_bands_figure(
+            f"{r.name}: position estimate error", read_table(r.sim_dir / "bands.csv"), thr
+        )
+        loops = r.sim_dir / "loops.csv"
+        if loops.is_file():
+            sec.figures[f"{r.name}_epuck_loops.png"] = loops_figure(
+                f"{r.name}: largest estimate error per loop", read_table(loops), thr
+            )
     return sec
 
 
@@ -207,7 +297,10 @@ def run_report(ctx: StageContext, names: list[str], group: str = "all") -> Stage
             for fig in filtering[0].figures.values():
                 plt.close(fig)
         return found
-    sections = [schedules_section(results), tracking_section(results)]
+    schedules = schedules_section(results)
+    schedule_figures(schedules, results)
+    optional = [tracking_section(results), epuck_section(results)]
+    sections = [schedules, *[sec for sec in optional if sec is not None]]
     if filtering is not None:
         sections.append(filtering[0])
     with ctx.store.open(STAGE, group, key) as w:

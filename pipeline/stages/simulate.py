@@ -24,6 +24,8 @@ from ..switching import simulate_schedule
 from ..world import initial_state, scenario_modes, sequence_indices
 from .build import STAGE as BUILD
 from .context import StageContext, StageResult, done, existing
+from .epuck import ENGINE as EPUCK_ENGINE
+from .epuck import simulate_epuck
 from .optimize import STAGE as OPTIMIZE
 from .optimize import load_reference
 from .tables import table_bytes, write_table
@@ -46,17 +48,38 @@ def run_simulate(
     optimize_key: str,
     seeds: int | None = None,
     seed: int | None = None,
+    log_seeds: int = 3,
 ) -> StageResult:
-    """Simulate ``seeds`` runs (default: the scenario's) from root ``seed``."""
+    """Simulate ``seeds`` runs (default: the scenario's) from root ``seed``.
+
+    e-puck scenarios run the sec. V Monte Carlo (:mod:`pipeline.stages.epuck`), both conditions,
+    with MCAP logs of the first ``log_seeds`` seeds; unicycle scenarios the noiseless engine.
+    """
     n_seeds = scenario.simulation.seeds if seeds is None else seeds
     root = scenario.simulation.seed if seed is None else seed
-    params = {"engine": ENGINE, "seeds": n_seeds, "seed": root}
+    epuck = scenario.robot.model == "epuck"
+    params: dict[str, Any] = {
+        "engine": EPUCK_ENGINE if epuck else ENGINE,
+        "seeds": n_seeds,
+        "seed": root,
+    }
+    if epuck:
+        params["log_seeds"] = min(log_seeds, n_seeds)
     inputs = {BUILD: build_key, OPTIMIZE: optimize_key}
     key, found = existing(ctx, STAGE, scenario.name, inputs, params)
     if found:
         return found
     schedule = load_schedule(ctx, scenario.name, optimize_key)
     reference = load_reference(ctx, scenario.name, build_key)
+    if epuck:
+        with ctx.store.open(STAGE, scenario.name, key) as w:
+            extra = simulate_epuck(
+                scenario, schedule, reference, n_seeds, root, params["log_seeds"], w
+            )
+            path = ctx.store.commit(
+                w, params=params, inputs=inputs, seed=root, extra={"engine_info": extra}
+            )
+        return done(ctx, STAGE, scenario.name, key, path)
     modes = scenario_modes(scenario)
     seq = sequence_indices(scenario, schedule["sequence"])
     sim = scenario.simulation

@@ -1,0 +1,152 @@
+"""Everything the e-puck engines need, resolved from a scenario and its schedule (sec. V)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..geometry import Beam
+from ..robots import EpuckParams
+
+CONDITIONS = ("odometry-only", "beam-updates")
+
+
+@dataclass(frozen=True)
+class MarkingSet:
+    """Floor markings (the beams) as arrays: normalized lines (M, 3) and their extents."""
+
+    lines: NDArray[np.float64]
+    kind: NDArray[np.int64]  # 0 line, 1 segment, 2 ray
+    start: NDArray[np.float64]  # (M, 2)
+    direction: NDArray[np.float64]  # (M, 2) unit
+    length: NDArray[np.float64]  # (M,) inf for lines and rays
+
+    @classmethod
+    def from_beams(cls, beams: tuple[Beam, ...] | list[Beam]) -> MarkingSet:
+        """Arrays from :class:`Beam` objects."""
+        m = len(beams)
+        lines = np.array([b.line for b in beams], dtype=float).reshape(m, 3)
+        kind = np.array([("line", "segment", "ray").index(b.kind) for b in beams], dtype=np.int64)
+        start = np.zeros((m, 2))
+        direction = np.zeros((m, 2))
+        length = np.full(m, np.inf)
+        for i, b in enumerate(beams):
+            if b.kind == "segment" and b.start is not None and b.end is not None:
+                start[i] = b.start
+                d = np.subtract(b.end, b.start)
+                length[i] = float(np.hypot(*d))
+                direction[i] = d / length[i]
+            elif b.kind == "ray" and b.start is not None and b.direction is not None:
+                start[i] = b.start
+                direction[i] = b.direction
+        return cls(lines, kind, start, direction, length)
+
+    def on_extent(self, j: int, xy: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Whether points (..., 2) near marking j lie along its extent."""
+        if self.kind[j] == 0:
+            return np.ones(xy.shape[:-1], dtype=bool)
+        s = (xy - self.start[j]) @ self.direction[j]
+        return np.asarray((s >= 0.0) & (s <= self.length[j]))
+
+
+@dataclass(frozen=True)
+class EpuckConfig:
+    """The world, the robot, the noise, the sensor, the estimator and the plan of one scenario.
+
+    Attributes
+    ----------
+    params
+        Nominal e-puck parameters (what odometry and the controller assume).
+    dt, n_steps
+        Control period (s) and number of steps.
+    landmarks, gain, cos_power, fade
+        The chase primitives (eq. 17), chased in the robot's map.
+    mode_of_step
+        Index of the landmark chased during each step (from the optimized schedule).
+    desired
+        x_d positions at every step boundary, shape (n_steps + 1, 2).
+    x0
+        True initial pose (x, y, θ); ``v0``, ``w0`` the controller's initial velocities.
+    markings, width
+        Floor markings and their width (m).
+    debounce, miss_probability, false_rate, labelled, sensor_sigma
+        Detection model: minimum time between two detections of one marking (s), probability
+        that an entry is not reported, false detections per second, whether the robot knows
+        which marking it saw, and the standard deviation (m) of the entry point across the edge.
+    wheel_sigma, left_scale, right_scale, axle_scale
+        True-motion noise: multiplicative per-wheel speed noise (std, per step) and systematic
+        ratios of true to nominal wheel radii and axle.
+    init_position_sigma, init_heading_sigma
+        Standard deviations of the initial estimate's error (m, rad).
+    filter_wheel_sigma, gate
+        The estimator's model: per-wheel multiplicative noise it assumes, and the χ² gate for
+        associating anonymous detections.
+    lost_threshold
+        Estimate position error (m) above which a run counts as lost.
+    """
+
+    params: EpuckParams
+    dt: float
+    n_steps: int
+    landmarks: NDArray[np.float64]
+    gain: NDArray[np.float64]
+    cos_power: float
+    fade: float
+    mode_of_step: NDArray[np.int64]
+    desired: NDArray[np.float64]
+    x0: NDArray[np.float64]
+    v0: float
+    w0: float
+    markings: MarkingSet
+    width: float
+    debounce: float
+    miss_probability: float
+    false_rate: float
+    labelled: bool
+    sensor_sigma: float
+    wheel_sigma: float
+    left_scale: float
+    right_scale: float
+    axle_scale: float
+    init_position_sigma: float
+    init_heading_sigma: float
+    filter_wheel_sigma: float
+    gate: float
+    lost_threshold: float
+
+    @property
+    def n_markings(self) -> int:
+        """Number of markings."""
+        return int(self.markings.lines.shape[0])
+
+
+class SeedStreams:
+    """Per-seed random streams, drawn in fixed blocks so that any batching gives the same draws.
+
+    Each seed's generator first draws its initial estimate error (3 normals), then blocks of
+    ``block`` steps: 2 normals (wheel noise) and ``M + 3`` uniforms (miss draws per marking,
+    false-detection draw, its marking, its sensor) per step.
+    """
+
+    def __init__(
+        self, seeds: list[np.random.SeedSequence], n_markings: int, block: int = 256
+    ) -> None:
+        self.rngs = [np.random.default_rng(s) for s in seeds]
+        self.initial = np.array([r.standard_normal(3) for r in self.rngs]).reshape(-1, 3)
+        self.m = n_markings
+        self.block = block
+        self._index = -1
+        self._normal = np.zeros((len(seeds), block, 2))
+        self._uniform = np.zeros((len(seeds), block, n_markings + 3))
+
+    def step(self, k: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(normals (S, 2), uniforms (S, M + 3))`` of step k (steps must be visited in order)."""
+        b, i = divmod(k, self.block)
+        if b != self._index:
+            for s, r in enumerate(self.rngs):
+                self._normal[s] = r.standard_normal((self.block, 2))
+                self._uniform[s] = r.random((self.block, self.m + 3))
+            self._index = b
+        return self._normal[:, i], self._uniform[:, i]

@@ -1,0 +1,377 @@
+"""The e-puck experiment of sec. V, advanced for many seeds at once (batched numpy).
+
+Per control step (period dt), for every seed:
+
+1. the controller chases the scheduled landmark *of its map* from its *estimate*: the chase
+   law of eq. (17) gives accelerations, integrated into commanded body speeds (v, ω), turned into
+   wheel speeds and saturated (:func:`pipeline.robots.wheel_speeds`);
+2. odometry integrates the commanded wheel travel with the nominal geometry (the step counter
+   counts commanded steps); the true motion applies per-wheel multiplicative speed noise and the
+   systematic wheel-radius and axle ratios, invisible to odometry;
+3. the three ground sensors sample the floor at the true pose; a marking is detected when a
+   sensor's footprint enters it (debounced per marking; a detection may be missed; false
+   detections arrive at a given rate);
+4. ``odometry-only`` dead-reckons; ``beam-updates`` runs an extended Kalman filter over
+   (x, y, θ): odometry prediction with noise from the filter's wheel model, and at each
+   detection the update of :mod:`pipeline.estimation.ekf` at the detecting sensor's offset,
+   measuring that the sensor is on the marking's edge on the side the estimate puts it.
+   Anonymous markings are associated to the marking with the smallest Mahalanobis distance,
+   gated by χ².
+
+The random numbers of each seed come from its own generator (:class:`SeedStreams`), so results
+do not depend on how seeds are batched. :mod:`pipeline.sim.epuck_reference` runs the same model
+one seed at a time on filterpy; the tests check that both agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..robots import midpoint_pose, wheel_speeds
+from .epuck_config import CONDITIONS, EpuckConfig, SeedStreams
+
+
+@dataclass
+class EpuckRun:
+    """One condition over a batch of seeds.
+
+    Arrays are (seeds, n_steps + 1) over the step boundaries ``t``; counts are (seeds,).
+    ``recorded`` maps a seed's position in the batch to its full truth and estimate (n + 1, 3)
+    and its detection log.
+    """
+
+    condition: str
+    t: NDArray[np.float64]
+    position_error: NDArray[np.float64]
+    heading_error: NDArray[np.float64]
+    tracking_error: NDArray[np.float64]
+    detected: NDArray[np.int64]
+    missed: NDArray[np.int64]
+    false_detections: NDArray[np.int64]
+    misassociated: NDArray[np.int64]
+    rejected: NDArray[np.int64]
+    recorded: dict[int, dict[str, Any]] = field(default_factory=dict)
+
+
+def chase_accelerations(
+    cfg: EpuckConfig,
+    landmark: NDArray[np.float64],
+    est: NDArray[np.float64],
+    vc: NDArray[np.float64],
+    wc: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``u = −K z(x̂)`` (eq. 17) for estimates (S, 3) and commanded speeds (S,).
+
+    Same features as :func:`pipeline.control.chase.chase_values`, with cos φ and sin φ taken
+    from the relative position directly (one arctan per seed).
+    """
+    rx = landmark[0] - est[:, 0]
+    ry = landmark[1] - est[:, 1]
+    c, s = np.cos(est[:, 2]), np.sin(est[:, 2])
+    along = rx * c + ry * s  # d cos φ
+    across = ry * c - rx * s  # d sin φ
+    d2 = rx * rx + ry * ry
+    d = np.sqrt(d2)
+    phi = np.arctan2(across, along)
+    k = cfg.cos_power
+    if k == 0.0:
+        z0 = d
+    else:
+        cos_phi = np.divide(along, d, out=np.ones_like(d), where=d > 0)
+        z0 = d * (cos_phi * cos_phi if k == 2.0 else np.abs(cos_phi) ** k)
+    z2 = d2 / (d2 + cfg.fade * cfg.fade) * phi
+    K = cfg.gain
+    u0 = -(K[0, 0] * z0 + K[0, 1] * vc + K[0, 2] * z2 + K[0, 3] * wc)
+    u1 = -(K[1, 0] * z0 + K[1, 1] * vc + K[1, 2] * z2 + K[1, 3] * wc)
+    return u0, u1
+
+
+def odometry_noise(
+    cfg: EpuckConfig, dl: NDArray[np.float64], dr: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The filter's covariance (S, 2, 2) of (Δs, Δθ) for wheel travels ``dl``, ``dr`` (m)."""
+    L = cfg.params.axle_length
+    sw = cfg.filter_wheel_sigma**2
+    ql, qr = sw * dl * dl, sw * dr * dr
+    out = np.empty((dl.shape[0], 2, 2))
+    out[:, 0, 0] = 0.25 * (ql + qr)
+    out[:, 1, 1] = (ql + qr) / (L * L)
+    out[:, 0, 1] = out[:, 1, 0] = 0.5 * (qr - ql) / L
+    return out
+
+
+def predict_covariance(
+    P: NDArray[np.float64],
+    est: NDArray[np.float64],
+    ds: NDArray[np.float64],
+    dth: NDArray[np.float64],
+    noise: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """``F P Fᵀ + G Σ Gᵀ`` of the midpoint odometry model, batched (est is *before* the step).
+
+    ``F = I + α e₀e₂ᵀ + β e₁e₂ᵀ`` with ``α = −Δs sin θ_m``, ``β = Δs cos θ_m``, and
+    ``G = [[cos θ_m, α/2], [sin θ_m, β/2], [0, 1]]``; written out element by element, which is
+    several times faster than batched matrix products for 3×3 blocks.
+    """
+    th = est[:, 2] + 0.5 * dth
+    c, s = np.cos(th), np.sin(th)
+    al, be = -ds * s, ds * c
+    p00, p01, p02 = P[:, 0, 0], P[:, 0, 1], P[:, 0, 2]
+    p11, p12, p22 = P[:, 1, 1], P[:, 1, 2], P[:, 2, 2]
+    sss, sst, stt = noise[:, 0, 0], noise[:, 0, 1], noise[:, 1, 1]
+    g0 = (c, 0.5 * al)
+    g1 = (s, 0.5 * be)
+
+    def q(
+        a: tuple[NDArray[np.float64], NDArray[np.float64]],
+        b: tuple[NDArray[np.float64], NDArray[np.float64]],
+    ) -> NDArray[np.float64]:
+        return np.asarray(a[0] * b[0] * sss + (a[0] * b[1] + a[1] * b[0]) * sst + a[1] * b[1] * stt)
+
+    out = np.empty_like(P)
+    out[:, 0, 0] = p00 + 2.0 * al * p02 + al * al * p22 + q(g0, g0)
+    out[:, 0, 1] = out[:, 1, 0] = p01 + al * p12 + be * p02 + al * be * p22 + q(g0, g1)
+    out[:, 0, 2] = out[:, 2, 0] = p02 + al * p22 + 0.5 * al * stt + c * sst
+    out[:, 1, 1] = p11 + 2.0 * be * p12 + be * be * p22 + q(g1, g1)
+    out[:, 1, 2] = out[:, 2, 1] = p12 + be * p22 + 0.5 * be * stt + s * sst
+    out[:, 2, 2] = p22 + stt
+    return out
+
+
+def sensor_positions(
+    pose: NDArray[np.float64], offsets: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """World positions (S, n_sensors, 2) of sensors at robot-frame ``offsets`` (n, 2)."""
+    c, s = np.cos(pose[:, 2])[:, None], np.sin(pose[:, 2])[:, None]
+    f, lat = offsets[:, 0][None, :], offsets[:, 1][None, :]
+    return np.stack([pose[:, 0:1] + f * c - lat * s, pose[:, 1:2] + f * s + lat * c], axis=-1)
+
+
+def edge_measurement(
+    est: NDArray[np.float64],
+    line: NDArray[np.float64],
+    offset: NDArray[np.float64],
+    width: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """``(z, h(x̂), H)`` for seeds (S,): sensor ``offset`` (S, 2) on the edge of ``line`` (S, 3).
+
+    The sensor entered the marking on the side the estimate puts it: ``z = ±w/2`` with the sign
+    of ``h(x̂) = a·s_x + b·s_y + c`` at the estimated sensor position.
+    """
+    c, s = np.cos(est[:, 2]), np.sin(est[:, 2])
+    f, lat = offset[:, 0], offset[:, 1]
+    sx = est[:, 0] + f * c - lat * s
+    sy = est[:, 1] + f * s + lat * c
+    a, b, cc = line[:, 0], line[:, 1], line[:, 2]
+    h = a * sx + b * sy + cc
+    z = np.where(h >= 0.0, 0.5 * width, -0.5 * width)
+    H = np.stack([a, b, a * (-f * s - lat * c) + b * (f * c - lat * s)], axis=-1)
+    return z, h, H
+
+
+def kalman_update(
+    est: NDArray[np.float64],
+    P: NDArray[np.float64],
+    z: NDArray[np.float64],
+    h: NDArray[np.float64],
+    H: NDArray[np.float64],
+    R: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Scalar-measurement EKF update, batched, Joseph form (as filterpy computes it)."""
+    PH = np.einsum("nij,nj->ni", P, H)
+    S = np.einsum("ni,ni->n", H, PH) + R
+    K = PH / S[:, None]
+    new = est + K * (z - h)[:, None]
+    IKH = np.eye(3)[None] - K[:, :, None] * H[:, None, :]
+    P_new = np.einsum("nij,njk,nlk->nil", IKH, P, IKH) + R[:, None, None] * (
+        K[:, :, None] * K[:, None, :]
+    )
+    return new, P_new
+
+
+def run_epuck(
+    cfg: EpuckConfig,
+    seeds: list[np.random.SeedSequence],
+    condition: str,
+    record: tuple[int, ...] = (),
+) -> EpuckRun:
+    """Run ``condition`` for every seed in ``seeds`` at once."""
+    if condition not in CONDITIONS:
+        raise ValueError(f"unknown condition {condition!r}")
+    updates = condition == "beam-updates"
+    S, N, M = len(seeds), cfg.n_steps, cfg.n_markings
+    prm = cfg.params
+    L, vmax, dt = prm.axle_length, prm.max_wheel_speed, cfg.dt
+    offsets = prm.sensor_offsets()
+    streams = SeedStreams(seeds, M)
+    init = streams.initial
+    truth = np.tile(cfg.x0, (S, 1))
+    est = truth + init * np.array(
+        [cfg.init_position_sigma, cfg.init_position_sigma, cfg.init_heading_sigma]
+    )
+    p0 = np.diag(
+        [max(cfg.init_position_sigma, 1e-4) ** 2] * 2 + [max(cfg.init_heading_sigma, 1e-3) ** 2]
+    )
+    P = np.tile(p0, (S, 1, 1))
+    vc = np.full(S, cfg.v0)
+    wc = np.full(S, cfg.w0)
+    prev_on = np.zeros((S, M), dtype=bool)
+    last_det = np.full((S, M), -np.inf)
+    t = np.arange(N + 1, dtype=np.float64) * dt
+    pos_err = np.empty((S, N + 1))
+    head_err = np.empty((S, N + 1))
+    track_err = np.empty((S, N + 1))
+    counts = {
+        k: np.zeros(S, dtype=np.int64)
+        for k in ("detected", "missed", "false", "misassociated", "rejected")
+    }
+    rec_truth = {i: np.empty((N + 1, 3)) for i in record}
+    rec_est = {i: np.empty((N + 1, 3)) for i in record}
+    rec_events: dict[int, list[dict[str, Any]]] = {i: [] for i in record}
+    marks = cfg.markings
+
+    block = 128
+    buf_truth = np.empty((block, S, 3))
+    buf_est = np.empty((block, S, 3))
+    buf_k: list[int] = []
+
+    def flush() -> None:
+        if not buf_k:
+            return
+        ks = np.array(buf_k)
+        n = ks.size
+        e = buf_est[:n] - buf_truth[:n]
+        pos_err[:, ks] = np.hypot(e[..., 0], e[..., 1]).T
+        head_err[:, ks] = np.abs(np.mod(e[..., 2] + np.pi, 2 * np.pi) - np.pi).T
+        dx = buf_truth[:n, :, 0] - cfg.desired[ks, 0][:, None]
+        dy = buf_truth[:n, :, 1] - cfg.desired[ks, 1][:, None]
+        track_err[:, ks] = np.hypot(dx, dy).T
+        for i in record:
+            rec_truth[i][ks] = buf_truth[:n, i]
+            rec_est[i][ks] = buf_est[:n, i]
+        buf_k.clear()
+
+    def log(k: int) -> None:
+        buf_truth[len(buf_k)] = truth
+        buf_est[len(buf_k)] = est
+        buf_k.append(k)
+        if len(buf_k) == block:
+            flush()
+
+    log(0)
+    for k in range(N):
+        landmark = cfg.landmarks[cfg.mode_of_step[k]]
+        u0, u1 = chase_accelerations(cfg, landmark, est, vc, wc)
+        vc = vc + u0 * dt
+        wc = wc + u1 * dt
+        vl, vr = wheel_speeds(vc, wc, L, vmax)
+        vc, wc = 0.5 * (vl + vr), (vr - vl) / L
+        dl, dr = vl * dt, vr * dt
+        ds, dth = 0.5 * (dl + dr), (dr - dl) / L
+        normal, uni = streams.step(k)
+        dl_t = dl * (1.0 + cfg.wheel_sigma * normal[:, 0]) * cfg.left_scale
+        dr_t = dr * (1.0 + cfg.wheel_sigma * normal[:, 1]) * cfg.right_scale
+        truth = midpoint_pose(truth, 0.5 * (dl_t + dr_t), (dr_t - dl_t) / (L * cfg.axle_scale))
+        if updates:
+            P = predict_covariance(P, est, ds, dth, odometry_noise(cfg, dl, dr))
+        est = midpoint_pose(est, ds, dth)
+        t_now = (k + 1) * dt
+        sens = sensor_positions(truth, offsets)  # (S, 3, 2)
+        events: list[tuple[NDArray[np.bool_], int, NDArray[np.int64], bool]] = []
+        for j in range(M):
+            a, b, c = marks.lines[j]
+            hj = a * sens[..., 0] + b * sens[..., 1] + c
+            on_s = (np.abs(hj) <= 0.5 * cfg.width) & marks.on_extent(j, sens)
+            on = on_s.any(axis=1)
+            entering = on & ~prev_on[:, j]
+            prev_on[:, j] = on
+            fire = entering & (t_now - last_det[:, j] >= cfg.debounce)
+            last_det[fire, j] = t_now
+            reported = fire & (uni[:, j] >= cfg.miss_probability)
+            counts["missed"] += fire & ~reported
+            counts["detected"] += reported
+            if reported.any():
+                events.append((reported, j, np.argmax(on_s, axis=1), False))
+        if cfg.false_rate > 0.0:
+            fd = uni[:, M] < cfg.false_rate * dt
+            if fd.any():
+                counts["false"] += fd
+                jf = np.minimum((uni[:, M + 1] * M).astype(np.int64), M - 1)
+                sf = np.minimum((uni[:, M + 2] * len(offsets)).astype(np.int64), len(offsets) - 1)
+                for j in range(M):
+                    sel = fd & (jf == j)
+                    if sel.any():
+                        events.append((sel, j, sf, True))
+        for mask, j, sensor_idx, is_false in events:
+            idx = np.flatnonzero(mask)
+            for i in record:
+                if mask[i]:
+                    rec_events[i].append(
+                        {
+                            "time": t_now,
+                            "marking": j,
+                            "false": is_false,
+                            "sensor": int(sensor_idx[i]),
+                        }
+                    )
+            if not updates:
+                continue
+            off = offsets[sensor_idx[idx]]
+            R = np.full(idx.size, cfg.sensor_sigma**2) + ds[idx] ** 2 / 12.0
+            if cfg.labelled:
+                used = np.full(idx.size, j)
+                ok = np.ones(idx.size, dtype=bool)
+            else:
+                used, ok = associate(cfg, est[idx], P[idx], off, R)
+                if not is_false:
+                    counts["misassociated"][idx] += ok & (used != j)
+                counts["rejected"][idx] += ~ok
+            if not ok.any():
+                continue
+            sel = idx[ok]
+            z, h, H = edge_measurement(est[sel], marks.lines[used[ok]], off[ok], cfg.width)
+            est[sel], P[sel] = kalman_update(est[sel], P[sel], z, h, H, R[ok])
+            for i in record:
+                if i in sel:
+                    rec_events[i][-1].update(used=int(used[ok][np.flatnonzero(sel == i)[0]]))
+        log(k + 1)
+    flush()
+    run = EpuckRun(
+        condition,
+        t,
+        pos_err,
+        head_err,
+        track_err,
+        counts["detected"],
+        counts["missed"],
+        counts["false"],
+        counts["misassociated"],
+        counts["rejected"],
+    )
+    for i in record:
+        run.recorded[i] = {"truth": rec_truth[i], "estimate": rec_est[i], "events": rec_events[i]}
+    return run
+
+
+def associate(
+    cfg: EpuckConfig,
+    est: NDArray[np.float64],
+    P: NDArray[np.float64],
+    offset: NDArray[np.float64],
+    R: NDArray[np.float64],
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    """Most likely marking for anonymous detections: the smallest Mahalanobis distance of the
+    edge innovation, accepted when below the χ² gate. Returns (marking, accepted)."""
+    n, M = est.shape[0], cfg.n_markings
+    d2 = np.full((n, M), np.inf)
+    for m in range(M):
+        line = np.tile(cfg.markings.lines[m], (n, 1))
+        z, h, H = edge_measurement(est, line, offset, cfg.width)
+        S = np.einsum("ni,nij,nj->n", H, P, H) + R
+        d2[:, m] = (z - h) ** 2 / S
+    best = np.argmin(d2, axis=1)
+    return best.astype(np.int64), d2[np.arange(n), best] <= cfg.gate

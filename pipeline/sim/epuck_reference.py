@@ -1,0 +1,115 @@
+"""The single-run reference engine of the e-puck experiment: one seed, one step at a time, the
+estimator on filterpy's ``ExtendedKalmanFilter`` (:class:`FilterpyBeamEKF`).
+
+It implements the same model as :func:`pipeline.sim.epuck_engine.run_epuck` (see there), with
+the kinematics on one-seed arrays and plain Python loops over markings and events; the tests
+check that both engines agree on the whole trajectory and estimate.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..estimation import FilterpyBeamEKF, beam_measurement
+from ..robots import midpoint_pose, wheel_speeds
+from .epuck_config import CONDITIONS, EpuckConfig, SeedStreams
+from .epuck_engine import chase_accelerations, odometry_noise, sensor_positions
+
+
+def run_reference(cfg: EpuckConfig, seed: np.random.SeedSequence, condition: str) -> dict[str, Any]:
+    """One seed of ``condition``: truth and estimate (n + 1, 3) and the detection counts."""
+    if condition not in CONDITIONS:
+        raise ValueError(f"unknown condition {condition!r}")
+    updates = condition == "beam-updates"
+    prm = cfg.params
+    L, vmax, dt, M = prm.axle_length, prm.max_wheel_speed, cfg.dt, cfg.n_markings
+    offsets = prm.sensor_offsets()
+    streams = SeedStreams([seed], M)
+    truth = cfg.x0.reshape(1, 3).copy()
+    est0 = truth[0] + streams.initial[0] * np.array(
+        [cfg.init_position_sigma, cfg.init_position_sigma, cfg.init_heading_sigma]
+    )
+    p0 = np.diag(
+        [max(cfg.init_position_sigma, 1e-4) ** 2] * 2 + [max(cfg.init_heading_sigma, 1e-3) ** 2]
+    )
+    ekf = FilterpyBeamEKF(est0, p0)
+    est = est0.reshape(1, 3).copy()
+    vc, wc = np.array([cfg.v0]), np.array([cfg.w0])
+    prev_on = [False] * M
+    last_det = [-np.inf] * M
+    out_truth = [truth[0].copy()]
+    out_est = [est[0].copy()]
+    counts = dict.fromkeys(("detected", "missed", "false", "misassociated", "rejected"), 0)
+    for k in range(cfg.n_steps):
+        u0, u1 = chase_accelerations(cfg, cfg.landmarks[cfg.mode_of_step[k]], est, vc, wc)
+        vc, wc = vc + u0 * dt, wc + u1 * dt
+        vl, vr = wheel_speeds(vc, wc, L, vmax)
+        vc, wc = 0.5 * (vl + vr), (vr - vl) / L
+        dl, dr = vl * dt, vr * dt
+        ds, dth = 0.5 * (dl + dr), (dr - dl) / L
+        normal, uni = streams.step(k)
+        dl_t = dl * (1.0 + cfg.wheel_sigma * normal[:, 0]) * cfg.left_scale
+        dr_t = dr * (1.0 + cfg.wheel_sigma * normal[:, 1]) * cfg.right_scale
+        truth = midpoint_pose(truth, 0.5 * (dl_t + dr_t), (dr_t - dl_t) / (L * cfg.axle_scale))
+        if updates:
+            ekf.predict(
+                float(ds[0]), float(dth[0]), 0.0, 0.0, noise_cov=odometry_noise(cfg, dl, dr)[0]
+            )
+            est = ekf.s.reshape(1, 3)
+        else:
+            est = midpoint_pose(est, ds, dth)
+        t_now = (k + 1) * dt
+        sens = sensor_positions(truth, offsets)[0]
+        events = []
+        for j in range(M):
+            a, b, c = cfg.markings.lines[j]
+            on_s = [
+                abs(a * sx + b * sy + c) <= 0.5 * cfg.width
+                and bool(cfg.markings.on_extent(j, np.array([sx, sy])))
+                for sx, sy in sens
+            ]
+            on = any(on_s)
+            entering = on and not prev_on[j]
+            prev_on[j] = on
+            if entering and t_now - last_det[j] >= cfg.debounce:
+                last_det[j] = t_now
+                if uni[0, j] >= cfg.miss_probability:
+                    counts["detected"] += 1
+                    events.append((j, on_s.index(True), False))
+                else:
+                    counts["missed"] += 1
+        if cfg.false_rate > 0.0 and uni[0, M] < cfg.false_rate * dt:
+            counts["false"] += 1
+            jf = min(int(uni[0, M + 1] * M), M - 1)
+            sf = min(int(uni[0, M + 2] * len(offsets)), len(offsets) - 1)
+            events.append((jf, sf, True))
+        for j, sensor, is_false in events:
+            if not updates:
+                continue
+            off = offsets[sensor]
+            r = cfg.sensor_sigma**2 + float(ds[0]) ** 2 / 12.0
+            used = j
+            if not cfg.labelled:
+                best, best_d2 = -1, np.inf
+                for m in range(M):
+                    h, H = beam_measurement(ekf.s, cfg.markings.lines[m], off)
+                    z = 0.5 * cfg.width if h >= 0.0 else -0.5 * cfg.width
+                    d2 = (z - h) ** 2 / (float(H @ ekf.P @ H) + r)
+                    if d2 < best_d2:
+                        best, best_d2 = m, d2
+                if best_d2 > cfg.gate:
+                    counts["rejected"] += 1
+                    continue
+                used = best
+                if not is_false and used != j:
+                    counts["misassociated"] += 1
+            line = cfg.markings.lines[used]
+            h, _ = beam_measurement(ekf.s, line, off)
+            z = 0.5 * cfg.width if h >= 0.0 else -0.5 * cfg.width
+            ekf.update(line, off, r, z)
+            est = ekf.s.reshape(1, 3)
+        out_truth.append(truth[0].copy())
+        out_est.append(est[0].copy())
+    return {"truth": np.array(out_truth), "estimate": np.array(out_est), **counts}

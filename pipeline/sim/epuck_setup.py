@@ -1,0 +1,67 @@
+"""Build an :class:`EpuckConfig` from a validated scenario, its schedule and its x_d."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..io.scenario import Scenario
+from ..robots import EpuckParams
+from ..trajectories import SampledReference
+from ..world import chase_parameters, initial_state, landmark_array, sequence_indices
+from .epuck_config import EpuckConfig, MarkingSet
+
+
+def epuck_params(scenario: Scenario) -> EpuckParams:
+    """The scenario's nominal e-puck parameters."""
+    r = scenario.robot
+    return EpuckParams(
+        r.wheel_radius,
+        r.axle_length,
+        r.steps_per_revolution,
+        r.max_steps_per_second,
+        r.sensor_forward,
+        tuple(r.sensor_lateral),
+    )
+
+
+def epuck_config(
+    scenario: Scenario, sequence: list[str], times: list[float], reference: SampledReference
+) -> EpuckConfig:
+    """Everything the engines need; the schedule maps each control step to a landmark."""
+    sim = scenario.simulation
+    n = max(1, round(sim.duration / sim.dt))
+    t = np.arange(n + 1) * sim.dt
+    seq = np.array(sequence_indices(scenario, sequence), dtype=np.int64)
+    mode = seq[np.searchsorted(np.asarray(times, dtype=float), t[:-1], side="right")]
+    x0 = initial_state(scenario, reference)
+    noise, sensor, est = scenario.noise, scenario.sensor, scenario.estimator
+    return EpuckConfig(
+        params=epuck_params(scenario),
+        dt=sim.dt,
+        n_steps=n,
+        landmarks=landmark_array(scenario),
+        gain=chase_parameters(scenario).gain(),
+        cos_power=scenario.control.cos_power,
+        fade=scenario.control.fade,
+        mode_of_step=mode,
+        desired=reference.sample(t)[:, :2],
+        x0=x0[:3].copy(),
+        v0=float(x0[3]),
+        w0=float(x0[4]),
+        markings=MarkingSet.from_beams(scenario.beams),
+        width=sensor.marking_width,
+        debounce=sensor.debounce,
+        miss_probability=sensor.miss_probability,
+        false_rate=sensor.false_rate,
+        labelled=sensor.labelled,
+        sensor_sigma=sensor.sigma,
+        wheel_sigma=noise.wheel_speed_sigma,
+        left_scale=noise.left_wheel_scale,
+        right_scale=noise.right_wheel_scale,
+        axle_scale=noise.axle_scale,
+        init_position_sigma=noise.initial_position_sigma,
+        init_heading_sigma=noise.initial_heading_sigma,
+        filter_wheel_sigma=est.wheel_sigma,
+        gate=est.gate,
+        lost_threshold=est.lost_threshold,
+    )
