@@ -18,6 +18,7 @@ $(STAMP): requirements.lock pyproject.toml
 
 reproduce: setup
 	$(BIN)/beamtrack --results $(RESULTS) reproduce
+	$(BIN)/beamtrack --results $(RESULTS) check-reference
 
 test: setup
 	$(BIN)/python -m pytest -q

@@ -12,6 +12,7 @@ import typer
 from pipeline.io.scenario import find_scenario, list_scenarios, load_scenario
 from pipeline.stages import run_report, run_through
 from pipeline.stages.filtering import DEFAULT_SEED, DEFAULT_TRIALS, run_filtering
+from pipeline.stages.reference import REFERENCE, check_reference
 
 from .common import handle_errors, progress_iter, settings, stage_context
 
@@ -153,10 +154,36 @@ def filtering(
     typer.echo(str(res.path))
 
 
+@handle_errors
+def check_reference_cmd(
+    ctx: typer.Context,
+    reference: Path = typer.Option(REFERENCE, "--reference", help="Reference summary (CSV)."),
+    update: bool = typer.Option(
+        False,
+        "--update",
+        help="Rewrite the reference from the current results instead of checking.",
+    ),
+) -> None:
+    """Check the e-puck results against the committed reference summary.
+
+    Reads the newest e-puck simulate artifacts and the reference CSV; writes nothing (or, with
+    --update, the reference). Exit 1 when a metric is outside its tolerance."""
+    problems = check_reference(stage_context(ctx), reference, update)
+    if update:
+        typer.echo(f"wrote {reference}")
+        return
+    for p in problems:
+        typer.echo(f"mismatch: {p}", err=True)
+    if problems:
+        raise typer.Exit(1)
+    typer.echo(f"ok: the e-puck results match {reference}")
+
+
 def register(app: typer.Typer) -> None:
     """Add the stage commands to the root app."""
     app.command("optimize")(optimize)
     app.command("simulate")(simulate)
     app.command("report")(report)
     app.command("filtering")(filtering)
+    app.command("check-reference")(check_reference_cmd)
     app.command("reproduce")(reproduce)

@@ -209,3 +209,17 @@ def test_find_scenario_by_name_and_unknown_name() -> None:
     assert find_scenario("fig3", SCENARIOS).name == "fig3.toml"
     with pytest.raises(InputError, match="no scenario of that name"):
         find_scenario("fig99", SCENARIOS)
+
+
+def test_swaplines_scenario_beams_are_the_swap_lines_of_its_landmarks() -> None:
+    from pipeline.geometry import swap_lines
+
+    sc = load_scenario(SCENARIOS / "swaplines.toml")
+    pts = [(lm.x, lm.y) for lm in sc.landmarks]
+    expected = swap_lines(pts)
+    assert len(sc.beams) == len(expected)
+    for got in sc.beams:
+        assert any(
+            got.start == pytest.approx(e.start) and got.direction == pytest.approx(e.direction)
+            for e in expected
+        ), got.name
