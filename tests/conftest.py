@@ -46,3 +46,12 @@ def results_dir(tmp_path: Path) -> Path:
     """An empty results directory."""
     path = tmp_path / "results"
     return path
+
+
+from hypothesis import settings  # noqa: E402
+
+# Property tests draw the same examples on every run (a failure in CI reproduces locally);
+# `pytest --hypothesis-profile=explore` searches afresh with many more examples.
+settings.register_profile("default", derandomize=True)
+settings.register_profile("explore", derandomize=False, max_examples=2000)
+settings.load_profile("default")

@@ -49,7 +49,8 @@ def test_scenario_list_and_show() -> None:
 
 def test_validate_ok_and_bad(tmp_path: Path) -> None:
     res = run("scenario", "validate", *map(str, sorted(SCENARIOS.glob("*.toml"))))
-    assert res.exit_code == 0 and res.output.count("ok:") == 6
+    assert res.exit_code == 0
+    assert res.output.count("ok:") == len(list(SCENARIOS.glob("*.toml"))) >= 6
     bad = tmp_path / "bad.toml"
     bad.write_text('[simulation]\ndt = 0.1\nduration = -1\n[trajectory]\nkind = "line"\n')
     res = run("scenario", "validate", str(bad))

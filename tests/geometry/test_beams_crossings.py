@@ -88,9 +88,13 @@ def brute_force(beams: list[Beam], t: np.ndarray, xy: np.ndarray) -> list[tuple[
     for k in range(len(t) - 1):
         p, q = xy[k], xy[k + 1]
         for i, bm in enumerate(beams):
-            pts = bm.drawing_points(1e6) if bm.kind != "segment" else bm.drawing_points(0)
-            a0 = np.asarray(bm.start) if bm.kind != "line" else pts[0]
-            d = pts[1] - pts[0] if bm.kind != "ray" else np.asarray(bm.direction)
+            if bm.kind == "line":
+                a0, d = -bm.c * bm.normal, bm.tangent
+            elif bm.kind == "ray":
+                a0, d = np.asarray(bm.start), np.asarray(bm.direction)
+            else:
+                a0 = np.asarray(bm.start)
+                d = np.asarray(bm.end) - a0
             r = q - p
             den = r[0] * d[1] - r[1] * d[0]
             if den == 0:
