@@ -80,9 +80,11 @@ def chase_accelerations(
     k = cfg.cos_power
     if k == 0.0:
         z0 = d
+    elif k == 2.0:  # d cos²φ = (d cos φ)² / d
+        z0 = np.divide(along * along, d, out=np.zeros_like(d), where=d > 0)
     else:
         cos_phi = np.divide(along, d, out=np.ones_like(d), where=d > 0)
-        z0 = d * (cos_phi * cos_phi if k == 2.0 else np.abs(cos_phi) ** k)
+        z0 = d * np.abs(cos_phi) ** k
     z2 = d2 / (d2 + cfg.fade * cfg.fade) * phi
     K = cfg.gain
     u0 = -(K[0, 0] * z0 + K[0, 1] * vc + K[0, 2] * z2 + K[0, 3] * wc)
@@ -140,6 +142,51 @@ def predict_covariance(
     out[:, 1, 2] = out[:, 2, 1] = p12 + be * p22 + 0.5 * be * stt + s * sst
     out[:, 2, 2] = p22 + stt
     return out
+
+
+def predict_covariance6(
+    P6: NDArray[np.float64],
+    est: NDArray[np.float64],
+    ds: NDArray[np.float64],
+    dth: NDArray[np.float64],
+    sss: NDArray[np.float64],
+    sst: NDArray[np.float64],
+    stt: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """:func:`predict_covariance` on covariances stored as their six distinct entries
+    (00, 01, 02, 11, 12, 22) by rows of a (6, S) array (contiguous per entry: faster)."""
+    th = est[:, 2] + 0.5 * dth
+    c, s = np.cos(th), np.sin(th)
+    al, be = -ds * s, ds * c
+    p00, p01, p02, p11, p12, p22 = P6
+    hal, hbe = 0.5 * al, 0.5 * be
+    # G Σ Gᵀ through the products of G's rows with Σ
+    u = c * sss + hal * sst
+    w = c * sst + hal * stt
+    v = s * sss + hbe * sst
+    y = s * sst + hbe * stt
+    A, B = al * p22, be * p22
+    out = np.empty_like(P6)
+    out[0] = p00 + al * (2.0 * p02 + A) + c * u + hal * w
+    out[1] = p01 + al * p12 + be * (p02 + A) + c * v + hal * y
+    out[2] = p02 + A + w
+    out[3] = p11 + be * (2.0 * p12 + B) + s * v + hbe * y
+    out[4] = p12 + B + y
+    out[5] = p22 + stt
+    return out
+
+
+_FULL = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]])
+
+
+def full_covariance(P6: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(6, n) distinct entries → (n, 3, 3) matrices."""
+    return np.asarray(P6[_FULL].transpose(2, 0, 1))
+
+
+def packed_covariance(P: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(n, 3, 3) matrices → (6, n) distinct entries."""
+    return np.stack([P[:, 0, 0], P[:, 0, 1], P[:, 0, 2], P[:, 1, 1], P[:, 1, 2], P[:, 2, 2]])
 
 
 def sensor_positions(
@@ -216,7 +263,7 @@ def run_epuck(
     p0 = np.diag(
         [max(cfg.init_position_sigma, 1e-4) ** 2] * 2 + [max(cfg.init_heading_sigma, 1e-3) ** 2]
     )
-    P = np.tile(p0, (S, 1, 1))
+    P6 = np.tile(packed_covariance(p0[None])[:, :1], (1, S))
     vc = np.full(S, cfg.v0)
     wc = np.full(S, cfg.w0)
     prev_on = np.zeros((S, M), dtype=bool)
@@ -233,6 +280,13 @@ def run_epuck(
     rec_est = {i: np.empty((N + 1, 3)) for i in record}
     rec_events: dict[int, list[dict[str, Any]]] = {i: [] for i in record}
     marks = cfg.markings
+    off_f, off_l = offsets[:, 0][None, :], offsets[:, 1][None, :]
+    half_width = 0.5 * cfg.width
+    la, lb, lc = (marks.lines[:, i][:, None, None] for i in range(3))
+    has_extent = bool(np.any(marks.kind != 0))
+    ex0, ey0 = marks.start[:, 0][:, None, None], marks.start[:, 1][:, None, None]
+    edx, edy = marks.direction[:, 0][:, None, None], marks.direction[:, 1][:, None, None]
+    elen = marks.length[:, None, None]
 
     block = 128
     buf_truth = np.empty((block, S, 3))
@@ -273,39 +327,47 @@ def run_epuck(
         dl, dr = vl * dt, vr * dt
         ds, dth = 0.5 * (dl + dr), (dr - dl) / L
         normal, uni = streams.step(k)
-        dl_t = dl * (1.0 + cfg.wheel_sigma * normal[:, 0]) * cfg.left_scale
-        dr_t = dr * (1.0 + cfg.wheel_sigma * normal[:, 1]) * cfg.right_scale
+        dl_t = dl * (1.0 + cfg.wheel_sigma * normal[0]) * cfg.left_scale
+        dr_t = dr * (1.0 + cfg.wheel_sigma * normal[1]) * cfg.right_scale
         truth = midpoint_pose(truth, 0.5 * (dl_t + dr_t), (dr_t - dl_t) / (L * cfg.axle_scale))
         if updates:
-            P = predict_covariance(P, est, ds, dth, odometry_noise(cfg, dl, dr))
+            sw = cfg.filter_wheel_sigma**2
+            ql, qr = sw * dl * dl, sw * dr * dr
+            P6 = predict_covariance6(
+                P6, est, ds, dth, 0.25 * (ql + qr), 0.5 * (qr - ql) / L, (ql + qr) / (L * L)
+            )
         est = midpoint_pose(est, ds, dth)
         t_now = (k + 1) * dt
-        sens = sensor_positions(truth, offsets)  # (S, 3, 2)
+        ct, st = np.cos(truth[:, 2:3]), np.sin(truth[:, 2:3])
+        sx = truth[:, 0:1] + off_f * ct - off_l * st  # (S, n_sensors)
+        sy = truth[:, 1:2] + off_f * st + off_l * ct
         events: list[tuple[NDArray[np.bool_], int, NDArray[np.int64], bool]] = []
-        for j in range(M):
-            a, b, c = marks.lines[j]
-            hj = a * sens[..., 0] + b * sens[..., 1] + c
-            on_s = (np.abs(hj) <= 0.5 * cfg.width) & marks.on_extent(j, sens)
-            on = on_s.any(axis=1)
-            entering = on & ~prev_on[:, j]
-            prev_on[:, j] = on
-            fire = entering & (t_now - last_det[:, j] >= cfg.debounce)
-            last_det[fire, j] = t_now
-            reported = fire & (uni[:, j] >= cfg.miss_probability)
-            counts["missed"] += fire & ~reported
-            counts["detected"] += reported
-            if reported.any():
-                events.append((reported, j, np.argmax(on_s, axis=1), False))
+        # all markings at once: (M, S, n_sensors)
+        h = la * sx[None] + lb * sy[None] + lc
+        on_s = np.abs(h) <= half_width
+        if has_extent:
+            along = (sx[None] - ex0) * edx + (sy[None] - ey0) * edy
+            on_s &= (along >= 0.0) & (along <= elen)
+        on = np.asarray(on_s.any(axis=2)).T  # (S, M)
+        fire = on & ~prev_on & (t_now - last_det >= cfg.debounce)
+        prev_on[:] = on
+        last_det[fire] = t_now
+        reported = fire & (uni[:M].T >= cfg.miss_probability)
+        counts["missed"] += (fire & ~reported).sum(axis=1)
+        counts["detected"] += reported.sum(axis=1)
+        if reported.any():
+            for jj in np.flatnonzero(reported.any(axis=0)):
+                events.append((reported[:, jj], int(jj), np.argmax(on_s[jj], axis=1), False))
         if cfg.false_rate > 0.0:
-            fd = uni[:, M] < cfg.false_rate * dt
+            fd = uni[M] < cfg.false_rate * dt
             if fd.any():
                 counts["false"] += fd
-                jf = np.minimum((uni[:, M + 1] * M).astype(np.int64), M - 1)
-                sf = np.minimum((uni[:, M + 2] * len(offsets)).astype(np.int64), len(offsets) - 1)
-                for j in range(M):
-                    sel = fd & (jf == j)
+                jf = np.minimum((uni[M + 1] * M).astype(np.int64), M - 1)
+                sf = np.minimum((uni[M + 2] * len(offsets)).astype(np.int64), len(offsets) - 1)
+                for jm in range(M):
+                    sel = fd & (jf == jm)
                     if sel.any():
-                        events.append((sel, j, sf, True))
+                        events.append((sel, jm, sf, True))
         for mask, j, sensor_idx, is_false in events:
             idx = np.flatnonzero(mask)
             for i in record:
@@ -326,7 +388,7 @@ def run_epuck(
                 used = np.full(idx.size, j)
                 ok = np.ones(idx.size, dtype=bool)
             else:
-                used, ok = associate(cfg, est[idx], P[idx], off, R)
+                used, ok = associate(cfg, est[idx], full_covariance(P6[:, idx]), off, R)
                 if not is_false:
                     counts["misassociated"][idx] += ok & (used != j)
                 counts["rejected"][idx] += ~ok
@@ -334,7 +396,8 @@ def run_epuck(
                 continue
             sel = idx[ok]
             z, h, H = edge_measurement(est[sel], marks.lines[used[ok]], off[ok], cfg.width)
-            est[sel], P[sel] = kalman_update(est[sel], P[sel], z, h, H, R[ok])
+            est[sel], Pn = kalman_update(est[sel], full_covariance(P6[:, sel]), z, h, H, R[ok])
+            P6[:, sel] = packed_covariance(Pn)
             for i in record:
                 if i in sel:
                     rec_events[i][-1].update(used=int(used[ok][np.flatnonzero(sel == i)[0]]))
