@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import matplotlib
 import matplotlib.pyplot as plt
 import pandas as pd
 
@@ -29,6 +30,7 @@ from .simulate import STAGE as SIMULATE
 from .tables import markdown, read_table, write_table
 
 STAGE = "report"
+matplotlib.rcParams["figure.max_open_warning"] = 0  # the report closes all its figures itself
 
 
 @dataclass(frozen=True)
