@@ -271,7 +271,7 @@ def parse_scenario(data: Any, source: str, default_name: str = "scenario") -> Sc
     simulation = _simulation(top.table("simulation", required=True))
     trajectory = _trajectory(top.table("trajectory", required=True), lm_names, simulation)
     initial = _initial(top)
-    noise = _noise(top.table("noise"))
+    noise = _noise(top.table("noise"), robot.model)
     schedule = None
     if top.has("schedule"):
         schedule = _schedule(top.table("schedule"), lm_names, simulation)
@@ -508,8 +508,24 @@ def _initial(top: TableReader) -> tuple[float, float, float, float, float] | Non
     return x
 
 
-def _noise(t: TableReader) -> NoiseSpec:
-    d = NoiseSpec()
+#: e-puck defaults, with sources: ±5 % uniform per-wheel speed noise (a common simulator model;
+#: σ = 0.05/√3); wheel diameters 41.6 / 40.4 mm against 41 mm nominal and an effective axle 3 mm
+#: wider than 53 mm (a published odometry calibration of an e-puck); 5 mm / 3° initial placement
+#: error (our assumption for a robot placed by hand).
+EPUCK_NOISE = NoiseSpec(
+    wheel_speed_sigma=0.0289,
+    left_wheel_scale=1.0146,
+    right_wheel_scale=0.9854,
+    axle_scale=1.0566,
+    initial_position_sigma=0.005,
+    initial_heading_sigma=0.05,
+)
+
+
+def _noise(t: TableReader, model: str) -> NoiseSpec:
+    """The noise table; an e-puck's defaults are the cited values of :data:`EPUCK_NOISE`, the
+    unicycle's are zero (the noiseless robot of eq. 1)."""
+    d = EPUCK_NOISE if model == "epuck" else NoiseSpec()
     spec = NoiseSpec(
         wheel_speed_sigma=t.number(
             "wheel_speed_sigma", d.wheel_speed_sigma, nonnegative=True, high=1.0

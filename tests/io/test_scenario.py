@@ -223,3 +223,15 @@ def test_swaplines_scenario_beams_are_the_swap_lines_of_its_landmarks() -> None:
             got.start == pytest.approx(e.start) and got.direction == pytest.approx(e.direction)
             for e in expected
         ), got.name
+
+
+def test_epuck_noise_defaults_are_the_cited_values() -> None:
+    from pipeline.io.scenario import EPUCK_NOISE
+
+    doc = base()
+    doc["robot"] = {"model": "epuck"}
+    assert parse(doc).noise == EPUCK_NOISE
+    doc["noise"] = {"wheel_speed_sigma": 0.01}
+    assert parse(doc).noise.wheel_speed_sigma == 0.01
+    assert parse(doc).noise.axle_scale == EPUCK_NOISE.axle_scale
+    assert parse(base()).noise.wheel_speed_sigma == 0.0  # the unicycle is noiseless
