@@ -1,7 +1,7 @@
 """Beams, crossing detection, swap lines and cyclic order (paper secs. II and III)."""
 
 from .beams import BEAM_KINDS, Beam, BeamKind, lines_array
-from .crossings import Crossing, crossings_as_arrays, detect_crossings
+from .crossings import Crossing, detect_crossings
 from .swaplines import apply_swap, cyclic_order, swap_lines, swap_pairs
 
 __all__ = [
@@ -10,7 +10,6 @@ __all__ = [
     "BeamKind",
     "Crossing",
     "apply_swap",
-    "crossings_as_arrays",
     "cyclic_order",
     "detect_crossings",
     "lines_array",

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from .beams import Beam
 
@@ -98,14 +98,3 @@ def detect_crossings(
             )
     found.sort(key=lambda item: (item[0], item[1]))
     return [item[2] for item in found]
-
-
-def crossings_as_arrays(crossings: Sequence[Crossing]) -> dict[str, NDArray[np.float64]]:
-    """Columns ``time``, ``x``, ``y``, ``beam``, ``sign`` of a list of crossings."""
-    return {
-        "time": np.array([c.time for c in crossings], dtype=float),
-        "x": np.array([c.point[0] for c in crossings], dtype=float),
-        "y": np.array([c.point[1] for c in crossings], dtype=float),
-        "beam": np.array([c.beam for c in crossings], dtype=float),
-        "sign": np.array([c.sign for c in crossings], dtype=float),
-    }

@@ -13,13 +13,12 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from ..errors import InputError
 from ..geometry import BEAM_KINDS, Beam
 from .reader import TableReader
 
-TrajectoryKind = Literal["primitives", "line", "circle", "lemniscate", "polyline"]
 TRAJECTORY_KINDS: tuple[str, ...] = ("primitives", "line", "circle", "lemniscate", "polyline")
 ROBOT_MODELS: tuple[str, ...] = ("unicycle", "epuck")
 

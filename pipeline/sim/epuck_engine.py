@@ -106,44 +106,6 @@ def odometry_noise(
     return out
 
 
-def predict_covariance(
-    P: NDArray[np.float64],
-    est: NDArray[np.float64],
-    ds: NDArray[np.float64],
-    dth: NDArray[np.float64],
-    noise: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """``F P Fᵀ + G Σ Gᵀ`` of the midpoint odometry model, batched (est is *before* the step).
-
-    ``F = I + α e₀e₂ᵀ + β e₁e₂ᵀ`` with ``α = −Δs sin θ_m``, ``β = Δs cos θ_m``, and
-    ``G = [[cos θ_m, α/2], [sin θ_m, β/2], [0, 1]]``; written out element by element, which is
-    several times faster than batched matrix products for 3×3 blocks.
-    """
-    th = est[:, 2] + 0.5 * dth
-    c, s = np.cos(th), np.sin(th)
-    al, be = -ds * s, ds * c
-    p00, p01, p02 = P[:, 0, 0], P[:, 0, 1], P[:, 0, 2]
-    p11, p12, p22 = P[:, 1, 1], P[:, 1, 2], P[:, 2, 2]
-    sss, sst, stt = noise[:, 0, 0], noise[:, 0, 1], noise[:, 1, 1]
-    g0 = (c, 0.5 * al)
-    g1 = (s, 0.5 * be)
-
-    def q(
-        a: tuple[NDArray[np.float64], NDArray[np.float64]],
-        b: tuple[NDArray[np.float64], NDArray[np.float64]],
-    ) -> NDArray[np.float64]:
-        return np.asarray(a[0] * b[0] * sss + (a[0] * b[1] + a[1] * b[0]) * sst + a[1] * b[1] * stt)
-
-    out = np.empty_like(P)
-    out[:, 0, 0] = p00 + 2.0 * al * p02 + al * al * p22 + q(g0, g0)
-    out[:, 0, 1] = out[:, 1, 0] = p01 + al * p12 + be * p02 + al * be * p22 + q(g0, g1)
-    out[:, 0, 2] = out[:, 2, 0] = p02 + al * p22 + 0.5 * al * stt + c * sst
-    out[:, 1, 1] = p11 + 2.0 * be * p12 + be * be * p22 + q(g1, g1)
-    out[:, 1, 2] = out[:, 2, 1] = p12 + be * p22 + 0.5 * be * stt + s * sst
-    out[:, 2, 2] = p22 + stt
-    return out
-
-
 def predict_covariance6(
     P6: NDArray[np.float64],
     est: NDArray[np.float64],

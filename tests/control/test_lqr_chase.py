@@ -98,3 +98,26 @@ def test_closed_loop_reaches_the_landmark_from_many_starts(cos_power: float) -> 
         traj = simulate_schedule([mode], [0], [], x0, 0.0, 40.0, 0.02)
         assert np.hypot(*(traj.x[-1, :2] - [0.5, -0.5])) < 1e-2
         assert abs(traj.x[-1, 3]) < 1e-2
+
+
+def test_chase_mode_is_eq1_under_the_lqr_law() -> None:
+    """The closed-loop field is eq. (1) with u = −K z(x), and its Jacobian is A + B ∂u/∂x."""
+    from pipeline.control.chase import ChaseField
+    from pipeline.robots import unicycle_jacobians, unicycle_rhs
+
+    params = ChaseParameters(q=(0.2, 1.0, 1.0, 1.0), cos_power=2.0)
+    field = ChaseField((0.4, -0.3), params.gain(), params.cos_power, params.fade)
+    rng = np.random.default_rng(21)
+    eps = 1e-6
+    for _ in range(10):
+        x = rng.normal(size=5)
+        u = field.control(x)
+        assert field.f(x) == pytest.approx(unicycle_rhs(x, u), abs=1e-14)
+        A, B = unicycle_jacobians(x)
+        du = np.array(
+            [
+                (field.control(x + eps * e) - field.control(x - eps * e)) / (2 * eps)
+                for e in np.eye(5)
+            ]
+        ).T
+        assert field.jac(x) == pytest.approx(A + B @ du, abs=1e-7)
