@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..robots import midpoint_pose, wheel_speeds
+from ..robots import wheel_speeds
 from .epuck_config import CONDITIONS, EpuckConfig, SeedStreams
 
 
@@ -108,17 +108,22 @@ def odometry_noise(
 
 def predict_covariance6(
     P6: NDArray[np.float64],
-    est: NDArray[np.float64],
+    c: NDArray[np.float64],
+    s: NDArray[np.float64],
     ds: NDArray[np.float64],
-    dth: NDArray[np.float64],
     sss: NDArray[np.float64],
     sst: NDArray[np.float64],
     stt: NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """:func:`predict_covariance` on covariances stored as their six distinct entries
-    (00, 01, 02, 11, 12, 22) by rows of a (6, S) array (contiguous per entry: faster)."""
-    th = est[:, 2] + 0.5 * dth
-    c, s = np.cos(th), np.sin(th)
+    """``F P Fᵀ + G Σ Gᵀ`` of the midpoint odometry model for a batch of covariances stored as
+    their six distinct entries (00, 01, 02, 11, 12, 22), rows of a (6, S) array.
+
+    ``F = I + α e₀e₂ᵀ + β e₁e₂ᵀ`` with ``α = −Δs sin θ_m``, ``β = Δs cos θ_m``;
+    ``G = [[cos θ_m, α/2], [sin θ_m, β/2], [0, 1]]``; ``c``, ``s`` are cos and sin of the midpoint
+    heading θ_m = θ + Δθ/2 (θ before the step); ``sss, sst, stt`` the entries of Σ, the
+    covariance of (Δs, Δθ). Written out element by element: several times faster than batched
+    3×3 products.
+    """
     al, be = -ds * s, ds * c
     p00, p01, p02, p11, p12, p22 = P6
     hal, hbe = 0.5 * al, 0.5 * be
@@ -218,8 +223,9 @@ def run_epuck(
     offsets = prm.sensor_offsets()
     streams = SeedStreams(seeds, M)
     init = streams.initial
-    truth = np.tile(cfg.x0, (S, 1))
-    est = truth + init * np.array(
+    # the true pose as three contiguous arrays (the hot path reads and writes them every step)
+    tx, ty, tth = (np.full(S, float(v)) for v in cfg.x0)
+    est = np.tile(cfg.x0, (S, 1)) + init * np.array(
         [cfg.init_position_sigma, cfg.init_position_sigma, cfg.init_heading_sigma]
     )
     p0 = np.diag(
@@ -260,7 +266,7 @@ def run_epuck(
             return
         ks = np.array(buf_k)
         n = ks.size
-        e = buf_est[:n] - buf_truth[:n]
+        e = buf_est[:n] - buf_truth[:n]  # (n, S, 3)
         pos_err[:, ks] = np.hypot(e[..., 0], e[..., 1]).T
         head_err[:, ks] = np.abs(np.mod(e[..., 2] + np.pi, 2 * np.pi) - np.pi).T
         dx = buf_truth[:n, :, 0] - cfg.desired[ks, 0][:, None]
@@ -272,7 +278,8 @@ def run_epuck(
         buf_k.clear()
 
     def log(k: int) -> None:
-        buf_truth[len(buf_k)] = truth
+        row = buf_truth[len(buf_k)]
+        row[:, 0], row[:, 1], row[:, 2] = tx, ty, tth
         buf_est[len(buf_k)] = est
         buf_k.append(k)
         if len(buf_k) == block:
@@ -291,18 +298,25 @@ def run_epuck(
         normal, uni = streams.step(k)
         dl_t = dl * (1.0 + cfg.wheel_sigma * normal[0]) * cfg.left_scale
         dr_t = dr * (1.0 + cfg.wheel_sigma * normal[1]) * cfg.right_scale
-        truth = midpoint_pose(truth, 0.5 * (dl_t + dr_t), (dr_t - dl_t) / (L * cfg.axle_scale))
+        dth_t = (dr_t - dl_t) / (L * cfg.axle_scale)
+        th_t = tth + 0.5 * dth_t
+        ds_t = 0.5 * (dl_t + dr_t)
+        tx = tx + ds_t * np.cos(th_t)
+        ty = ty + ds_t * np.sin(th_t)
+        tth = tth + dth_t
+        th_m = est[:, 2] + 0.5 * dth
+        cm, sm = np.cos(th_m), np.sin(th_m)
         if updates:
             sw = cfg.filter_wheel_sigma**2
             ql, qr = sw * dl * dl, sw * dr * dr
             P6 = predict_covariance6(
-                P6, est, ds, dth, 0.25 * (ql + qr), 0.5 * (qr - ql) / L, (ql + qr) / (L * L)
+                P6, cm, sm, ds, 0.25 * (ql + qr), 0.5 * (qr - ql) / L, (ql + qr) / (L * L)
             )
-        est = midpoint_pose(est, ds, dth)
+        est = np.stack([est[:, 0] + ds * cm, est[:, 1] + ds * sm, est[:, 2] + dth], axis=1)
         t_now = (k + 1) * dt
-        ct, st = np.cos(truth[:, 2:3]), np.sin(truth[:, 2:3])
-        sx = truth[:, 0:1] + off_f * ct - off_l * st  # (S, n_sensors)
-        sy = truth[:, 1:2] + off_f * st + off_l * ct
+        ct, st = np.cos(tth)[:, None], np.sin(tth)[:, None]
+        sx = tx[:, None] + off_f * ct - off_l * st  # (S, n_sensors)
+        sy = ty[:, None] + off_f * st + off_l * ct
         events: list[tuple[NDArray[np.bool_], int, NDArray[np.int64], bool]] = []
         # all markings at once: (M, S, n_sensors)
         h = la * sx[None] + lb * sy[None] + lc
