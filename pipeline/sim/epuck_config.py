@@ -131,23 +131,22 @@ class SeedStreams:
     """
 
     def __init__(
-        self, seeds: list[np.random.SeedSequence], n_markings: int, block: int = 1024
+        self, seeds: list[np.random.SeedSequence], n_markings: int, block: int = 256
     ) -> None:
         self.rngs = [np.random.default_rng(s) for s in seeds]
         self.initial = np.array([r.standard_normal(3) for r in self.rngs]).reshape(-1, 3)
         self.m = n_markings
         self.block = block
         self._index = -1
-        # stored step-major and seed-minor, so each step's draws are contiguous per kind
-        self._normal = np.zeros((block, 2, len(seeds)))
-        self._uniform = np.zeros((block, n_markings + 3, len(seeds)))
+        self._normal = np.zeros((len(seeds), block, 2))
+        self._uniform = np.zeros((len(seeds), block, n_markings + 3))
 
     def step(self, k: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """``(normals (2, S), uniforms (M + 3, S))`` of step k (visit steps in order)."""
+        """``(normals (S, 2), uniforms (S, M + 3))`` of step k (visit steps in order)."""
         b, i = divmod(k, self.block)
         if b != self._index:
-            for s, r in enumerate(self.rngs):
-                self._normal[:, :, s] = r.standard_normal((self.block, 2))
-                self._uniform[:, :, s] = r.random((self.block, self.m + 3))
+            for s, r in enumerate(self.rngs):  # each seed's own stream, in order
+                self._normal[s] = r.standard_normal((self.block, 2))
+                self._uniform[s] = r.random((self.block, self.m + 3))
             self._index = b
-        return self._normal[i], self._uniform[i]
+        return self._normal[:, i], self._uniform[:, i]

@@ -235,6 +235,8 @@ def run_epuck(
     vc = np.full(S, cfg.v0)
     wc = np.full(S, cfg.w0)
     prev_on = np.zeros((S, M), dtype=bool)
+    detected_sm = np.zeros((S, M), dtype=np.int64)  # per seed and marking, summed at the end
+    missed_sm = np.zeros((S, M), dtype=np.int64)
     last_det = np.full((S, M), -np.inf)
     t = np.arange(N + 1, dtype=np.float64) * dt
     pos_err = np.empty((S, N + 1))
@@ -296,8 +298,8 @@ def run_epuck(
         dl, dr = vl * dt, vr * dt
         ds, dth = 0.5 * (dl + dr), (dr - dl) / L
         normal, uni = streams.step(k)
-        dl_t = dl * (1.0 + cfg.wheel_sigma * normal[0]) * cfg.left_scale
-        dr_t = dr * (1.0 + cfg.wheel_sigma * normal[1]) * cfg.right_scale
+        dl_t = dl * (1.0 + cfg.wheel_sigma * normal[:, 0]) * cfg.left_scale
+        dr_t = dr * (1.0 + cfg.wheel_sigma * normal[:, 1]) * cfg.right_scale
         dth_t = (dr_t - dl_t) / (L * cfg.axle_scale)
         th_t = tth + 0.5 * dth_t
         ds_t = 0.5 * (dl_t + dr_t)
@@ -325,21 +327,24 @@ def run_epuck(
             along = (sx[None] - ex0) * edx + (sy[None] - ey0) * edy
             on_s &= (along >= 0.0) & (along <= elen)
         on = np.asarray(on_s.any(axis=2)).T  # (S, M)
-        fire = on & ~prev_on & (t_now - last_det >= cfg.debounce)
-        prev_on[:] = on
-        last_det[fire] = t_now
-        reported = fire & (uni[:M].T >= cfg.miss_probability)
-        counts["missed"] += (fire & ~reported).sum(axis=1)
-        counts["detected"] += reported.sum(axis=1)
+        fire = on & ~prev_on & (last_det <= t_now - cfg.debounce)
+        prev_on = on
+        np.putmask(last_det, fire, t_now)
+        if cfg.miss_probability > 0.0:
+            reported = fire & (uni[:, :M] >= cfg.miss_probability)
+            missed_sm += fire & ~reported
+        else:
+            reported = fire
+        detected_sm += reported
         if reported.any():
             for jj in np.flatnonzero(reported.any(axis=0)):
                 events.append((reported[:, jj], int(jj), np.argmax(on_s[jj], axis=1), False))
         if cfg.false_rate > 0.0:
-            fd = uni[M] < cfg.false_rate * dt
+            fd = uni[:, M] < cfg.false_rate * dt
             if fd.any():
                 counts["false"] += fd
-                jf = np.minimum((uni[M + 1] * M).astype(np.int64), M - 1)
-                sf = np.minimum((uni[M + 2] * len(offsets)).astype(np.int64), len(offsets) - 1)
+                jf = np.minimum((uni[:, M + 1] * M).astype(np.int64), M - 1)
+                sf = np.minimum((uni[:, M + 2] * len(offsets)).astype(np.int64), len(offsets) - 1)
                 for jm in range(M):
                     sel = fd & (jf == jm)
                     if sel.any():
@@ -379,6 +384,8 @@ def run_epuck(
                     rec_events[i][-1].update(used=int(used[ok][np.flatnonzero(sel == i)[0]]))
         log(k + 1)
     flush()
+    counts["detected"] = detected_sm.sum(axis=1)
+    counts["missed"] = missed_sm.sum(axis=1)
     run = EpuckRun(
         condition,
         t,

@@ -50,8 +50,8 @@ def run_reference(cfg: EpuckConfig, seed: np.random.SeedSequence, condition: str
         dl, dr = vl * dt, vr * dt
         ds, dth = 0.5 * (dl + dr), (dr - dl) / L
         normal, uni = streams.step(k)
-        dl_t = dl * (1.0 + cfg.wheel_sigma * normal[0]) * cfg.left_scale
-        dr_t = dr * (1.0 + cfg.wheel_sigma * normal[1]) * cfg.right_scale
+        dl_t = dl * (1.0 + cfg.wheel_sigma * normal[:, 0]) * cfg.left_scale
+        dr_t = dr * (1.0 + cfg.wheel_sigma * normal[:, 1]) * cfg.right_scale
         truth = midpoint_pose(truth, 0.5 * (dl_t + dr_t), (dr_t - dl_t) / (L * cfg.axle_scale))
         if updates:
             ekf.predict(
@@ -75,15 +75,15 @@ def run_reference(cfg: EpuckConfig, seed: np.random.SeedSequence, condition: str
             prev_on[j] = on
             if entering and t_now - last_det[j] >= cfg.debounce:
                 last_det[j] = t_now
-                if uni[j, 0] >= cfg.miss_probability:
+                if uni[0, j] >= cfg.miss_probability:
                     counts["detected"] += 1
                     events.append((j, on_s.index(True), False))
                 else:
                     counts["missed"] += 1
-        if cfg.false_rate > 0.0 and uni[M, 0] < cfg.false_rate * dt:
+        if cfg.false_rate > 0.0 and uni[0, M] < cfg.false_rate * dt:
             counts["false"] += 1
-            jf = min(int(uni[M + 1, 0] * M), M - 1)
-            sf = min(int(uni[M + 2, 0] * len(offsets)), len(offsets) - 1)
+            jf = min(int(uni[0, M + 1] * M), M - 1)
+            sf = min(int(uni[0, M + 2] * len(offsets)), len(offsets) - 1)
             events.append((jf, sf, True))
         for j, sensor, is_false in events:
             if not updates:
