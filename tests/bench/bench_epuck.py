@@ -21,7 +21,7 @@ OUT = Path(os.environ.get("BEAMTRACK_RESULTS", "results")) / "bench"
 
 def test_bench_epuck_throughput() -> None:
     rows = []
-    for seeds, steps in ((1, 2000), (100, 2000), (1000, 1000)):
+    for seeds, steps in ((1, 2000), (100, 3000), (1000, 3000)):
         cfg = loop_config(steps=steps)
         ss = np.random.SeedSequence(1).spawn(seeds)
         start = time.perf_counter()
