@@ -92,6 +92,41 @@ def chase_accelerations(
     return u0, u1
 
 
+def command_step(
+    cfg: EpuckConfig,
+    landmark: NDArray[np.float64],
+    est: NDArray[np.float64],
+    vc: NDArray[np.float64],
+    wc: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], ...]:
+    """One control period of the controller and odometry, shared by both engines.
+
+    The chase law (eq. 17) on the estimate gives accelerations, integrated into commanded body
+    speeds, turned into saturated wheel speeds; returns the realized commanded speeds
+    ``(vc, wc)``, the commanded wheel travels ``(dl, dr)`` (m) and the odometry increments
+    ``(ds, dth)`` with the nominal axle.
+    """
+    prm = cfg.params
+    L, dt = prm.axle_length, cfg.dt
+    u0, u1 = chase_accelerations(cfg, landmark, est, vc, wc)
+    vl, vr = wheel_speeds(vc + u0 * dt, wc + u1 * dt, L, prm.max_wheel_speed)
+    dl, dr = vl * dt, vr * dt
+    return 0.5 * (vl + vr), (vr - vl) / L, dl, dr, 0.5 * (dl + dr), (dr - dl) / L
+
+
+def true_travel(
+    cfg: EpuckConfig,
+    dl: NDArray[np.float64],
+    dr: NDArray[np.float64],
+    normal: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The true distance and turn ``(ds, dθ)`` for commanded wheel travels: per-wheel
+    multiplicative noise and the systematic wheel and axle ratios, unseen by odometry."""
+    dl_t = dl * (1.0 + cfg.wheel_sigma * normal[:, 0]) * cfg.left_scale
+    dr_t = dr * (1.0 + cfg.wheel_sigma * normal[:, 1]) * cfg.right_scale
+    return 0.5 * (dl_t + dr_t), (dr_t - dl_t) / (cfg.params.axle_length * cfg.axle_scale)
+
+
 def odometry_noise(
     cfg: EpuckConfig, dl: NDArray[np.float64], dr: NDArray[np.float64]
 ) -> NDArray[np.float64]:
@@ -219,7 +254,7 @@ def run_epuck(
     updates = condition == "beam-updates"
     S, N, M = len(seeds), cfg.n_steps, cfg.n_markings
     prm = cfg.params
-    L, vmax, dt = prm.axle_length, prm.max_wheel_speed, cfg.dt
+    L, dt = prm.axle_length, cfg.dt
     offsets = prm.sensor_offsets()
     streams = SeedStreams(seeds, M)
     init = streams.initial
@@ -289,20 +324,10 @@ def run_epuck(
 
     log(0)
     for k in range(N):
-        landmark = cfg.landmarks[cfg.mode_of_step[k]]
-        u0, u1 = chase_accelerations(cfg, landmark, est, vc, wc)
-        vc = vc + u0 * dt
-        wc = wc + u1 * dt
-        vl, vr = wheel_speeds(vc, wc, L, vmax)
-        vc, wc = 0.5 * (vl + vr), (vr - vl) / L
-        dl, dr = vl * dt, vr * dt
-        ds, dth = 0.5 * (dl + dr), (dr - dl) / L
+        vc, wc, dl, dr, ds, dth = command_step(cfg, cfg.landmarks[cfg.mode_of_step[k]], est, vc, wc)
         normal, uni = streams.step(k)
-        dl_t = dl * (1.0 + cfg.wheel_sigma * normal[:, 0]) * cfg.left_scale
-        dr_t = dr * (1.0 + cfg.wheel_sigma * normal[:, 1]) * cfg.right_scale
-        dth_t = (dr_t - dl_t) / (L * cfg.axle_scale)
+        ds_t, dth_t = true_travel(cfg, dl, dr, normal)
         th_t = tth + 0.5 * dth_t
-        ds_t = 0.5 * (dl_t + dr_t)
         tx = tx + ds_t * np.cos(th_t)
         ty = ty + ds_t * np.sin(th_t)
         tth = tth + dth_t

@@ -13,9 +13,9 @@ from typing import Any
 import numpy as np
 
 from ..estimation import FilterpyBeamEKF, beam_measurement
-from ..robots import midpoint_pose, wheel_speeds
+from ..robots import midpoint_pose
 from .epuck_config import CONDITIONS, EpuckConfig, SeedStreams
-from .epuck_engine import chase_accelerations, odometry_noise, sensor_positions
+from .epuck_engine import command_step, odometry_noise, sensor_positions, true_travel
 
 
 def run_reference(cfg: EpuckConfig, seed: np.random.SeedSequence, condition: str) -> dict[str, Any]:
@@ -24,7 +24,7 @@ def run_reference(cfg: EpuckConfig, seed: np.random.SeedSequence, condition: str
         raise ValueError(f"unknown condition {condition!r}")
     updates = condition == "beam-updates"
     prm = cfg.params
-    L, vmax, dt, M = prm.axle_length, prm.max_wheel_speed, cfg.dt, cfg.n_markings
+    dt, M = cfg.dt, cfg.n_markings
     offsets = prm.sensor_offsets()
     streams = SeedStreams([seed], M)
     truth = cfg.x0.reshape(1, 3).copy()
@@ -43,16 +43,9 @@ def run_reference(cfg: EpuckConfig, seed: np.random.SeedSequence, condition: str
     out_est = [est[0].copy()]
     counts = dict.fromkeys(("detected", "missed", "false", "misassociated", "rejected"), 0)
     for k in range(cfg.n_steps):
-        u0, u1 = chase_accelerations(cfg, cfg.landmarks[cfg.mode_of_step[k]], est, vc, wc)
-        vc, wc = vc + u0 * dt, wc + u1 * dt
-        vl, vr = wheel_speeds(vc, wc, L, vmax)
-        vc, wc = 0.5 * (vl + vr), (vr - vl) / L
-        dl, dr = vl * dt, vr * dt
-        ds, dth = 0.5 * (dl + dr), (dr - dl) / L
+        vc, wc, dl, dr, ds, dth = command_step(cfg, cfg.landmarks[cfg.mode_of_step[k]], est, vc, wc)
         normal, uni = streams.step(k)
-        dl_t = dl * (1.0 + cfg.wheel_sigma * normal[:, 0]) * cfg.left_scale
-        dr_t = dr * (1.0 + cfg.wheel_sigma * normal[:, 1]) * cfg.right_scale
-        truth = midpoint_pose(truth, 0.5 * (dl_t + dr_t), (dr_t - dl_t) / (L * cfg.axle_scale))
+        truth = midpoint_pose(truth, *true_travel(cfg, dl, dr, normal))
         if updates:
             ekf.predict(
                 float(ds[0]), float(dth[0]), 0.0, 0.0, noise_cov=odometry_noise(cfg, dl, dr)[0]
