@@ -12,6 +12,8 @@
 from __future__ import annotations
 
 import contextlib
+import errno
+import fcntl
 import hashlib
 import io
 import json
@@ -20,7 +22,7 @@ import os
 import shutil
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -32,6 +34,7 @@ from .provenance import code_version, environment, git_state
 MANIFEST = "manifest.json"
 LATEST = "latest"
 STAGING_PREFIX = ".staging-"
+LOCK_PREFIX = ".lock-"
 
 
 def canonical_json(value: Any) -> bytes:
@@ -68,11 +71,16 @@ def _fsync_dir(path: Path) -> None:
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same directory."""
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with tmp.open("wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with tmp.open("wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
 
 
 def _pid_alive(pid: int) -> bool:
@@ -182,15 +190,77 @@ class ArtifactStore:
         return value
 
     # ------------------------------------------------------------------ writing
+    def ensure_directory(self, stage: str, scenario: str) -> Path:
+        """Create ``root/stage/scenario`` (the root itself only when its parent exists).
+
+        Raises
+        ------
+        StageError
+            When the results directory's parent is missing or the directory cannot be created.
+        """
+        parent = self.root / stage / scenario
+        if not self.root.is_dir():
+            up = self.root.absolute().parent
+            if not up.is_dir():
+                raise StageError(
+                    f"cannot create the results directory {self.root}: "
+                    f"its parent {up} does not exist"
+                )
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise StageError(f"cannot write to {parent}: {exc.strerror or exc}") from None
+        return parent
+
+    @contextlib.contextmanager
+    def lock(
+        self,
+        stage: str,
+        scenario: str,
+        key: str,
+        on_wait: Callable[[], None] | None = None,
+    ) -> Iterator[None]:
+        """Hold the exclusive lock of one artifact key (``flock`` on a hidden lock file).
+
+        A second process asking for the same key waits (``on_wait`` is called once before it
+        blocks) until the first leaves the block or dies; the kernel releases the lock of a
+        killed process.
+        """
+        parent = self.ensure_directory(stage, scenario)
+        path = parent / f"{LOCK_PREFIX}{key[:16]}"
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise StageError(f"cannot write to {parent}: {exc.strerror or exc}") from None
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as exc:
+                if exc.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                    raise StageError(f"cannot lock {path}: {exc.strerror or exc}") from None
+                if on_wait is not None:
+                    on_wait()
+                fcntl.flock(fd, fcntl.LOCK_EX)
+            yield
+        finally:
+            with contextlib.suppress(OSError):
+                fcntl.flock(fd, fcntl.LOCK_UN)
+            os.close(fd)
+
+    def mark_latest(self, stage: str, scenario: str, key: str) -> None:
+        """Point ``latest`` at ``key`` (best effort: a read-only results directory keeps its
+        marker)."""
+        with contextlib.suppress(OSError):
+            atomic_write_bytes(self.root / stage / scenario / LATEST, (key + "\n").encode())
+
     @contextlib.contextmanager
     def open(self, stage: str, scenario: str, key: str) -> Iterator[ArtifactWriter]:
         """Stage a new artifact; call :meth:`commit` inside the block to publish it.
 
         Leaving the block without committing (an exception) removes the staging directory.
         """
-        parent = self.root / stage / scenario
+        parent = self.ensure_directory(stage, scenario)
         try:
-            parent.mkdir(parents=True, exist_ok=True)
             self.clean_stale(parent)
             staging = parent / f"{STAGING_PREFIX}{key[:16]}-{os.getpid()}-{time.time_ns()}"
             staging.mkdir()

@@ -13,7 +13,7 @@ from ..io.scenario import Scenario
 from ..robots import STATE_NAMES
 from ..switching.simulate import time_grid
 from ..world import desired_trajectory
-from .context import StageContext, StageResult, done, existing
+from .context import StageContext, StageResult, claim, done
 from .tables import table_bytes
 
 STAGE = "build"
@@ -27,9 +27,13 @@ def build_params(scenario: Scenario) -> dict[str, object]:
 def run_build(ctx: StageContext, scenario: Scenario) -> StageResult:
     """Build the scenario artifact (skipped when it exists)."""
     params = build_params(scenario)
-    key, found = existing(ctx, STAGE, scenario.name, {}, params)
-    if found:
-        return found
+    with claim(ctx, STAGE, scenario.name, {}, params) as (key, found):
+        return found or _build(ctx, scenario, key, params)
+
+
+def _build(
+    ctx: StageContext, scenario: Scenario, key: str, params: dict[str, object]
+) -> StageResult:
     traj, reference = desired_trajectory(scenario)
     if traj is not None:
         t, xd = traj.t, traj.x
@@ -38,7 +42,7 @@ def run_build(ctx: StageContext, scenario: Scenario) -> StageResult:
         xd = reference.sample(t)
     desired = pd.DataFrame(np.column_stack([t, xd]), columns=["t", *STATE_NAMES])
     with ctx.store.open(STAGE, scenario.name, key) as w:
-        w.write_json("scenario.json", params["scenario"])
+        w.write_json("scenario.json", scenario.to_dict())
         w.write_bytes("desired.csv", table_bytes(desired))
         path = ctx.store.commit(w, params=params, inputs={}, seed=scenario.simulation.seed)
     return done(ctx, STAGE, scenario.name, key, path)

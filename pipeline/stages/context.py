@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -53,19 +54,35 @@ class StageResult:
     skipped: bool
 
 
-def existing(
+@contextlib.contextmanager
+def claim(
     ctx: StageContext, stage: str, scenario: str, inputs: dict[str, str], params: dict[str, Any]
-) -> tuple[str, StageResult | None]:
-    """The key for these inputs, and the stored result when it exists and ``force`` is off."""
-    key = artifact_key(stage, inputs, params)
-    store = ctx.store
-    if store.exists(stage, scenario, key) and not ctx.force:
-        from ..artifacts.store import LATEST, atomic_write_bytes
+) -> Iterator[tuple[str, StageResult | None]]:
+    """The key for these inputs and, when it is stored (and ``force`` is off), its result.
 
-        atomic_write_bytes(store.root / stage / scenario / LATEST, (key + "\n").encode())
-        ctx.echo(f"{stage} {scenario}: up to date ({key[:12]}), skipped")
-        return key, StageResult(stage, scenario, key, store.directory(stage, scenario, key), True)
-    return key, None
+    When the artifact is missing the block runs holding the key's lock, so a second identical
+    command waits for the first and then finds the artifact instead of computing it again.
+    """
+    key = artifact_key(stage, inputs, params)
+    found = _stored(ctx, stage, scenario, key)
+    if found is not None:
+        yield key, found
+        return
+
+    def waiting() -> None:
+        ctx.echo(f"{stage} {scenario}: waiting for another process computing {key[:12]}")
+
+    with ctx.store.lock(stage, scenario, key, on_wait=waiting):
+        yield key, _stored(ctx, stage, scenario, key)
+
+
+def _stored(ctx: StageContext, stage: str, scenario: str, key: str) -> StageResult | None:
+    store = ctx.store
+    if ctx.force or not store.exists(stage, scenario, key):
+        return None
+    store.mark_latest(stage, scenario, key)
+    ctx.echo(f"{stage} {scenario}: up to date ({key[:12]}), skipped")
+    return StageResult(stage, scenario, key, store.directory(stage, scenario, key), True)
 
 
 def done(ctx: StageContext, stage: str, scenario: str, key: str, path: Path) -> StageResult:

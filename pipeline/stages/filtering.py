@@ -9,11 +9,13 @@ after k crossings, with and without crossing directions), ``compass`` (fix after
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
 from ..claims import filtering as fc
-from .context import StageContext, StageResult, done, existing
+from .context import StageContext, StageResult, claim, done
 from .tables import table_bytes, write_table
 
 STAGE = "filtering"
@@ -27,9 +29,13 @@ def run_filtering(
 ) -> StageResult:
     """Run the sec. III checks (skipped when the artifact exists)."""
     params = {"trials": trials, "seed": seed, "sources": list(fc.BEAM_SOURCES), "ks": list(fc.KS)}
-    key, found = existing(ctx, STAGE, GROUP, {}, params)
-    if found:
-        return found
+    with claim(ctx, STAGE, GROUP, {}, params) as (key, found):
+        return found or _filtering(ctx, trials, seed, key, params)
+
+
+def _filtering(
+    ctx: StageContext, trials: int, seed: int, key: str, params: dict[str, Any]
+) -> StageResult:
     streams = np.random.SeedSequence(seed).spawn(3 + len(fc.BEAM_SOURCES))
     rngs = [np.random.default_rng(s) for s in streams]
     raw = pd.concat(

@@ -23,7 +23,7 @@ from ..sim import tracking_metrics
 from ..switching import simulate_schedule
 from ..world import initial_state, scenario_modes, sequence_indices
 from .build import STAGE as BUILD
-from .context import StageContext, StageResult, done, existing
+from .context import StageContext, StageResult, claim, done
 from .epuck import ENGINE as EPUCK_ENGINE
 from .epuck import simulate_epuck
 from .optimize import STAGE as OPTIMIZE
@@ -66,9 +66,20 @@ def run_simulate(
     if epuck:
         params["log_seeds"] = min(log_seeds, n_seeds)
     inputs = {BUILD: build_key, OPTIMIZE: optimize_key}
-    key, found = existing(ctx, STAGE, scenario.name, inputs, params)
-    if found:
-        return found
+    with claim(ctx, STAGE, scenario.name, inputs, params) as (key, found):
+        return found or _simulate(ctx, scenario, build_key, optimize_key, key, params)
+
+
+def _simulate(
+    ctx: StageContext,
+    scenario: Scenario,
+    build_key: str,
+    optimize_key: str,
+    key: str,
+    params: dict[str, Any],
+) -> StageResult:
+    n_seeds, root, epuck = params["seeds"], params["seed"], "log_seeds" in params
+    inputs = {BUILD: build_key, OPTIMIZE: optimize_key}
     schedule = load_schedule(ctx, scenario.name, optimize_key)
     reference = load_reference(ctx, scenario.name, build_key)
     if epuck:
