@@ -20,7 +20,7 @@ from ..io.scenario import Scenario, ScheduleSpec
 from ..planning import plan_schedule, simulate_plan
 from ..trajectories import SampledReference
 from .build import STAGE as BUILD
-from .context import StageContext, StageResult, done, existing
+from .context import StageContext, StageResult, claim, done
 from .tables import read_table, table_bytes
 
 STAGE = "optimize"
@@ -60,21 +60,52 @@ def _path_table(traj: Any, sequence: list[str]) -> pd.DataFrame:
     )
 
 
-def run_optimize(ctx: StageContext, scenario: Scenario, build_key: str, source: str) -> StageResult:
-    """Produce the schedule artifact for ``scenario`` (skipped when it exists)."""
-    schedule = given_schedule(scenario, source)
-    opt = scenario.optimize
-    params: dict[str, Any] = {
-        "method": opt.method,
-        "schedule": None
-        if schedule is None
-        else {"sequence": list(schedule.sequence), "times": list(schedule.times)},
-        "optimize": scenario.to_dict()["optimize"],
+#: The scenario fields a schedule depends on. Noise, sensor, estimator, robot hardware and beams
+#: do not enter sec. IV's planning, so scenarios differing only there share one schedule.
+PLANNING_FIELDS = ("landmarks", "control", "trajectory", "initial", "schedule", "optimize")
+
+
+def planning_params(scenario: Scenario, schedule: ScheduleSpec | None) -> dict[str, Any]:
+    """The optimize stage's parameters: what the schedule of ``scenario`` depends on."""
+    full = scenario.to_dict()
+    params: dict[str, Any] = {name: full[name] for name in PLANNING_FIELDS}
+    params["simulation"] = {
+        "dt": scenario.simulation.dt,
+        "duration": scenario.simulation.duration,
     }
-    inputs = {BUILD: build_key}
-    key, found = existing(ctx, STAGE, scenario.name, inputs, params)
-    if found:
-        return found
+    params["method"] = scenario.optimize.method
+    params["schedule"] = (
+        None
+        if schedule is None
+        else {"sequence": list(schedule.sequence), "times": list(schedule.times)}
+    )
+    return params
+
+
+def run_optimize(ctx: StageContext, scenario: Scenario, build_key: str, source: str) -> StageResult:
+    """Produce the schedule artifact for ``scenario`` (skipped when it exists).
+
+    The key depends on :func:`planning_params` and the content of the build stage's
+    ``desired.csv``, not on the build artifact's key: a sweep over noise or beams reuses one
+    schedule.
+    """
+    schedule = given_schedule(scenario, source)
+    params = planning_params(scenario, schedule)
+    outputs = ctx.store.manifest(BUILD, scenario.name, build_key)["outputs"]
+    inputs = {f"{BUILD}/desired.csv": str(outputs["desired.csv"]["sha256"])}
+    with claim(ctx, STAGE, scenario.name, inputs, params) as (key, found):
+        return found or _optimize(ctx, scenario, build_key, schedule, key, inputs, params)
+
+
+def _optimize(
+    ctx: StageContext,
+    scenario: Scenario,
+    build_key: str,
+    schedule: ScheduleSpec | None,
+    key: str,
+    inputs: dict[str, str],
+    params: dict[str, Any],
+) -> StageResult:
     reference = load_reference(ctx, scenario.name, build_key)
     plan = plan_schedule(
         scenario,
@@ -115,7 +146,7 @@ def run_optimize(ctx: StageContext, scenario: Scenario, build_key: str, source: 
                 scenario, reference, plan.initial_sequence, plan.initial_times
             )
             w.write_bytes("initial.csv", table_bytes(_path_table(init, plan.initial_sequence)))
-        path = ctx.store.commit(w, params=params, inputs=inputs)
+        path = ctx.store.commit(w, params=params, inputs=inputs, extra={"build_key": build_key})
     return done(ctx, STAGE, scenario.name, key, path)
 
 
