@@ -122,19 +122,30 @@ class EpuckConfig:
         return int(self.markings.lines.shape[0])
 
 
+def substream(seed: np.random.SeedSequence, index: int) -> np.random.SeedSequence:
+    """Child ``index`` of ``seed``, derived without changing ``seed``'s spawn counter."""
+    return np.random.SeedSequence(
+        seed.entropy, spawn_key=(*seed.spawn_key, index), pool_size=seed.pool_size
+    )
+
+
 class SeedStreams:
     """Per-seed random streams, drawn in fixed blocks so that any batching gives the same draws.
 
-    Each seed's generator first draws its initial estimate error (3 normals), then blocks of
-    ``block`` steps: 2 normals (wheel noise) and ``M + 3`` uniforms (miss draws per marking,
-    false-detection draw, its marking, its sensor) per step.
+    Each seed has two generators. The motion stream (child 0 of the seed) first draws the
+    initial estimate error (3 normals), then 2 normals (wheel noise) per step; the sensing stream
+    (child 1) draws ``M + 3`` uniforms (miss draws per marking, false-detection draw, its
+    marking, its sensor) per step. Both come in blocks of ``block`` steps. Keeping the streams
+    apart makes the true motion of a seed independent of how many markings the world has, so
+    sweeps over the markings compare the same robots (common random numbers).
     """
 
     def __init__(
         self, seeds: list[np.random.SeedSequence], n_markings: int, block: int = 256
     ) -> None:
-        self.rngs = [np.random.default_rng(s) for s in seeds]
-        self.initial = np.array([r.standard_normal(3) for r in self.rngs]).reshape(-1, 3)
+        self.motion = [np.random.default_rng(substream(s, 0)) for s in seeds]
+        self.sensing = [np.random.default_rng(substream(s, 1)) for s in seeds]
+        self.initial = np.array([r.standard_normal(3) for r in self.motion]).reshape(-1, 3)
         self.m = n_markings
         self.block = block
         self._index = -1
@@ -145,8 +156,8 @@ class SeedStreams:
         """``(normals (S, 2), uniforms (S, M + 3))`` of step k (visit steps in order)."""
         b, i = divmod(k, self.block)
         if b != self._index:
-            for s, r in enumerate(self.rngs):  # each seed's own stream, in order
-                self._normal[s] = r.standard_normal((self.block, 2))
-                self._uniform[s] = r.random((self.block, self.m + 3))
+            for s in range(len(self.motion)):  # each seed's own streams, in order
+                self._normal[s] = self.motion[s].standard_normal((self.block, 2))
+                self._uniform[s] = self.sensing[s].random((self.block, self.m + 3))
             self._index = b
         return self._normal[:, i], self._uniform[:, i]

@@ -54,8 +54,8 @@ def test_batched_engine_agrees_with_the_filterpy_reference(condition: str) -> No
 
 def test_anonymous_markings_agree_too_and_count_associations() -> None:
     cfg = loop_config(steps=1200, labelled=False, false_rate=0.2, miss_probability=0.1)
-    seeds = np.random.SeedSequence(5).spawn(2)
-    batch = run_epuck(cfg, seeds, "beam-updates", record=(0, 1))
+    seeds = np.random.SeedSequence(5).spawn(4)
+    batch = run_epuck(cfg, seeds, "beam-updates", record=(0, 1, 2, 3))
     for i, s in enumerate(seeds):
         ref = run_reference(cfg, s, "beam-updates")
         assert np.abs(ref["estimate"] - batch.recorded[i]["estimate"]).max() < 1e-9
