@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import sys
@@ -112,3 +113,32 @@ def progress_iter(items: Iterable[T], description: str, total: int | None = None
             progress.update(task, description=f"{description} {item}")
             yield item
             progress.advance(task)
+
+
+@contextlib.contextmanager
+def progress_bars(sctx: StageContext) -> Iterator[StageContext]:
+    """Show ``sctx.report_progress`` calls as progress bars on stderr (one per description);
+    quiet when stderr is not a terminal."""
+    progress = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        console=err_console,
+        disable=not err_console.is_terminal,
+        transient=True,
+    )
+    bars: dict[str, Any] = {}
+
+    def update(description: str, completed: int, total: int) -> None:
+        if description not in bars:
+            bars[description] = progress.add_task(description, total=total)
+        progress.update(bars[description], completed=completed, total=total)
+
+    previous = sctx.progress
+    sctx.progress = update
+    try:
+        with progress:
+            yield sctx
+    finally:
+        sctx.progress = previous

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import typer
 
-from . import artifacts_cmd, scenario_cmd, stage_cmd
+from . import artifacts_cmd, scenario_cmd, stage_cmd, sweep_cmd
 from .common import Settings
 
 app = typer.Typer(
@@ -46,10 +47,12 @@ def root(
 app.add_typer(scenario_cmd.app, name="scenario")
 app.add_typer(artifacts_cmd.app, name="artifacts")
 stage_cmd.register(app)
+sweep_cmd.register(app)
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point (a closed pipe, as in ``beamtrack ... | head``, ends quietly)."""
+    signal.signal(signal.SIGPIPE, signal.SIG_DFL)
     app()
 
 

@@ -13,8 +13,14 @@ from pipeline.io.scenario import find_scenario, list_scenarios, load_scenario
 from pipeline.stages import run_report, run_through
 from pipeline.stages.filtering import DEFAULT_SEED, DEFAULT_TRIALS, run_filtering
 from pipeline.stages.reference import REFERENCE, check_reference
+from pipeline.stages.sweep import STAGE as SWEEP
+from pipeline.stages.sweep import run_sweep
+from pipeline.sweeps.executors import ExecutorSpec
+from pipeline.sweeps.spec import load_sweep
 
-from .common import handle_errors, progress_iter, settings, stage_context
+from .common import handle_errors, progress_bars, progress_iter, settings, stage_context
+from .sweep_cmd import list_sweeps
+from .sweep_cmd import load as load_sweep_file
 
 
 def _path(ctx: typer.Context, name: str) -> Path:
@@ -64,13 +70,29 @@ def report(
     scenarios: list[str] | None = typer.Argument(
         None, help="Scenario names (default: all with a simulate artifact)."
     ),
+    sweeps: list[str] | None = typer.Option(
+        None,
+        "--sweep",
+        help="Include this sweep (repeatable; default: every sweep with an artifact).",
+    ),
     force: bool = typer.Option(False, "--force", help="Recompute even if the artifact exists."),
 ) -> None:
     """Tables (CSV + Markdown) and PNG figures.
 
-    Reads the newest simulate artifact of each scenario (and its inputs); writes
-    results/report/GROUP/KEY/ and results/report.md."""
+    Reads the newest simulate artifact of each scenario (and its inputs) and the newest artifact
+    of each sweep; writes results/report/GROUP/KEY/ and results/report.md."""
     sctx = stage_context(ctx, force)
+    if sweeps:
+        sweep_names = [load_sweep_file(ctx, name).name for name in sweeps]
+    else:
+        sroot = sctx.store.root / SWEEP
+        sweep_names = (
+            sorted(
+                p.name for p in sroot.iterdir() if p.is_dir() and sctx.store.latest(SWEEP, p.name)
+            )
+            if sroot.is_dir()
+            else []
+        )
     if scenarios:
         names = [load_scenario(_path(ctx, s)).name for s in scenarios]
         group = "all" if not scenarios else "+".join(sorted(names))
@@ -78,7 +100,7 @@ def report(
         root = sctx.store.root / "simulate"
         names = sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
         group = "all"
-    res = run_report(sctx, names, group)
+    res = run_report(sctx, names, group, sweep_names)
     typer.echo(str(sctx.store.root / "report.md"))
     typer.echo(str(res.path), err=True)
 
@@ -106,17 +128,19 @@ def reproduce(
         min(2, os.cpu_count() or 1),
         "--workers",
         min=1,
-        help="Scenarios run in parallel processes (1: in this process).",
+        help="Scenarios (and sweep chunks) run in parallel processes (1: in this process).",
     ),
 ) -> None:
-    """Run every stage for every scenario, then the report.
+    """Run every stage for every scenario, every shipped sweep, then the report.
 
-    Reads scenarios/*.toml; writes every stage's artifacts under the results directory and
-    results/report.md. Stages whose artifacts exist are skipped, so a second run takes seconds."""
+    Reads scenarios/*.toml and scenarios/sweeps/*.toml; writes every stage's artifacts under the
+    results directory and results/report.md. Stages whose artifacts exist are skipped, so a
+    second run takes seconds."""
     s = settings(ctx)
     files = list_scenarios(s.scenarios)
     for f in files:  # validate everything before running anything
         load_scenario(f)
+    sweeps = [load_sweep(f, s.scenarios) for f in list_sweeps(s.scenarios)]
     sctx = stage_context(ctx, force)
     # longest scenarios first, so the parallel run ends together
     files.sort(key=lambda f: -load_scenario(f).simulation.duration)
@@ -134,8 +158,12 @@ def reproduce(
                 names.append(fut.result())
                 sctx.report_progress("reproduce", i, len(futures))
     names.sort()
+    spec = ExecutorSpec("processes" if workers > 1 else "serial", workers)
+    with progress_bars(sctx):
+        for sw in sweeps:
+            run_sweep(sctx, sw, spec)
     run_filtering(sctx, filtering_trials)
-    run_report(sctx, names, "all")
+    run_report(sctx, names, "all", [sw.name for sw in sweeps])
     typer.echo(str(sctx.store.root / "report.md"))
 
 

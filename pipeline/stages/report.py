@@ -20,13 +20,15 @@ from ..errors import StageError
 from ..plots import beam_from_dict, schedule_figure
 from ..plots.epuck import epuck_paths_figure, error_bands_figure, loops_figure
 from ..plots.swaplines import swap_lines_figure
+from ..plots.sweep import sweep_figures
 from .build import STAGE as BUILD
-from .context import StageContext, StageResult, done, existing
+from .context import StageContext, StageResult, claim, done
 from .epuck import ENGINE as EPUCK_ENGINE
 from .filtering import GROUP as FILTERING_GROUP
 from .filtering import STAGE as FILTERING
 from .optimize import STAGE as OPTIMIZE
 from .simulate import STAGE as SIMULATE
+from .sweep import STAGE as SWEEP
 from .tables import markdown, read_table, write_table
 
 STAGE = "report"
@@ -282,8 +284,58 @@ def filtering_section(ctx: StageContext) -> tuple[Section, str] | None:
     return sec, key
 
 
-def run_report(ctx: StageContext, names: list[str], group: str = "all") -> StageResult:
-    """Build the report over ``names`` and write ``results/report.md``."""
+SWEEP_COLUMNS = [
+    "condition",
+    "seeds",
+    "estimate_rms_m_median",
+    "estimate_rms_m_ci95_low",
+    "estimate_rms_m_ci95_high",
+    "fraction_lost",
+    "fraction_lost_ci95_low",
+    "fraction_lost_ci95_high",
+    "detected_mean",
+]
+
+
+def sweeps_section(ctx: StageContext, names: list[str]) -> tuple[Section, dict[str, str]] | None:
+    """Parameter sweeps: per sweep, the summary per point and condition, the paired gain of
+    beam updates and the figures (redrawn from the stored summary)."""
+    if not names:
+        return None
+    sec = Section("Parameter sweeps (sec. V, extended)")
+    sec.text.append(
+        "Each point runs both conditions on the same seeds (and the same seeds across points). "
+        "Bands and intervals are 95 %: bootstrap of the median for errors, Wilson for the "
+        "fraction lost. `rms_gain_m` is the paired median of (odometry-only − beam-updates) "
+        "estimate RMS; positive means beam updates helped."
+    )
+    keys: dict[str, str] = {}
+    for name in names:
+        key = ctx.store.latest(SWEEP, name)
+        if key is None:
+            raise StageError(f"no sweep artifact for {name}: run 'beamtrack sweep {name}'")
+        keys[f"{SWEEP}/{name}"] = key
+        d = ctx.store.directory(SWEEP, name, key)
+        try:
+            spec = json.loads((d / "sweep.json").read_text())
+        except (OSError, ValueError) as exc:
+            raise StageError(f"{d}: cannot read sweep.json: {exc}") from None
+        axes = list(spec["axes"])
+        summary = read_table(d / "summary.csv")
+        paired = read_table(d / "paired.csv")
+        sec.text.append(f"**{name}** — {spec.get('description', '')} (base `{spec['base']}`).")
+        cols = ["point", *axes, *[c for c in SWEEP_COLUMNS if c in summary.columns]]
+        sec.tables[f"sweep_{name}"] = summary[cols]
+        sec.tables[f"sweep_{name}_paired"] = paired
+        sec.figures.update(sweep_figures(name, summary, axes))
+    return sec, keys
+
+
+def run_report(
+    ctx: StageContext, names: list[str], group: str = "all", sweeps: list[str] | None = None
+) -> StageResult:
+    """Build the report over scenarios ``names`` and the newest artifacts of ``sweeps``, and
+    write ``results/report.md``."""
     if not names:
         raise StageError("nothing to report: no scenarios given or found")
     results = [load_results(ctx, n) for n in names]
@@ -291,20 +343,35 @@ def run_report(ctx: StageContext, names: list[str], group: str = "all") -> Stage
     filtering = filtering_section(ctx)
     if filtering is not None:
         inputs[f"{FILTERING}/{FILTERING_GROUP}"] = filtering[1]
-    params = {"scenarios": list(names)}
-    key, found = existing(ctx, STAGE, group, inputs, params)
-    if found:
-        write_index(ctx, found.path)
-        if filtering is not None:
-            for fig in filtering[0].figures.values():
-                plt.close(fig)
-        return found
+    swept = sweeps_section(ctx, sorted(sweeps or []))
+    if swept is not None:
+        inputs.update(swept[1])
+    params = {"scenarios": list(names), "sweeps": sorted(sweeps or [])}
+    with claim(ctx, STAGE, group, inputs, params) as (key, found):
+        if found:
+            write_index(ctx, found.path)
+            for extra in (filtering, swept):
+                if extra is not None:
+                    for fig in extra[0].figures.values():
+                        plt.close(fig)
+            return found
+        tail = [x[0] for x in (swept, filtering) if x is not None]
+        return _report(ctx, results, tail, group, key, inputs, params)
+
+
+def _report(
+    ctx: StageContext,
+    results: list[ScenarioResults],
+    tail: list[Section],
+    group: str,
+    key: str,
+    inputs: dict[str, str],
+    params: dict[str, Any],
+) -> StageResult:
     schedules = schedules_section(results)
     schedule_figures(schedules, results)
     optional = [tracking_section(results), epuck_section(results)]
-    sections = [schedules, *[sec for sec in optional if sec is not None]]
-    if filtering is not None:
-        sections.append(filtering[0])
+    sections = [schedules, *[sec for sec in optional if sec is not None], *tail]
     with ctx.store.open(STAGE, group, key) as w:
         for sec in sections:
             for tname, df in sec.tables.items():

@@ -1,0 +1,103 @@
+"""``beamtrack sweep SWEEP``: a parameter sweep of an e-puck scenario (sec. V)."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from enum import StrEnum
+from pathlib import Path
+
+import typer
+
+from pipeline.errors import InputError
+from pipeline.stages.sweep import points_table, run_sweep
+from pipeline.stages.tables import markdown
+from pipeline.sweeps.executors import ExecutorSpec
+from pipeline.sweeps.spec import Sweep, load_sweep
+
+from .common import handle_errors, progress_bars, settings, stage_context
+
+SWEEP_DIR = "sweeps"
+
+
+class Executor(StrEnum):
+    """Where chunks run."""
+
+    serial = "serial"
+    processes = "processes"
+    dask = "dask"
+
+
+def find_sweep(name_or_file: str, scenario_dir: Path) -> Path:
+    """A sweep file given by path, or by name in ``SCENARIOS/sweeps/``."""
+    p = Path(name_or_file)
+    if p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise InputError(name_or_file, "<file>", "no such file")
+        return p
+    candidate = scenario_dir / SWEEP_DIR / f"{name_or_file}.toml"
+    if candidate.is_file():
+        return candidate
+    known = ", ".join(x.stem for x in list_sweeps(scenario_dir)) or "none"
+    raise InputError(name_or_file, "<name>", f"no sweep of that name (known: {known})")
+
+
+def list_sweeps(scenario_dir: Path) -> list[Path]:
+    """The shipped sweep files, sorted by name."""
+    return sorted((scenario_dir / SWEEP_DIR).glob("*.toml"))
+
+
+def load(ctx: typer.Context, name_or_file: str, chunk: int | None = None) -> Sweep:
+    """Load and validate a sweep (every point), with an optional chunk size override."""
+    sweep = load_sweep(find_sweep(name_or_file, settings(ctx).scenarios), settings(ctx).scenarios)
+    return sweep if chunk is None else dataclasses.replace(sweep, chunk=chunk)
+
+
+@handle_errors
+def sweep(
+    ctx: typer.Context,
+    name: str = typer.Argument(..., help="Sweep file, or a name in SCENARIOS/sweeps/."),
+    executor: Executor = typer.Option(
+        Executor.processes, "--executor", help="Where chunks run.", case_sensitive=False
+    ),
+    workers: int = typer.Option(
+        min(2, os.cpu_count() or 1),
+        "--workers",
+        min=1,
+        help="Worker processes (processes, or a dask LocalCluster).",
+    ),
+    scheduler: str | None = typer.Option(
+        None,
+        "--scheduler",
+        help="Address of a running dask.distributed scheduler (with --executor dask).",
+    ),
+    chunk: int | None = typer.Option(
+        None, "--chunk", min=1, help="Seeds per chunk (default: the sweep's `chunk`)."
+    ),
+    retries: int = typer.Option(
+        2, "--retries", min=0, help="Further attempts for a chunk that fails."
+    ),
+    dry_run: bool = typer.Option(
+        False, "--dry-run", help="Validate every point and print them; run nothing."
+    ),
+    force: bool = typer.Option(False, "--force", help="Recompute every chunk."),
+) -> None:
+    """Run a parameter sweep: every point × both conditions × seeds.
+
+    Reads the sweep file and its base scenario (and makes the schedules it needs); writes
+    results/sweep-chunks/NAME/KEY/ as chunks finish and results/sweep/NAME/KEY/ (runs, summary,
+    paired, points, figures). An interrupted sweep resumes with the missing chunks only."""
+    spec = ExecutorSpec(executor.value, workers, scheduler, retries)
+    sw = load(ctx, name, chunk)
+    if dry_run:
+        typer.echo(f"{sw.name}: {len(sw.points)} points, base {sw.base.name}, chunk {sw.chunk}")
+        typer.echo(markdown(points_table(sw)), nl=False)
+        return
+    with progress_bars(stage_context(ctx, force)) as sctx:
+        res = run_sweep(sctx, sw, spec)
+    typer.echo(str(res.path))
+
+
+def register(app: typer.Typer) -> None:
+    """Add the sweep command to the root app."""
+    app.command("sweep")(sweep)

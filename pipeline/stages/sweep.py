@@ -1,0 +1,214 @@
+"""The sweep stage: the sec. V Monte Carlo over the points of a sweep file, chunk by chunk.
+
+1. Each point's schedule comes from the build and optimize stages run on the point's planning
+   fields (points that differ only in noise, sensor, estimator or beams share one schedule, the
+   base scenario's).
+2. The work is split into chunks of seeds (:mod:`pipeline.sweeps.chunks`); each chunk is stored
+   as its own artifact under ``results/sweep-chunks/SWEEP/KEY/`` as soon as it finishes, so an
+   interrupted sweep resumes with the missing chunks only.
+3. The sweep artifact ``results/sweep/SWEEP/KEY/`` is assembled from the stored chunks:
+   ``runs.csv`` (every point × condition × seed), ``summary`` (per point and condition, with
+   95 % intervals), ``paired`` (per point, the gain of beam updates), ``points`` and figures.
+
+The sweep key depends on the points and their schedules, never on the executor, the number of
+workers or the chunk size, and neither do the tables.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from typing import Any
+
+import matplotlib.pyplot as plt
+import pandas as pd
+
+from ..artifacts import artifact_key, canonical_json
+from ..io.scenario import Scenario
+from ..plots.sweep import sweep_figures
+from ..sim.epuck_config import CONDITIONS
+from ..sweeps.chunks import ChunkTask, chunk_ranges, run_chunk
+from ..sweeps.executors import ExecutorSpec, run_tasks
+from ..sweeps.spec import Sweep
+from ..sweeps.summary import paired_summary, point_summary
+from .build import run_build
+from .context import StageContext, StageResult, claim, done
+from .epuck import ENGINE
+from .optimize import given_schedule, load_reference, planning_params, run_optimize
+from .simulate import load_schedule
+from .tables import read_table, table_bytes, write_table
+
+STAGE = "sweep"
+CHUNKS = "sweep-chunks"
+
+
+def planning_scenario(base: Scenario, point: Scenario) -> Scenario:
+    """The point with every field the schedule does not depend on reset to the base's, so
+    points that differ only there reuse the base scenario's build and optimize artifacts."""
+    return dataclasses.replace(
+        point,
+        description=base.description,
+        beams=base.beams,
+        robot=base.robot,
+        noise=base.noise,
+        sensor=base.sensor,
+        estimator=base.estimator,
+        simulation=dataclasses.replace(
+            point.simulation, seeds=base.simulation.seeds, seed=base.simulation.seed
+        ),
+    )
+
+
+def chunk_key(scenario: Scenario, optimize_key: str, start: int, stop: int) -> str:
+    """Key of one chunk: the point's scenario (less its seed count), its schedule, the range."""
+    params = scenario.to_dict()
+    params["simulation"]["seeds"] = None  # a chunk does not depend on how many seeds follow it
+    return artifact_key(
+        CHUNKS,
+        {"optimize": optimize_key},
+        {"engine": ENGINE, "scenario": params, "start": start, "stop": stop},
+    )
+
+
+def _schedules(ctx: StageContext, sweep: Sweep) -> list[tuple[str, str]]:
+    """(build key, optimize key) of every point, computing each distinct schedule once."""
+    sub = StageContext(ctx.store, force=False, echo=ctx.echo)
+    cache: dict[bytes, tuple[str, str]] = {}
+    out = []
+    for p in sweep.points:
+        plan = planning_scenario(sweep.base, p.scenario)
+        sig = canonical_json(planning_params(plan, given_schedule(plan, str(sweep.base_path))))
+        if sig not in cache:
+            b = run_build(sub, plan)
+            o = run_optimize(sub, plan, b.key, str(sweep.base_path))
+            cache[sig] = (b.key, o.key)
+        out.append(cache[sig])
+    return out
+
+
+def run_sweep(ctx: StageContext, sweep: Sweep, executor: ExecutorSpec) -> StageResult:
+    """Run (or resume) ``sweep`` and write its artifact (skipped when it exists)."""
+    keys = _schedules(ctx, sweep)
+    params: dict[str, Any] = {
+        "engine": ENGINE,
+        "sweep": sweep.to_dict(),
+        "scenarios": [p.scenario.to_dict() for p in sweep.points],
+    }
+    inputs = {f"optimize/point{p.index}": keys[p.index][1] for p in sweep.points}
+    with claim(ctx, STAGE, sweep.name, inputs, params) as (key, found):
+        return found or _sweep(ctx, sweep, executor, keys, key, inputs, params)
+
+
+def _tasks(ctx: StageContext, sweep: Sweep, keys: list[tuple[str, str]]) -> list[ChunkTask]:
+    tasks = []
+    for p in sweep.points:
+        build_key, opt_key = keys[p.index]
+        schedule = load_schedule(ctx, sweep.base.name, opt_key)
+        reference = load_reference(ctx, sweep.base.name, build_key)
+        for a, b in chunk_ranges(p.scenario.simulation.seeds, sweep.chunk):
+            tasks.append(
+                ChunkTask(
+                    p.index,
+                    a,
+                    b,
+                    p.scenario,
+                    tuple(schedule["sequence"]),
+                    tuple(schedule["times"]),
+                    reference.t,
+                    reference.x,
+                    chunk_key(p.scenario, opt_key, a, b),
+                )
+            )
+    return tasks
+
+
+def _sweep(
+    ctx: StageContext,
+    sweep: Sweep,
+    executor: ExecutorSpec,
+    keys: list[tuple[str, str]],
+    key: str,
+    inputs: dict[str, str],
+    params: dict[str, Any],
+) -> StageResult:
+    store = ctx.store
+    tasks = _tasks(ctx, sweep, keys)
+    stored = {t.key for t in tasks if not ctx.force and store.exists(CHUNKS, sweep.name, t.key)}
+    missing = [t for t in tasks if t.key not in stored]
+    where = executor.kind if executor.kind == "serial" else f"{executor.kind}, {executor.workers}"
+    if executor.scheduler:
+        where = f"dask at {executor.scheduler}"
+    ctx.echo(
+        f"sweep {sweep.name}: {len(sweep.points)} points, {len(tasks)} chunks "
+        f"({len(stored)} stored), computing {len(missing)} ({where})"
+    )
+    completed = len(stored)
+    ctx.report_progress(f"sweep {sweep.name}", completed, len(tasks))
+
+    def store_chunk(task: ChunkTask, rows: pd.DataFrame) -> None:
+        nonlocal completed
+        chunk_params = {"point": task.point, "start": task.start, "stop": task.stop}
+        with store.open(CHUNKS, sweep.name, task.key) as w:
+            w.write_bytes("runs.csv", table_bytes(rows))
+            store.commit(
+                w,
+                params=chunk_params,
+                inputs={"optimize": keys[task.point][1]},
+                seed=task.scenario.simulation.seed,
+            )
+        completed += 1
+        ctx.report_progress(f"sweep {sweep.name}", completed, len(tasks))
+
+    run_tasks(missing, run_chunk, executor, store_chunk, lambda t: t.describe(sweep.name))
+    runs = assemble_runs(ctx, sweep, tasks)
+    roots = {p.index: p.scenario.simulation.seed for p in sweep.points}
+    points = points_table(sweep)
+    summary = _with_values(point_summary(runs, roots), points, sweep)
+    paired = _with_values(paired_summary(runs, roots), points, sweep)
+    with store.open(STAGE, sweep.name, key) as w:
+        w.write_bytes("runs.csv", table_bytes(_with_values(runs, points, sweep)))
+        write_table(w, "summary", summary)
+        write_table(w, "paired", paired)
+        write_table(w, "points", points)
+        w.write_json("sweep.json", params["sweep"])
+        for fname, fig in sweep_figures(sweep.name, summary, list(sweep.axes)).items():
+            w.write_figure(f"figures/{fname}", fig)
+            plt.close(fig)
+        path = store.commit(
+            w,
+            params=params,
+            inputs=inputs,
+            seed=sweep.base.simulation.seed,
+            extra={"chunks": len(tasks), "chunk_size": sweep.chunk},
+        )
+    return done(ctx, STAGE, sweep.name, key, path)
+
+
+def assemble_runs(ctx: StageContext, sweep: Sweep, tasks: list[ChunkTask]) -> pd.DataFrame:
+    """Every stored chunk's rows, ordered by point, condition (as in sec. V) and seed."""
+    frames = [
+        read_table(ctx.store.directory(CHUNKS, sweep.name, t.key) / "runs.csv") for t in tasks
+    ]
+    runs = pd.concat(frames, ignore_index=True)
+    runs["_c"] = runs["condition"].map({c: i for i, c in enumerate(CONDITIONS)})
+    runs = runs.sort_values(["point", "_c", "seed"], kind="stable").drop(columns="_c")
+    return runs.reset_index(drop=True)
+
+
+def points_table(sweep: Sweep) -> pd.DataFrame:
+    """One row per point: index, label, axis values and the overrides (JSON)."""
+    rows = []
+    for p in sweep.points:
+        row: dict[str, Any] = {"point": p.index, "label": p.label}
+        row.update(p.values)
+        row["overrides"] = json.dumps(p.overrides, sort_keys=True)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _with_values(df: pd.DataFrame, points: pd.DataFrame, sweep: Sweep) -> pd.DataFrame:
+    """``df`` with the axis values of its point inserted after the ``point`` column."""
+    cols = ["point", *sweep.axes]
+    merged = df.merge(points[cols], on="point", how="left", sort=False)
+    order = ["point", *sweep.axes, *[c for c in df.columns if c != "point"]]
+    return merged[order]

@@ -1,0 +1,84 @@
+"""Chunks of sweep work: a range of seeds of one point, both conditions (pure, picklable).
+
+Trial ``i`` of every point draws from ``SeedSequence(simulation.seed, spawn_key=(i,))``, the
+``i``-th child that ``SeedSequence(seed).spawn`` gives, so a chunk's rows depend on neither the
+chunk size, the executor nor the order chunks run in, and a point equal to its base scenario
+repeats the simulate stage's runs seed for seed. Points share trial seeds (common random
+numbers), so differences between points are not blurred by different draws.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from ..io.scenario import Scenario
+from ..sim.epuck_config import CONDITIONS
+from ..sim.epuck_engine import run_epuck
+from ..sim.epuck_metrics import run_table
+from ..sim.epuck_setup import epuck_config
+from ..trajectories import SampledReference
+
+
+@dataclass(frozen=True)
+class ChunkTask:
+    """Seeds ``start`` to ``stop - 1`` of sweep point ``point``.
+
+    Attributes
+    ----------
+    point
+        Index of the point in its sweep.
+    start, stop
+        The seed range (trial indices, not seed values).
+    scenario
+        The point's validated scenario.
+    sequence, times
+        Its schedule: landmark names per mode and interior switching times (s).
+    reference_t, reference_x
+        Its sampled x_d (s; x, y, θ, v, ω).
+    key
+        The chunk's artifact key.
+    """
+
+    point: int
+    start: int
+    stop: int
+    scenario: Scenario
+    sequence: tuple[str, ...]
+    times: tuple[float, ...]
+    reference_t: NDArray[np.float64]
+    reference_x: NDArray[np.float64]
+    key: str
+
+    def describe(self, sweep: str) -> str:
+        """``chunk SWEEP point P seeds A-B`` for messages."""
+        return f"chunk {sweep} point {self.point} seeds {self.start}-{self.stop - 1}"
+
+
+def trial_seeds(root: int, start: int, stop: int) -> list[np.random.SeedSequence]:
+    """The seed sequences of trials ``start`` to ``stop - 1`` under root seed ``root``."""
+    return [np.random.SeedSequence(root, spawn_key=(i,)) for i in range(start, stop)]
+
+
+def chunk_ranges(seeds: int, chunk: int) -> list[tuple[int, int]]:
+    """Split ``seeds`` trials into ranges of at most ``chunk``."""
+    return [(a, min(a + chunk, seeds)) for a in range(0, seeds, chunk)]
+
+
+def run_chunk(task: ChunkTask) -> pd.DataFrame:
+    """Run both conditions of sec. V for the task's seeds: one row per condition and seed."""
+    scenario = task.scenario
+    reference = SampledReference(task.reference_t, task.reference_x)
+    cfg = epuck_config(scenario, list(task.sequence), list(task.times), reference)
+    seeds = trial_seeds(scenario.simulation.seed, task.start, task.stop)
+    ids = np.arange(task.start, task.stop, dtype=np.int64)
+    tables = [
+        run_table(run_epuck(cfg, seeds, cond), scenario.name, ids, cfg.lost_threshold)
+        for cond in CONDITIONS
+    ]
+    out = pd.concat(tables, ignore_index=True)
+    out.insert(0, "point", task.point)
+    return out
