@@ -83,6 +83,27 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         raise
 
 
+def remove_stale_temporaries(directory: Path) -> list[Path]:
+    """Remove ``.NAME.tmp-PID`` files in ``directory`` whose writer process is gone (a write
+    that was killed between creating its temporary file and renaming it)."""
+    removed: list[Path] = []
+    try:
+        entries = list(directory.iterdir())
+    except OSError:
+        return removed
+    for entry in entries:
+        name = entry.name
+        if not (name.startswith(".") and ".tmp-" in name):
+            continue
+        pid_text = name.rsplit(".tmp-", 1)[1]
+        if not pid_text.isdigit() or _pid_alive(int(pid_text)):
+            continue
+        with contextlib.suppress(OSError):
+            entry.unlink()
+            removed.append(entry)
+    return removed
+
+
 def _pid_alive(pid: int) -> bool:
     if pid == os.getpid():
         return True
@@ -250,8 +271,10 @@ class ArtifactStore:
     def mark_latest(self, stage: str, scenario: str, key: str) -> None:
         """Point ``latest`` at ``key`` (best effort: a read-only results directory keeps its
         marker)."""
+        parent = self.root / stage / scenario
+        remove_stale_temporaries(parent)
         with contextlib.suppress(OSError):
-            atomic_write_bytes(self.root / stage / scenario / LATEST, (key + "\n").encode())
+            atomic_write_bytes(parent / LATEST, (key + "\n").encode())
 
     @contextlib.contextmanager
     def open(self, stage: str, scenario: str, key: str) -> Iterator[ArtifactWriter]:
@@ -329,6 +352,8 @@ class ArtifactStore:
         removed: list[Path] = []
         if not parent.is_dir():
             return removed
+        removed += remove_stale_temporaries(parent)
+        removed += remove_stale_temporaries(self.root)
         for entry in parent.iterdir():
             if not entry.is_dir():
                 continue

@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt
 import pandas as pd
 
 from ..artifacts import atomic_write_bytes
+from ..artifacts.store import remove_stale_temporaries
 from ..errors import StageError
 from ..plots import beam_from_dict, schedule_figure
 from ..plots.epuck import epuck_paths_figure, error_bands_figure, loops_figure
@@ -404,6 +405,7 @@ def write_index(ctx: StageContext, artifact: Path) -> None:
     text = (artifact / "report.md").read_text()
     text = text.replace("](figures/", f"]({rel}figures/")
     text = _relink_tables(text, rel)
+    remove_stale_temporaries(ctx.store.root)
     atomic_write_bytes(ctx.store.root / "report.md", text.encode("utf-8"))
 
 
