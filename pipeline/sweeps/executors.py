@@ -149,7 +149,11 @@ def _processes(
                     on_result(tasks[i], fut.result())
                     continue
                 broken = broken or isinstance(exc, BrokenProcessPool)
-                attempts.failed(i, exc)
+                try:
+                    attempts.failed(i, exc)
+                except TaskFailed:
+                    _drain(running, tasks, on_result)
+                    raise
                 pending.append(i)
             if broken:  # every other task in flight died with the pool
                 for fut, i in list(running.items()):
@@ -161,6 +165,19 @@ def _processes(
                 pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _drain(
+    running: dict[Future[R], int], tasks: Sequence[T], on_result: Callable[[T, R], None]
+) -> None:
+    """Deliver what the tasks still in flight return (before giving up on another one)."""
+    for fut in list(running):
+        i = running.pop(fut)
+        try:
+            result = fut.result()
+        except Exception:  # a failure here is not the one being reported
+            continue
+        on_result(tasks[i], result)
 
 
 def _dask_client(spec: ExecutorSpec) -> Any:
