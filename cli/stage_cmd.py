@@ -12,7 +12,7 @@ import typer
 from pipeline.io.scenario import find_scenario, list_scenarios, load_scenario
 from pipeline.stages import run_report, run_through
 from pipeline.stages.filtering import DEFAULT_SEED, DEFAULT_TRIALS, run_filtering
-from pipeline.stages.reference import REFERENCE, check_reference
+from pipeline.stages.reference import REFERENCE, SWEEP_REFERENCE, check_reference
 from pipeline.stages.sweep import STAGE as SWEEP
 from pipeline.stages.sweep import run_sweep
 from pipeline.sweeps.executors import ExecutorSpec
@@ -186,25 +186,35 @@ def filtering(
 def check_reference_cmd(
     ctx: typer.Context,
     reference: Path = typer.Option(REFERENCE, "--reference", help="Reference summary (CSV)."),
+    sweep_reference: Path = typer.Option(
+        SWEEP_REFERENCE, "--sweep-reference", help="Reference summary of the sweeps (CSV)."
+    ),
+    sweeps: bool = typer.Option(
+        True, "--sweeps/--no-sweeps", help="Check the sweeps too (their reference file)."
+    ),
     update: bool = typer.Option(
         False,
         "--update",
         help="Rewrite the reference from the current results instead of checking.",
     ),
 ) -> None:
-    """Check the e-puck results against the committed reference summary.
+    """Check the e-puck and sweep results against the committed reference summaries.
 
-    Reads the newest e-puck simulate artifacts and the reference CSV; writes nothing (or, with
-    --update, the reference). Exit 1 when a metric is outside its tolerance."""
-    problems = check_reference(stage_context(ctx), reference, update)
+    Reads the newest e-puck simulate and sweep artifacts and the reference CSVs; writes nothing
+    (or, with --update, the references). Exit 1 when a metric is outside its tolerance."""
+    problems = check_reference(
+        stage_context(ctx), reference, update, sweep_reference if sweeps else None
+    )
     if update:
-        typer.echo(f"wrote {reference}")
+        typer.echo(f"wrote {reference}" + (f" and {sweep_reference}" if sweeps else ""))
         return
     for p in problems:
         typer.echo(f"mismatch: {p}", err=True)
     if problems:
         raise typer.Exit(1)
     typer.echo(f"ok: the e-puck results match {reference}")
+    if sweeps:
+        typer.echo(f"ok: the sweep results match {sweep_reference}")
 
 
 def register(app: typer.Typer) -> None:
