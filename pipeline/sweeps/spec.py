@@ -71,7 +71,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
 TOP_LEVEL = ("landmarks", "beams", "description")
 SCALAR_TYPES = (bool, int, float, str)
 MAX_POINTS = 10_000
-DEFAULT_CHUNK = 25
+DEFAULT_CHUNK = 50
 
 
 @dataclass(frozen=True)
@@ -292,7 +292,7 @@ def _grid_points(top: TableReader) -> list[Spec]:
                     raise InputError(
                         ax.source,
                         field,
-                        f"expected an array of {len(values)} values, one per value",
+                        f"expected {len(values)} values, one per axis value",
                     )
                 sets[path] = (per, field)
         if not axis_name or axis_name in names:
