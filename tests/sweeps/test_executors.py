@@ -1,0 +1,89 @@
+"""Executors: every result delivered once, bounded retries, a dead worker process survived."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from pipeline.errors import InputError
+from pipeline.sweeps.executors import ExecutorSpec, TaskFailed, run_tasks
+
+
+def square(x: int) -> int:
+    return x * x
+
+
+def flaky(task: tuple[str, int]) -> int:
+    """Fails the first time it sees each task (a marker file remembers), then succeeds."""
+    marker = Path(task[0]) / f"seen-{task[1]}"
+    if not marker.exists():
+        marker.write_text("1")
+        raise RuntimeError(f"transient failure of task {task[1]}")
+    return task[1]
+
+
+def always_fails(task: int) -> int:
+    if task == 3:
+        raise ValueError("bad chunk")
+    return task
+
+
+def dies_once(task: tuple[str, int]) -> int:
+    """Kills its own worker process the first time it runs task 2."""
+    marker = Path(task[0]) / "died"
+    if task[1] == 2 and not marker.exists():
+        marker.write_text("1")
+        os._exit(17)
+    return task[1]
+
+
+@pytest.mark.parametrize("kind", ["serial", "processes"])
+def test_every_result_arrives_once(kind: str) -> None:
+    got: dict[int, int] = {}
+    run_tasks(list(range(7)), square, ExecutorSpec(kind, 2), lambda t, r: got.__setitem__(t, r))
+    assert got == {i: i * i for i in range(7)}
+
+
+@pytest.mark.parametrize("kind", ["serial", "processes"])
+def test_a_failing_task_is_retried(kind: str, tmp_path: Path) -> None:
+    got: list[int] = []
+    tasks = [(str(tmp_path), i) for i in range(4)]
+    run_tasks(tasks, flaky, ExecutorSpec(kind, 2, retries=1), lambda t, r: got.append(r))
+    assert sorted(got) == [0, 1, 2, 3]
+
+
+@pytest.mark.parametrize("kind", ["serial", "processes"])
+def test_retries_are_bounded_and_the_task_is_named(kind: str) -> None:
+    got: list[int] = []
+    with pytest.raises(TaskFailed) as info:
+        run_tasks(
+            list(range(6)),
+            always_fails,
+            ExecutorSpec(kind, 2, retries=2),
+            lambda t, r: got.append(r),
+            describe=lambda t: f"task {t}",
+        )
+    msg = str(info.value)
+    assert "task 3 failed after 3 attempts" in msg and "ValueError: bad chunk" in msg
+    assert 3 not in got and {0, 1, 2} <= set(got)  # what finished before stays delivered
+
+
+def test_a_dead_worker_process_is_replaced(tmp_path: Path) -> None:
+    got: list[int] = []
+    tasks = [(str(tmp_path), i) for i in range(5)]
+    run_tasks(tasks, dies_once, ExecutorSpec("processes", 2, retries=1), lambda t, r: got.append(r))
+    assert sorted(got) == [0, 1, 2, 3, 4] and (tmp_path / "died").exists()
+
+
+def test_no_retries_means_one_attempt(tmp_path: Path) -> None:
+    with pytest.raises(TaskFailed, match="after 1 attempts"):
+        run_tasks([(str(tmp_path), 0)], flaky, ExecutorSpec("serial", retries=0), lambda t, r: None)
+
+
+def test_bad_executor_options() -> None:
+    with pytest.raises(InputError, match="--executor"):
+        ExecutorSpec("threads")
+    with pytest.raises(InputError, match="needs --executor dask"):
+        ExecutorSpec("processes", scheduler="tcp://127.0.0.1:8786")

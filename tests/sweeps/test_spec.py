@@ -1,0 +1,145 @@
+"""Sweep files: grids, lists, dotted paths, beam subsets and the errors for bad ones."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from pipeline.errors import InputError
+from pipeline.sweeps.spec import load_sweep, valid_path
+
+from ..conftest import SCENARIOS
+
+
+def write(d: Path, text: str, name: str = "s.toml") -> Path:
+    p = d / name
+    p.write_text(text)
+    return p
+
+
+def test_tiny_grid_has_every_combination(tiny_world: Path) -> None:
+    sw = load_sweep(tiny_world / "tiny-sweep.toml", SCENARIOS)
+    assert sw.name == "tiny-sweep" and sw.mode == "grid" and sw.chunk == 5
+    assert sw.axes == ("sensor.miss_probability", "beams")
+    assert [p.values for p in sw.points] == [
+        {"sensor.miss_probability": 0.0, "beams": 0},
+        {"sensor.miss_probability": 0.0, "beams": 2},
+        {"sensor.miss_probability": 0.5, "beams": 0},
+        {"sensor.miss_probability": 0.5, "beams": 2},
+    ]
+    assert [len(p.scenario.beams) for p in sw.points] == [0, 2, 0, 2]
+    assert [b.name for b in sw.points[1].scenario.beams] == ["m0", "m60"]
+    assert sw.points[2].scenario.sensor.miss_probability == 0.5
+    assert all(p.scenario.simulation.seeds == 12 for p in sw.points)
+    # everything not overridden is the base's
+    assert all(p.scenario.landmarks == sw.base.landmarks for p in sw.points)
+
+
+def test_shipped_sweeps_are_valid_and_level_one_is_the_base() -> None:
+    for name in ("fig6-noise", "fig7-noise"):
+        sw = load_sweep(SCENARIOS / "sweeps" / f"{name}.toml", SCENARIOS)
+        assert len(sw.points) == 7
+        level = {p.values["noise_level"]: p.scenario for p in sw.points}
+        assert level[1.0].noise == sw.base.noise  # level 1 = the cited values of the base
+        assert level[0.0].noise.wheel_speed_sigma == 0.0
+        assert level[0.0].noise.axle_scale == level[0.0].noise.left_wheel_scale == 1.0
+        assert level[2.0].noise.wheel_speed_sigma == pytest.approx(
+            2 * sw.base.noise.wheel_speed_sigma
+        )
+        assert level[2.0].noise.axle_scale - 1 == pytest.approx(2 * (sw.base.noise.axle_scale - 1))
+    for name, base_count in (("fig6-beams", 3), ("fig7-beams", 4)):
+        sw = load_sweep(SCENARIOS / "sweeps" / f"{name}.toml", SCENARIOS)
+        counts = [len(p.scenario.beams) for p in sw.points]
+        assert counts == list(range(7)) == [p.values["beams"] for p in sw.points]
+        at_base = sw.points[base_count].scenario.beams
+        assert {b.name: b for b in at_base} == {b.name: b for b in sw.base.beams}
+
+
+def test_list_of_points_and_nested_dotted_keys(tiny_world: Path) -> None:
+    p = write(
+        tiny_world,
+        """
+base = "tinypuck.toml"
+[set]
+noise.wheel_speed_sigma = 0.01
+[[points]]
+label = "ideal sensor"
+[[points]]
+label = "lossy"
+set = { "sensor.miss_probability" = 0.3, sensor = { debounce = 0.5 } }
+""",
+    )
+    sw = load_sweep(p, SCENARIOS)
+    assert sw.mode == "list" and sw.axes == ("point_label",)
+    assert [pt.label for pt in sw.points] == ["ideal sensor", "lossy"]
+    lossy = sw.points[1].scenario
+    assert lossy.sensor.miss_probability == 0.3 and lossy.sensor.debounce == 0.5
+    assert all(pt.scenario.noise.wheel_speed_sigma == 0.01 for pt in sw.points)
+
+
+@pytest.mark.parametrize(
+    ("body", "field", "words"),
+    [
+        (
+            '[[axes]]\npath = "noise.wheel_sigma"\nvalues = [0.1]',
+            "axes[0].path",
+            "unknown scenario field",
+        ),
+        ('[[axes]]\npath = "nosuch.x"\nvalues = [0.1]', "axes[0].path", "SECTION.FIELD"),
+        (
+            '[set]\n"noise.wheel_speed_sigma" = -1.0',
+            "set.noise.wheel_speed_sigma",
+            "must not be negative",
+        ),
+        (
+            '[[axes]]\npath = "sensor.miss_probability"\nvalues = [0.1, 1.5]',
+            "axes[0].values[1]",
+            "must be at most 1",
+        ),
+        (
+            '[[axes]]\nname = "b"\nvalues = [1]\n[axes.set]\nbeams = [["m0", "nope"]]',
+            "axes[0].set.beams[0]",
+            "unknown beam 'nope'",
+        ),
+        (
+            '[[axes]]\nname = "n"\nvalues = [1, 2]\n[axes.set]\n"noise.axle_scale" = [1.0]',
+            "axes[0].set.noise.axle_scale",
+            "expected 2 values",
+        ),
+        ('[[axes]]\npath = "sensor.sigma"\nvalues = []', "axes[0].values", "non-empty"),
+        (
+            '[[axes]]\npath = "sensor.sigma"\nvalues = [[1]]',
+            "axes[0].values[0]",
+            "numbers, strings",
+        ),
+        ("chunk = 0", "chunk", "at least 1"),
+        ('colour = "red"', "colour", "unknown field"),
+        ("seeds = 0", "seeds", "at least 1"),
+    ],
+)
+def test_bad_sweeps_name_the_file_and_the_field(
+    tiny_world: Path, body: str, field: str, words: str
+) -> None:
+    p = write(tiny_world, 'base = "tinypuck.toml"\n' + body)
+    with pytest.raises(InputError) as info:
+        load_sweep(p, SCENARIOS)
+    err = info.value
+    assert err.source == str(p) and err.field == field, str(err)
+    assert words in err.message, str(err)
+    assert "\n" not in str(err)
+
+
+def test_base_must_exist_and_be_an_epuck(tiny_world: Path) -> None:
+    p = write(tiny_world, 'base = "no-such-scenario"')
+    with pytest.raises(InputError, match="base"):
+        load_sweep(p, SCENARIOS)
+    p = write(tiny_world, 'base = "fig3"')
+    with pytest.raises(InputError, match="not an e-puck"):
+        load_sweep(p, SCENARIOS)
+
+
+def test_valid_paths() -> None:
+    assert valid_path("noise.wheel_speed_sigma") and valid_path("beams")
+    assert valid_path("simulation.seeds") and valid_path("schedule.dwell")
+    assert not valid_path("noise") and not valid_path("noise.nope") and not valid_path("")
