@@ -9,8 +9,10 @@ running count one failed attempt each.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import logging
+import signal
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -132,7 +134,13 @@ def _processes(
     """At most ``workers`` tasks in flight, so a broken pool names the tasks it was running."""
     pending = list(range(len(tasks)))[::-1]  # a stack: pop() gives tasks in order
     ctx = get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+
+    def new_pool() -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(
+            max_workers=workers, mp_context=ctx, initializer=_ignore_interrupts
+        )
+
+    pool = new_pool()
     running: dict[Future[R], int] = {}
     try:
         while pending or running:
@@ -162,9 +170,28 @@ def _processes(
                     pending.append(i)
                 running.clear()
                 pool.shutdown(wait=True, cancel_futures=True)
-                pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+                pool = new_pool()
+    except KeyboardInterrupt:  # Ctrl-C: stop the workers now rather than after their chunks
+        _terminate(pool)
+        raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _ignore_interrupts() -> None:
+    """Worker initializer: Ctrl-C is the parent's to handle (it stops the workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """Terminate a pool's worker processes (the executor has no public way to)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for proc in processes:
+        with contextlib.suppress(OSError, AttributeError):
+            proc.terminate()
+    for proc in processes:
+        with contextlib.suppress(OSError, AttributeError, AssertionError):
+            proc.join(timeout=5)
 
 
 def _drain(
