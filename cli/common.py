@@ -85,6 +85,8 @@ def handle_errors(func: F) -> F:
             raise fail(str(exc), 1) from None
         except KeyboardInterrupt:
             raise fail("interrupted", 130) from None
+        except BrokenPipeError:  # stdout closed (`beamtrack ... | head`): click ends quietly
+            raise
         except Exception as exc:  # any other failure: one line, exit 1
             if debug:
                 raise

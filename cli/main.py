@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import signal
 from pathlib import Path
 
 import typer
@@ -51,8 +50,7 @@ sweep_cmd.register(app)
 
 
 def main() -> None:
-    """Console-script entry point (a closed pipe, as in ``beamtrack ... | head``, ends quietly)."""
-    signal.signal(signal.SIGPIPE, signal.SIG_DFL)
+    """Console-script entry point."""
     app()
 
 
