@@ -17,6 +17,7 @@ import sys
 import time
 from pathlib import Path
 
+import psutil
 import pytest
 from typer.testing import CliRunner
 
@@ -221,3 +222,43 @@ def test_the_wrapper_kills_where_it_says(world: Path, tmp_path: Path) -> None:
     assert proc.returncode == -signal.SIGKILL
     assert list(results.rglob("*.tmp-*")) and not list(results.rglob("manifest.json"))
     shutil.rmtree(results)
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_a_parallel_sweep_at_once_and_the_rerun_resumes(
+    world: Path, tmp_path: Path
+) -> None:
+    """SIGINT to the process group (what Ctrl-C in a terminal does): exit 130 with one line,
+    no worker left behind, the finished chunks kept; the rerun computes only the rest."""
+    sweep = world / "long-sweep.toml"
+    sweep.write_text(
+        TINY_SWEEP.replace("seeds = 12", "seeds = 20").replace("chunk = 5", "chunk = 4")
+    )
+    results = tmp_path / "results"
+    proc = beamtrack(
+        results, ["sweep", str(sweep), "--executor", "processes", "--workers", "2"], None
+    )
+    chunks = results / "sweep-chunks" / "tiny-sweep"
+    deadline = time.monotonic() + 120
+    while len(list(chunks.glob("*/manifest.json"))) < 3 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    workers = psutil.Process(proc.pid).children(recursive=True)
+    assert workers  # the pool's processes
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    text = err.decode()
+    _, alive = psutil.wait_procs(workers, timeout=5)
+    assert not alive, alive
+    assert proc.returncode == 130, text
+    assert text.strip().splitlines()[-1] == "error: interrupted" and "Traceback" not in text
+    stored = len(list(chunks.glob("*/manifest.json")))
+    assert 3 <= stored < 20
+    out = invoke(results, ["sweep", str(sweep), "--executor", "serial"])
+    assert f"20 chunks ({stored} stored), computing {20 - stored}" in out
+    whole = tmp_path / "whole"
+    invoke(whole, ["sweep", str(sweep), "--executor", "serial", "--chunk", "20"])
+    store = ArtifactStore(results)
+    a = store.directory("sweep", "tiny-sweep", store.latest("sweep", "tiny-sweep") or "")
+    b = ArtifactStore(whole)
+    b_dir = b.directory("sweep", "tiny-sweep", b.latest("sweep", "tiny-sweep") or "")
+    assert (a / "runs.csv").read_bytes() == (b_dir / "runs.csv").read_bytes()

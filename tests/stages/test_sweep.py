@@ -3,6 +3,7 @@ after a failure; agreement with the simulate stage; the report section."""
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 from pathlib import Path
 
@@ -198,3 +199,69 @@ def test_the_report_includes_the_sweep(reference: tuple[Path, Path], tmp_path: P
     text = (results / "report.md").read_text()
     assert "Parameter sweeps" in text and "sweep_tiny-sweep" in text
     assert "tiny-sweep-beams.png" in text and "tiny-sweep-sensor.miss_probability.png" in text
+
+
+@pytest.mark.slow
+def test_a_running_dask_cluster_given_by_address_gives_the_same_tables(
+    reference: tuple[Path, Path], tmp_path: Path
+) -> None:
+    import logging
+
+    from distributed import LocalCluster
+
+    world, serial = reference
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, dashboard_address=None, silence_logs=logging.ERROR
+    ) as cluster:
+        address = cluster.scheduler_address
+        out = run_sweep(
+            tmp_path / "r", world / "tiny-sweep.toml", "--executor", "dask", "--scheduler", address
+        )
+    assert f"dask at {address}" in out
+    for table in TABLES:
+        assert (sweep_dir(tmp_path / "r") / table).read_bytes() == (
+            sweep_dir(serial) / table
+        ).read_bytes()
+
+
+def test_a_bad_scheduler_is_one_line_exit_1(reference: tuple[Path, Path], tmp_path: Path) -> None:
+    res = runner.invoke(
+        app,
+        [
+            "--results",
+            str(tmp_path / "r"),
+            "sweep",
+            str(reference[0] / "tiny-sweep.toml"),
+            "--executor",
+            "dask",
+            "--scheduler",
+            "nonsense://nowhere",
+        ],
+    )
+    assert res.exit_code == 1
+    errors = [ln for ln in res.output.splitlines() if ln.startswith("error:")]
+    assert len(errors) == 1 and "cannot reach the dask scheduler nonsense://nowhere" in errors[0]
+    assert "Traceback" not in res.output
+    res = runner.invoke(
+        app, ["sweep", str(reference[0] / "tiny-sweep.toml"), "--scheduler", "tcp://h:1"]
+    )
+    assert res.exit_code == 2 and "needs --executor dask" in res.output
+
+
+def test_progress_is_reported_over_chunks(tiny_world: Path, tmp_path: Path) -> None:
+    from pipeline.stages.context import StageContext
+    from pipeline.stages.sweep import run_sweep as run_sweep_stage
+    from pipeline.sweeps.executors import ExecutorSpec
+    from pipeline.sweeps.spec import load_sweep
+
+    from ..conftest import SCENARIOS
+
+    calls: list[tuple[str, int, int]] = []
+    ctx = StageContext(
+        ArtifactStore(tmp_path / "r"),
+        echo=lambda m: None,
+        progress=lambda d, done, total: calls.append((d, done, total)),
+    )
+    sweep = load_sweep(tiny_world / "tiny-sweep.toml", SCENARIOS)
+    run_sweep_stage(ctx, dataclasses.replace(sweep, chunk=6), ExecutorSpec("serial"))
+    assert calls == [("sweep tiny-sweep", i, 8) for i in range(9)]
