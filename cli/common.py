@@ -97,9 +97,9 @@ def handle_errors(func: F) -> F:
     return wrapper  # type: ignore[return-value]
 
 
-def progress_iter(items: Iterable[T], description: str, total: int | None = None) -> Iterator[T]:
-    """Iterate with a progress bar on stderr; quiet when stderr is not a terminal."""
-    progress = Progress(
+def _progress() -> Progress:
+    """A progress display on stderr, quiet when stderr is not a terminal."""
+    return Progress(
         TextColumn("{task.description}"),
         BarColumn(),
         TextColumn("{task.completed}/{task.total}"),
@@ -108,6 +108,11 @@ def progress_iter(items: Iterable[T], description: str, total: int | None = None
         disable=not err_console.is_terminal,
         transient=True,
     )
+
+
+def progress_iter(items: Iterable[T], description: str, total: int | None = None) -> Iterator[T]:
+    """Iterate with a progress bar on stderr; quiet when stderr is not a terminal."""
+    progress = _progress()
     with progress:
         seq = list(items)
         task = progress.add_task(description, total=total or len(seq))
@@ -121,15 +126,7 @@ def progress_iter(items: Iterable[T], description: str, total: int | None = None
 def progress_bars(sctx: StageContext) -> Iterator[StageContext]:
     """Show ``sctx.report_progress`` calls as progress bars on stderr (one per description);
     quiet when stderr is not a terminal."""
-    progress = Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total}"),
-        TimeElapsedColumn(),
-        console=err_console,
-        disable=not err_console.is_terminal,
-        transient=True,
-    )
+    progress = _progress()
     bars: dict[str, Any] = {}
 
     def update(description: str, completed: int, total: int) -> None:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-from pipeline.errors import InputError
+from pipeline.io.reader import find_toml
 from pipeline.stages.sweep import points_table, run_sweep
 from pipeline.stages.tables import markdown
 from pipeline.sweeps.executors import ExecutorSpec
@@ -30,16 +30,7 @@ class Executor(StrEnum):
 
 def find_sweep(name_or_file: str, scenario_dir: Path) -> Path:
     """A sweep file given by path, or by name in ``SCENARIOS/sweeps/``."""
-    p = Path(name_or_file)
-    if p.suffix == ".toml" or p.exists():
-        if not p.is_file():
-            raise InputError(name_or_file, "<file>", "no such file")
-        return p
-    candidate = scenario_dir / SWEEP_DIR / f"{name_or_file}.toml"
-    if candidate.is_file():
-        return candidate
-    known = ", ".join(x.stem for x in list_sweeps(scenario_dir)) or "none"
-    raise InputError(name_or_file, "<name>", f"no sweep of that name (known: {known})")
+    return find_toml(name_or_file, scenario_dir / SWEEP_DIR, "sweep")
 
 
 def list_sweeps(scenario_dir: Path) -> list[Path]:

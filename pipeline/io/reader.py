@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+import tomllib
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
@@ -221,3 +223,33 @@ def _kind(value: Any) -> str:
     if isinstance(value, dict):
         return "a table"
     return type(value).__name__
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file; an unreadable file or bad TOML is an :class:`InputError`."""
+    source = str(path)
+    try:
+        text = Path(path).read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise InputError(source, "<file>", "no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(source, "<file>", f"cannot read: {exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(source, "<toml>", f"not valid TOML: {exc}") from None
+
+
+def find_toml(name_or_file: str, directory: Path, what: str) -> Path:
+    """A file given by path, or ``directory/NAME.toml`` for a name (``what`` names the kind in
+    the error, which lists the names known)."""
+    p = Path(name_or_file)
+    if p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise InputError(name_or_file, "<file>", "no such file")
+        return p
+    candidate = directory / f"{name_or_file}.toml"
+    if candidate.is_file():
+        return candidate
+    known = ", ".join(sorted(x.stem for x in directory.glob("*.toml"))) or "none"
+    raise InputError(name_or_file, "<name>", f"no {what} of that name (known: {known})")

@@ -10,14 +10,13 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
 from ..geometry import BEAM_KINDS, Beam
-from .reader import TableReader
+from .reader import TableReader, find_toml, read_toml
 
 TRAJECTORY_KINDS: tuple[str, ...] = ("primitives", "line", "circle", "lemniscate", "polyline")
 ROBOT_MODELS: tuple[str, ...] = ("unicycle", "epuck")
@@ -238,19 +237,7 @@ def load_scenario(path: str | Path) -> Scenario:
     InputError
         For an unreadable file, bad TOML or any invalid field.
     """
-    p = Path(path)
-    source = str(path)
-    try:
-        text = p.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise InputError(source, "<file>", "no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(source, "<file>", f"cannot read: {exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(source, "<toml>", f"not valid TOML: {exc}") from None
-    return parse_scenario(data, source, default_name=p.stem)
+    return parse_scenario(read_toml(path), str(path), default_name=Path(path).stem)
 
 
 def parse_scenario(data: Any, source: str, default_name: str = "scenario") -> Scenario:
@@ -622,16 +609,7 @@ def _estimator(t: TableReader) -> EstimatorSpec:
 
 def find_scenario(name_or_file: str, scenario_dir: Path) -> Path:
     """Resolve a scenario name (``scenarios/NAME.toml``) or a path to a file."""
-    p = Path(name_or_file)
-    if p.suffix == ".toml" or p.exists():
-        if not p.is_file():
-            raise InputError(name_or_file, "<file>", "no such file")
-        return p
-    candidate = scenario_dir / f"{name_or_file}.toml"
-    if candidate.is_file():
-        return candidate
-    known = ", ".join(sorted(x.stem for x in scenario_dir.glob("*.toml"))) or "none"
-    raise InputError(name_or_file, "<name>", f"no scenario of that name (known: {known})")
+    return find_toml(name_or_file, scenario_dir, "scenario")
 
 
 def list_scenarios(scenario_dir: Path) -> list[Path]:

@@ -34,13 +34,12 @@ from __future__ import annotations
 import copy
 import dataclasses
 import itertools
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..io.reader import TableReader
+from ..io.reader import TableReader, read_toml
 from ..io.scenario import (
     ControlSpec,
     EstimatorSpec,
@@ -158,18 +157,7 @@ def load_sweep(path: str | Path, scenario_dir: Path) -> Sweep:
         invalid (named by the sweep file, the sweep field and the scenario field).
     """
     p = Path(path)
-    source = str(path)
-    try:
-        text = p.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise InputError(source, "<file>", "no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(source, "<file>", f"cannot read: {exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(source, "<toml>", f"not valid TOML: {exc}") from None
-    return parse_sweep(data, source, p.parent, scenario_dir, default_name=p.stem)
+    return parse_sweep(read_toml(p), str(path), p.parent, scenario_dir, default_name=p.stem)
 
 
 def _resolve_base(top: TableReader, here: Path, scenario_dir: Path) -> Path:
@@ -185,10 +173,9 @@ def _resolve_base(top: TableReader, here: Path, scenario_dir: Path) -> Path:
 
 def _read_base(source: str, path: Path) -> dict[str, Any]:
     try:
-        data = tomllib.loads(path.read_bytes().decode("utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise InputError(source, "base", f"cannot read {path}: {exc}") from None
-    return data
+        return read_toml(path)
+    except InputError as exc:
+        raise InputError(source, "base", f"cannot read {path}: {exc.message}") from None
 
 
 def parse_sweep(

@@ -17,18 +17,12 @@ import pipeline.artifacts.store as store_module
 from cli.main import app
 from pipeline.artifacts import ArtifactStore
 
-from ..conftest import TINY_SWEEP, TINYPUCK
-
 runner = CliRunner()
 
 
 @pytest.fixture
-def world(tmp_path: Path) -> Path:
-    d = tmp_path / "world"
-    d.mkdir()
-    (d / "tinypuck.toml").write_text(TINYPUCK)
-    (d / "tiny-sweep.toml").write_text(TINY_SWEEP)
-    return d
+def world(tiny_world: Path) -> Path:
+    return tiny_world
 
 
 def artifacts_of(results: Path, stage: str) -> list[Path]:
