@@ -10,6 +10,7 @@ import typer
 from pipeline.errors import InputError
 from pipeline.io.scenario import find_scenario, list_scenarios, load_scenario
 from pipeline.stages import run_through
+from pipeline.sweeps.spec import load_sweep
 
 from .common import handle_errors, settings, stage_context
 
@@ -19,7 +20,8 @@ app = typer.Typer(help="List, inspect, validate and build scenario files.", no_a
 @app.command("list")
 @handle_errors
 def list_cmd(ctx: typer.Context) -> None:
-    """List the scenarios. Reads scenarios/*.toml; writes nothing."""
+    """List the scenarios and the sweeps. Reads scenarios/*.toml and scenarios/sweeps/*.toml;
+    writes nothing."""
     directory = settings(ctx).scenarios
     files = list_scenarios(directory)
     if not files:
@@ -31,6 +33,16 @@ def list_cmd(ctx: typer.Context) -> None:
             typer.echo(f"{sc.name:<{width}}  {sc.figure:<8}  {sc.description}")
         except InputError as exc:
             typer.echo(f"{f.stem:<{width}}  INVALID   {exc}")
+    sweeps = sorted((directory / "sweeps").glob("*.toml"))
+    if sweeps:
+        typer.echo("\nsweeps (beamtrack sweep NAME):")
+        width = max(len(f.stem) for f in sweeps)
+        for f in sweeps:
+            try:
+                sw = load_sweep(f, directory)
+                typer.echo(f"{sw.name:<{width}}  {len(sw.points):>3} points  {sw.description}")
+            except InputError as exc:
+                typer.echo(f"{f.stem:<{width}}  INVALID   {exc}")
 
 
 @app.command("show")

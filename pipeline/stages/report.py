@@ -310,6 +310,7 @@ def sweeps_section(ctx: StageContext, names: list[str]) -> tuple[Section, dict[s
         "fraction lost. `rms_gain_m` is the paired median of (odometry-only − beam-updates) "
         "estimate RMS; positive means beam updates helped."
     )
+    sec.text.append("")
     keys: dict[str, str] = {}
     for name in names:
         key = ctx.store.latest(SWEEP, name)
@@ -324,7 +325,7 @@ def sweeps_section(ctx: StageContext, names: list[str]) -> tuple[Section, dict[s
         axes = list(spec["axes"])
         summary = read_table(d / "summary.csv")
         paired = read_table(d / "paired.csv")
-        sec.text.append(f"**{name}** — {spec.get('description', '')} (base `{spec['base']}`).")
+        sec.text.append(f"- **{name}**: {spec.get('description', '')} (base `{spec['base']}`).")
         cols = ["point", *axes, *[c for c in SWEEP_COLUMNS if c in summary.columns]]
         sec.tables[f"sweep_{name}"] = summary[cols]
         sec.tables[f"sweep_{name}_paired"] = paired

@@ -31,6 +31,9 @@ def test_help_of_every_command_says_what_it_reads_and_writes() -> None:
         ["scenario", "show"],
         ["artifacts", "verify"],
         ["artifacts", "list"],
+        ["sweep"],
+        ["check-reference"],
+        ["filtering"],
     ):
         res = run(*cmd, "--help")
         assert res.exit_code == 0, res.output
@@ -42,6 +45,7 @@ def test_scenario_list_and_show() -> None:
     res = run("--scenarios", str(SCENARIOS), "scenario", "list")
     assert res.exit_code == 0
     assert "fig3" in res.output and "fig6" in res.output
+    assert "fig6-noise    7 points" in res.output and "fig7-beams    7 points" in res.output
     res = run("--scenarios", str(SCENARIOS), "scenario", "show", "fig3")
     assert res.exit_code == 0
     assert json.loads(res.output)["trajectory"]["sequence"] == ["C", "A", "B", "C"]
