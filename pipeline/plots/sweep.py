@@ -50,18 +50,21 @@ def sweep_figure(title: str, summary: pd.DataFrame, axis: str, others: list[str]
                 else np.array([categories.index(v) for v in c[axis]], dtype=float)
             )
             label = f"{cond}{suffix}"
-            ax_err.plot(x, c["estimate_rms_m_median"], style, color=color, marker="o", label=label)
-            ax_err.fill_between(
-                x,
-                c["estimate_rms_m_ci95_low"],
-                c["estimate_rms_m_ci95_high"],
-                color=color,
-                alpha=0.2,
+            panels = (
+                (ax_err, "estimate_rms_m_median", "estimate_rms_m_ci95"),
+                (ax_lost, "fraction_lost", "fraction_lost_ci95"),
             )
-            ax_lost.plot(x, c["fraction_lost"], style, color=color, marker="o", label=label)
-            ax_lost.fill_between(
-                x, c["fraction_lost_ci95_low"], c["fraction_lost_ci95_high"], color=color, alpha=0.2
-            )
+            for ax, col, ci in panels:
+                y, lo, hi = (c[k].to_numpy(dtype=float) for k in (col, f"{ci}_low", f"{ci}_high"))
+                if numeric:  # a curve with its band
+                    ax.plot(x, y, style, color=color, marker="o", label=label)
+                    ax.fill_between(x, lo, hi, color=color, alpha=0.2)
+                else:  # categories: points with error bars, side by side per condition
+                    shift = 0.08 if cond == "beam-updates" else -0.08
+                    err = np.vstack([np.maximum(y - lo, 0.0), np.maximum(hi - y, 0.0)])
+                    ax.errorbar(
+                        x + shift, y, yerr=err, fmt="o", color=color, capsize=3, label=label
+                    )
     for ax in (ax_err, ax_lost):
         ax.set_xlabel(axis)
         ax.grid(alpha=0.3)
