@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -45,7 +46,8 @@ def test_scenario_list_and_show() -> None:
     res = run("--scenarios", str(SCENARIOS), "scenario", "list")
     assert res.exit_code == 0
     assert "fig3" in res.output and "fig6" in res.output
-    assert "fig6-noise    7 points" in res.output and "fig7-beams    7 points" in res.output
+    assert re.search(r"fig6-noise +7 points", res.output)
+    assert re.search(r"fig7-markings +5 points", res.output)
     res = run("--scenarios", str(SCENARIOS), "scenario", "show", "fig3")
     assert res.exit_code == 0
     assert json.loads(res.output)["trajectory"]["sequence"] == ["C", "A", "B", "C"]
