@@ -72,7 +72,7 @@ def chunk_key(scenario: Scenario, optimize_key: str, start: int, stop: int) -> s
 
 def _schedules(ctx: StageContext, sweep: Sweep) -> list[tuple[str, str]]:
     """(build key, optimize key) of every point, computing each distinct schedule once."""
-    sub = StageContext(ctx.store, force=False, echo=ctx.echo)
+    sub = StageContext(ctx.store, force=False, echo=ctx.echo, progress=ctx.progress)
     cache: dict[bytes, tuple[str, str]] = {}
     out = []
     for p in sweep.points:
