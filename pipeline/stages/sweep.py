@@ -31,6 +31,7 @@ from ..sweeps.chunks import ChunkTask, chunk_ranges, run_chunk
 from ..sweeps.executors import ExecutorSpec, run_tasks
 from ..sweeps.spec import Sweep
 from ..sweeps.summary import paired_summary, point_summary
+from ..trajectories import SampledReference
 from .build import run_build
 from .context import StageContext, StageResult, claim, done
 from .epuck import ENGINE
@@ -101,10 +102,15 @@ def run_sweep(ctx: StageContext, sweep: Sweep, executor: ExecutorSpec) -> StageR
 
 def _tasks(ctx: StageContext, sweep: Sweep, keys: list[tuple[str, str]]) -> list[ChunkTask]:
     tasks = []
+    loaded: dict[tuple[str, str], tuple[dict[str, Any], SampledReference]] = {}
     for p in sweep.points:
         build_key, opt_key = keys[p.index]
-        schedule = load_schedule(ctx, sweep.base.name, opt_key)
-        reference = load_reference(ctx, sweep.base.name, build_key)
+        if keys[p.index] not in loaded:  # points sharing a schedule read it once
+            loaded[keys[p.index]] = (
+                load_schedule(ctx, sweep.base.name, opt_key),
+                load_reference(ctx, sweep.base.name, build_key),
+            )
+        schedule, reference = loaded[keys[p.index]]
         for a, b in chunk_ranges(p.scenario.simulation.seeds, sweep.chunk):
             tasks.append(
                 ChunkTask(
