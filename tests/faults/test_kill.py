@@ -144,6 +144,17 @@ def writes_of(results: Path) -> int:
     return total
 
 
+def stage_seconds(results: Path, stage: str) -> float:
+    """How long the stage spent writing in an uninterrupted run (its manifests' wall times)."""
+    name = STAGE_DIRECTORY[stage]
+    total = sum(
+        float(art.manifest["wall_time_s"])
+        for art in ArtifactStore(results).iter_artifacts()
+        if art.stage == name and art.manifest is not None
+    )
+    return max(total, 0.005)
+
+
 def check_rerun(results: Path, world: Path, stage: str, clean: Path) -> None:
     invoke(results, stage_commands(world)[stage])
     leftovers = [p for p in results.rglob(".staging-*")] + [p for p in results.rglob("*.tmp-*")]
@@ -156,6 +167,14 @@ def check_rerun(results: Path, world: Path, stage: str, clean: Path) -> None:
 
 
 STAGES = ["build", "optimize", "simulate", "sweep", "report"]
+#: The directory a stage creates when it starts (the sweep's chunks come before its artifact).
+STAGE_DIRECTORY = {
+    "build": "build",
+    "optimize": "optimize",
+    "simulate": "simulate",
+    "sweep": "sweep-chunks",
+    "report": "report",
+}
 
 
 @pytest.mark.slow
@@ -191,10 +210,17 @@ def test_killed_at_a_random_moment_then_rerun_gives_the_same_artifacts(
     results = tmp_path / "results"
     prepare(results, stage, report_inputs)
     proc = beamtrack(results, stage_commands(world)[stage], kill_at_write=None)
-    time.sleep(rng.uniform(0.5, 3.0))
+    # wait until the stage itself has started (its directory appears), then kill it at a
+    # random moment of its work
+    started = results / STAGE_DIRECTORY[stage]
+    deadline = time.monotonic() + 60
+    while not started.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.001)
+    time.sleep(rng.uniform(0.0, stage_seconds(uninterrupted[stage], stage)))
     if proc.poll() is None:
         os.killpg(proc.pid, signal.SIGKILL)
     proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGKILL, "the stage finished before the kill"
     check_rerun(results, world, stage, uninterrupted[stage])
 
 
