@@ -10,11 +10,15 @@ t, x, y, mode).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
+from numpy.typing import NDArray
 
+from ..artifacts import artifact_key
 from ..errors import InputError
 from ..io.scenario import Scenario, ScheduleSpec
 from ..planning import plan_schedule, simulate_plan
@@ -82,8 +86,51 @@ def planning_params(scenario: Scenario, schedule: ScheduleSpec | None) -> dict[s
     return params
 
 
-def run_optimize(ctx: StageContext, scenario: Scenario, build_key: str, source: str) -> StageResult:
-    """Produce the schedule artifact for ``scenario`` (skipped when it exists).
+@dataclass(frozen=True)
+class OptimizeJob:
+    """One schedule to compute: everything its artifact key and its computation need
+    (picklable, so that executor workers can compute it, :func:`compute_job`).
+
+    Attributes
+    ----------
+    scenario
+        The scenario whose schedule it is.
+    schedule
+        The schedule written in it (:func:`given_schedule`), or None.
+    build_key
+        The build artifact holding its x_d.
+    key, inputs, params
+        The optimize artifact's key and what it is computed from.
+    reference_t, reference_x
+        x_d as the build stage sampled it (s; x, y, θ, v, ω).
+    """
+
+    scenario: Scenario
+    schedule: ScheduleSpec | None
+    build_key: str
+    key: str
+    inputs: dict[str, str]
+    params: dict[str, Any]
+    reference_t: NDArray[np.float64]
+    reference_x: NDArray[np.float64]
+
+    def describe(self) -> str:
+        """``optimize SCENARIO`` for messages."""
+        return f"optimize {self.scenario.name}"
+
+
+@dataclass(frozen=True)
+class ComputedSchedule:
+    """A computed schedule, ready to be written: ``schedule.json``'s content and the bytes of
+    ``final.csv`` and (when there is an initial schedule to draw) ``initial.csv``."""
+
+    result: dict[str, Any]
+    final: bytes
+    initial: bytes | None
+
+
+def optimize_job(ctx: StageContext, scenario: Scenario, build_key: str, source: str) -> OptimizeJob:
+    """The optimize job of ``scenario`` on the build artifact ``build_key``.
 
     The key depends on :func:`planning_params` and the content of the build stage's
     ``desired.csv``, not on the build artifact's key: a sweep over noise or beams reuses one
@@ -93,26 +140,40 @@ def run_optimize(ctx: StageContext, scenario: Scenario, build_key: str, source: 
     params = planning_params(scenario, schedule)
     outputs = ctx.store.manifest(BUILD, scenario.name, build_key)["outputs"]
     inputs = {f"{BUILD}/desired.csv": str(outputs["desired.csv"]["sha256"])}
-    with claim(ctx, STAGE, scenario.name, inputs, params) as (key, found):
-        return found or _optimize(ctx, scenario, build_key, schedule, key, inputs, params)
-
-
-def _optimize(
-    ctx: StageContext,
-    scenario: Scenario,
-    build_key: str,
-    schedule: ScheduleSpec | None,
-    key: str,
-    inputs: dict[str, str],
-    params: dict[str, Any],
-) -> StageResult:
     reference = load_reference(ctx, scenario.name, build_key)
-    plan = plan_schedule(
+    return OptimizeJob(
         scenario,
-        reference,
         schedule,
-        lambda done_, total: ctx.report_progress(f"optimize {scenario.name}", done_, total),
+        build_key,
+        artifact_key(STAGE, inputs, params),
+        inputs,
+        params,
+        reference.t,
+        reference.x,
     )
+
+
+def run_optimize(ctx: StageContext, scenario: Scenario, build_key: str, source: str) -> StageResult:
+    """Produce the schedule artifact for ``scenario`` (skipped when it exists)."""
+    job = optimize_job(ctx, scenario, build_key, source)
+    with claim(ctx, STAGE, scenario.name, job.inputs, job.params) as (_, found):
+        if found is not None:
+            return found
+
+        def on_window(done_: int, total: int) -> None:
+            ctx.report_progress(f"optimize {scenario.name}", done_, total)
+
+        return write_schedule(ctx, job, compute_job(job, on_window))
+
+
+def compute_job(
+    job: OptimizeJob, on_window: Callable[[int, int], None] | None = None
+) -> ComputedSchedule:
+    """Compute the schedule of ``job`` (pure: reads and writes no artifact); ``on_window`` is
+    called as the heuristic's windows complete."""
+    scenario = job.scenario
+    reference = SampledReference(job.reference_t, job.reference_x)
+    plan = plan_schedule(scenario, reference, job.schedule, on_window)
     traj, _, metrics = simulate_plan(scenario, reference, plan.sequence, plan.times)
     result: dict[str, Any] = {
         "method": plan.method,
@@ -138,16 +199,25 @@ def _optimize(
         err = np.abs(np.array(plan.times) - np.array(tr.times))
         result["true_times"] = list(tr.times)
         result["time_error_max"] = float(err.max()) if err.size else 0.0
-    with ctx.store.open(STAGE, scenario.name, key) as w:
-        w.write_json("schedule.json", result)
-        w.write_bytes("final.csv", table_bytes(_path_table(traj, plan.sequence)))
-        if plan.initial_times or len(plan.initial_sequence) == 1:
-            init, _, _ = simulate_plan(
-                scenario, reference, plan.initial_sequence, plan.initial_times
-            )
-            w.write_bytes("initial.csv", table_bytes(_path_table(init, plan.initial_sequence)))
-        path = ctx.store.commit(w, params=params, inputs=inputs, extra={"build_key": build_key})
-    return done(ctx, STAGE, scenario.name, key, path)
+    initial = None
+    if plan.initial_times or len(plan.initial_sequence) == 1:
+        init, _, _ = simulate_plan(scenario, reference, plan.initial_sequence, plan.initial_times)
+        initial = table_bytes(_path_table(init, plan.initial_sequence))
+    return ComputedSchedule(result, table_bytes(_path_table(traj, plan.sequence)), initial)
+
+
+def write_schedule(ctx: StageContext, job: OptimizeJob, computed: ComputedSchedule) -> StageResult:
+    """Write the schedule artifact of ``job`` (the caller holds its claim)."""
+    name = job.scenario.name
+    with ctx.store.open(STAGE, name, job.key) as w:
+        w.write_json("schedule.json", computed.result)
+        w.write_bytes("final.csv", computed.final)
+        if computed.initial is not None:
+            w.write_bytes("initial.csv", computed.initial)
+        path = ctx.store.commit(
+            w, params=job.params, inputs=job.inputs, extra={"build_key": job.build_key}
+        )
+    return done(ctx, STAGE, name, job.key, path)
 
 
 def _jsonable(value: Any) -> Any:

@@ -39,7 +39,17 @@ from ..trajectories import SampledReference
 from .build import run_build
 from .context import StageContext, StageResult, claim, done
 from .epuck import ENGINE
-from .optimize import given_schedule, load_reference, planning_params, run_optimize
+from .optimize import STAGE as OPTIMIZE
+from .optimize import (
+    ComputedSchedule,
+    OptimizeJob,
+    compute_job,
+    given_schedule,
+    load_reference,
+    optimize_job,
+    planning_params,
+    write_schedule,
+)
 from .simulate import load_schedule
 from .tables import read_table, table_bytes, write_table
 
@@ -75,25 +85,51 @@ def chunk_key(scenario: Scenario, optimize_key: str, start: int, stop: int) -> s
     )
 
 
-def _schedules(ctx: StageContext, sweep: Sweep) -> list[tuple[str, str]]:
-    """(build key, optimize key) of every point, computing each distinct schedule once."""
+def _schedules(ctx: StageContext, sweep: Sweep, executor: ExecutorSpec) -> list[tuple[str, str]]:
+    """(build key, optimize key) of every point.
+
+    Each distinct schedule is computed once; those not stored yet are computed by the
+    executor's workers, side by side (:func:`pipeline.stages.optimize.compute_job`), and
+    written here as each arrives.
+    """
     sub = StageContext(ctx.store, force=False, echo=ctx.echo, progress=ctx.progress)
-    cache: dict[bytes, tuple[str, str]] = {}
-    out = []
+    jobs: dict[bytes, OptimizeJob] = {}
+    signature = []
     for p in sweep.points:
         plan = planning_scenario(sweep.base, p.scenario)
         sig = canonical_json(planning_params(plan, given_schedule(plan, str(sweep.base_path))))
-        if sig not in cache:
-            b = run_build(sub, plan)
-            o = run_optimize(sub, plan, b.key, str(sweep.base_path))
-            cache[sig] = (b.key, o.key)
-        out.append(cache[sig])
-    return out
+        if sig not in jobs:
+            jobs[sig] = optimize_job(sub, plan, run_build(sub, plan).key, str(sweep.base_path))
+        signature.append(sig)
+    missing = []
+    for job in jobs.values():
+        if ctx.store.exists(OPTIMIZE, job.scenario.name, job.key):
+            with claim(sub, OPTIMIZE, job.scenario.name, job.inputs, job.params):
+                pass  # marked as the latest, as the stage would
+        else:
+            missing.append(job)
+    if missing:
+        ctx.echo(f"sweep {sweep.name}: computing {len(missing)} schedules ({_where(executor)})")
+
+    def store_schedule(job: OptimizeJob, computed: ComputedSchedule) -> None:
+        with claim(sub, OPTIMIZE, job.scenario.name, job.inputs, job.params) as (_, found):
+            if found is None:  # unless another process wrote it meanwhile
+                write_schedule(sub, job, computed)
+
+    run_tasks(missing, compute_job, executor, store_schedule, lambda j: j.describe())
+    return [(jobs[sig].build_key, jobs[sig].key) for sig in signature]
+
+
+def _where(executor: ExecutorSpec) -> str:
+    """The executor as messages name it."""
+    if executor.scheduler:
+        return f"dask at {executor.scheduler}"
+    return executor.kind if executor.kind == "serial" else f"{executor.kind}, {executor.workers}"
 
 
 def run_sweep(ctx: StageContext, sweep: Sweep, executor: ExecutorSpec) -> StageResult:
     """Run (or resume) ``sweep`` and write its artifact (skipped when it exists)."""
-    keys = _schedules(ctx, sweep)
+    keys = _schedules(ctx, sweep, executor)
     params: dict[str, Any] = {
         "engine": ENGINE,
         "sweep": sweep.to_dict(),
@@ -145,9 +181,7 @@ def _sweep(
     tasks = _tasks(ctx, sweep, keys)
     stored = {t.key for t in tasks if not ctx.force and store.exists(CHUNKS, sweep.name, t.key)}
     missing = [t for t in tasks if t.key not in stored]
-    where = executor.kind if executor.kind == "serial" else f"{executor.kind}, {executor.workers}"
-    if executor.scheduler:
-        where = f"dask at {executor.scheduler}"
+    where = _where(executor)
     ctx.echo(
         f"sweep {sweep.name}: {len(sweep.points)} points, {len(tasks)} chunks "
         f"({len(stored)} stored), computing {len(missing)} ({where})"

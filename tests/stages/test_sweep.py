@@ -271,3 +271,35 @@ def test_progress_is_reported_over_chunks(tiny_world: Path, tmp_path: Path) -> N
     sweep = load_sweep(tiny_world / "tiny-sweep.toml", SCENARIOS)
     run_sweep_stage(ctx, dataclasses.replace(sweep, chunk=6), ExecutorSpec("serial"))
     assert calls == [("sweep tiny-sweep", i, 8) for i in range(9)]
+
+
+def test_distinct_schedules_are_computed_by_the_workers(
+    tiny_world: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Points that change the schedule (x_d's radius) get their schedules from the executor's
+    workers: with planning broken in this process, a serial run fails and a run on worker
+    processes (which import it afresh) succeeds, with one schedule per radius."""
+    import pipeline.stages.optimize as optimize_stage
+
+    sweep = tiny_world / "radius.toml"
+    sweep.write_text(
+        'base = "tinypuck.toml"\nseeds = 2\nchunk = 2\n'
+        '[[axes]]\npath = "trajectory.radius"\nvalues = [0.15, 0.12]\n'
+    )
+
+    def broken(*args: object, **kwargs: object) -> None:
+        raise RuntimeError("planning in the parent process")
+
+    monkeypatch.setattr(optimize_stage, "plan_schedule", broken)
+    res = runner.invoke(
+        app,
+        ["--results", str(tmp_path / "serial"), "sweep", str(sweep), "--executor", "serial"],
+    )
+    assert res.exit_code != 0 and "optimize tinypuck failed" in res.output
+    out = run_sweep(tmp_path / "r", sweep, "--executor", "processes", "--workers", "2")
+    assert "computing 2 schedules (processes, 2)" in out
+    store = ArtifactStore(tmp_path / "r")
+    assert len(list((tmp_path / "r" / "optimize" / "tinypuck").glob("*/manifest.json"))) == 2
+    runs = pd.read_csv(sweep_dir(tmp_path / "r", "radius") / "runs.csv")
+    assert sorted(runs["point"].unique()) == [0, 1]
+    assert store.latest("sweep", "radius") is not None
