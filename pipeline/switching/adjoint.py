@@ -42,15 +42,15 @@ from numpy.typing import NDArray
 from .kernels import affine_kernel, chase_kernel
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _reference(
     rt: NDArray[np.float64], rx: NDArray[np.float64], t: float, out: NDArray[np.float64]
 ) -> None:
     N = rt.size
-    if t <= rt[0]:
-        out[:] = rx[0]
-    elif t >= rt[N - 1]:
-        out[:] = rx[N - 1]
+    if t <= rt[0] or t >= rt[N - 1]:  # held constant outside (loops: no slice views)
+        row = 0 if t <= rt[0] else N - 1
+        for j in range(out.size):
+            out[j] = rx[row, j]
     else:
         i = np.searchsorted(rt, t, side="right") - 1
         w = (t - rt[i]) / (rt[i + 1] - rt[i])
@@ -101,7 +101,7 @@ def _mm(A: NDArray[np.float64], B: NDArray[np.float64], out: NDArray[np.float64]
             out[i, j] = acc
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _quad(W: NDArray[np.float64], e: NDArray[np.float64]) -> float:
     n = e.size
     acc = 0.0
@@ -113,18 +113,23 @@ def _quad(W: NDArray[np.float64], e: NDArray[np.float64]) -> float:
     return acc
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _zero(
     f: NDArray[np.float64], A: NDArray[np.float64], H: NDArray[np.float64], order: int
 ) -> None:
-    f[:] = 0.0
-    if order >= 1:
-        A[:, :] = 0.0
-    if order >= 2:
-        H[:, :, :] = 0.0
+    """Zero the outputs a kernel writes (loops: slices would cost a view per call)."""
+    n = f.size
+    for i in range(n):
+        f[i] = 0.0
+        if order >= 1:
+            for j in range(n):
+                A[i, j] = 0.0
+                if order >= 2:
+                    for k in range(n):
+                        H[i, j, k] = 0.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def builtin_field(
     p: NDArray[np.float64],
     x: NDArray[np.float64],
@@ -133,18 +138,19 @@ def builtin_field(
     A: NDArray[np.float64],
     H: NDArray[np.float64],
 ) -> None:
-    """The project's own families behind one kernel: ``p[0]`` = 0 chase, 1 affine."""
-    if p[0] == 0.0:
-        chase_kernel(p[1:], x, order, f, A, H)
+    """The project's own families behind one kernel: the family id in the row's last entry
+    (0 chase, 1 affine), the family's parameters before it (read in place, no slice)."""
+    if p[p.size - 1] == 0.0:
+        chase_kernel(p, x, order, f, A, H)
     else:
-        affine_kernel(p[1:], x, order, f, A, H)
+        affine_kernel(p, x, order, f, A, H)
 
 
 #: Family ids of :func:`builtin_field`.
 BUILTIN_FAMILIES = {"chase_kernel": 0.0, "affine_kernel": 1.0}
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _field(
     p: NDArray[np.float64],
     x: NDArray[np.float64],

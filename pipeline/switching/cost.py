@@ -34,6 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import kernels
 from .adjoint import BUILTIN_FAMILIES, build_cost_kernel, switching_cost_kernel
+from .kernels import CompiledMode
 from .modes import Mode
 
 Reference = Callable[[float], NDArray[np.float64]]
@@ -271,21 +272,30 @@ def _compiled_inputs(
     """(kernel, parameter table) when every mode is of one compiled family and x_d is sampled."""
     if cost.samples is None or not modes:
         return None
-    first = modes[0].compiled
-    if first is None:
+    compiled = tuple(mode.compiled for mode in modes)
+    if any(c is None for c in compiled):
         return None
-    rows = []
-    for mode in modes:
-        c = mode.compiled
-        if c is None or c.kernel is not first.kernel or c.params.size != first.params.size:
-            return None
-        rows.append(c.params)
-    table = np.stack(rows)
+    return _family_table(compiled)
+
+
+@functools.lru_cache(maxsize=64)
+def _family_table(
+    compiled: tuple[CompiledMode, ...],
+) -> tuple[Any, NDArray[np.float64]] | None:
+    """:func:`_compiled_inputs` for the modes' compiled forms, kept for the next evaluations of
+    the same modes (an optimization evaluates them many times; compiled forms compare and hash
+    by identity, and the cache holds them, so a key is never reused for other modes)."""
+    first = compiled[0]
+    if any(c.kernel is not first.kernel or c.params.size != first.params.size for c in compiled):
+        return None
+    table = np.stack([c.params for c in compiled])
     family = BUILTIN_FAMILIES.get(getattr(first.kernel, "__name__", ""))
     if family is not None and first.kernel is getattr(kernels, first.kernel.__name__):
-        table = np.concatenate([np.full((len(rows), 1), family), table], axis=1)
-        return switching_cost_kernel, np.ascontiguousarray(table)
-    return _user_cost_kernel(first.kernel), np.ascontiguousarray(table, dtype=float)
+        table = np.concatenate([table, np.full((len(compiled), 1), family)], axis=1)
+        table = np.ascontiguousarray(table)
+        return switching_cost_kernel, table
+    table = np.ascontiguousarray(table, dtype=float)
+    return _user_cost_kernel(first.kernel), table
 
 
 @functools.cache

@@ -89,31 +89,32 @@ def chase_kernel(
     f[4] = -(p[6] * z0 + p[7] * z1 + p[8] * z2 + p[9] * z3)
     if order < 1:
         return
-    # gradients over (qx, qy, θ) of d and φ, and their Hessians
-    gd = np.zeros(3)
-    gp = np.zeros(3)
-    gp[2] = -1.0
-    Hd = np.zeros((3, 3))
-    Hp = np.zeros((3, 3))
+    # gradients over (qx, qy, θ) of d and φ, and their Hessians (tuples: no allocation)
+    gd = (0.0, 0.0, 0.0)
+    gp = (0.0, 0.0, -1.0)
+    zero3 = (0.0, 0.0, 0.0)
+    Hd = (zero3, zero3, zero3)
+    Hp = (zero3, zero3, zero3)
     if d > 0.0:
         ux, uy = rx / d, ry / d
-        gd[0], gd[1] = -ux, -uy
-        Hd[0, 0] = (1 - ux * ux) / d
-        Hd[0, 1] = -ux * uy / d
-        Hd[1, 1] = (1 - uy * uy) / d
-        Hd[1, 0] = Hd[0, 1]
-        gp[0], gp[1] = ry / d2, -rx / d2
+        gd = (-ux, -uy, 0.0)
+        hd01 = -ux * uy / d
+        Hd = (((1 - ux * ux) / d, hd01, 0.0), (hd01, (1 - uy * uy) / d, 0.0), zero3)
+        gp = (ry / d2, -rx / d2, -1.0)
         d4 = d2 * d2
-        Hp[0, 0] = 2 * rx * ry / d4
-        Hp[0, 1] = (ry * ry - rx * rx) / d4
-        Hp[1, 1] = -2 * rx * ry / d4
-        Hp[1, 0] = Hp[0, 1]
+        hp01 = (ry * ry - rx * rx) / d4
+        Hp = ((2 * rx * ry / d4, hp01, 0.0), (hp01, -2 * rx * ry / d4, 0.0), zero3)
     # ∂z0 and ∂z2 over (qx, qy, θ); ∂z1 = e_v, ∂z3 = e_ω
-    gz0 = np.empty(3)
-    gz2 = np.empty(3)
-    for i in range(3):
-        gz0[i] = h * gd[i] + d * h1 * gp[i]
-        gz2[i] = phi * g1 * gd[i] + g * gp[i]
+    gz0 = (
+        h * gd[0] + d * h1 * gp[0],
+        h * gd[1] + d * h1 * gp[1],
+        h * gd[2] + d * h1 * gp[2],
+    )
+    gz2 = (
+        phi * g1 * gd[0] + g * gp[0],
+        phi * g1 * gd[1] + g * gp[1],
+        phi * g1 * gd[2] + g * gp[2],
+    )
     A[0, 2] = -v * sth
     A[0, 3] = cth
     A[1, 2] = v * cth
@@ -136,8 +137,8 @@ def chase_kernel(
     for i in range(3):
         for j in range(3):
             cross = gd[i] * gp[j] + gp[i] * gd[j]
-            hz0 = h * Hd[i, j] + h1 * cross + d * h2 * gp[i] * gp[j] + d * h1 * Hp[i, j]
-            hz2 = phi * (g2 * gd[i] * gd[j] + g1 * Hd[i, j]) + g1 * cross + g * Hp[i, j]
+            hz0 = h * Hd[i][j] + h1 * cross + d * h2 * gp[i] * gp[j] + d * h1 * Hp[i][j]
+            hz2 = phi * (g2 * gd[i] * gd[j] + g1 * Hd[i][j]) + g1 * cross + g * Hp[i][j]
             for r in range(2):
                 H[3 + r, i, j] = -(p[2 + 4 * r] * hz0 + p[4 + 4 * r] * hz2)
 
@@ -150,7 +151,7 @@ def chase_parameters_row(
     return np.concatenate([[landmark[0], landmark[1]], k.ravel(), [cos_power, fade]])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def affine_kernel(
     p: NDArray[np.float64],
     x: NDArray[np.float64],
