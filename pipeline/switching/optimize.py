@@ -100,6 +100,24 @@ def _face_basis(free: NDArray[np.bool_]) -> NDArray[np.float64]:
     return Z
 
 
+def _duration_derivatives(
+    grad: NDArray[np.float64], hess: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Gradient (m,) and Hessian (m, m) in the durations δ from those in the times τ (m − 1).
+
+    ``τ_k = t0 + Σ_{i ≤ k} δ_i``, so ``∂J/∂δ_i = Σ_{k ≥ i} ∂J/∂τ_k`` and
+    ``∂²J/∂δ_i∂δ_j = Σ_{k ≥ i, l ≥ j} ∂²J/∂τ_k∂τ_l``: reversed cumulative sums, O(m²) rather than
+    the O(m³) of the products with the map's matrix (the last duration does not move τ).
+    """
+    m = grad.size + 1
+    g = np.zeros(m)
+    Hd = np.zeros((m, m))
+    if m > 1:
+        g[:-1] = np.cumsum(grad[::-1])[::-1]
+        Hd[:-1, :-1] = np.cumsum(np.cumsum(hess[::-1, ::-1], axis=0), axis=1)[::-1, ::-1]
+    return g, Hd
+
+
 def _newton_decrement(g: NDArray[np.float64], H: NDArray[np.float64]) -> float:
     """``½ gᵀH⁻¹g`` when H is positive definite, else infinity."""
     if g.size == 0:
@@ -234,9 +252,6 @@ def optimize_switching_times(
     delta = np.diff(bounds)
     if np.any(delta < 0):
         raise ValueError("initial switching times must be ordered inside [t0, tf]")
-    L = np.zeros((m - 1, m))  # τ = t0 + L δ
-    for k in range(m - 1):
-        L[k, : k + 1] = 1.0
     pinned = np.zeros(m, dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool).copy()
     if pinned.shape != (m,):
         raise ValueError(f"fixed needs one flag per mode ({m}), got {pinned.shape}")
@@ -246,6 +261,7 @@ def optimize_switching_times(
     orient = np.arange(1.0, m + 1.0) - 0.5 * (m + 1.0)
     reopened = np.zeros(m, dtype=int)  # releases by the curvature test, per mode
     just_reopened = False
+    eager = False
     evals = 0
 
     def evaluate(d: NDArray[np.float64], order: int) -> Any:
@@ -263,8 +279,7 @@ def optimize_switching_times(
     message = "iteration limit"
     it = 0
     for it in range(1, max_iter + 1):
-        g = L.T @ ev.gradient
-        Hd = L.T @ ev.hessian @ L
+        g, Hd = _duration_derivatives(ev.gradient, ev.hessian)
         free = ~bound & ~pinned
         # multipliers of the active bounds: g = μ·1 + λ on the face, λ_i ≥ 0 at bound i
         mu = float(np.mean(g[free])) if free.any() else 0.0
@@ -340,7 +355,9 @@ def optimize_switching_times(
         trial[free] += (T - trial.sum()) / max(int(free.sum()), 1)  # keep Σδ = T exactly
         trial = np.maximum(trial, 0.0)
         pred = -(alpha * float(g @ p) + 0.5 * alpha**2 * float(p @ Hd @ p))
-        new = evaluate(trial, 0)  # the cost alone decides; derivatives only where accepted
+        # the cost alone decides, derivatives only where accepted; after a step the model
+        # predicted well the next is likely accepted too, and its derivatives come at once
+        new = evaluate(trial, 2 if eager else 0)
         actual = ev.cost - new.cost
         ratio = actual / pred if pred > 0 else (1.0 if actual >= 0 else -1.0)
         step_norm = alpha * float(np.linalg.norm(p))
@@ -363,9 +380,10 @@ def optimize_switching_times(
             event = f"mode {hit} collapsed"
         record.update(accepted=bool(accepted), ratio=float(ratio), step=step_norm, event=event)
         history.append(record)
+        eager = bool(accepted and ratio > 0.75)
         if accepted:
             just_reopened = False
-            delta, ev = trial, evaluate(trial, 2)
+            delta, ev = trial, (new if new.hessian.shape[0] == m - 1 else evaluate(trial, 2))
             if hit >= 0:
                 bound[hit] = True
             bound |= (delta <= 0.0) & ~pinned
