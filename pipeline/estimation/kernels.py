@@ -1,0 +1,337 @@
+"""Compiled per-seed forms (numba) of the registered estimators: the optional fast path of the
+e-puck engine (:mod:`pipeline.sim.epuck_compiled`).
+
+Every batched estimator (:class:`~pipeline.estimation.batched.BatchEstimator`) stays the
+extension point; an estimator *may* in addition have an :class:`EstimatorKernel` here, the same
+equations written on one seed's arrays, which the compiled engine fuses into its step loop. A
+kernel holds the state ``x`` (n,) (the pose ``(x, y, θ)`` first: m, m, rad, world frame) and the
+full covariance ``P`` (n, n), and provides
+
+* ``predict`` from the commanded wheel travels ``d_l, d_r`` (m), leaving the step's
+  ``(Δs, Δθ)`` as estimated (m, rad) in ``motion`` (:meth:`BatchEstimator.motion`);
+* ``update`` by a scalar measurement of the pose (eq. 7 generalized, Joseph form), returning the
+  innovation and its variance.
+
+Both take a scratch array ``work`` (4, n, n) from the engine: the kernels allocate nothing, so
+the engine's step loop can run without numba's reference counting.
+
+The pose covariance, the packed covariance, the state and its variance are read off ``x`` and
+``P`` by the engine. Each kernel has a code; :func:`predict` and :func:`update` dispatch on it
+(numba caches functions on disk only when they take no function arguments, so the engine calls
+these two dispatchers rather than taking the kernels as arguments: a new kernel adds a code and a
+branch in both). The sums run in the order of the batched numpy forms, so both agree to rounding.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from .batched import Array, BatchEstimator, EstimatorModel
+from .pose_filters import BeamEKF, DeadReckoning
+from .self_calibrating import SelfCalibratingEKF, initial_state
+
+#: Kernel codes (:attr:`EstimatorKernel.code`).
+POSE = 0
+CALIBRATING = 1
+
+#: Entries of the model array (:func:`model_array`).
+MODEL_AXLE, MODEL_WHEEL_VARIANCE, MODEL_CALIBRATING_VARIANCE = 0, 1, 2
+
+
+def model_array(model: EstimatorModel) -> NDArray[np.float64]:
+    """The estimator model as the kernels read it: ``(L (m), q_f, q_c (m² per metre))``."""
+    return np.array([model.axle_length, model.wheel_variance, model.calibrating_wheel_variance])
+
+
+@numba.njit(cache=True)
+def pose_predict(
+    model: NDArray[np.float64],
+    x: NDArray[np.float64],
+    P: NDArray[np.float64],
+    dl: float,
+    dr: float,
+    motion: NDArray[np.float64],
+    work: NDArray[np.float64],
+) -> None:
+    """The midpoint odometry prediction of the pose-only filters, in place (module docstring of
+    :mod:`pipeline.estimation.pose_filters`).
+
+    ``Δs = (d_l + d_r)/2``, ``Δθ = (d_r − d_l)/L``, ``x⁺ = x + Δs cos θ_m``,
+    ``y⁺ = y + Δs sin θ_m``, ``θ⁺ = θ + Δθ`` with ``θ_m = θ + Δθ/2``, and
+    ``P⁺ = F P Fᵀ + G Σ Gᵀ`` (:func:`~pipeline.estimation.pose_filters.predict_covariance6`),
+    Σ the covariance of (Δs, Δθ) from independent wheel errors of variance ``q_f |d|``
+    (m² per metre). ``x`` (3,), ``P`` (3, 3) symmetric; ``motion`` receives (Δs, Δθ); ``work``
+    is not needed (written out element by element).
+    """
+    L, q = model[MODEL_AXLE], model[MODEL_WHEEL_VARIANCE]
+    ds, dth = 0.5 * (dl + dr), (dr - dl) / L
+    th_m = x[2] + 0.5 * dth
+    c, s = np.cos(th_m), np.sin(th_m)
+    ql, qr = q * abs(dl), q * abs(dr)
+    sss, sst, stt = 0.25 * (ql + qr), 0.5 * (qr - ql) / L, (ql + qr) / (L * L)
+    al, be = -ds * s, ds * c
+    p00, p01, p02, p11, p12, p22 = P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2]
+    hal, hbe = 0.5 * al, 0.5 * be
+    u = c * sss + hal * sst
+    w = c * sst + hal * stt
+    v = s * sss + hbe * sst
+    y = s * sst + hbe * stt
+    A, B = al * p22, be * p22
+    P[0, 0] = p00 + al * (2.0 * p02 + A) + c * u + hal * w
+    P[0, 1] = P[1, 0] = p01 + al * p12 + be * (p02 + A) + c * v + hal * y
+    P[0, 2] = P[2, 0] = p02 + A + w
+    P[1, 1] = p11 + be * (2.0 * p12 + B) + s * v + hbe * y
+    P[1, 2] = P[2, 1] = p12 + B + y
+    P[2, 2] = p22 + stt
+    x[0] = x[0] + ds * c
+    x[1] = x[1] + ds * s
+    x[2] = x[2] + dth
+    motion[0], motion[1] = ds, dth
+
+
+@numba.njit(cache=True)
+def calibrating_predict(
+    model: NDArray[np.float64],
+    x: NDArray[np.float64],
+    P: NDArray[np.float64],
+    dl: float,
+    dr: float,
+    motion: NDArray[np.float64],
+    work: NDArray[np.float64],
+) -> None:
+    """The self-calibrating filter's prediction, in place (module docstring of
+    :mod:`pipeline.estimation.self_calibrating`).
+
+    State ``(x, y, θ, k_l, k_r, k_b)``: ``Δs = (k_l d_l + k_r d_r)/2``,
+    ``Δθ = (k_r d_r − k_l d_l)/(k_b L)``, the midpoint rule for the pose, ratios constant;
+    ``P⁺ = F P Fᵀ + (M D_w) diag(q|d_l|, q|d_r|) (M D_w)ᵀ`` on the pose block, with
+    ``F = [[F_pp, M D_k], [0, I]]`` applied term by term as ``F = I + E`` (E's entries in the
+    batched form's order), then symmetrized. ``q = q_c`` (m² per metre); ``motion`` receives
+    (Δs, Δθ) (m, rad); ``work[0]``, ``work[1]`` hold ``F P`` and ``(F P) Fᵀ``.
+    """
+    L, q = model[MODEL_AXLE], model[MODEL_CALIBRATING_VARIANCE]
+    kl, kr, kb = x[3], x[4], x[5]
+    kbL = kb * L
+    ds = 0.5 * (kl * dl + kr * dr)
+    dth = (kr * dr - kl * dl) / kbL
+    th_m = x[2] + 0.5 * dth
+    c, sn = np.cos(th_m), np.sin(th_m)
+    hs, hc = 0.5 * ds * sn, 0.5 * ds * c  # M = [[c, −hs], [sn, hc], [0, 1]]
+    t_l, t_r, t_b = -dl / kbL, dr / kbL, -dth / kb  # D_k's second row
+    rows = (0, 1, 0, 0, 0, 1, 1, 1, 2, 2, 2)
+    cols = (2, 2, 3, 4, 5, 3, 4, 5, 3, 4, 5)
+    es = (
+        -ds * sn,
+        ds * c,
+        c * 0.5 * dl - hs * t_l,
+        c * 0.5 * dr - hs * t_r,
+        -hs * t_b,
+        sn * 0.5 * dl + hc * t_l,
+        sn * 0.5 * dr + hc * t_r,
+        hc * t_b,
+        t_l,
+        t_r,
+        t_b,
+    )
+    FP, Pn = work[0], work[1]
+    for i in range(6):  # F P by rows
+        for j in range(6):
+            FP[i, j] = P[i, j]
+    for m in range(11):
+        i, j, e = rows[m], cols[m], es[m]
+        for col in range(6):
+            FP[i, col] += e * P[j, col]
+    for i in range(6):  # (F P) Fᵀ by columns
+        for j in range(6):
+            Pn[i, j] = FP[i, j]
+    for m in range(11):
+        i, j, e = rows[m], cols[m], es[m]
+        for row in range(6):
+            Pn[row, i] += e * FP[row, j]
+    wl, wr = q * abs(dl), q * abs(dr)
+    a_l, a_r = -kl / kbL, kr / kbL
+    g0 = (c * 0.5 * kl - hs * a_l, sn * 0.5 * kl + hc * a_l, a_l)  # G = M D_w, by columns
+    g1 = (c * 0.5 * kr - hs * a_r, sn * 0.5 * kr + hc * a_r, a_r)
+    for i in range(3):
+        for j in range(3):
+            Pn[i, j] += g0[i] * g0[j] * wl + g1[i] * g1[j] * wr
+    for i in range(6):
+        for j in range(6):
+            P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
+    x[0] = x[0] + ds * c
+    x[1] = x[1] + ds * sn
+    x[2] = x[2] + dth
+    motion[0], motion[1] = ds, dth
+
+
+@numba.njit(cache=True)
+def joseph_update(
+    x: NDArray[np.float64],
+    P: NDArray[np.float64],
+    z: float,
+    h: float,
+    H: NDArray[np.float64],
+    R: float,
+    work: NDArray[np.float64],
+) -> tuple[float, float]:
+    """Scalar-measurement EKF update in place, Joseph form, as
+    :func:`~pipeline.estimation.batched.kalman_update` sums it (eq. 7 generalized).
+
+    ``K = P Hᵀ / S``, ``S = H P Hᵀ + R``, ``x⁺ = x + K ν`` with ``ν = z − h`` (m),
+    ``P⁺ = (I − K H) P (I − K H)ᵀ + R K Kᵀ`` (left unsymmetrized). ``H`` (n,) is ``∂h/∂x``
+    padded with zeros beyond the pose; ``R`` in m²; ``work`` (4, n, n) scratch. Returns
+    ``(ν, S)``.
+    """
+    n = x.size
+    PH, K, IKH, A = work[0, 0], work[0, 1], work[2], work[3]
+    for i in range(n):
+        acc = P[i, 0] * H[0]
+        for j in range(1, n):
+            acc = acc + P[i, j] * H[j]
+        PH[i] = acc
+    S = H[0] * PH[0]
+    for j in range(1, n):
+        S = S + H[j] * PH[j]
+    S = S + R
+    nu = z - h
+    for i in range(n):
+        K[i] = PH[i] / S
+        x[i] = x[i] + K[i] * nu
+    for i in range(n):
+        for j in range(n):
+            IKH[i, j] = (1.0 if i == j else 0.0) - K[i] * H[j]
+    for i in range(n):
+        for j in range(n):
+            acc = IKH[i, 0] * P[0, j]
+            for m in range(1, n):
+                acc = acc + IKH[i, m] * P[m, j]
+            A[i, j] = acc
+    for i in range(n):
+        for j in range(n):
+            acc = A[i, 0] * IKH[j, 0]
+            for m in range(1, n):
+                acc = acc + A[i, m] * IKH[j, m]
+            P[i, j] = acc + R * (K[i] * K[j])
+    return nu, S
+
+
+@numba.njit(cache=True)
+def pose_update(
+    x: NDArray[np.float64],
+    P: NDArray[np.float64],
+    z: float,
+    h: float,
+    H: NDArray[np.float64],
+    R: float,
+    work: NDArray[np.float64],
+) -> tuple[float, float]:
+    """``beam-updates``: :func:`joseph_update` of ``(x, y, θ)``, the covariance kept by its
+    upper triangle (as the batched filter's six packed entries keep it)."""
+    nu, S = joseph_update(x, P, z, h, H, R, work)
+    for i in range(3):
+        for j in range(i):
+            P[i, j] = P[j, i]
+    return nu, S
+
+
+@numba.njit(cache=True)
+def calibrating_update(
+    x: NDArray[np.float64],
+    P: NDArray[np.float64],
+    z: float,
+    h: float,
+    H: NDArray[np.float64],
+    R: float,
+    work: NDArray[np.float64],
+) -> tuple[float, float]:
+    """``self-calibrating``: :func:`joseph_update` of the six-state filter (``H`` zero on the
+    ratios: they move through their correlation with the pose), then ``(P + Pᵀ)/2``."""
+    nu, S = joseph_update(x, P, z, h, H, R, work)
+    for i in range(6):
+        for j in range(i):
+            m = 0.5 * (P[i, j] + P[j, i])
+            P[i, j] = m
+            P[j, i] = m
+    return nu, S
+
+
+@numba.njit(cache=True)
+def predict(
+    code: int,
+    model: NDArray[np.float64],
+    x: NDArray[np.float64],
+    P: NDArray[np.float64],
+    dl: float,
+    dr: float,
+    motion: NDArray[np.float64],
+    work: NDArray[np.float64],
+) -> None:
+    """The prediction of kernel ``code`` (commanded wheel travels ``dl``, ``dr``, m)."""
+    if code == CALIBRATING:
+        calibrating_predict(model, x, P, dl, dr, motion, work)
+    else:
+        pose_predict(model, x, P, dl, dr, motion, work)
+
+
+@numba.njit(cache=True)
+def update(
+    code: int,
+    x: NDArray[np.float64],
+    P: NDArray[np.float64],
+    z: float,
+    h: float,
+    H: NDArray[np.float64],
+    R: float,
+    work: NDArray[np.float64],
+) -> tuple[float, float]:
+    """The update of kernel ``code``; returns the innovation (m) and its variance (m²)."""
+    if code == CALIBRATING:
+        return calibrating_update(x, P, z, h, H, R, work)
+    return pose_update(x, P, z, h, H, R, work)
+
+
+def _pose_initial(
+    model: EstimatorModel, pose: Array, pose_covariance: Array
+) -> tuple[Array, Array]:
+    """The pose-only filters' initial state: the pose estimates (S, 3) and their covariance."""
+    return np.array(pose, dtype=float).reshape(-1, 3), np.array(pose_covariance, dtype=float)
+
+
+@dataclass(frozen=True)
+class EstimatorKernel:
+    """The compiled form of one registered estimator.
+
+    Attributes
+    ----------
+    estimator
+        The batched class it compiles (the registry must still name this class).
+    code
+        The branch of :func:`predict` and :func:`update`.
+    initial
+        ``(model, poses (S, 3), pose covariance (3, 3)) → (states (S, n), covariance (n, n))``.
+    """
+
+    estimator: type[BatchEstimator]
+    code: int
+    initial: Callable[[EstimatorModel, Array, Array], tuple[Array, Array]]
+
+    @property
+    def name(self) -> str:
+        """The condition's name."""
+        return self.estimator.name
+
+
+#: Condition name → its compiled kernel (conditions without one run on the numpy engine).
+KERNELS: dict[str, EstimatorKernel] = {
+    k.name: k
+    for k in (
+        EstimatorKernel(DeadReckoning, POSE, _pose_initial),
+        EstimatorKernel(BeamEKF, POSE, _pose_initial),
+        EstimatorKernel(SelfCalibratingEKF, CALIBRATING, initial_state),
+    )
+}
