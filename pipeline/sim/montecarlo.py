@@ -4,14 +4,18 @@ batches, for the simulate stage and the sweeps alike.
 Trial ``i`` is seed sequence ``seeds[i]`` and is reported as seed ``ids[i]``; its random streams
 are its own (:class:`~pipeline.sim.epuck_config.SeedStreams`), so the rows do not depend on how
 the trials are batched. Each condition is the registered estimator of that name
-(:mod:`pipeline.estimation.registry`), run by the one engine
-(:func:`~pipeline.sim.epuck_engine.run_epuck`) on the same seeds (paired conditions).
+(:mod:`pipeline.estimation.registry`), run on the same seeds (paired conditions) by the batched
+numpy engine (:func:`~pipeline.sim.epuck_engine.run_epuck`, the documented reference that every
+estimator runs on) or, when the condition has a compiled kernel
+(:data:`pipeline.estimation.kernels.KERNELS`), by default by the compiled engine
+(:func:`~pipeline.sim.epuck_compiled.run_epuck_compiled`), which gives the same runs to rounding
+(1e-9) several times faster (:func:`engine_for`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,12 +24,43 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from ..io.scenario import Scenario
+from .epuck_compiled import has_kernel, run_epuck_compiled
 from .epuck_config import EpuckConfig
 from .epuck_engine import EpuckRun, concat_runs, run_epuck
 from .epuck_metrics import run_table
 
 #: Seeds per batch (bounds memory; results do not depend on it).
 CHUNK = 250
+#: The engine choices of :func:`run_monte_carlo` (see :func:`engine_for`).
+ENGINES = ("auto", "numpy", "compiled")
+
+Engine = Callable[[EpuckConfig, list[np.random.SeedSequence], str, tuple[int, ...]], EpuckRun]
+
+
+def engine_for(condition: str, engine: str = "auto") -> Engine:
+    """The engine that runs ``condition``.
+
+    ``"numpy"``: the batched numpy engine, for any registered estimator. ``"compiled"``: the
+    compiled engine, for a condition with a compiled kernel (:func:`has_kernel`). ``"auto"``: the
+    compiled engine when the condition has a kernel, else the numpy engine.
+
+    Raises
+    ------
+    ValueError
+        For an unknown engine, or ``"compiled"`` for a condition without a kernel.
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r} (known: {', '.join(ENGINES)})")
+    if engine == "numpy":
+        return run_epuck
+    if has_kernel(condition):
+        return run_epuck_compiled
+    if engine == "compiled":
+        raise ValueError(
+            f"condition {condition!r} has no compiled kernel; run it with engine='numpy' "
+            "(or 'auto')"
+        )
+    return run_epuck
 
 
 def loop_period(scenario: Scenario) -> float | None:
@@ -69,6 +104,7 @@ def run_monte_carlo(
     settle: float = 0.0,
     keep_runs: bool = False,
     chunk: int = CHUNK,
+    engine: str = "auto",
 ) -> MonteCarlo:
     """Run every condition on every seed.
 
@@ -90,12 +126,21 @@ def run_monte_carlo(
         Whether to keep each condition's run over all seeds (for time series).
     chunk
         Seeds per batch.
+    engine
+        ``"auto"``, ``"numpy"`` or ``"compiled"`` (:func:`engine_for`; the runs agree to rounding).
+
+    Raises
+    ------
+    ValueError
+        For an unknown engine, or ``"compiled"`` with a condition that has no compiled kernel
+        (checked for every condition before any runs).
     """
     names = list(cfg.conditions if conditions is None else conditions)
     ids = np.asarray(ids, dtype=np.int64)
     tables = []
     out = MonteCarlo(pd.DataFrame())
     wanted = set(int(i) for i in record)
+    engines = {cond: engine_for(cond, engine) for cond in names}
     for cond in names:
         parts = []
         out.recorded[cond] = {}
@@ -103,7 +148,7 @@ def run_monte_carlo(
             batch = list(seeds[start : start + chunk])
             batch_ids = ids[start : start + len(batch)]
             rec = tuple(i for i, sid in enumerate(batch_ids) if int(sid) in wanted)
-            run = run_epuck(cfg, batch, cond, rec)
+            run = engines[cond](cfg, batch, cond, rec)
             tables.append(run_table(run, scenario, batch_ids, cfg.lost_threshold, settle))
             for i, data in run.recorded.items():
                 out.recorded[cond][int(batch_ids[i])] = data

@@ -1,0 +1,190 @@
+"""The compiled e-puck engine against the batched numpy engine: the same runs to 1e-9 (values)
+and exactly (counts, update order, event logs), for every estimator with a compiled kernel and
+every part of the detection model; batching independence; the engine dispatch rule."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+import pytest
+
+from pipeline.estimation.kernels import KERNELS
+from pipeline.geometry import Beam
+from pipeline.sim import epuck_config
+from pipeline.sim.epuck_compiled import _SeedDraws, has_kernel, run_epuck_compiled
+from pipeline.sim.epuck_config import MarkingSet
+from pipeline.sim.epuck_engine import EpuckRun, run_epuck
+from pipeline.sim.montecarlo import engine_for, run_monte_carlo
+
+from .test_epuck_engine import loop_config
+
+CONDITIONS = list(KERNELS)
+TOL = 1e-9
+
+VALUES = (
+    "position_error",
+    "heading_error",
+    "tracking_error",
+    "ratios",
+    "nees",
+    "state",
+    "state_variance",
+)
+COUNTS = (
+    "detected",
+    "missed",
+    "false_detections",
+    "misassociated",
+    "rejected",
+    "grazing",
+    "replans",
+    "nis_seed",
+    "nis_step",
+    "state_steps",
+)
+
+
+def assert_same_run(ref: EpuckRun, run: EpuckRun) -> None:
+    """Every field of ``run`` against the numpy engine's ``ref``: values to 1e-9 (absolute, or
+    relative for the NEES and NIS, which grow large), counts, update order and event logs
+    exactly."""
+    assert run.condition == ref.condition and run.state_names == ref.state_names
+    assert np.array_equal(run.t, ref.t)
+    for name in VALUES:
+        a, b = getattr(ref, name), getattr(run, name)
+        assert a.shape == b.shape, name
+        assert np.allclose(a, b, rtol=TOL if name == "nees" else 0.0, atol=TOL), name
+    for name in COUNTS:
+        a, b = getattr(ref, name), getattr(run, name)
+        assert a.shape == b.shape and np.array_equal(a, b), name
+    assert np.allclose(ref.nis, run.nis, rtol=TOL, atol=1e-12)
+    assert ref.recorded.keys() == run.recorded.keys()
+    for i, rec in ref.recorded.items():
+        got = run.recorded[i]
+        for key in ("truth", "estimate", "covariance"):
+            assert got[key].shape == rec[key].shape
+            assert np.abs(got[key] - rec[key]).max() < TOL, key
+        assert len(got["events"]) == len(rec["events"])
+        for e_ref, e_got in zip(rec["events"], got["events"], strict=True):
+            assert e_ref.keys() == e_got.keys()
+            for key, value in e_ref.items():
+                if key == "nis":
+                    assert e_got[key] == pytest.approx(value, rel=TOL, abs=1e-12)
+                else:
+                    assert e_got[key] == value and type(e_got[key]) is type(value), key
+
+
+def both(cfg: Any, seeds: int, condition: str, entropy: int) -> tuple[EpuckRun, EpuckRun]:
+    ss = np.random.SeedSequence(entropy).spawn(seeds)
+    record = tuple(range(0, seeds, 2))
+    return run_epuck(cfg, ss, condition, record), run_epuck_compiled(cfg, ss, condition, record)
+
+
+@pytest.mark.parametrize("condition", CONDITIONS)
+def test_labelled_markings(condition: str) -> None:
+    ref, run = both(loop_config(steps=400), 3, condition, 11)
+    assert_same_run(ref, run)
+    assert run.detected.sum() > 0
+    if KERNELS[condition].estimator.uses_detections:
+        assert run.nis.size == run.detected.sum()
+
+
+@pytest.mark.parametrize("condition", CONDITIONS)
+def test_anonymous_markings_misses_and_false_detections(condition: str) -> None:
+    """Association (misassociations and rejections), missed entries, false detections."""
+    cfg = loop_config(steps=900, labelled=False, false_rate=1.0, miss_probability=0.2)
+    ref, run = both(cfg, 4, condition, 5)
+    assert_same_run(ref, run)
+    assert run.missed.sum() > 0 and run.false_detections.sum() > 0
+    if KERNELS[condition].estimator.uses_detections:
+        assert run.rejected.sum() > 0 and run.misassociated.sum() > 0
+
+
+@pytest.mark.parametrize("condition", CONDITIONS)
+def test_segments_and_rays(condition: str) -> None:
+    """A segment and a ray that the loops cross on and off their extents."""
+    base = loop_config(steps=600)
+    beams = [
+        Beam.from_points("seg", (0.0, 0.0), (0.5, 0.0), kind="segment"),
+        Beam.ray("ray", (0.0, 0.0), (0.5, np.sqrt(3) / 2)),
+        Beam.from_coefficients("line", *base.markings.lines[2]),
+    ]
+    cfg = dataclasses.replace(base, markings=MarkingSet.from_beams(beams))
+    ref, run = both(cfg, 3, condition, 3)
+    assert_same_run(ref, run)
+    full, _ = both(base, 3, condition, 3)
+    assert 0 < run.detected.sum() < full.detected.sum()  # some crossings off the extents
+
+
+@pytest.mark.parametrize("condition", CONDITIONS)
+def test_population(condition: str) -> None:
+    cfg = loop_config(
+        steps=400, population=True, wheel_scale_spread=0.0146, axle_scale_spread=0.0566
+    )
+    ref, run = both(cfg, 3, condition, 2)
+    assert_same_run(ref, run)
+    assert np.unique(run.ratios[:, 2]).size == 3
+
+
+@pytest.mark.parametrize("condition", CONDITIONS)
+def test_entry_normal_refills(condition: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Blocks of two entry normals: a seed's entries run out (and its block is redrawn, all
+    columns reset) every other pass over a marking, within a few hundred steps."""
+    monkeypatch.setattr(epuck_config, "ENTRY_BLOCK", 2)
+    blocks = []
+    draw = _SeedDraws.entry_block
+
+    def counted(self: _SeedDraws) -> Any:
+        blocks.append(1)
+        return draw(self)
+
+    monkeypatch.setattr(_SeedDraws, "entry_block", counted)
+    ref, run = both(loop_config(steps=700, miss_probability=0.1), 3, condition, 7)
+    assert_same_run(ref, run)
+    assert len(blocks) >= 2 * 3 + 3  # two blocks per seed to start, then refills
+
+
+@pytest.mark.parametrize("condition", ["beam-updates", "self-calibrating"])
+def test_results_do_not_depend_on_batching(condition: str) -> None:
+    """A seed's run is the same, bit for bit, alone and in a batch of seven."""
+    cfg = loop_config(steps=300, labelled=False, false_rate=0.5, miss_probability=0.2)
+    seeds = np.random.SeedSequence(9).spawn(7)
+    whole = run_epuck_compiled(cfg, seeds, condition, record=(3,))
+    alone = run_epuck_compiled(cfg, seeds[3:4], condition, record=(0,))
+    for name in VALUES:
+        assert np.array_equal(getattr(whole, name)[3], getattr(alone, name)[0]), name
+    for name in ("detected", "missed", "false_detections", "misassociated", "rejected"):
+        assert getattr(whole, name)[3] == getattr(alone, name)[0], name
+    assert np.array_equal(whole.nis[whole.nis_seed == 3], alone.nis)
+    assert np.array_equal(whole.nis_step[whole.nis_seed == 3], alone.nis_step)
+    assert whole.recorded[3]["events"] == alone.recorded[0]["events"]
+    for key in ("truth", "estimate", "covariance"):
+        assert np.array_equal(whole.recorded[3][key], alone.recorded[0][key])
+
+
+def test_dispatch_rule() -> None:
+    assert all(has_kernel(c) for c in ("odometry-only", "beam-updates", "self-calibrating"))
+    assert not has_kernel("replanning")
+    assert engine_for("beam-updates") is run_epuck_compiled
+    assert engine_for("beam-updates", "numpy") is run_epuck
+    assert engine_for("replanning") is run_epuck  # no kernel: the numpy engine
+    with pytest.raises(ValueError, match="no compiled kernel"):
+        engine_for("replanning", "compiled")
+    with pytest.raises(ValueError, match="unknown engine"):
+        engine_for("beam-updates", "fortran")
+    with pytest.raises(ValueError, match="no compiled kernel"):
+        run_epuck_compiled(loop_config(steps=10), np.random.SeedSequence(0).spawn(1), "replanning")
+    cfg = loop_config(steps=120)
+    seeds = np.random.SeedSequence(4).spawn(2)
+    with pytest.raises(ValueError, match="no compiled kernel"):
+        run_monte_carlo(
+            cfg, seeds, np.arange(2), "loops", conditions=["replanning"], engine="compiled"
+        )
+    tables = [
+        run_monte_carlo(cfg, seeds, np.arange(2), "loops", conditions=CONDITIONS, engine=e).runs
+        for e in ("numpy", "auto")
+    ]
+    numeric = tables[0].select_dtypes("number").columns
+    assert np.allclose(tables[0][numeric], tables[1][numeric], rtol=TOL, atol=TOL, equal_nan=True)
