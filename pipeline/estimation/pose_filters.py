@@ -154,15 +154,6 @@ class BeamEKF(_PoseFilter):
     name: ClassVar[str] = "beam-updates"
 
 
-class ReplanningBeamEKF(BeamEKF):
-    """``replanning``: the beam-update filter, and a controller that re-plans the switching
-    times of a receding window from the estimate after each update (sec. VI's future work;
-    :mod:`pipeline.sim.epuck_replanning`)."""
-
-    name: ClassVar[str] = "replanning"
-    replans: ClassVar[bool] = True
-
-
 class PoseFilterReference:
     """Single-run reference of both pose-only filters on filterpy's ``ExtendedKalmanFilter``.
 

@@ -13,7 +13,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from .batched import Array, BatchEstimator, EstimatorModel, SingleEstimator
-from .pose_filters import BeamEKF, DeadReckoning, PoseFilterReference, ReplanningBeamEKF
+from .pose_filters import BeamEKF, DeadReckoning, PoseFilterReference
+from .replanning_estimators import ReplanningBeamEKF, ReplanningCalibratingEKF
 from .self_calibrating import SelfCalibratingEKF, SelfCalibratingReference
 
 
@@ -35,6 +36,7 @@ ENTRIES: tuple[Entry, ...] = (
     Entry(BeamEKF, PoseFilterReference),
     Entry(SelfCalibratingEKF, SelfCalibratingReference),
     Entry(ReplanningBeamEKF, PoseFilterReference),
+    Entry(ReplanningCalibratingEKF, SelfCalibratingReference),
 )
 
 #: Name → entry, in the order tables list the conditions.

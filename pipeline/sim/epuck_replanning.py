@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from ..control.chase import chase_modes_with_gain
 from ..control.replanning import ReplanOptions, replan
-from ..switching import Mode, QuadraticTracking
+from ..switching import Mode, QuadraticTracking, evaluate_switching_cost
 
 
 @dataclass(frozen=True)
@@ -39,6 +39,10 @@ class ReplanSpec:
         Window, tail, Newton iterations and RK4 steps of a re-plan.
     min_interval
         Shortest time between two re-plans of one seed (s).
+    keep
+        Each mode's floor as a fraction of its offline duration: a re-plan shortens a mode to no
+        less than ``keep × δ_i`` (the ``floor`` of :func:`pipeline.control.replanning.replan`);
+        0 lets re-plans close modes for good.
     """
 
     sequence: NDArray[np.int64]
@@ -48,10 +52,19 @@ class ReplanSpec:
     desired: NDArray[np.float64]
     options: ReplanOptions = field(default_factory=ReplanOptions)
     min_interval: float = 1.0
+    keep: float = 0.5
 
 
 class Replanner:
-    """Per-seed schedules and their re-plans for one batch of seeds."""
+    """Per-seed schedules and their re-plans for one batch of seeds.
+
+    Each seed keeps its own sequence, switching times and floors (``keep`` × the offline
+    durations, split with a mode when a revision inserts into it). ``count`` (seeds,) counts the
+    re-plans, ``removed`` and ``inserted`` (seeds,) the revisions of the sequence, and
+    ``wall_times`` the seconds of every re-plan (all seeds'). The compiled cost kernel is
+    compiled (or loaded from its cache) when the planner is built, so that a re-plan's time is
+    the steady-state one.
+    """
 
     def __init__(
         self,
@@ -70,16 +83,38 @@ class Replanner:
         self.t_final = float(n_steps * dt)
         self.dt = dt
         self.step_times = np.arange(n_steps) * dt  # start of each control step
+        offline = np.diff(np.concatenate([[0.0], spec.times, [self.t_final]]))
+        floor = spec.keep * np.maximum(offline, 0.0)
+        self.sequences = [spec.sequence.astype(np.int64) for _ in range(seeds)]
         self.times = [spec.times.copy() for _ in range(seeds)]
-        first = self.mode_table(spec.times, 0)
+        self.floors = [floor.copy() for _ in range(seeds)]
+        first = self.mode_table(spec.sequence, spec.times, 0)
         self.table = np.tile(first, (seeds, 1))  # (seeds, n_steps): landmark of each step
         self.last = np.full(seeds, -np.inf)
         self.count = np.zeros(seeds, dtype=np.int64)
+        self.removed = np.zeros(seeds, dtype=np.int64)
+        self.inserted = np.zeros(seeds, dtype=np.int64)
+        self.wall_times: list[float] = []
+        # compile (or load) the cost kernel now rather than inside the first re-plan
+        evaluate_switching_cost(
+            self.modes,
+            [int(spec.sequence[0])] * 2,
+            spec.desired[0],
+            0.0,
+            2 * dt,
+            [dt],
+            self.cost,
+            2,
+            2,
+        )
 
-    def mode_table(self, times: NDArray[np.float64], start: int) -> NDArray[np.int64]:
-        """Landmark of each control step from ``start`` on under switching times ``times``."""
+    def mode_table(
+        self, sequence: NDArray[np.int64], times: NDArray[np.float64], start: int
+    ) -> NDArray[np.int64]:
+        """Landmark of each control step from ``start`` on under ``sequence`` switched at
+        ``times``."""
         idx = np.searchsorted(times, self.step_times[start:], side="right")
-        return np.asarray(self.spec.sequence[idx], dtype=np.int64)
+        return np.asarray(sequence[idx], dtype=np.int64)
 
     def after_updates(
         self,
@@ -98,17 +133,23 @@ class Replanner:
             x_now = np.array([pose[s, 0], pose[s, 1], pose[s, 2], v[s], w[s]])
             res = replan(
                 self.modes,
-                self.spec.sequence.tolist(),
+                self.sequences[s],
                 self.times[s],
                 t_now,
                 x_now,
                 self.cost,
                 self.t_final,
                 self.spec.options,
+                self.floors[s],
             )
             self.last[s] = t_now
             if res.free == 0:
                 continue
             self.count[s] += 1
-            self.times[s] = res.times
-            self.table[s, k + 1 :] = self.mode_table(res.times, k + 1)
+            self.removed[s] += res.change == "removed"
+            self.inserted[s] += res.change == "inserted"
+            self.wall_times.append(res.wall_time)
+            self.sequences[s], self.times[s] = res.sequence, res.times
+            if res.floor is not None:
+                self.floors[s] = res.floor
+            self.table[s, k + 1 :] = self.mode_table(res.sequence, res.times, k + 1)

@@ -1,5 +1,6 @@
 """The re-planner: nothing to correct on the optimal trajectory, a lower cost after a
-disturbance, and switching times that are never in the past or out of order."""
+disturbance, switching times that are never in the past or out of order, floors that keep modes
+open, and a sequence that changes only where the cost says it pays."""
 
 from __future__ import annotations
 
@@ -45,11 +46,19 @@ def state_at(tau: np.ndarray, t: float) -> np.ndarray:
     return ev.final_state
 
 
-def test_on_the_optimal_trajectory_nothing_changes(optimal: np.ndarray) -> None:
+def durations(tau: np.ndarray) -> np.ndarray:
+    return np.diff(np.concatenate([[0.0], tau, [T]]))
+
+
+@pytest.mark.parametrize("floored", [False, True])
+def test_on_the_optimal_trajectory_nothing_changes(optimal: np.ndarray, floored: bool) -> None:
     t_now = float(optimal[1] + 0.3)
     x_now = state_at(optimal, t_now)
-    res = replan(MODES, SEQ, optimal, t_now, x_now, COST, T, ReplanOptions(1e9, 0.0, 20, 40))
+    floor = 0.5 * durations(optimal) if floored else None
+    opts = ReplanOptions(1e9, 0.0, 20, 40)
+    res = replan(MODES, SEQ, optimal, t_now, x_now, COST, T, opts, floor)
     assert res.free == len(SEQ) - 3
+    assert res.change == "" and res.sequence.tolist() == SEQ  # no revision pays either
     # the tail of the optimal schedule is optimal for the tail problem (Bellman)
     assert np.abs(res.times - optimal).max() < 2e-3
     assert res.cost_after == pytest.approx(res.cost_before, rel=1e-6)
@@ -96,21 +105,32 @@ def test_no_switch_in_the_window_means_no_replan(optimal: np.ndarray) -> None:
     st.floats(0.0, T - 0.1),
     st.floats(0.5, 20.0),
     st.lists(st.floats(-0.3, 0.3), min_size=3, max_size=3),
+    st.booleans(),
 )
 def test_replanned_times_are_ordered_and_never_in_the_past(
-    raw: list[float], t_now: float, horizon: float, dx: list[float]
+    raw: list[float], t_now: float, horizon: float, dx: list[float], floored: bool
 ) -> None:
     tau = np.sort(np.array(raw))
     x_now = X0 + np.array([*dx, 0.0, 0.0])
-    res = replan(MODES, SEQ, tau, t_now, x_now, COST, T, ReplanOptions(horizon, 5.0, 3, 10))
+    floor = 0.5 * durations(tau) if floored else None
+    opts = ReplanOptions(horizon, 5.0, 3, 10)
+    res = replan(MODES, SEQ, tau, t_now, x_now, COST, T, opts, floor)
     new = res.times
-    assert new.shape == tau.shape
+    assert new.size == res.sequence.size - 1
     assert np.all(np.diff(new) >= 0.0)
     past = tau <= t_now
-    assert np.array_equal(new[past], tau[past])  # the past is not rewritten
-    assert np.all(new[~past] >= t_now)
-    assert np.array_equal(new[tau > t_now + horizon], tau[tau > t_now + horizon])
+    n_past = int(past.sum())
+    assert np.array_equal(new[:n_past], tau[past])  # the past is not rewritten
+    assert np.array_equal(res.sequence[: n_past + 1], SEQ[: n_past + 1])
+    assert np.all(new[n_past:] >= t_now)
+    later = tau > t_now + horizon
+    assert np.array_equal(new[new.size - later.sum() :], tau[later])
     assert not res.free or res.cost_after <= res.cost_before
+    if floored and res.change == "":  # no mode gets shorter than its floor (or than it was)
+        assert res.floor is not None
+        d_new, d_old = durations(new), durations(tau)
+        short = np.minimum(res.floor, d_old)[n_past + 1 :]
+        assert np.all(d_new[n_past + 1 :] >= short - 1e-9)
 
 
 def test_switches_at_the_end_of_the_horizon_stay(optimal: np.ndarray) -> None:
@@ -118,3 +138,58 @@ def test_switches_at_the_end_of_the_horizon_stay(optimal: np.ndarray) -> None:
     t_now = float(tau[-2] - 1.0)
     res = replan(MODES, SEQ, tau, t_now, X0, COST, T, ReplanOptions(10.0, 10.0, 3, 10))
     assert res.times[-1] == T and res.free == 1
+
+
+@pytest.fixture(scope="module")
+def detour(optimal: np.ndarray) -> tuple[list[int], np.ndarray, float, np.ndarray]:
+    """The optimal schedule with a pointless 0.4 s chase of landmark 1 inside its third mode,
+    and the state it leads to 0.3 s into that mode."""
+    seq = [*SEQ[:3], 1, 2, *SEQ[3:]]
+    tau = np.concatenate([optimal[:2], [9.0, 9.4], optimal[2:]])
+    t_now = float(optimal[1] + 0.3)
+    x_now = evaluate_switching_cost(MODES, seq[:3], X0, 0.0, t_now, tau[:2], COST, 0, 40)
+    return seq, tau, t_now, x_now.final_state
+
+
+def test_without_floors_a_replan_closes_a_mode_for_good(
+    detour: tuple[list[int], np.ndarray, float, np.ndarray],
+) -> None:
+    seq, tau, t_now, x_now = detour
+    res = replan(MODES, seq, tau, t_now, x_now, COST, T, ReplanOptions(10.0, 10.0, 5, 40))
+    d = durations(res.times)
+    assert d[3] == 0.0  # the detour is closed: a zero-length mode
+    assert d[2] == pytest.approx(t_now - tau[1])  # and so is the rest of the running mode
+    assert res.sequence.tolist() == seq and res.change == ""
+
+
+def test_floors_keep_every_mode_open(
+    detour: tuple[list[int], np.ndarray, float, np.ndarray],
+) -> None:
+    seq, tau, t_now, x_now = detour
+    floor = 0.5 * durations(tau)
+    opts = ReplanOptions(10.0, 10.0, 5, 40, revise=False)
+    res = replan(MODES, seq, tau, t_now, x_now, COST, T, opts, floor)
+    closed = replan(MODES, seq, tau, t_now, x_now, COST, T, ReplanOptions(10.0, 10.0, 5, 40))
+    d = durations(res.times)
+    assert res.sequence.tolist() == seq and res.change == ""
+    assert np.all(d[2:] >= floor[2:] - 1e-9)  # the running mode counts the time it has run
+    assert d[3] == pytest.approx(floor[3], abs=1e-9)  # the detour is pressed against its floor
+    assert res.cost_after < res.cost_before
+    assert res.cost_after > closed.cost_after  # the floor costs what closing it would save
+
+
+def test_a_revision_removes_a_mode_where_the_cost_says_it_pays(
+    detour: tuple[list[int], np.ndarray, float, np.ndarray],
+) -> None:
+    seq, tau, t_now, x_now = detour
+    floor = 0.5 * durations(tau)
+    kept = replan(
+        MODES, seq, tau, t_now, x_now, COST, T, ReplanOptions(10.0, 10.0, 5, 40, False), floor
+    )
+    res = replan(MODES, seq, tau, t_now, x_now, COST, T, ReplanOptions(10.0, 10.0, 5, 40), floor)
+    assert res.change == "removed"
+    assert res.sequence.tolist() == SEQ  # the detour removed, its neighbours merged
+    assert res.cost_after < kept.cost_after  # measured 5.84 against 6.09
+    assert res.floor is not None and res.floor.size == len(SEQ)
+    assert res.floor[2] == pytest.approx(floor[2] + floor[4])  # the merged mode's floors add
+    assert np.all(np.diff(res.times) >= 0.0) and np.all(res.times[2:] >= t_now)

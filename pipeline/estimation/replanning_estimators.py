@@ -1,0 +1,32 @@
+"""The re-planning conditions: an estimator and a controller that, after each of its beam
+updates, re-optimizes the switching times of a receding window from the new estimate (sec. VI's
+future work; :mod:`pipeline.control.replanning`, :mod:`pipeline.sim.epuck_replanning`).
+
+The estimators are those of the plain conditions unchanged; only the flag
+:attr:`~pipeline.estimation.batched.BatchEstimator.replans` differs, which makes the engine
+build a :class:`~pipeline.sim.epuck_replanning.Replanner` for the run. Both are opt-in (a re-plan
+per update costs milliseconds): they are not among the default conditions.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from .pose_filters import BeamEKF
+from .self_calibrating import SelfCalibratingEKF
+
+
+class ReplanningBeamEKF(BeamEKF):
+    """``replanning``: the pose-only beam-update filter (``beam-updates``) and the re-planning
+    controller."""
+
+    name: ClassVar[str] = "replanning"
+    replans: ClassVar[bool] = True
+
+
+class ReplanningCalibratingEKF(SelfCalibratingEKF):
+    """``replanning-calibrating``: the self-calibrating filter (``self-calibrating``, pose and
+    odometry ratios) and the re-planning controller."""
+
+    name: ClassVar[str] = "replanning-calibrating"
+    replans: ClassVar[bool] = True

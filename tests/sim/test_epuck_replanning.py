@@ -1,0 +1,100 @@
+"""The re-planning controller in the e-puck engine: without noise it keeps the offline
+schedule's tracking, after a disturbance it tracks better than the open-loop schedule, and its
+schedules stay ordered with the past never rewritten."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from pipeline.control.chase import chase_modes_with_gain
+from pipeline.io.scenario import load_scenario
+from pipeline.sim.epuck_config import EpuckConfig
+from pipeline.sim.epuck_engine import replanner, run_epuck
+from pipeline.sim.epuck_setup import epuck_config
+from pipeline.switching import QuadraticTracking, optimize_switching_times
+from pipeline.trajectories import SampledReference
+from pipeline.world import desired_trajectory
+
+from ..conftest import SCENARIOS
+
+STEPS = 1250  # 40 s: two loops of fig6
+
+
+def tracking_rms(error: np.ndarray) -> np.ndarray:
+    return np.asarray(np.sqrt(np.mean(error**2, axis=1)))
+
+
+@pytest.fixture(scope="module")
+def optimal_loop() -> EpuckConfig:
+    """fig6's world for 40 s without odometry or sensor noise, under the optimal switching times
+    of a hand-written sequence (so that the offline schedule is optimal for its sequence)."""
+    sc = load_scenario(SCENARIOS / "fig6.toml")
+    _, ref = desired_trajectory(sc)
+    t = np.arange(0, sc.simulation.duration + 1e-9, 0.032)
+    ref = SampledReference(t, ref.sample(t))
+    seq = ["E", "N", "W", "S"] * 3
+    cfg = epuck_config(sc, seq, list(np.arange(1, len(seq)) * 3.3), ref)
+    assert cfg.replan is not None
+    tf = STEPS * cfg.dt
+    modes = chase_modes_with_gain(cfg.landmarks, cfg.gain, cfg.cos_power, cfg.fade)
+    cost = QuadraticTracking.sampled(cfg.replan.weight, cfg.replan.t, cfg.replan.desired)
+    x0 = np.array([*cfg.x0, cfg.v0, cfg.w0])
+    res = optimize_switching_times(
+        modes, cfg.replan.sequence.tolist(), x0, 0.0, tf, cfg.replan.times, cost, steps=20
+    )
+    cfg = epuck_config(sc, seq, res.tau.tolist(), ref)
+    return dataclasses.replace(
+        cfg,
+        n_steps=STEPS,
+        wheel_variance=0.0,
+        left_scale=1.0,
+        right_scale=1.0,
+        axle_scale=1.0,
+        init_position_sigma=0.0,
+        init_heading_sigma=0.0,
+        sensor_sigma=0.0,
+        miss_probability=0.0,
+        false_rate=0.0,
+    )
+
+
+def test_without_noise_replanning_keeps_the_offline_tracking(optimal_loop: EpuckConfig) -> None:
+    seeds = np.random.SeedSequence(3).spawn(2)
+    plain = run_epuck(optimal_loop, seeds, "beam-updates")
+    replanned = run_epuck(optimal_loop, seeds, "replanning")
+    assert np.all(replanned.replans > 0)
+    base, new = tracking_rms(plain.tracking_error), tracking_rms(replanned.tracking_error)
+    assert np.all(np.abs(new - base) < 0.01 * base)  # the same tracking (0.0257 m both)
+
+
+def test_after_a_disturbance_replanning_tracks_better(optimal_loop: EpuckConfig) -> None:
+    # a robot placed 3 cm and 0.2 rad off: the first crossings correct the estimate mid-run, and
+    # the open-loop schedule carries on from where it thinks the robot is
+    cfg = dataclasses.replace(optimal_loop, init_position_sigma=0.03, init_heading_sigma=0.2)
+    seeds = np.random.SeedSequence(4).spawn(4)
+    plain = run_epuck(cfg, seeds, "beam-updates")
+    replanned = run_epuck(cfg, seeds, "replanning")
+    base, new = tracking_rms(plain.tracking_error), tracking_rms(replanned.tracking_error)
+    assert np.mean(new) < 0.97 * np.mean(base)  # measured 0.0269 against 0.0288 m
+
+
+def test_replanned_schedules_stay_ordered_and_keep_the_past(optimal_loop: EpuckConfig) -> None:
+    planner = replanner(optimal_loop, 3)
+    rng = np.random.default_rng(np.random.SeedSequence(5))
+    pose = np.tile(optimal_loop.x0, (3, 1))
+    v = np.full(3, optimal_loop.v0)
+    w = np.full(3, optimal_loop.w0)
+    for k in range(40, STEPS - 1, 60):
+        before = planner.table.copy()
+        jolt = pose + rng.normal(0.0, [0.03, 0.03, 0.2], size=(3, 3))
+        planner.after_updates(np.arange(3), k, jolt, v, w)
+        assert np.array_equal(planner.table[:, : k + 1], before[:, : k + 1])
+        for s in range(3):
+            times, seq = planner.times[s], planner.sequences[s]
+            assert times.size == seq.size - 1 == planner.floors[s].size - 1
+            assert np.all(np.diff(times) >= 0.0)
+    assert np.all(planner.count > 0)
+    assert len(planner.wall_times) == planner.count.sum()
