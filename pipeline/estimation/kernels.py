@@ -12,8 +12,9 @@ full covariance ``P`` (n, n), and provides
 * ``update`` by a scalar measurement of the pose (eq. 7 generalized, Joseph form), returning the
   innovation and its variance.
 
-Both take a scratch array ``work`` (4, n, n) from the engine: the kernels allocate nothing, so
-the engine's step loop can run without numba's reference counting.
+The update takes a scratch array ``work`` (3, n, n) from the engine: the kernels allocate
+nothing, so the engine's step loop runs without numba's reference counting; they are inlined
+into it (``inline="always"``) and follow numpy's floating-point error model.
 
 The pose covariance, the packed covariance, the state and its variance are read off ``x`` and
 ``P`` by the engine. Each kernel has a code; :func:`predict` and :func:`update` dispatch on it
@@ -48,7 +49,7 @@ def model_array(model: EstimatorModel) -> NDArray[np.float64]:
     return np.array([model.axle_length, model.wheel_variance, model.calibrating_wheel_variance])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def pose_predict(
     model: NDArray[np.float64],
     x: NDArray[np.float64],
@@ -56,7 +57,6 @@ def pose_predict(
     dl: float,
     dr: float,
     motion: NDArray[np.float64],
-    work: NDArray[np.float64],
 ) -> None:
     """The midpoint odometry prediction of the pose-only filters, in place (module docstring of
     :mod:`pipeline.estimation.pose_filters`).
@@ -65,8 +65,7 @@ def pose_predict(
     ``y⁺ = y + Δs sin θ_m``, ``θ⁺ = θ + Δθ`` with ``θ_m = θ + Δθ/2``, and
     ``P⁺ = F P Fᵀ + G Σ Gᵀ`` (:func:`~pipeline.estimation.pose_filters.predict_covariance6`),
     Σ the covariance of (Δs, Δθ) from independent wheel errors of variance ``q_f |d|``
-    (m² per metre). ``x`` (3,), ``P`` (3, 3) symmetric; ``motion`` receives (Δs, Δθ); ``work``
-    is not needed (written out element by element).
+    (m² per metre). ``x`` (3,), ``P`` (3, 3) symmetric; ``motion`` receives (Δs, Δθ).
     """
     L, q = model[MODEL_AXLE], model[MODEL_WHEEL_VARIANCE]
     ds, dth = 0.5 * (dl + dr), (dr - dl) / L
@@ -94,7 +93,7 @@ def pose_predict(
     motion[0], motion[1] = ds, dth
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def calibrating_predict(
     model: NDArray[np.float64],
     x: NDArray[np.float64],
@@ -102,7 +101,6 @@ def calibrating_predict(
     dl: float,
     dr: float,
     motion: NDArray[np.float64],
-    work: NDArray[np.float64],
 ) -> None:
     """The self-calibrating filter's prediction, in place (module docstring of
     :mod:`pipeline.estimation.self_calibrating`).
@@ -112,7 +110,11 @@ def calibrating_predict(
     ``P⁺ = F P Fᵀ + (M D_w) diag(q|d_l|, q|d_r|) (M D_w)ᵀ`` on the pose block, with
     ``F = [[F_pp, M D_k], [0, I]]`` applied term by term as ``F = I + E`` (E's entries in the
     batched form's order), then symmetrized. ``q = q_c`` (m² per metre); ``motion`` receives
-    (Δs, Δθ) (m, rad); ``work[0]``, ``work[1]`` hold ``F P`` and ``(F P) Fᵀ``.
+    (Δs, Δθ) (m, rad).
+
+    ``F P`` and then ``(F P) Fᵀ`` are formed in place: E's rows are 0-2 and its columns 2-5, and
+    the entries that read row (column) 2 come before those that change it, so every term is the
+    batched form's, in its order.
     """
     L, q = model[MODEL_AXLE], model[MODEL_CALIBRATING_VARIANCE]
     kl, kr, kb = x[3], x[4], x[5]
@@ -138,38 +140,33 @@ def calibrating_predict(
         t_r,
         t_b,
     )
-    FP, Pn = work[0], work[1]
-    for i in range(6):  # F P by rows
-        for j in range(6):
-            FP[i, j] = P[i, j]
-    for m in range(11):
+    for m in range(11):  # F P by rows
         i, j, e = rows[m], cols[m], es[m]
         for col in range(6):
-            FP[i, col] += e * P[j, col]
-    for i in range(6):  # (F P) Fᵀ by columns
-        for j in range(6):
-            Pn[i, j] = FP[i, j]
-    for m in range(11):
+            P[i, col] += e * P[j, col]
+    for m in range(11):  # (F P) Fᵀ by columns
         i, j, e = rows[m], cols[m], es[m]
         for row in range(6):
-            Pn[row, i] += e * FP[row, j]
+            P[row, i] += e * P[row, j]
     wl, wr = q * abs(dl), q * abs(dr)
     a_l, a_r = -kl / kbL, kr / kbL
     g0 = (c * 0.5 * kl - hs * a_l, sn * 0.5 * kl + hc * a_l, a_l)  # G = M D_w, by columns
     g1 = (c * 0.5 * kr - hs * a_r, sn * 0.5 * kr + hc * a_r, a_r)
     for i in range(3):
         for j in range(3):
-            Pn[i, j] += g0[i] * g0[j] * wl + g1[i] * g1[j] * wr
-    for i in range(6):
-        for j in range(6):
-            P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
+            P[i, j] += g0[i] * g0[j] * wl + g1[i] * g1[j] * wr
+    for i in range(6):  # (P + Pᵀ)/2
+        for j in range(i):
+            m2 = 0.5 * (P[i, j] + P[j, i])
+            P[i, j] = m2
+            P[j, i] = m2
     x[0] = x[0] + ds * c
     x[1] = x[1] + ds * sn
     x[2] = x[2] + dth
     motion[0], motion[1] = ds, dth
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def joseph_update(
     x: NDArray[np.float64],
     P: NDArray[np.float64],
@@ -184,11 +181,11 @@ def joseph_update(
 
     ``K = P Hᵀ / S``, ``S = H P Hᵀ + R``, ``x⁺ = x + K ν`` with ``ν = z − h`` (m),
     ``P⁺ = (I − K H) P (I − K H)ᵀ + R K Kᵀ`` (left unsymmetrized). ``H`` (n,) is ``∂h/∂x``
-    padded with zeros beyond the pose; ``R`` in m²; ``work`` (4, n, n) scratch. Returns
+    padded with zeros beyond the pose; ``R`` in m²; ``work`` (3, n, n) scratch. Returns
     ``(ν, S)``.
     """
     n = x.size
-    PH, K, IKH, A = work[0, 0], work[0, 1], work[2], work[3]
+    PH, K, IKH, A = work[0, 0], work[0, 1], work[1], work[2]
     for i in range(n):
         acc = P[i, 0] * H[0]
         for j in range(1, n):
@@ -220,7 +217,7 @@ def joseph_update(
     return nu, S
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def pose_update(
     x: NDArray[np.float64],
     P: NDArray[np.float64],
@@ -239,7 +236,7 @@ def pose_update(
     return nu, S
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def calibrating_update(
     x: NDArray[np.float64],
     P: NDArray[np.float64],
@@ -260,7 +257,7 @@ def calibrating_update(
     return nu, S
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def predict(
     code: int,
     model: NDArray[np.float64],
@@ -269,16 +266,15 @@ def predict(
     dl: float,
     dr: float,
     motion: NDArray[np.float64],
-    work: NDArray[np.float64],
 ) -> None:
     """The prediction of kernel ``code`` (commanded wheel travels ``dl``, ``dr``, m)."""
     if code == CALIBRATING:
-        calibrating_predict(model, x, P, dl, dr, motion, work)
+        calibrating_predict(model, x, P, dl, dr, motion)
     else:
-        pose_predict(model, x, P, dl, dr, motion, work)
+        pose_predict(model, x, P, dl, dr, motion)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def update(
     code: int,
     x: NDArray[np.float64],

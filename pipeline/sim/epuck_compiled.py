@@ -83,7 +83,7 @@ _REFILL, _LOG_FULL = 1, 2
 _TWO_PI = 2.0 * math.pi
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _edge(
     x: NDArray[np.float64],
     theta_var: float,
@@ -128,7 +128,7 @@ def _edge(
     return z, h, a, b, H2, extra, False
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _log(
     k: int,
     flags: NDArray[np.int64],
@@ -181,7 +181,7 @@ def _log(
 
 
 # numba's type stubs do not list its `_nrt` flag
-@numba.njit(cache=True, _nrt=False)  # type: ignore[call-overload, untyped-decorator]
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # type: ignore[call-overload, untyped-decorator]
 def _advance(
     k0: int,
     k1: int,
@@ -310,7 +310,7 @@ def _advance(
         dyn[_TX] = dyn[_TX] + ds_t * np.cos(th_t)
         dyn[_TY] = dyn[_TY] + ds_t * np.sin(th_t)
         dyn[_TTH] = dyn[_TTH] + dth_t
-        predict(code, model, x, P, dl, dr, motion, work)
+        predict(code, model, x, P, dl, dr, motion)
         # the ground sensors against every marking
         t_now = (k + 1) * dt
         ct, st = np.cos(dyn[_TTH]), np.sin(dyn[_TTH])
@@ -597,7 +597,7 @@ def run_epuck_compiled(
         np.empty((3, M + 1), dtype=np.int64),
         np.zeros(M, dtype=np.bool_),
         np.zeros(n),
-        np.empty((4, n, n)),
+        np.empty((3, n, n)),
     )
     logs: list[tuple[int, NDArray[np.int64], NDArray[np.float64]]] = []
     recorded: dict[int, dict[str, Any]] = {}
