@@ -221,7 +221,6 @@ def _advance(
     ebuf: NDArray[np.float64],
     enext: NDArray[np.int64],
     enew: NDArray[np.float64],
-    have_new: NDArray[np.int64],
     cnt: NDArray[np.int64],
     ev_i: NDArray[np.int64],
     ev_f: NDArray[np.float64],
@@ -360,7 +359,6 @@ def _advance(
                 for j in range(M):
                     ebuf[i, j] = enew[i, j]
             enext[:] = 0
-            have_new[0] = 0
             status |= _REFILL
         for j in range(M):
             if left[j]:  # the next entry into marking j gets a new entry point
@@ -462,11 +460,15 @@ class _SeedDraws:
     """One seed's streams of :class:`~pipeline.sim.epuck_config.SeedStreams`, drawn in the same
     order: the motion stream (child 0: 3 initial normals, then 2 wheel normals per step), the
     sensing stream (child 1: M + 3 uniforms per step), the robot stream (child 2: 3 ratio normals,
-    for a population) and the entry stream (child 3: blocks of ``ENTRY_BLOCK × M`` normals)."""
+    for a population) and the entry stream (child 3: blocks of ``ENTRY_BLOCK × M`` normals, the
+    first two drawn here). Without misses and false detections (``sensing`` False) the uniforms
+    are never read, and the sensing stream is not drawn at all."""
 
-    def __init__(self, seed: np.random.SeedSequence, n_markings: int, population: bool) -> None:
+    def __init__(
+        self, seed: np.random.SeedSequence, n_markings: int, population: bool, sensing: bool
+    ) -> None:
         self.motion = np.random.default_rng(substream(seed, 0))
-        self.sensing = np.random.default_rng(substream(seed, 1))
+        self.sensing = np.random.default_rng(substream(seed, 1)) if sensing else None
         self.initial = self.motion.standard_normal(3)
         self.ratio_normals = (
             np.random.default_rng(substream(seed, 2)).standard_normal(3)
@@ -475,11 +477,14 @@ class _SeedDraws:
         )
         self.entry = np.random.default_rng(substream(seed, 3))
         self.m = n_markings
+        self.first_entries = self.entry_block()
+        self.next_entries = self.entry_block()
 
     def steps(self, normals: NDArray[np.float64], uniforms: NDArray[np.float64]) -> None:
         """Fill ``normals`` (n, 2) and ``uniforms`` (n, M + 3) with the next n steps' draws."""
         self.motion.standard_normal(out=normals)
-        self.sensing.random(out=uniforms)
+        if self.sensing is not None:
+            self.sensing.random(out=uniforms)
 
     def entry_block(self) -> NDArray[np.float64]:
         """The next block of entry normals (ENTRY_BLOCK, M); the block size is read when drawn,
@@ -538,12 +543,26 @@ def _parameters(cfg: EpuckConfig) -> NDArray[np.float64]:
     )
 
 
+def _rows(values: list[NDArray[np.float64]], n: int) -> NDArray[np.float64]:
+    """Per-seed vectors as rows of an (S, n) array (also for no seeds)."""
+    return np.array(values, dtype=np.float64).reshape(-1, n)
+
+
+def _flags(labelled: bool, updates: bool, code: int, record: bool) -> NDArray[np.int64]:
+    """The flag array of :func:`_advance`."""
+    out = np.zeros(4, dtype=np.int64)
+    out[_LABELLED], out[_UPDATES], out[_CODE], out[_RECORD] = labelled, updates, code, record
+    return out
+
+
 def _f64(a: Any) -> NDArray[np.float64]:
-    return np.ascontiguousarray(a, dtype=np.float64)
+    """A writable C-contiguous copy (one compiled signature whatever the input's flags)."""
+    return np.array(a, dtype=np.float64, order="C")
 
 
 def _i64(a: Any) -> NDArray[np.int64]:
-    return np.ascontiguousarray(a, dtype=np.int64)
+    """A writable C-contiguous copy, of integers."""
+    return np.array(a, dtype=np.int64, order="C")
 
 
 def run_epuck_compiled(
@@ -613,7 +632,6 @@ def run_epuck_compiled(
     state = np.empty((S, state_steps.size, n))
     state_var = np.empty((S, state_steps.size, n))
     counts = np.zeros((S, 6), dtype=np.int64)
-    ratios = np.empty((S, 3))
     chunk = min(CHUNK_STEPS, max(N, 1))
     normals = np.empty((chunk, 2))
     uniforms = np.empty((chunk, M + 3))
@@ -632,39 +650,40 @@ def run_epuck_compiled(
     logs: list[tuple[int, NDArray[np.int64], NDArray[np.float64]]] = []
     recorded: dict[int, dict[str, Any]] = {}
     wanted = set(record)
-    for si, seed in enumerate(seeds):
-        draws = _SeedDraws(seed, M, cfg.population)
-        ratios[si] = np.concatenate(cfg.robot_ratios(draws.ratio_normals[None]))
-        est0, p0 = initial_estimate(cfg, draws.initial[None])
-        s0, P0 = kernel.initial(model, est0, p0)
-        x, P = _f64(s0[0]), _f64(P0)
+    # every seed's streams, their first draws and initial state at once (as run_epuck does)
+    sensing = cfg.miss_probability > 0.0 or cfg.false_rate > 0.0
+    draws = [_SeedDraws(seed, M, cfg.population, sensing) for seed in seeds]
+    ratios = np.stack(cfg.robot_ratios(_rows([d.ratio_normals for d in draws], 3)), axis=1)
+    est0, p0 = initial_estimate(cfg, _rows([d.initial for d in draws], 3))
+    s0, P0 = kernel.initial(model, est0, p0)
+    first = np.array([d.first_entries for d in draws]).reshape(S, -1, M)
+    thr0 = cfg.entry_thresholds(first[:, 0]).reshape(S, M)
+    for si, d in enumerate(draws):
+        x, P = _f64(s0[si]), _f64(P0)  # advanced in place
         motion = np.zeros(2)
         dyn = np.array([*map(float, cfg.x0), cfg.v0, cfg.w0])
-        ebuf = _f64(draws.entry_block())
-        thr = _f64(cfg.entry_thresholds(ebuf[0]))
+        ebuf, enew, thr = _f64(first[si]), _f64(d.next_entries), _f64(thr0[si])
         enext = np.ones(M, dtype=np.int64)
-        enew = _f64(draws.entry_block())
-        have_new = np.ones(1, dtype=np.int64)
         prev_on = np.zeros(M, dtype=np.bool_)
         last_det = np.full(M, -np.inf)
         rec = si in wanted
-        rec_arrays = (np.empty((N + 1, 3)), np.empty((N + 1, 3)), np.empty((N + 1, 6)))
-        flags = np.array(
-            [cfg.labelled, entry.batched.uses_detections, kernel.code, rec], dtype=np.int64
+        rec_arrays = (
+            (np.empty((N + 1, 3)), np.empty((N + 1, 3)), np.empty((N + 1, 6))) if rec else no_rec
         )
+        flags = _flags(cfg.labelled, entry.batched.uses_detections, kernel.code, rec)
         out = (pos_err[si], head_err[si], track_err[si], nees[si], state[si], state_var[si])
         k, end, c0 = 0, 0, 0
         while True:
             if k == end and k < N:  # the next chunk of the seed's step draws
                 c0, end = k, min(k + chunk, N)
-                draws.steps(normals[: end - k], uniforms[: end - k])
+                d.steps(normals[: end - k], uniforms[: end - k])
             k, why = _advance(
                 k,
                 end,
                 par,
                 flags,
                 *static,
-                _f64(ratios[si]),
+                ratios[si],
                 normals,
                 uniforms,
                 c0,
@@ -678,30 +697,24 @@ def run_epuck_compiled(
                 ebuf,
                 enext,
                 enew,
-                have_new,
                 counts[si],
                 ev_i,
                 ev_f,
                 ev_n,
                 slot,
                 *out,
-                *(rec_arrays if rec else no_rec),
+                *rec_arrays,
                 *scratch,
             )
-            if why & _REFILL:
-                enew[:] = draws.entry_block()
-                have_new[0] = 1
+            if why & _REFILL:  # the loop used the block drawn ahead: draw the next one
+                enew[:] = d.entry_block()
             if ev_n[0] and (why & _LOG_FULL or k >= N):
                 logs.append((si, ev_i[: ev_n[0]].copy(), ev_f[: ev_n[0]].copy()))
                 ev_n[0] = 0
             if k >= N:
                 break
         if rec:
-            recorded[si] = {
-                "truth": rec_arrays[0],
-                "estimate": rec_arrays[1],
-                "covariance": rec_arrays[2],
-            }
+            recorded[si] = dict(zip(("truth", "estimate", "covariance"), rec_arrays, strict=True))
     nis_seed, nis_step, nis = _nis(logs, M)
     events = _events(logs, wanted, dt)
     run = EpuckRun(
