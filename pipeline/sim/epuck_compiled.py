@@ -144,7 +144,9 @@ def _log(
     desired: NDArray[np.float64],
     x: NDArray[np.float64],
     P: NDArray[np.float64],
-    dyn: NDArray[np.float64],
+    tx: float,
+    ty: float,
+    tth: float,
     slot: NDArray[np.int64],
     pos_err: NDArray[np.float64],
     head_err: NDArray[np.float64],
@@ -159,7 +161,6 @@ def _log(
     """Errors (m, rad; heading error wrapped to [−π, π]), tracking error (m) and NEES at step
     boundary ``k`` (:func:`~pipeline.estimation.batched.nees_of`, adjugate form), the full state
     at the sampled steps, and the recorded trajectory."""
-    tx, ty, tth = dyn[_TX], dyn[_TY], dyn[_TTH]
     ex, ey, et = x[0] - tx, x[1] - ty, x[2] - tth
     et -= _TWO_PI * np.rint(et / _TWO_PI)
     pos_err[k] = np.sqrt(ex * ex + ey * ey)
@@ -261,6 +262,7 @@ def _advance(
     half = 0.5 * width
     sx, sy, ah = sens[0], sens[1], sens[2]
     ev_mark, ev_sensor, ev_false = evs[0], evs[1], evs[2]
+    tx, ty, tth, vc, wc = dyn[_TX], dyn[_TY], dyn[_TTH], dyn[_VC], dyn[_WC]
     if k0 == 0:
         _log(
             0,
@@ -268,7 +270,9 @@ def _advance(
             desired,
             x,
             P,
-            dyn,
+            tx,
+            ty,
+            tth,
             slot,
             pos_err,
             head_err,
@@ -285,7 +289,6 @@ def _advance(
         row = k - c0
         # the chase law (eq. 17) on the estimate, integrated and saturated
         lm = mode_of_step[k]
-        vc, wc = dyn[_VC], dyn[_WC]
         rx = landmarks[lm, 0] - x[0]
         ry = landmarks[lm, 1] - x[1]
         c, s = np.cos(x[2]), np.sin(x[2])
@@ -309,22 +312,22 @@ def _advance(
         scale = max(1.0, max(abs(vl), abs(vr)) / vmax)
         vl, vr = vl / scale, vr / scale
         dl, dr = vl * dt, vr * dt
-        dyn[_VC], dyn[_WC] = 0.5 * (vl + vr), (vr - vl) / L
+        vc, wc = 0.5 * (vl + vr), (vr - vl) / L
         # the true motion (true_travel), midpoint rule
         dl_t = (dl + np.sqrt(q * abs(dl)) * normals[row, 0]) * kl
         dr_t = (dr + np.sqrt(q * abs(dr)) * normals[row, 1]) * kr
         ds_t, dth_t = 0.5 * (dl_t + dr_t), (dr_t - dl_t) / (L * kb)
-        th_t = dyn[_TTH] + 0.5 * dth_t
-        dyn[_TX] = dyn[_TX] + ds_t * np.cos(th_t)
-        dyn[_TY] = dyn[_TY] + ds_t * np.sin(th_t)
-        dyn[_TTH] = dyn[_TTH] + dth_t
+        th_t = tth + 0.5 * dth_t
+        tx = tx + ds_t * np.cos(th_t)
+        ty = ty + ds_t * np.sin(th_t)
+        tth = tth + dth_t
         predict(code, model, x, P, dl, dr, motion)
         # the ground sensors against every marking
         t_now = (k + 1) * dt
-        ct, st = np.cos(dyn[_TTH]), np.sin(dyn[_TTH])
+        ct, st = np.cos(tth), np.sin(tth)
         for i in range(ns):
-            sx[i] = dyn[_TX] + offsets[i, 0] * ct - offsets[i, 1] * st
-            sy[i] = dyn[_TY] + offsets[i, 0] * st + offsets[i, 1] * ct
+            sx[i] = tx + offsets[i, 0] * ct - offsets[i, 1] * st
+            sy[i] = ty + offsets[i, 0] * st + offsets[i, 1] * ct
         n_ev = 0
         refill = False
         for j in range(M):
@@ -437,7 +440,9 @@ def _advance(
             desired,
             x,
             P,
-            dyn,
+            tx,
+            ty,
+            tth,
             slot,
             pos_err,
             head_err,
@@ -452,7 +457,9 @@ def _advance(
         if ev_n[0] + M + 1 > ev_i.shape[0]:
             status |= _LOG_FULL
         if status:
+            dyn[_TX], dyn[_TY], dyn[_TTH], dyn[_VC], dyn[_WC] = tx, ty, tth, vc, wc
             return k + 1, status
+    dyn[_TX], dyn[_TY], dyn[_TTH], dyn[_VC], dyn[_WC] = tx, ty, tth, vc, wc
     return k1, 0
 
 
