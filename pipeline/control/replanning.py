@@ -12,6 +12,15 @@ the durations of the window's modes, so the new times are ordered and inside the
 construction: never in the past, never out of order. The mode running at ``t_now`` keeps
 running until its (possibly moved) switch.
 
+*Floors.* Without a bound, a re-plan may drive a mode's duration to zero, and a closed mode
+never reopens. With ``floor`` (per mode, s), each of the window's modes keeps at least its floor,
+enforced exactly by splitting it into a fixed part of that length and a free remainder
+(:func:`_split_window`). *Revision.* After the times, one change to the window's sequence, as in
+the sec. IV-C heuristic, is tried: remove a mode pressed against its floor, or insert a mode in
+the middle third of the costliest one. It is kept only if the window's cost says it pays
+(:func:`revise_window`). So the sequence changes only by explicit, cost-justified removals and
+insertions.
+
 With the window reaching the end of the horizon and ``x_now`` on the optimal trajectory, the
 tail of the optimal schedule is optimal for the tail problem (Bellman's principle), so a
 re-plan changes nothing. A window without a tail is myopic: it lowers its own cost by leaving a
@@ -200,7 +209,6 @@ def revise_window(
     for p in range(1, window.free):
         if fl[p] <= 0.0 or durations[p] > fl[p] + AT_FLOOR:
             continue
-        mid = 0.5 * (tau[p - 1] + tau[p])
         if seq[p - 1] == seq[p + 1]:  # the neighbours merge
             r_seq = seq[:p] + seq[p + 2 :]
             r_tau = np.concatenate([tau[: p - 1], tau[p + 1 :]])
@@ -209,20 +217,20 @@ def revise_window(
             r_free = window.free - 2
         else:
             r_seq = seq[:p] + seq[p + 1 :]
-            r_tau = np.concatenate([tau[: p - 1], [mid], tau[p + 1 :]])
+            r_tau = np.concatenate([tau[: p - 1], [0.5 * (tau[p - 1] + tau[p])], tau[p + 1 :]])
             r_fl = np.concatenate([fl[:p], fl[p + 1 :]])
             r_free = window.free - 1
         c = judge(r_seq, r_tau)
         if c < best[0]:
             best = (c, Window(r_seq, r_tau, r_fl, r_free, window.t0, window.tf), "removed")
-    if window.free >= 2:
-        p = 1 + int(np.argmax(now.segment_costs[1 : window.free]))
+    p = 1 + int(np.argmax(now.segment_costs[1 : window.free])) if window.free >= 2 else 0
+    if p > 0 and durations[p] > 0.0:
         a, length = float(bounds[p]), float(durations[p])
         cut = np.array([a + length / 3.0, a + 2.0 * length / 3.0])
         i_tau = np.concatenate([tau[:p], cut, tau[p:]])
         i_fl = np.concatenate([fl[:p], np.full(3, fl[p] / 3.0), fl[p + 1 :]])
         for other in range(len(modes)):
-            if other == seq[p] or length <= 0.0:
+            if other == seq[p]:
                 continue
             i_seq = [*seq[:p], seq[p], other, *seq[p:]]
             c = judge(i_seq, i_tau)

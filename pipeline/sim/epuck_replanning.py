@@ -6,7 +6,9 @@ from its running schedule, and chases the landmarks of the re-planned schedule f
 control step on. Each seed keeps its own schedule. The state the re-planner starts from is the
 estimated pose with the commanded speeds ``(v, ω)``; the modes are the chase primitives of
 eqs. (14)/(17) with the scenario's gain; the cost is eq. (16), squared, on the scenario's x_d.
-Re-plans of one seed are at least ``min_interval`` apart.
+Re-plans of one seed are at least ``min_interval`` apart. A re-plan keeps each mode at least
+``keep`` times its offline duration (floors) and may change the window's sequence only by a
+cost-justified removal or insertion (:func:`pipeline.control.replanning.revise_window`).
 """
 
 from __future__ import annotations
