@@ -9,7 +9,7 @@ import sys
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar
 
 import typer
 from rich.console import Console
@@ -17,12 +17,20 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from pipeline.artifacts import ArtifactStore
 from pipeline.errors import InputError, StageError
+from pipeline.io.scenario import find_scenario
 from pipeline.stages import StageContext
 
 T = TypeVar("T")
 F = TypeVar("F", bound=Callable[..., Any])
 
 err_console = Console(stderr=True)
+
+# Parameters and a default that several commands share.
+DEFAULT_WORKERS = min(2, os.cpu_count() or 1)
+ScenarioArg = Annotated[str, typer.Argument(help="Scenario name or file.")]
+ForceOption = Annotated[
+    bool, typer.Option("--force", help="Recompute even if the artifact exists.")
+]
 
 
 @dataclass
@@ -43,6 +51,25 @@ def settings(ctx: typer.Context) -> Settings:
         Path(os.environ.get("BEAMTRACK_RESULTS", "results")),
         Path(os.environ.get("BEAMTRACK_SCENARIOS", "scenarios")),
     )
+
+
+def scenario_path(ctx: typer.Context, name: str) -> Path:
+    """The scenario file given by path, or by name in the scenarios directory."""
+    return find_scenario(name, settings(ctx).scenarios)
+
+
+def echo_listing(
+    files: list[Path], row: Callable[[Path], tuple[str, str, str]], column: int
+) -> None:
+    """One line a file: its name, a column ``column`` wide and a description, from ``row(file)``;
+    ``INVALID`` and the error for a file that does not load."""
+    width = max(len(f.stem) for f in files)
+    for f in files:
+        try:
+            name, value, description = row(f)
+        except InputError as exc:
+            name, value, description = f.stem, "INVALID", str(exc)
+        typer.echo(f"{name:<{width}}  {value:<{column}}  {description}")
 
 
 def stage_context(ctx: typer.Context, force: bool = False) -> StageContext:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -25,19 +26,23 @@ app = typer.Typer(
 @app.callback()
 def root(
     ctx: typer.Context,
-    results: Path = typer.Option(
-        Path("results"),
-        "--results",
-        envvar="BEAMTRACK_RESULTS",
-        help="Results directory: artifacts are read from and written to it.",
-    ),
-    scenarios: Path = typer.Option(
-        Path("scenarios"),
-        "--scenarios",
-        envvar="BEAMTRACK_SCENARIOS",
-        help="Directory of scenario files, for NAME arguments.",
-    ),
-    debug: bool = typer.Option(False, "--debug", help="Show tracebacks of failures."),
+    results: Annotated[
+        Path,
+        typer.Option(
+            "--results",
+            envvar="BEAMTRACK_RESULTS",
+            help="Results directory: artifacts are read from and written to it.",
+        ),
+    ] = Path("results"),
+    scenarios: Annotated[
+        Path,
+        typer.Option(
+            "--scenarios",
+            envvar="BEAMTRACK_SCENARIOS",
+            help="Directory of scenario files, for NAME arguments.",
+        ),
+    ] = Path("scenarios"),
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks of failures.")] = False,
 ) -> None:
     """Global options."""
     ctx.obj = Settings(results=results, scenarios=scenarios, debug=debug)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -13,22 +14,34 @@ from pipeline.replay.log import read_log
 from pipeline.replay.ros2 import write_ros2_bag
 from pipeline.stages.replay import run_replay
 
-from .common import handle_errors, settings, stage_context
+from .common import ForceOption, echo_listing, handle_errors, settings, stage_context
+
+
+def _dataset_row(file: Path) -> tuple[str, str, str]:
+    ds = load_dataset(file)
+    return ds.name, ds.log.format, ds.description
 
 
 @handle_errors
 def replay(
     ctx: typer.Context,
-    datasets: list[str] | None = typer.Argument(
-        None, help="Dataset names (SCENARIOS/datasets/NAME.toml) or files (default: all)."
-    ),
-    force: bool = typer.Option(False, "--force", help="Recompute even if the artifact exists."),
-    list_only: bool = typer.Option(False, "--list", help="List the shipped datasets and exit."),
-    to_bag: Path | None = typer.Option(
-        None,
-        "--to-bag",
-        help="Write the (one) dataset's log as a ROS 2 bag (MCAP) to this file and exit.",
-    ),
+    datasets: Annotated[
+        list[str] | None,
+        typer.Argument(
+            help="Dataset names (SCENARIOS/datasets/NAME.toml) or files (default: all)."
+        ),
+    ] = None,
+    force: ForceOption = False,
+    list_only: Annotated[
+        bool, typer.Option("--list", help="List the shipped datasets and exit.")
+    ] = False,
+    to_bag: Annotated[
+        Path | None,
+        typer.Option(
+            "--to-bag",
+            help="Write the (one) dataset's log as a ROS 2 bag (MCAP) to this file and exit.",
+        ),
+    ] = None,
 ) -> None:
     """Replay recorded robot runs through every estimator of their dataset files.
 
@@ -40,13 +53,7 @@ def replay(
         files = list_datasets(directory)
         if not files:
             raise InputError(str(directory), "<dir>", "no dataset files (*.toml) found")
-        width = max(len(f.stem) for f in files)
-        for f in files:
-            try:
-                ds = load_dataset(f)
-                typer.echo(f"{ds.name:<{width}}  {ds.log.format:<11}  {ds.description}")
-            except InputError as exc:
-                typer.echo(f"{f.stem:<{width}}  INVALID      {exc}")
+        echo_listing(files, _dataset_row, 11)
         return
     names = datasets or [f.stem for f in list_datasets(directory)]
     if not names:

@@ -4,17 +4,35 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
 from pipeline.errors import InputError
-from pipeline.io.scenario import find_scenario, list_scenarios, load_scenario
+from pipeline.io.scenario import list_scenarios, load_scenario
 from pipeline.stages import run_through
 from pipeline.sweeps.spec import load_sweep
 
-from .common import handle_errors, settings, stage_context
+from .common import (
+    ScenarioArg,
+    echo_listing,
+    handle_errors,
+    scenario_path,
+    settings,
+    stage_context,
+)
 
 app = typer.Typer(help="List, inspect, validate and build scenario files.", no_args_is_help=True)
+
+
+def _scenario_row(file: Path) -> tuple[str, str, str]:
+    sc = load_scenario(file)
+    return sc.name, sc.figure, sc.description
+
+
+def _sweep_row(file: Path, directory: Path) -> tuple[str, str, str]:
+    sw = load_sweep(file, directory)
+    return sw.name, f"{len(sw.points):>3} points", sw.description
 
 
 @app.command("list")
@@ -26,40 +44,27 @@ def list_cmd(ctx: typer.Context) -> None:
     files = list_scenarios(directory)
     if not files:
         raise InputError(str(directory), "<dir>", "no scenario files (*.toml) found")
-    width = max(len(f.stem) for f in files)
-    for f in files:
-        try:
-            sc = load_scenario(f)
-            typer.echo(f"{sc.name:<{width}}  {sc.figure:<8}  {sc.description}")
-        except InputError as exc:
-            typer.echo(f"{f.stem:<{width}}  INVALID   {exc}")
+    echo_listing(files, _scenario_row, 8)
     sweeps = sorted((directory / "sweeps").glob("*.toml"))
     if sweeps:
         typer.echo("\nsweeps (beamtrack sweep NAME):")
-        width = max(len(f.stem) for f in sweeps)
-        for f in sweeps:
-            try:
-                sw = load_sweep(f, directory)
-                typer.echo(f"{sw.name:<{width}}  {len(sw.points):>3} points  {sw.description}")
-            except InputError as exc:
-                typer.echo(f"{f.stem:<{width}}  INVALID   {exc}")
+        echo_listing(sweeps, lambda f: _sweep_row(f, directory), 8)
 
 
 @app.command("show")
 @handle_errors
 def show(
     ctx: typer.Context,
-    name: str = typer.Argument(..., help="Scenario name (scenarios/NAME.toml) or file."),
+    name: Annotated[str, typer.Argument(help="Scenario name (scenarios/NAME.toml) or file.")],
 ) -> None:
     """Print the resolved scenario as JSON, defaults filled in. Reads the file; writes nothing."""
-    path = find_scenario(name, settings(ctx).scenarios)
-    typer.echo(json.dumps(load_scenario(path).to_dict(), indent=2))
+    typer.echo(json.dumps(load_scenario(scenario_path(ctx, name)).to_dict(), indent=2))
 
 
 @app.command("validate")
 @handle_errors
 def validate(
-    files: list[Path] = typer.Argument(..., help="Scenario files to check."),
+    files: Annotated[list[Path], typer.Argument(help="Scenario files to check.")],
 ) -> None:
     """Check scenario files completely. Reads the files; writes nothing; exit 2 if any is bad."""
     bad = 0
@@ -78,11 +83,13 @@ def validate(
 @handle_errors
 def build(
     ctx: typer.Context,
-    name: str = typer.Argument(..., help="Scenario name or file."),
-    force: bool = typer.Option(False, "--force", help="Rebuild even if the artifact exists."),
+    name: ScenarioArg,
+    force: Annotated[
+        bool, typer.Option("--force", help="Rebuild even if the artifact exists.")
+    ] = False,
 ) -> None:
     """Validate a scenario and sample x_d. Reads the file; writes results/build/NAME/KEY/
     (scenario.json, desired.csv)."""
-    path = find_scenario(name, settings(ctx).scenarios)
+    path = scenario_path(ctx, name)
     res = run_through(stage_context(ctx, force), path, "build")[-1]
     typer.echo(str(res.path))

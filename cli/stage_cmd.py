@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
-from pipeline.io.scenario import find_scenario, list_scenarios, load_scenario
+from pipeline.io.scenario import list_scenarios, load_scenario
 from pipeline.replay.dataset import DATASET_DIR, list_datasets, load_dataset
 from pipeline.stages import run_report, run_through
 from pipeline.stages.filtering import DEFAULT_SEED, DEFAULT_TRIALS, run_filtering
@@ -27,64 +27,77 @@ from pipeline.stages.sweep import run_sweep
 from pipeline.sweeps.executors import ExecutorSpec
 from pipeline.sweeps.spec import load_sweep
 
-from .common import handle_errors, progress_bars, progress_iter, settings, stage_context
+from .common import (
+    DEFAULT_WORKERS,
+    ForceOption,
+    ScenarioArg,
+    handle_errors,
+    progress_bars,
+    progress_iter,
+    scenario_path,
+    settings,
+    stage_context,
+)
 from .sweep_cmd import list_sweeps
 from .sweep_cmd import load as load_sweep_file
-
-
-def _path(ctx: typer.Context, name: str) -> Path:
-    return find_scenario(name, settings(ctx).scenarios)
 
 
 @handle_errors
 def optimize(
     ctx: typer.Context,
-    scenario: str = typer.Argument(..., help="Scenario name or file."),
-    force: bool = typer.Option(False, "--force", help="Recompute even if the artifact exists."),
+    scenario: ScenarioArg,
+    force: ForceOption = False,
 ) -> None:
     """Compute the switching schedule of a scenario.
 
     Reads the scenario and its build artifact (made if missing); writes
     results/optimize/NAME/KEY/schedule.json."""
-    res = run_through(stage_context(ctx, force), _path(ctx, scenario), "optimize")[-1]
+    res = run_through(stage_context(ctx, force), scenario_path(ctx, scenario), "optimize")[-1]
     typer.echo(str(res.path))
 
 
 @handle_errors
 def simulate(
     ctx: typer.Context,
-    scenario: str = typer.Argument(..., help="Scenario name or file."),
-    seeds: int | None = typer.Option(
-        None,
-        "--seeds",
-        min=1,
-        help="Number of seeded runs (default: the scenario's simulation.seeds).",
-    ),
-    seed: int | None = typer.Option(
-        None, "--seed", min=0, help="Root seed (default: the scenario's simulation.seed)."
-    ),
-    force: bool = typer.Option(False, "--force", help="Recompute even if the artifact exists."),
+    scenario: ScenarioArg,
+    seeds: Annotated[
+        int | None,
+        typer.Option(
+            "--seeds",
+            min=1,
+            help="Number of seeded runs (default: the scenario's simulation.seeds).",
+        ),
+    ] = None,
+    seed: Annotated[
+        int | None,
+        typer.Option("--seed", min=0, help="Root seed (default: the scenario's simulation.seed)."),
+    ] = None,
+    force: ForceOption = False,
 ) -> None:
     """Simulate the scenario under its schedule.
 
     Reads the build and optimize artifacts (made if missing); writes
     results/simulate/NAME/KEY/ (runs.csv, trajectory.csv, crossings.csv)."""
-    res = run_through(stage_context(ctx, force), _path(ctx, scenario), "simulate", seeds, seed)[-1]
+    sctx = stage_context(ctx, force)
+    res = run_through(sctx, scenario_path(ctx, scenario), "simulate", seeds, seed)[-1]
     typer.echo(str(res.path))
 
 
 @handle_errors
 def report(
     ctx: typer.Context,
-    scenarios: list[str] | None = typer.Argument(
-        None, help="Scenario names (default: all with a simulate artifact)."
-    ),
-    sweeps: list[str] | None = typer.Option(
-        None,
-        "--sweep",
-        help="Include this sweep (repeatable; default: every sweep with an artifact).",
-    ),
-    force: bool = typer.Option(False, "--force", help="Recompute even if the artifact exists."),
+    scenarios: Annotated[
+        list[str] | None,
+        typer.Argument(help="Scenario names (default: all with a simulate artifact)."),
+    ] = None,
+    sweeps: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--sweep",
+            help="Include this sweep (repeatable; default: every sweep with an artifact).",
+        ),
+    ] = None,
+    force: ForceOption = False,
 ) -> None:
     """Tables (CSV + Markdown) and PNG figures.
 
@@ -103,7 +116,7 @@ def report(
             else []
         )
     if scenarios:
-        names = [load_scenario(_path(ctx, s)).name for s in scenarios]
+        names = [load_scenario(scenario_path(ctx, s)).name for s in scenarios]
         group = "all" if not scenarios else "+".join(sorted(names))
     else:
         root = sctx.store.root / "simulate"
@@ -126,19 +139,21 @@ def _reproduce_one(results: str, path: str, argv: list[str], force: bool) -> str
 @handle_errors
 def reproduce(
     ctx: typer.Context,
-    force: bool = typer.Option(False, "--force", help="Recompute every stage."),
-    filtering_trials: int = typer.Option(
-        DEFAULT_TRIALS,
-        "--filtering-trials",
-        min=10,
-        help="Trials per beam source of the sec. III checks.",
-    ),
-    workers: int = typer.Option(
-        min(2, os.cpu_count() or 1),
-        "--workers",
-        min=1,
-        help="Scenarios (and sweep chunks) run in parallel processes (1: in this process).",
-    ),
+    force: Annotated[bool, typer.Option("--force", help="Recompute every stage.")] = False,
+    filtering_trials: Annotated[
+        int,
+        typer.Option(
+            "--filtering-trials", min=10, help="Trials per beam source of the sec. III checks."
+        ),
+    ] = DEFAULT_TRIALS,
+    workers: Annotated[
+        int,
+        typer.Option(
+            "--workers",
+            min=1,
+            help="Scenarios (and sweep chunks) run in parallel processes (1: in this process).",
+        ),
+    ] = DEFAULT_WORKERS,
 ) -> None:
     """Run every stage for every scenario, every shipped sweep, every real-data replay, then the
     report.
@@ -185,9 +200,11 @@ def reproduce(
 @handle_errors
 def filtering(
     ctx: typer.Context,
-    trials: int = typer.Option(DEFAULT_TRIALS, "--trials", min=10, help="Trials per beam source."),
-    seed: int = typer.Option(DEFAULT_SEED, "--seed", min=0, help="Root seed."),
-    force: bool = typer.Option(False, "--force", help="Recompute even if the artifact exists."),
+    trials: Annotated[
+        int, typer.Option("--trials", min=10, help="Trials per beam source.")
+    ] = DEFAULT_TRIALS,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="Root seed.")] = DEFAULT_SEED,
+    force: ForceOption = False,
 ) -> None:
     """Check the filtering claims of sec. III on random beams and paths.
 
@@ -200,28 +217,33 @@ def filtering(
 @handle_errors
 def check_reference_cmd(
     ctx: typer.Context,
-    reference: Path = typer.Option(
-        REFERENCE, "--reference", help="Reference summary of the e-puck scenarios (CSV)."
-    ),
-    reference_runs: Path = typer.Option(
-        RUNS_REFERENCE,
-        "--reference-runs",
-        help="Per-seed reference values of the e-puck scenarios (CSV).",
-    ),
-    sweep_reference: Path = typer.Option(
-        SWEEP_REFERENCE, "--sweep-reference", help="Reference summary of the sweeps (CSV)."
-    ),
-    schedules: Path = typer.Option(
-        SCHEDULES, "--schedules", help="Directory of the reference schedules (SCENARIO.json)."
-    ),
-    sweeps: bool = typer.Option(
-        True, "--sweeps/--no-sweeps", help="Check the sweeps too (their reference file)."
-    ),
-    update: bool = typer.Option(
-        False,
-        "--update",
-        help="Rewrite the references from the current results instead of checking.",
-    ),
+    reference: Annotated[
+        Path,
+        typer.Option("--reference", help="Reference summary of the e-puck scenarios (CSV)."),
+    ] = REFERENCE,
+    reference_runs: Annotated[
+        Path,
+        typer.Option(
+            "--reference-runs", help="Per-seed reference values of the e-puck scenarios (CSV)."
+        ),
+    ] = RUNS_REFERENCE,
+    sweep_reference: Annotated[
+        Path, typer.Option("--sweep-reference", help="Reference summary of the sweeps (CSV).")
+    ] = SWEEP_REFERENCE,
+    schedules: Annotated[
+        Path,
+        typer.Option("--schedules", help="Directory of the reference schedules (SCENARIO.json)."),
+    ] = SCHEDULES,
+    sweeps: Annotated[
+        bool,
+        typer.Option("--sweeps/--no-sweeps", help="Check the sweeps too (their reference file)."),
+    ] = True,
+    update: Annotated[
+        bool,
+        typer.Option(
+            "--update", help="Rewrite the references from the current results instead of checking."
+        ),
+    ] = False,
 ) -> None:
     """Check the schedules and the e-puck and sweep results against the committed references.
 

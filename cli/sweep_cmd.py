@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
-import os
 from enum import StrEnum
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -15,7 +15,7 @@ from pipeline.stages.tables import markdown
 from pipeline.sweeps.executors import ExecutorSpec
 from pipeline.sweeps.spec import Sweep, load_sweep
 
-from .common import handle_errors, progress_bars, settings, stage_context
+from .common import DEFAULT_WORKERS, handle_errors, progress_bars, settings, stage_context
 
 SWEEP_DIR = "sweeps"
 
@@ -47,31 +47,34 @@ def load(ctx: typer.Context, name_or_file: str, chunk: int | None = None) -> Swe
 @handle_errors
 def sweep(
     ctx: typer.Context,
-    name: str = typer.Argument(..., help="Sweep file, or a name in SCENARIOS/sweeps/."),
-    executor: Executor = typer.Option(
-        Executor.processes, "--executor", help="Where chunks run.", case_sensitive=False
-    ),
-    workers: int = typer.Option(
-        min(2, os.cpu_count() or 1),
-        "--workers",
-        min=1,
-        help="Worker processes (processes, or a dask LocalCluster).",
-    ),
-    scheduler: str | None = typer.Option(
-        None,
-        "--scheduler",
-        help="Address of a running dask.distributed scheduler (with --executor dask).",
-    ),
-    chunk: int | None = typer.Option(
-        None, "--chunk", min=1, help="Seeds per chunk (default: the sweep's `chunk`)."
-    ),
-    retries: int = typer.Option(
-        2, "--retries", min=0, help="Further attempts for a chunk that fails."
-    ),
-    dry_run: bool = typer.Option(
-        False, "--dry-run", help="Validate every point and print them; run nothing."
-    ),
-    force: bool = typer.Option(False, "--force", help="Recompute every chunk."),
+    name: Annotated[str, typer.Argument(help="Sweep file, or a name in SCENARIOS/sweeps/.")],
+    executor: Annotated[
+        Executor, typer.Option("--executor", help="Where chunks run.", case_sensitive=False)
+    ] = Executor.processes,
+    workers: Annotated[
+        int,
+        typer.Option(
+            "--workers", min=1, help="Worker processes (processes, or a dask LocalCluster)."
+        ),
+    ] = DEFAULT_WORKERS,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            help="Address of a running dask.distributed scheduler (with --executor dask).",
+        ),
+    ] = None,
+    chunk: Annotated[
+        int | None,
+        typer.Option("--chunk", min=1, help="Seeds per chunk (default: the sweep's `chunk`)."),
+    ] = None,
+    retries: Annotated[
+        int, typer.Option("--retries", min=0, help="Further attempts for a chunk that fails.")
+    ] = 2,
+    dry_run: Annotated[
+        bool, typer.Option("--dry-run", help="Validate every point and print them; run nothing.")
+    ] = False,
+    force: Annotated[bool, typer.Option("--force", help="Recompute every chunk.")] = False,
 ) -> None:
     """Run a parameter sweep: every point × every condition × seeds.
 
