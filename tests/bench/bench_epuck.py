@@ -1,57 +1,125 @@
 """e-puck engine throughput (``make bench``): robot-steps per second (one robot advanced one
-control period, estimator included) of the batched engine at 1, 100 and 1000 seeds and of the
-single-run filterpy reference engine, in one run. Writes results/bench/epuck_throughput.csv."""
+control period, estimator included) of the compiled engine and the batched numpy engine at 1, 32,
+100 and 1000 seeds for ``beam-updates`` and ``self-calibrating``, and of the single-run filterpy
+reference engine, in one run (best of two runs each; the machine may be shared: compare rows of
+one run, and the rates per CPU second); and the compiled engine's first call in a fresh process,
+on a cold numba cache (compilation) and on a warm one (loading the cache). Writes
+results/bench/epuck_throughput.csv."""
 
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from pipeline.sim.epuck_compiled import run_epuck_compiled
 from pipeline.sim.epuck_engine import run_epuck
 from pipeline.sim.epuck_reference import run_reference
 
 from ..sim.test_epuck_engine import loop_config
 
 OUT = Path(os.environ.get("BEAMTRACK_RESULTS", "results")) / "bench"
+ROOT = Path(__file__).resolve().parents[2]
+SEEDS = (1, 32, 100, 1000)
+STEPS = 3000
+CONDITIONS = ("beam-updates", "self-calibrating")
+
+#: A fresh process's first call of the compiled engine: import time and first-call time (s).
+FIRST_CALL = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+from pipeline.sim.epuck_compiled import run_epuck_compiled
+from tests.sim.test_epuck_engine import loop_config
+cfg = loop_config(steps=10)
+t1 = time.perf_counter()
+for cond in ("beam-updates", "self-calibrating"):
+    run_epuck_compiled(cfg, np.random.SeedSequence(0).spawn(1), cond)
+print(t1 - t0, time.perf_counter() - t1)
+"""
+
+
+def first_call(cache: str) -> tuple[float, float]:
+    """``(import s, first call s)`` of :data:`FIRST_CALL` with numba's cache in ``cache``."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+    out = subprocess.run(
+        [sys.executable, "-c", FIRST_CALL],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
+    return float(out[-2]), float(out[-1])
+
+
+def timed(engine: str, run: Any, condition: str, seeds: int, steps: int) -> dict[str, Any]:
+    """The best of two runs (the first may pay for the process's first touch of fresh memory,
+    which the machine makes expensive)."""
+    cfg = loop_config(steps=steps)
+    ss = np.random.SeedSequence(1).spawn(seeds)
+    times = []
+    for _ in range(2):
+        wall, cpu = time.perf_counter(), time.process_time()
+        run(cfg, ss, condition)
+        times.append((time.perf_counter() - wall, time.process_time() - cpu))
+    wall, cpu = min(times)
+    return {
+        "engine": engine,
+        "condition": condition,
+        "seeds": seeds,
+        "steps": steps,
+        "wall_time_s": wall,
+        "cpu_time_s": cpu,
+        "robot_steps_per_s": seeds * steps / wall,
+        "robot_steps_per_cpu_s": seeds * steps / cpu,
+    }
 
 
 def test_bench_epuck_throughput() -> None:
+    with tempfile.TemporaryDirectory() as cache:
+        cold = first_call(cache)  # compiles and fills the cache
+        warm = first_call(cache)  # loads it
+    run_epuck_compiled(loop_config(steps=10), np.random.SeedSequence(0).spawn(1), CONDITIONS[0])
     rows = []
-    for seeds, steps in ((1, 2000), (100, 3000), (1000, 3000)):
-        cfg = loop_config(steps=steps)
-        ss = np.random.SeedSequence(1).spawn(seeds)
-        start = time.perf_counter()
-        run_epuck(cfg, ss, "beam-updates")
-        wall = time.perf_counter() - start
-        rows.append(
-            {
-                "engine": "batched numpy",
-                "seeds": seeds,
-                "steps": steps,
-                "wall_time_s": wall,
-                "robot_steps_per_s": seeds * steps / wall,
-            }
-        )
+    for condition in CONDITIONS:
+        for seeds in SEEDS:
+            rows.append(timed("compiled (numba)", run_epuck_compiled, condition, seeds, STEPS))
+            rows.append(timed("batched numpy", run_epuck, condition, seeds, STEPS))
     cfg = loop_config(steps=1000)
     start = time.perf_counter()
     run_reference(cfg, np.random.SeedSequence(1).spawn(1)[0], "beam-updates")
     wall = time.perf_counter() - start
-    ref = 1000 / wall
     rows.append(
         {
             "engine": "reference (filterpy, one seed)",
+            "condition": "beam-updates",
             "seeds": 1,
             "steps": 1000,
             "wall_time_s": wall,
-            "robot_steps_per_s": ref,
+            "robot_steps_per_s": 1000 / wall,
         }
     )
     df = pd.DataFrame(rows)
+    ref = df["robot_steps_per_s"].iloc[-1]
     df["speedup_over_reference"] = df["robot_steps_per_s"] / ref
+    numpy_rate = df[df.engine == "batched numpy"].set_index(["condition", "seeds"])
+    df["speedup_over_numpy"] = [
+        r.robot_steps_per_s / numpy_rate.loc[(r.condition, r.seeds), "robot_steps_per_s"]
+        if r.engine == "compiled (numba)"
+        else np.nan
+        for r in df.itertuples()
+    ]
+    df["compile_cold_s"] = np.where(df.engine == "compiled (numba)", cold[1], np.nan)
+    df["first_call_cached_s"] = np.where(df.engine == "compiled (numba)", warm[1], np.nan)
+    df["import_s"] = np.where(df.engine == "compiled (numba)", warm[0], np.nan)
     OUT.mkdir(parents=True, exist_ok=True)
     df.to_csv(OUT / "epuck_throughput.csv", index=False)
     print("\n" + df.to_string(index=False))
