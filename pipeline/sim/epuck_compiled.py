@@ -508,7 +508,8 @@ def check_kernels() -> None:
     RuntimeError
         When :mod:`pipeline.estimation.kernels` changed since :data:`KERNELS_SHA256` was set.
     """
-    digest = hashlib.sha256(Path(kernels.__file__).read_bytes()).hexdigest()
+    source = Path(kernels.__file__).read_bytes().replace(b"\r\n", b"\n")  # any checkout
+    digest = hashlib.sha256(source).hexdigest()
     if digest != KERNELS_SHA256:
         raise RuntimeError(
             "pipeline/estimation/kernels.py changed: set KERNELS_SHA256 in "
