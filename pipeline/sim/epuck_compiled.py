@@ -19,6 +19,10 @@ The entry normals are consumed as the run goes (a refill redraws all of a seed's
 next block is always drawn ahead, and the loop stops after a step that used it so that Python
 draws the one after. Seeds run one after the other (single-threaded: sweeps parallelize across
 processes), each over all its steps, so small batches are as fast per robot-step as large ones.
+
+The loop compiles once (about 7-10 s) into numba's on-disk cache; a fresh process then loads it
+in a fraction of a second. Every size (steps, markings, sensors, state) reaches it as an array
+shape and every parameter as an array entry, so no scenario or estimator recompiles it.
 """
 
 from __future__ import annotations
