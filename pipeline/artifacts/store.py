@@ -17,7 +17,6 @@ import fcntl
 import hashlib
 import io
 import json
-import math
 import os
 import shutil
 import sys
@@ -425,8 +424,3 @@ class ArtifactStore:
                 if path.is_file() and path.relative_to(art.path).as_posix() not in listed:
                     problems.append(f"{rel}/{path.relative_to(art.path)}: not in the manifest")
         return problems
-
-
-def finite_or_none(x: float) -> float | None:
-    """A float for JSON (None for NaN or infinity)."""
-    return x if math.isfinite(x) else None
