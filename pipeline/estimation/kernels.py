@@ -112,9 +112,9 @@ def calibrating_predict(
     batched form's order), then symmetrized. ``q = q_c`` (m² per metre); ``motion`` receives
     (Δs, Δθ) (m, rad).
 
-    ``F P`` and then ``(F P) Fᵀ`` are formed in place: E's rows are 0-2 and its columns 2-5, and
-    the entries that read row (column) 2 come before those that change it, so every term is the
-    batched form's, in its order.
+    ``F P`` and then ``(F P) Fᵀ`` are formed in place, a column (row) at a time: E's rows are 0-2
+    and its columns 2-5, and the entries that read row (column) 2 come before those that change
+    it, so every entry receives the batched form's terms, in its order.
     """
     L, q = model[MODEL_AXLE], model[MODEL_CALIBRATING_VARIANCE]
     kl, kr, kb = x[3], x[4], x[5]
@@ -125,29 +125,33 @@ def calibrating_predict(
     c, sn = np.cos(th_m), np.sin(th_m)
     hs, hc = 0.5 * ds * sn, 0.5 * ds * c  # M = [[c, −hs], [sn, hc], [0, 1]]
     t_l, t_r, t_b = -dl / kbL, dr / kbL, -dth / kb  # D_k's second row
-    rows = (0, 1, 0, 0, 0, 1, 1, 1, 2, 2, 2)
-    cols = (2, 2, 3, 4, 5, 3, 4, 5, 3, 4, 5)
-    es = (
-        -ds * sn,
-        ds * c,
-        c * 0.5 * dl - hs * t_l,
-        c * 0.5 * dr - hs * t_r,
-        -hs * t_b,
-        sn * 0.5 * dl + hc * t_l,
-        sn * 0.5 * dr + hc * t_r,
-        hc * t_b,
-        t_l,
-        t_r,
-        t_b,
-    )
-    for m in range(11):  # F P by rows
-        i, j, e = rows[m], cols[m], es[m]
-        for col in range(6):
-            P[i, col] += e * P[j, col]
-    for m in range(11):  # (F P) Fᵀ by columns
-        i, j, e = rows[m], cols[m], es[m]
-        for row in range(6):
-            P[row, i] += e * P[row, j]
+    e02, e12 = -ds * sn, ds * c
+    e03, e04, e05 = c * 0.5 * dl - hs * t_l, c * 0.5 * dr - hs * t_r, -hs * t_b
+    e13, e14, e15 = sn * 0.5 * dl + hc * t_l, sn * 0.5 * dr + hc * t_r, hc * t_b
+    for col in range(6):  # F P: rows 0-2 change (E's entries in the batched form's order)
+        P[0, col] += e02 * P[2, col]
+        P[1, col] += e12 * P[2, col]
+        P[0, col] += e03 * P[3, col]
+        P[0, col] += e04 * P[4, col]
+        P[0, col] += e05 * P[5, col]
+        P[1, col] += e13 * P[3, col]
+        P[1, col] += e14 * P[4, col]
+        P[1, col] += e15 * P[5, col]
+        P[2, col] += t_l * P[3, col]
+        P[2, col] += t_r * P[4, col]
+        P[2, col] += t_b * P[5, col]
+    for row in range(6):  # (F P) Fᵀ: columns 0-2 change
+        P[row, 0] += e02 * P[row, 2]
+        P[row, 1] += e12 * P[row, 2]
+        P[row, 0] += e03 * P[row, 3]
+        P[row, 0] += e04 * P[row, 4]
+        P[row, 0] += e05 * P[row, 5]
+        P[row, 1] += e13 * P[row, 3]
+        P[row, 1] += e14 * P[row, 4]
+        P[row, 1] += e15 * P[row, 5]
+        P[row, 2] += t_l * P[row, 3]
+        P[row, 2] += t_r * P[row, 4]
+        P[row, 2] += t_b * P[row, 5]
     wl, wr = q * abs(dl), q * abs(dr)
     a_l, a_r = -kl / kbL, kr / kbL
     g0 = (c * 0.5 * kl - hs * a_l, sn * 0.5 * kl + hc * a_l, a_l)  # G = M D_w, by columns

@@ -58,7 +58,7 @@ from .epuck_engine import (
 #: numba keys a cached function by its own source file only, so after an edit of the kernels the
 #: cache of :func:`_advance`, which inlines them, would be stale; :func:`check_kernels` asks for
 #: the new value here, and the edit of this file recompiles.
-KERNELS_SHA256 = "5c25e31c5208e85f08937f5de6b8eae935c212279680408852cc77af25f53c61"
+KERNELS_SHA256 = "0ed39d756f171167ad100c0ae09250bc68fe6669935d6b0de88f207d4efa64a3"
 #: Steps of random numbers drawn per chunk (any value gives the same draws).
 CHUNK_STEPS = 2048
 #: Rows of a seed's event log between two drains.
