@@ -21,23 +21,21 @@ draws the one after. Seeds run one after the other (single-threaded: sweeps para
 processes), each over all its steps, so small batches are as fast per robot-step as large ones.
 
 The loop compiles once (about 7-10 s) into numba's on-disk cache; a fresh process then loads it
-in a fraction of a second. Every size (steps, markings, sensors, state) reaches it as an array
-shape and every parameter as an array entry, so no scenario or estimator recompiles it.
+in a fraction of a second (the cache directory is named by the content of every module with
+compiled code, :func:`pipeline.numba_cache_dir`, so an edit of the kernels recompiles it). Every
+size (steps, markings, sensors, state) reaches it as an array shape and every parameter as an
+array entry, so no scenario or estimator recompiles it.
 """
 
 from __future__ import annotations
 
-import functools
-import hashlib
 import math
-from pathlib import Path
 from typing import Any
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from ..estimation import kernels
 from ..estimation.kernels import KERNELS, EstimatorKernel, model_array, predict, update
 from ..estimation.registry import estimator
 from . import epuck_config
@@ -54,11 +52,6 @@ from .epuck_engine import (
     initial_estimate,
 )
 
-#: SHA-256 of :mod:`pipeline.estimation.kernels` as the cached fused loop was compiled with it.
-#: numba keys a cached function by its own source file only, so after an edit of the kernels the
-#: cache of :func:`_advance`, which inlines them, would be stale; :func:`check_kernels` asks for
-#: the new value here, and the edit of this file recompiles.
-KERNELS_SHA256 = "0ed39d756f171167ad100c0ae09250bc68fe6669935d6b0de88f207d4efa64a3"
 #: Steps of random numbers drawn per chunk (any value gives the same draws).
 CHUNK_STEPS = 2048
 #: Rows of a seed's event log between two drains.
@@ -503,25 +496,6 @@ class _SeedDraws:
         return self.entry.standard_normal((epuck_config.ENTRY_BLOCK, self.m))
 
 
-@functools.cache
-def check_kernels() -> None:
-    """Check that the kernels are those the cached fused loop was compiled with.
-
-    Raises
-    ------
-    RuntimeError
-        When :mod:`pipeline.estimation.kernels` changed since :data:`KERNELS_SHA256` was set.
-    """
-    source = Path(kernels.__file__).read_bytes().replace(b"\r\n", b"\n")  # any checkout
-    digest = hashlib.sha256(source).hexdigest()
-    if digest != KERNELS_SHA256:
-        raise RuntimeError(
-            "pipeline/estimation/kernels.py changed: set KERNELS_SHA256 in "
-            f"pipeline/sim/epuck_compiled.py to {digest!r} (so that numba recompiles the fused "
-            "loop instead of loading its cached, stale copy)"
-        )
-
-
 def has_kernel(condition: str) -> bool:
     """Whether ``condition`` (a registry name) has a compiled kernel for the estimator the
     registry names (a condition registered anew with another class has none)."""
@@ -601,8 +575,6 @@ def run_epuck_compiled(
     ------
     ValueError
         For an unknown condition or one without a compiled kernel.
-    RuntimeError
-        When the kernels changed since the fused loop was compiled (:func:`check_kernels`).
     """
     entry = estimator(condition)
     if not has_kernel(condition):
@@ -610,7 +582,6 @@ def run_epuck_compiled(
             f"condition {condition!r} has no compiled kernel (compiled: {', '.join(KERNELS)}); "
             "run it on the numpy engine"
         )
-    check_kernels()
     kernel: EstimatorKernel = KERNELS[condition]
     S, N, M = len(seeds), cfg.n_steps, cfg.n_markings
     dt = cfg.dt

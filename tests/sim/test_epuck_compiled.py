@@ -12,7 +12,7 @@ import pytest
 
 from pipeline.estimation.kernels import KERNELS
 from pipeline.geometry import Beam
-from pipeline.sim import epuck_compiled, epuck_config
+from pipeline.sim import epuck_config
 from pipeline.sim.epuck_compiled import _SeedDraws, has_kernel, run_epuck_compiled
 from pipeline.sim.epuck_config import MarkingSet
 from pipeline.sim.epuck_engine import EpuckRun, run_epuck
@@ -188,11 +188,3 @@ def test_dispatch_rule() -> None:
     ]
     numeric = tables[0].select_dtypes("number").columns
     assert np.allclose(tables[0][numeric], tables[1][numeric], rtol=TOL, atol=TOL, equal_nan=True)
-
-
-def test_an_edit_of_the_kernels_asks_for_a_recompile(monkeypatch: pytest.MonkeyPatch) -> None:
-    """numba would load the fused loop's stale cache after an edit of kernels.py alone."""
-    epuck_compiled.check_kernels.__wrapped__()  # the kernels are those of the stamp
-    monkeypatch.setattr(epuck_compiled, "KERNELS_SHA256", "0" * 64)
-    with pytest.raises(RuntimeError, match="KERNELS_SHA256"):
-        epuck_compiled.check_kernels.__wrapped__()
