@@ -639,7 +639,7 @@ def run_epuck_compiled(
     ratios = np.stack(cfg.robot_ratios(_rows([d.ratio_normals for d in draws], 3)), axis=1)
     est0, p0 = initial_estimate(cfg, _rows([d.initial for d in draws], 3))
     s0, P0 = kernel.initial(model, est0, p0)
-    first = np.array([d.first_entries for d in draws]).reshape(S, -1, M)
+    first = np.array([d.first_entries for d in draws]).reshape(S, epuck_config.ENTRY_BLOCK, M)
     thr0 = cfg.entry_thresholds(first[:, 0]).reshape(S, M)
     for si, d in enumerate(draws):
         x, P = _f64(s0[si]), _f64(P0)  # advanced in place

@@ -188,3 +188,8 @@ def test_dispatch_rule() -> None:
     ]
     numeric = tables[0].select_dtypes("number").columns
     assert np.allclose(tables[0][numeric], tables[1][numeric], rtol=TOL, atol=TOL, equal_nan=True)
+
+
+def test_no_seeds() -> None:
+    cfg = loop_config(steps=20)
+    assert_same_run(run_epuck(cfg, [], "beam-updates"), run_epuck_compiled(cfg, [], "beam-updates"))
