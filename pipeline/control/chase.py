@@ -9,6 +9,19 @@ infinite-horizon LQR gain ``K`` of the linear model (eq. 14 with P from the CARE
 so ``u = −K z(x)`` and ``ẋ = (v cos θ, v sin θ, ω, u^v, u^θ)``. ``k = 0`` is eq. (14); ``k ≥ 1``
 is eq. (17), which makes the robot turn in place when it does not face the landmark.
 
+**Calibrated kinematics.** The controller commands the body speeds ``(v, ω)``; a robot whose
+wheel radii are ``k_l, k_r`` times nominal and whose axle is ``k_b`` times the nominal ``L``
+(:func:`pipeline.sim.epuck_engine.true_travel`) turns the wheel travels ``d_l = (v − ωL/2)dt``,
+``d_r = (v + ωL/2)dt`` into ``Δs = (k_l d_l + k_r d_r)/2`` and ``Δθ = (k_r d_r − k_l d_l)/(k_b L)``,
+i.e. the pose moves with the true body speeds
+
+    v_t = a v + b ω,   ω_t = c v + e ω,
+    a = (k_l + k_r)/2,  b = (k_r − k_l) L/4,  c = (k_r − k_l)/(k_b L),  e = (k_l + k_r)/(2 k_b)
+
+(:class:`BodyKinematics`) and ``ẋ = (v_t cos θ, v_t sin θ, ω_t, u^v, u^θ)``; the chase law (the
+accelerations from ``z(x)``, built on the commanded ``v, ω``) is unchanged. Unit ratios give
+``(a, b, c, e) = (1, 0, 0, 1)``, eq. (1), evaluated with exactly the nominal operations.
+
 Near the landmark the bearing is undefined. ``g(d) = d²/(d² + ε²)`` fades the bearing channel
 within ``ε`` metres (default 1 mm) so the field is smooth and finite there; exactly at ``d = 0``
 the distance's (non-existent) gradient is taken as zero. The field is never NaN.
@@ -32,6 +45,60 @@ DEFAULT_Q = (1.0, 1.0, 1.0, 1.0)
 DEFAULT_R = (1.0, 1.0)
 #: Radius (m) within which the bearing channel fades out.
 DEFAULT_FADE = 1e-3
+
+
+@dataclass(frozen=True)
+class BodyKinematics:
+    """The true body speeds as linear maps of the commanded ones (see the module docstring).
+
+    ``v_t = a v + b ω`` (m/s) and ``ω_t = c v + e ω`` (rad/s), with ``(v, ω)`` the commanded
+    forward (m/s) and turning (rad/s) speeds of the body frame. The default ``(1, 0, 0, 1)`` is
+    the nominal robot of eq. (1).
+
+    Attributes
+    ----------
+    a
+        Forward speed per commanded forward speed (1).
+    b
+        Forward speed per commanded turning speed (m/rad).
+    c
+        Turning speed per commanded forward speed (rad/m).
+    e
+        Turning speed per commanded turning speed (1).
+    """
+
+    a: float = 1.0
+    b: float = 0.0
+    c: float = 0.0
+    e: float = 1.0
+
+    @classmethod
+    def from_ratios(cls, k_l: float, k_r: float, k_b: float, axle: float) -> BodyKinematics:
+        """The kinematics of wheel radius ratios ``k_l, k_r`` and axle ratio ``k_b`` (1) on the
+        nominal axle ``axle`` (m): ``a = (k_l + k_r)/2``, ``b = (k_r − k_l)L/4``,
+        ``c = (k_r − k_l)/(k_b L)``, ``e = (k_l + k_r)/(2 k_b)``."""
+        kl, kr, kb = float(k_l), float(k_r), float(k_b)
+        return cls(
+            0.5 * (kl + kr),
+            0.25 * (kr - kl) * axle,
+            (kr - kl) / (kb * axle),
+            (kl + kr) / (2.0 * kb),
+        )
+
+    @property
+    def nominal(self) -> bool:
+        """Whether these are eq. (1)'s kinematics, ``(1, 0, 0, 1)`` exactly."""
+        return self.a == 1.0 and self.b == 0.0 and self.c == 0.0 and self.e == 1.0
+
+    @property
+    def coefficients(self) -> tuple[float, float, float, float]:
+        """``(a, b, c, e)``, the tail of a chase parameter row
+        (:func:`~pipeline.switching.kernels.chase_parameters_row`)."""
+        return (self.a, self.b, self.c, self.e)
+
+
+#: The nominal robot, eq. (1).
+NOMINAL_KINEMATICS = BodyKinematics()
 
 
 @dataclass(frozen=True)
@@ -138,12 +205,25 @@ def chase_features(
 
 @dataclass(frozen=True)
 class ChaseField:
-    """The closed-loop vector field chasing one landmark (see the module docstring)."""
+    """The closed-loop vector field chasing one landmark (see the module docstring).
+
+    Attributes
+    ----------
+    landmark
+        Landmark position, world frame (m).
+    gain
+        LQR gain K (2, 4).
+    cos_power, fade
+        Exponent k of eq. (17) and bearing-fade radius ε (m).
+    kinematics
+        The body kinematics that move the pose (default eq. (1)).
+    """
 
     landmark: tuple[float, float]
     gain: NDArray[np.float64]
     cos_power: float = 0.0
     fade: float = DEFAULT_FADE
+    kinematics: BodyKinematics = NOMINAL_KINEMATICS
 
     def control(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """The commanded accelerations ``u = −K z(x)`` (m/s², rad/s²)."""
@@ -151,10 +231,14 @@ class ChaseField:
         return np.asarray(-self.gain @ z)
 
     def f(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """``ẋ`` of eq. (1) under the chase law."""
+        """``ẋ`` of eq. (1) (or its calibrated form) under the chase law."""
         u = self.control(x)
         th, v, w = x[2], x[3], x[4]
-        return np.array([v * math.cos(th), v * math.sin(th), w, u[0], u[1]])
+        kin = self.kinematics
+        if kin.nominal:
+            return np.array([v * math.cos(th), v * math.sin(th), w, u[0], u[1]])
+        vt = kin.a * v + kin.b * w
+        return np.array([vt * math.cos(th), vt * math.sin(th), kin.c * v + kin.e * w, u[0], u[1]])
 
     def jac(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """``∂f/∂x`` (5, 5)."""
@@ -171,18 +255,32 @@ class ChaseField:
         z, grads, hz = chase_features(x, self.landmark, self.cos_power, self.fade)
         th, v, w = x[2], x[3], x[4]
         c, s = math.cos(th), math.sin(th)
-        f = np.array([v * c, v * s, w, 0.0, 0.0])
-        f[3:] = -self.gain @ z
+        kin = self.kinematics
         jac = np.zeros((5, 5))
-        jac[0, 2], jac[0, 3] = -v * s, c
-        jac[1, 2], jac[1, 3] = v * c, s
-        jac[2, 4] = 1.0
-        jac[3:] = -self.gain @ grads
         hess = np.zeros((5, 5, 5))
-        hess[0, 2, 2] = -v * c
-        hess[0, 2, 3] = hess[0, 3, 2] = -s
-        hess[1, 2, 2] = -v * s
-        hess[1, 2, 3] = hess[1, 3, 2] = c
+        if kin.nominal:
+            f = np.array([v * c, v * s, w, 0.0, 0.0])
+            jac[0, 2], jac[0, 3] = -v * s, c
+            jac[1, 2], jac[1, 3] = v * c, s
+            jac[2, 4] = 1.0
+            hess[0, 2, 2] = -v * c
+            hess[0, 2, 3] = hess[0, 3, 2] = -s
+            hess[1, 2, 2] = -v * s
+            hess[1, 2, 3] = hess[1, 3, 2] = c
+        else:
+            vt = kin.a * v + kin.b * w
+            f = np.array([vt * c, vt * s, kin.c * v + kin.e * w, 0.0, 0.0])
+            jac[0, 2], jac[0, 3], jac[0, 4] = -vt * s, kin.a * c, kin.b * c
+            jac[1, 2], jac[1, 3], jac[1, 4] = vt * c, kin.a * s, kin.b * s
+            jac[2, 3], jac[2, 4] = kin.c, kin.e
+            hess[0, 2, 2] = -vt * c
+            hess[0, 2, 3] = hess[0, 3, 2] = -kin.a * s
+            hess[0, 2, 4] = hess[0, 4, 2] = -kin.b * s
+            hess[1, 2, 2] = -vt * s
+            hess[1, 2, 3] = hess[1, 3, 2] = kin.a * c
+            hess[1, 2, 4] = hess[1, 4, 2] = kin.b * c
+        f[3:] = -self.gain @ z
+        jac[3:] = -self.gain @ grads
         hess[3:] = -np.einsum("ij,jkl->ikl", self.gain, hz)
         return f, jac, hess
 
@@ -191,6 +289,7 @@ def chase_modes(
     landmarks: ArrayLike,
     params: ChaseParameters | None = None,
     names: Sequence[str] | None = None,
+    kinematics: BodyKinematics = NOMINAL_KINEMATICS,
 ) -> list[Mode]:
     """One chase mode per landmark (shape (n, 2), m), eqs. (14) or (17).
 
@@ -202,9 +301,11 @@ def chase_modes(
         LQR weights, exponent k and fade radius; defaults to :class:`ChaseParameters`.
     names
         Mode names (default: the landmark indices).
+    kinematics
+        The body kinematics the modes move with (default eq. (1)).
     """
     prm = params or ChaseParameters()
-    return chase_modes_with_gain(landmarks, prm.gain(), prm.cos_power, prm.fade, names)
+    return chase_modes_with_gain(landmarks, prm.gain(), prm.cos_power, prm.fade, names, kinematics)
 
 
 def chase_modes_with_gain(
@@ -213,14 +314,15 @@ def chase_modes_with_gain(
     cos_power: float,
     fade: float,
     names: Sequence[str] | None = None,
+    kinematics: BodyKinematics = NOMINAL_KINEMATICS,
 ) -> list[Mode]:
     """:func:`chase_modes` with the LQR gain K (2, 4) given."""
     pts = np.asarray(landmarks, dtype=float).reshape(-1, 2)
     labels = list(names) if names is not None else [str(i) for i in range(len(pts))]
     modes = []
     for label, p in zip(labels, pts, strict=True):
-        field = ChaseField((float(p[0]), float(p[1])), gain, cos_power, fade)
-        row = chase_parameters_row(field.landmark, gain, cos_power, fade)
+        field = ChaseField((float(p[0]), float(p[1])), gain, cos_power, fade, kinematics)
+        row = chase_parameters_row(field.landmark, gain, cos_power, fade, kinematics.coefficients)
         modes.append(
             Mode(
                 field.f,

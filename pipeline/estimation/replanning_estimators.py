@@ -4,8 +4,12 @@ future work; :mod:`pipeline.control.replanning`, :mod:`pipeline.sim.epuck_replan
 
 The estimators are those of the plain conditions unchanged; only the flag
 :attr:`~pipeline.estimation.batched.BatchEstimator.replans` differs, which makes the engine
-build a :class:`~pipeline.sim.epuck_replanning.Replanner` for the run. Both are opt-in (a re-plan
-per update costs milliseconds): they are not among the default conditions.
+build a :class:`~pipeline.sim.epuck_replanning.Replanner` for the run. The engine hands the
+re-planner the estimator's full state, so the modes of ``replanning-calibrating`` move with the
+seed's current wheel and axle ratio estimates (the calibrated kinematics of
+:class:`pipeline.control.chase.BodyKinematics`), those of ``replanning`` with the nominal eq. (1).
+Both are opt-in (a re-plan per update costs milliseconds): they are not among the default
+conditions.
 """
 
 from __future__ import annotations
@@ -26,7 +30,8 @@ class ReplanningBeamEKF(BeamEKF):
 
 class ReplanningCalibratingEKF(SelfCalibratingEKF):
     """``replanning-calibrating``: the self-calibrating filter (``self-calibrating``, pose and
-    odometry ratios) and the re-planning controller."""
+    odometry ratios) and the re-planning controller, whose modes move with the ratio
+    estimates."""
 
     name: ClassVar[str] = "replanning-calibrating"
     replans: ClassVar[bool] = True

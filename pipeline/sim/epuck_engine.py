@@ -373,7 +373,15 @@ def replanner(cfg: EpuckConfig, seeds: int) -> Replanner:
     if cfg.replan is None:
         raise ValueError("the replanning condition needs the offline schedule (cfg.replan)")
     return Replanner(
-        cfg.replan, cfg.landmarks, cfg.gain, cfg.cos_power, cfg.fade, seeds, cfg.dt, cfg.n_steps
+        cfg.replan,
+        cfg.landmarks,
+        cfg.gain,
+        cfg.cos_power,
+        cfg.fade,
+        seeds,
+        cfg.dt,
+        cfg.n_steps,
+        cfg.params.axle_length,
     )
 
 
@@ -600,7 +608,7 @@ def run_epuck(
                         nis=float(nu[at] ** 2 / var[at]),
                     )
         if planner is not None and updated:
-            planner.after_updates(np.concatenate(updated), k, filt.pose, vc, wc)
+            planner.after_updates(np.concatenate(updated), k, filt.state, vc, wc)
         log(k + 1)
     flush()
     counts["detected"] = detected_sm.sum(axis=1)

@@ -161,7 +161,7 @@ def run_reference(cfg: EpuckConfig, seed: np.random.SeedSequence, condition: str
             nu, var = filt.update(line, off, r + extra, z)
             nis.append(nu * nu / var)
         if planner is not None and len(nis) > n_updates:
-            planner.after_updates(np.zeros(1, dtype=np.intp), k, filt.pose.reshape(1, 3), vc, wc)
+            planner.after_updates(np.zeros(1, dtype=np.intp), k, filt.state.reshape(1, -1), vc, wc)
         out_truth.append(truth[0].copy())
         out_est.append(filt.pose.copy())
         out_cov.append(filt.pose_covariance.copy())

@@ -6,6 +6,13 @@ from its running schedule, and chases the landmarks of the re-planned schedule f
 control step on. Each seed keeps its own schedule. The state the re-planner starts from is the
 estimated pose with the commanded speeds ``(v, ω)``; the modes are the chase primitives of
 eqs. (14)/(17) with the scenario's gain; the cost is eq. (16), squared, on the scenario's x_d.
+
+The modes predict the motion with the kinematics the controller knows: for an estimator whose
+state carries the wheel and axle ratios ``(k_l, k_r, k_b)`` (``replanning-calibrating``), each
+re-plan builds them from the seed's current ratio estimates
+(:meth:`pipeline.control.chase.BodyKinematics.from_ratios` on the nominal axle; the same compiled
+kernel, only the parameter rows change); otherwise from the fixed ratios of the spec
+(:attr:`ReplanSpec.ratios`), and without those on eq. (1)'s nominal kinematics (``replanning``).
 Re-plans of one seed are at least ``min_interval`` apart. A re-plan keeps each mode at least
 ``keep`` times its offline duration (floors) and may change the window's sequence only by a
 cost-justified removal or insertion (:func:`pipeline.control.replanning.revise_window`).
@@ -18,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..control.chase import chase_modes_with_gain
+from ..control.chase import NOMINAL_KINEMATICS, BodyKinematics, chase_modes_with_gain
 from ..control.replanning import ReplanOptions, replan
 from ..switching import Mode, QuadraticTracking, evaluate_switching_cost
 
@@ -45,6 +52,9 @@ class ReplanSpec:
         Each mode's floor as a fraction of its offline duration: a re-plan shortens a mode to no
         less than ``keep × δ_i`` (the ``floor`` of :func:`pipeline.control.replanning.replan`);
         0 lets re-plans close modes for good.
+    ratios
+        Fixed wheel and axle ratios ``(k_l, k_r, k_b)`` (1) the modes predict with when the
+        estimator does not estimate them (a calibration known beforehand); None: eq. (1).
     """
 
     sequence: NDArray[np.int64]
@@ -55,6 +65,7 @@ class ReplanSpec:
     options: ReplanOptions = field(default_factory=ReplanOptions)
     min_interval: float = 1.0
     keep: float = 0.5
+    ratios: tuple[float, float, float] | None = None
 
 
 class Replanner:
@@ -65,7 +76,8 @@ class Replanner:
     re-plans, ``removed`` and ``inserted`` (seeds,) the revisions of the sequence, and
     ``wall_times`` the seconds of every re-plan (all seeds'). The compiled cost kernel is
     compiled (or loaded from its cache) when the planner is built, so that a re-plan's time is
-    the steady-state one.
+    the steady-state one. ``axle`` is the robot's nominal axle length L (m), on which estimated
+    ratios become the modes' kinematics (see the module docstring).
     """
 
     def __init__(
@@ -78,9 +90,17 @@ class Replanner:
         seeds: int,
         dt: float,
         n_steps: int,
+        axle: float,
     ) -> None:
         self.spec = spec
-        self.modes: list[Mode] = chase_modes_with_gain(landmarks, gain, cos_power, fade)
+        self.landmarks, self.gain = landmarks, gain
+        self.cos_power, self.fade, self.axle = cos_power, fade, axle
+        fixed = (
+            NOMINAL_KINEMATICS
+            if spec.ratios is None
+            else BodyKinematics.from_ratios(*spec.ratios, axle)
+        )
+        self.modes: list[Mode] = self.chase_modes(fixed)
         self.cost = QuadraticTracking.sampled(spec.weight, spec.t, spec.desired)
         self.t_final = float(n_steps * dt)
         self.dt = dt
@@ -110,6 +130,20 @@ class Replanner:
             2,
         )
 
+    def chase_modes(self, kinematics: BodyKinematics) -> list[Mode]:
+        """The scenario's chase modes moving with ``kinematics``."""
+        return chase_modes_with_gain(
+            self.landmarks, self.gain, self.cos_power, self.fade, kinematics=kinematics
+        )
+
+    def modes_for(self, state: NDArray[np.float64]) -> list[Mode]:
+        """The modes a re-plan from the estimator state ``state`` (3,) or (6,) predicts with:
+        on the ratios ``state[3:6] = (k_l, k_r, k_b)`` when it has them, else the fixed ones."""
+        if state.size == 3:
+            return self.modes
+        kl, kr, kb = (float(r) for r in state[3:6])
+        return self.chase_modes(BodyKinematics.from_ratios(kl, kr, kb, self.axle))
+
     def mode_table(
         self, sequence: NDArray[np.int64], times: NDArray[np.float64], start: int
     ) -> NDArray[np.int64]:
@@ -122,19 +156,41 @@ class Replanner:
         self,
         seeds: NDArray[np.intp],
         k: int,
-        pose: NDArray[np.float64],
+        state: NDArray[np.float64],
         v: NDArray[np.float64],
         w: NDArray[np.float64],
     ) -> None:
         """Re-plan the seeds ``seeds`` (positions in the batch) updated during step k, from their
-        poses (S, 3) and commanded speeds (S,) after it; steps k + 1 on follow the new plans."""
+        estimator states after it and commanded speeds (S,) (m/s, rad/s); steps k + 1 on follow
+        the new plans.
+
+        Parameters
+        ----------
+        seeds
+            Positions in the batch of the seeds updated during step k (repeats allowed).
+        k
+            The control step (0-based) whose beam updates trigger the re-plans.
+        state
+            Every seed's estimator state: the pose ``(x, y, θ)`` (S, 3) (m, m, rad; world
+            frame), or the pose and the wheel and axle ratios ``(x, y, θ, k_l, k_r, k_b)``
+            (S, 6) of the self-calibrating filter, on which the modes then move.
+        v, w
+            Commanded forward (m/s) and turning (rad/s) speeds after step k (S,).
+
+        Raises
+        ------
+        ValueError
+            For a state with other than 3 or 6 columns.
+        """
+        if state.shape[1] not in (3, 6):
+            raise ValueError(f"a state of 3 (pose) or 6 (pose, ratios) columns, not {state.shape}")
         t_now = (k + 1) * self.dt
         for s in np.unique(seeds):
             if t_now - self.last[s] < self.spec.min_interval or k + 1 >= self.table.shape[1]:
                 continue
-            x_now = np.array([pose[s, 0], pose[s, 1], pose[s, 2], v[s], w[s]])
+            x_now = np.array([state[s, 0], state[s, 1], state[s, 2], v[s], w[s]])
             res = replan(
-                self.modes,
+                self.modes_for(state[s]),
                 self.sequences[s],
                 self.times[s],
                 t_now,

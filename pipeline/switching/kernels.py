@@ -12,7 +12,8 @@ the project's own.
 Two families ship here:
 
 * :func:`chase_kernel`, the chase-landmark primitive of eqs. (10)-(14) and (17) closed around
-  eq. (1) (the same law as :class:`pipeline.control.chase.ChaseField`, written with loops);
+  eq. (1) or its calibrated form (the same law as :class:`pipeline.control.chase.ChaseField`,
+  written with loops);
 * :func:`affine_kernel`, ``ẋ = A x + b``.
 """
 
@@ -47,9 +48,13 @@ def chase_kernel(
 ) -> None:
     """Chase landmark ``(p[0], p[1])`` under ``u = −K z(x)`` (eqs. 14 and 17).
 
-    ``p = (px, py, K₀₀, K₀₁, K₀₂, K₀₃, K₁₀, K₁₁, K₁₂, K₁₃, k, ε)``: landmark (m), the LQR gain
-    K (2, 4) row by row, the exponent k of eq. (17) and the bearing-fade radius ε (m). The
-    features are ``z = (d·|cos φ|^k, v, g(d)·φ, ω)`` with ``g(d) = d²/(d² + ε²)``; see
+    ``p = (px, py, K₀₀, K₀₁, K₀₂, K₀₃, K₁₀, K₁₁, K₁₂, K₁₃, k, ε, a, b, c, e)``: landmark (m),
+    the LQR gain K (2, 4) row by row, the exponent k of eq. (17), the bearing-fade radius ε (m)
+    and the body kinematics ``v_t = a v + b ω`` (m/s), ``ω_t = c v + e ω`` (rad/s) that move the
+    pose: ``ẋ = v_t cos θ``, ``ẏ = v_t sin θ``, ``θ̇ = ω_t`` (see
+    :class:`pipeline.control.chase.BodyKinematics`; ``(1, 0, 0, 1)`` is eq. (1), computed with
+    the same floating-point operations as before the coefficients existed). The features are
+    ``z = (d·|cos φ|^k, v, g(d)·φ, ω)`` with ``g(d) = d²/(d² + ε²)``; see
     :mod:`pipeline.control.chase`.
     """
     px, py = p[0], p[1]
@@ -82,9 +87,18 @@ def chase_kernel(
         g, g1, g2 = 1.0, 0.0, 0.0
     z0, z1, z2, z3 = d * h, v, g * phi, w
     cth, sth = math.cos(th), math.sin(th)
-    f[0] = v * cth
-    f[1] = v * sth
-    f[2] = w
+    ka, kb, kc, ke = p[12], p[13], p[14], p[15]
+    nominal = ka == 1.0 and kb == 0.0 and kc == 0.0 and ke == 1.0
+    if nominal:
+        vt = v
+        f[0] = v * cth
+        f[1] = v * sth
+        f[2] = w
+    else:
+        vt = ka * v + kb * w
+        f[0] = vt * cth
+        f[1] = vt * sth
+        f[2] = kc * v + ke * w
     f[3] = -(p[2] * z0 + p[3] * z1 + p[4] * z2 + p[5] * z3)
     f[4] = -(p[6] * z0 + p[7] * z1 + p[8] * z2 + p[9] * z3)
     if order < 1:
@@ -115,11 +129,21 @@ def chase_kernel(
         phi * g1 * gd[1] + g * gp[1],
         phi * g1 * gd[2] + g * gp[2],
     )
-    A[0, 2] = -v * sth
-    A[0, 3] = cth
-    A[1, 2] = v * cth
-    A[1, 3] = sth
-    A[2, 4] = 1.0
+    if nominal:
+        A[0, 2] = -v * sth
+        A[0, 3] = cth
+        A[1, 2] = v * cth
+        A[1, 3] = sth
+        A[2, 4] = 1.0
+    else:
+        A[0, 2] = -vt * sth
+        A[0, 3] = ka * cth
+        A[0, 4] = kb * cth
+        A[1, 2] = vt * cth
+        A[1, 3] = ka * sth
+        A[1, 4] = kb * sth
+        A[2, 3] = kc
+        A[2, 4] = ke
     for r in range(2):
         k0, k1, k2, k3 = p[2 + 4 * r], p[3 + 4 * r], p[4 + 4 * r], p[5 + 4 * r]
         for i in range(3):
@@ -128,12 +152,24 @@ def chase_kernel(
         A[3 + r, 4] = -k3
     if order < 2:
         return
-    H[0, 2, 2] = -v * cth
-    H[0, 2, 3] = -sth
-    H[0, 3, 2] = -sth
-    H[1, 2, 2] = -v * sth
-    H[1, 2, 3] = cth
-    H[1, 3, 2] = cth
+    if nominal:
+        H[0, 2, 2] = -v * cth
+        H[0, 2, 3] = -sth
+        H[0, 3, 2] = -sth
+        H[1, 2, 2] = -v * sth
+        H[1, 2, 3] = cth
+        H[1, 3, 2] = cth
+    else:
+        H[0, 2, 2] = -vt * cth
+        H[0, 2, 3] = -ka * sth
+        H[0, 3, 2] = -ka * sth
+        H[0, 2, 4] = -kb * sth
+        H[0, 4, 2] = -kb * sth
+        H[1, 2, 2] = -vt * sth
+        H[1, 2, 3] = ka * cth
+        H[1, 3, 2] = ka * cth
+        H[1, 2, 4] = kb * cth
+        H[1, 4, 2] = kb * cth
     for i in range(3):
         for j in range(3):
             cross = gd[i] * gp[j] + gp[i] * gd[j]
@@ -144,11 +180,29 @@ def chase_kernel(
 
 
 def chase_parameters_row(
-    landmark: tuple[float, float], gain: NDArray[np.float64], cos_power: float, fade: float
+    landmark: tuple[float, float],
+    gain: NDArray[np.float64],
+    cos_power: float,
+    fade: float,
+    kinematics: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 1.0),
 ) -> NDArray[np.float64]:
-    """The parameter row of :func:`chase_kernel` for one landmark."""
+    """The parameter row (16,) of :func:`chase_kernel` for one landmark.
+
+    Parameters
+    ----------
+    landmark
+        Landmark position, world frame (m).
+    gain
+        LQR gain K (2, 4).
+    cos_power, fade
+        Exponent k of eq. (17) and bearing-fade radius ε (m).
+    kinematics
+        ``(a, b, c, e)`` of ``v_t = a v + b ω``, ``ω_t = c v + e ω``; the default is eq. (1).
+    """
     k = np.asarray(gain, dtype=float).reshape(2, 4)
-    return np.concatenate([[landmark[0], landmark[1]], k.ravel(), [cos_power, fade]])
+    return np.concatenate(
+        [[landmark[0], landmark[1]], k.ravel(), [cos_power, fade], np.asarray(kinematics, float)]
+    )
 
 
 @numba.njit(cache=True, inline="always")

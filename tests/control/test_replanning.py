@@ -10,6 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from pipeline.control import ChaseParameters, chase_modes
+from pipeline.control.chase import BodyKinematics
 from pipeline.control.replanning import ReplanOptions, replan
 from pipeline.switching import QuadraticTracking, evaluate_switching_cost, optimize_switching_times
 
@@ -193,3 +194,22 @@ def test_a_revision_removes_a_mode_where_the_cost_says_it_pays(
     assert res.floor is not None and res.floor.size == len(SEQ)
     assert res.floor[2] == pytest.approx(floor[2] + floor[4])  # the merged mode's floors add
     assert np.all(np.diff(res.times) >= 0.0) and np.all(res.times[2:] >= t_now)
+
+
+def test_on_a_calibrated_robots_optimal_trajectory_only_its_own_modes_change_nothing() -> None:
+    """Modes on the cited robot's kinematics (wheel ratios 1.0146, 0.9854, axle ratio 1.0566 on
+    L = 53 mm): on their optimal trajectory a re-plan with them changes nothing (Bellman), while
+    one with eq. (1)'s nominal modes mispredicts the motion and moves the switches."""
+    kin = BodyKinematics.from_ratios(1.0146, 0.9854, 1.0566, 0.053)
+    modes = chase_modes(LMS, ChaseParameters(q=(0.05, 1.0, 1.0, 1.0), cos_power=2.0), None, kin)
+    tau0 = np.linspace(0, T, len(SEQ) + 1)[1:-1]
+    res = optimize_switching_times(modes, SEQ, X0, 0.0, T, tau0, COST, steps=40, max_iter=200)
+    assert res.converged
+    t_now = float(res.tau[1] + 0.3)
+    x_now = evaluate_switching_cost(modes, SEQ[:3], X0, 0.0, t_now, res.tau[:2], COST, 0, 40)
+    opts = ReplanOptions(1e9, 0.0, 20, 40)
+    own = replan(modes, SEQ, res.tau, t_now, x_now.final_state, COST, T, opts)
+    nominal = replan(MODES, SEQ, res.tau, t_now, x_now.final_state, COST, T, opts)
+    assert np.abs(own.times - res.tau).max() < 2e-3
+    assert own.cost_after == pytest.approx(own.cost_before, rel=1e-6)
+    assert np.abs(nominal.times - res.tau).max() > 0.1

@@ -98,3 +98,41 @@ def test_replanned_schedules_stay_ordered_and_keep_the_past(optimal_loop: EpuckC
             assert np.all(np.diff(times) >= 0.0)
     assert np.all(planner.count > 0)
     assert len(planner.wall_times) == planner.count.sum()
+
+
+#: The cited robot's wheel and axle ratios (k_l, k_r, k_b) (DESIGN.md sec. 4).
+CITED_RATIOS = (1.0146, 0.9854, 1.0566)
+
+
+def test_a_state_with_unit_ratios_replans_as_the_pose_alone(optimal_loop: EpuckConfig) -> None:
+    """Unit ratio estimates give eq. (1)'s modes exactly; others give modes on their own
+    kinematics, and so another plan from the same pose."""
+    pose = np.tile(optimal_loop.x0, (2, 1)) + np.array([[0.03, -0.02, 0.2]])
+    v, w = np.full(2, optimal_loop.v0), np.full(2, optimal_loop.w0)
+    plans = []
+    for ratios in (None, (1.0, 1.0, 1.0), CITED_RATIOS):
+        planner = replanner(optimal_loop, 2)
+        state = pose if ratios is None else np.hstack([pose, np.tile(ratios, (2, 1))])
+        planner.after_updates(np.arange(2), 100, state, v, w)
+        assert np.all(planner.count == 1)
+        plans.append(np.concatenate(planner.times))
+    assert np.array_equal(plans[1], plans[0])
+    assert not np.allclose(plans[2], plans[0])
+    with pytest.raises(ValueError, match=r"3 \(pose\) or 6"):
+        replanner(optimal_loop, 2).after_updates(np.arange(2), 100, pose[:, :2], v, w)
+
+
+def test_on_the_true_ratios_replanning_tracks_better_than_on_nominal_modes(
+    optimal_loop: EpuckConfig,
+) -> None:
+    """The cited robot's systematic wheel and axle errors without random noise or sensing
+    error: re-plans on modes that move like the robot (the true ratios given to the re-planner)
+    track better than re-plans on eq. (1)'s nominal modes, from the same pose-only filter."""
+    kl, kr, kb = CITED_RATIOS
+    cfg = dataclasses.replace(optimal_loop, left_scale=kl, right_scale=kr, axle_scale=kb)
+    assert cfg.replan is not None
+    known = dataclasses.replace(cfg, replan=dataclasses.replace(cfg.replan, ratios=CITED_RATIOS))
+    seeds = np.random.SeedSequence(6).spawn(1)  # no randomness left: one seed is every seed
+    nominal = tracking_rms(run_epuck(cfg, seeds, "replanning").tracking_error)
+    calibrated = tracking_rms(run_epuck(known, seeds, "replanning").tracking_error)
+    assert calibrated[0] < 0.85 * nominal[0]  # measured 0.0630 against 0.0835 m

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pipeline.control import ChaseParameters, chase_modes
-from pipeline.control.chase import ChaseField
+from pipeline.control.chase import NOMINAL_KINEMATICS, BodyKinematics, ChaseField
 from pipeline.switching import (
     Mode,
     QuadraticTracking,
@@ -21,6 +21,9 @@ from pipeline.switching.kernels import CompiledMode, kernel_callables
 from .test_cost import A1, A2, complex_step_gradient, fishing_modes
 
 LMS = np.array([[-1.0, 2.0], [2.0, 2.5], [1.5, -0.5]])
+#: Wheel and axle ratios far from 1 on a wide axle (m), so every calibrated term is large.
+CALIBRATED = BodyKinematics.from_ratios(0.9, 1.15, 1.2, 0.3)
+KINEMATICS = [NOMINAL_KINEMATICS, CALIBRATED]
 
 
 def sampled_circle_cost() -> QuadraticTracking:
@@ -31,9 +34,12 @@ def sampled_circle_cost() -> QuadraticTracking:
     return QuadraticTracking.sampled([1.0, 1.0, 0.1, 0.1, 0.0], t, ref)
 
 
+@pytest.mark.parametrize("kinematics", KINEMATICS)
 @pytest.mark.parametrize("cos_power", [0.0, 2.0])
-def test_chase_kernel_is_the_chase_field(cos_power: float) -> None:
-    modes = chase_modes(LMS, ChaseParameters(q=(0.3, 1.0, 2.0, 1.0), cos_power=cos_power))
+def test_chase_kernel_is_the_chase_field(cos_power: float, kinematics: BodyKinematics) -> None:
+    modes = chase_modes(
+        LMS, ChaseParameters(q=(0.3, 1.0, 2.0, 1.0), cos_power=cos_power), kinematics=kinematics
+    )
     rng = np.random.default_rng(np.random.SeedSequence(11))
     for mode in modes:
         assert mode.compiled is not None
@@ -44,6 +50,36 @@ def test_chase_kernel_is_the_chase_field(cos_power: float) -> None:
             assert np.allclose(field(x), f, rtol=1e-12, atol=1e-12)
             assert np.allclose(jac(x), A, rtol=1e-12, atol=1e-12)
             assert np.allclose(hess(x), H, rtol=1e-12, atol=1e-12)
+
+
+def test_calibrated_kinematics_are_the_wheel_model() -> None:
+    """``(v_t, ω_t)`` of :class:`BodyKinematics` are the body speeds of the true wheel travels
+    (:func:`pipeline.sim.epuck_engine.true_travel`), and the field moves the pose with them."""
+    kl, kr, kb, axle = 0.9, 1.15, 1.2, 0.3
+    rng = np.random.default_rng(np.random.SeedSequence(12))
+    field = ChaseField((0.4, -0.3), ChaseParameters().gain(), kinematics=CALIBRATED)
+    for _ in range(20):
+        x = rng.normal(size=5)
+        th, v, w = x[2], x[3], x[4]
+        dl, dr = kl * (v - 0.5 * axle * w), kr * (v + 0.5 * axle * w)
+        vt, wt = 0.5 * (dl + dr), (dr - dl) / (kb * axle)
+        assert field.f(x)[:3] == pytest.approx([vt * np.cos(th), vt * np.sin(th), wt], abs=1e-14)
+    assert BodyKinematics.from_ratios(1.0, 1.0, 1.0, 0.053).nominal
+
+
+@pytest.mark.parametrize("kinematics", KINEMATICS)
+def test_chase_field_derivatives_match_finite_differences(kinematics: BodyKinematics) -> None:
+    field = ChaseField((0.4, -0.3), ChaseParameters().gain(), 2.0, kinematics=kinematics)
+    rng = np.random.default_rng(np.random.SeedSequence(13))
+    eps = 1e-6
+    for _ in range(10):
+        x = rng.normal(size=5)
+        _, A, H = field.derivatives(x)
+        E = np.eye(5)
+        A_fd = np.array([(field.f(x + eps * e) - field.f(x - eps * e)) / (2 * eps) for e in E]).T
+        H_fd = np.array([(field.jac(x + eps * e) - field.jac(x - eps * e)) / (2 * eps) for e in E])
+        assert np.abs(A - A_fd).max() < 1e-7 * max(1.0, np.abs(A).max())
+        assert np.abs(H - H_fd.transpose(1, 2, 0)).max() < 1e-6 * max(1.0, np.abs(H).max())
 
 
 def test_chase_kernel_at_the_landmark_is_finite() -> None:
@@ -84,11 +120,12 @@ def test_adjoint_matches_the_closed_form_for_linear_modes(tau: list[float]) -> N
     assert np.array_equal(ev.hessian, ev.hessian.T)
 
 
+@pytest.mark.parametrize("kinematics", KINEMATICS)
 @pytest.mark.parametrize("cos_power", [0.0, 2.0])
 def test_adjoint_agrees_with_forward_sensitivities_to_the_integration_error(
-    cos_power: float,
+    cos_power: float, kinematics: BodyKinematics
 ) -> None:
-    modes = chase_modes(LMS, ChaseParameters(cos_power=cos_power))
+    modes = chase_modes(LMS, ChaseParameters(cos_power=cos_power), kinematics=kinematics)
     cost = sampled_circle_cost()
     seq, tau, x0 = [2, 0, 1, 2, 0], np.array([1.5, 3.0, 4.2, 5.1]), [0, 0, 0.1, 0, 0]
     errors = []
@@ -112,8 +149,9 @@ def test_adjoint_agrees_with_forward_sensitivities_to_the_integration_error(
     assert g40 / g80 > 6 and h40 / h80 > 6
 
 
-def test_adjoint_matches_finite_differences_of_the_cost() -> None:
-    modes = chase_modes(LMS, ChaseParameters(cos_power=2.0))
+@pytest.mark.parametrize("kinematics", KINEMATICS)
+def test_adjoint_matches_finite_differences_of_the_cost(kinematics: BodyKinematics) -> None:
+    modes = chase_modes(LMS, ChaseParameters(cos_power=2.0), kinematics=kinematics)
     cost = sampled_circle_cost()
     seq, tau, x0 = [2, 0, 1, 2], np.array([1.5, 3.0, 4.2]), [0, 0, 0.1, 0, 0]
     steps = 200
