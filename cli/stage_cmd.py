@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Annotated
 
@@ -21,10 +19,8 @@ from pipeline.stages.reference import (
     ReferencePaths,
     check_reference,
 )
-from pipeline.stages.replay import run_replays
+from pipeline.stages.reproduce import Job, replay_job, reproduce_all, scenario_jobs
 from pipeline.stages.sweep import STAGE as SWEEP
-from pipeline.stages.sweep import run_sweep
-from pipeline.sweeps.executors import ExecutorSpec
 from pipeline.sweeps.spec import load_sweep
 
 from .common import (
@@ -33,7 +29,6 @@ from .common import (
     ScenarioArg,
     handle_errors,
     progress_bars,
-    progress_iter,
     scenario_path,
     settings,
     stage_context,
@@ -127,15 +122,6 @@ def report(
     typer.echo(str(res.path), err=True)
 
 
-def _reproduce_one(results: str, path: str, argv: list[str], force: bool) -> str:
-    """Worker: every stage but the report for one scenario (messages go to stderr)."""
-    from pipeline.artifacts import ArtifactStore
-    from pipeline.stages import StageContext
-
-    sctx = StageContext(ArtifactStore(Path(results), argv), force=force)
-    return run_through(sctx, Path(path), "simulate")[-1].scenario
-
-
 @handle_errors
 def reproduce(
     ctx: typer.Context,
@@ -170,30 +156,19 @@ def reproduce(
     for f in list_datasets(datasets_dir):  # the replay datasets too
         load_dataset(f)
     sctx = stage_context(ctx, force)
-    # longest scenarios first, so the parallel run ends together
-    files.sort(key=lambda f: -load_scenario(f).simulation.duration)
-    names: list[str] = []
-    if workers == 1 or len(files) == 1:
-        for f in progress_iter(files, "reproduce"):
-            names.append(run_through(sctx, f, "simulate")[-1].scenario)
-    else:
-        argv = sctx.store.argv
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            futures = [
-                pool.submit(_reproduce_one, str(s.results), str(f), argv, force) for f in files
-            ]
-            for i, fut in enumerate(as_completed(futures), start=1):
-                names.append(fut.result())
-                sctx.report_progress("reproduce", i, len(futures))
-    names.sort()
-    spec = ExecutorSpec("processes" if workers > 1 else "serial", workers)
+    jobs, names = scenario_jobs(files)
+    jobs += [replay_job(f) for f in list_datasets(datasets_dir)]
+    jobs.append(Job("filtering", "", 0.0))
     with progress_bars(sctx):
-        for sw in sweeps:
-            run_sweep(sctx, sw, spec)
-    run_filtering(sctx, filtering_trials)
-    if list_datasets(datasets_dir):
-        run_replays(sctx, datasets_dir)
-    run_report(sctx, names, "all", [sw.name for sw in sweeps])
+        reproduce_all(
+            sctx,
+            jobs,
+            sweeps,
+            names,
+            workers=workers,
+            trials=filtering_trials,
+            on_job=lambda i, n: sctx.report_progress("reproduce", i, n),
+        )
     typer.echo(str(sctx.store.root / "report.md"))
 
 

@@ -32,7 +32,7 @@ from ..estimation.registry import ordered
 from ..io.scenario import Scenario
 from ..plots.sweep import sweep_figures
 from ..sweeps.chunks import ChunkTask, chunk_ranges, run_chunk
-from ..sweeps.executors import ExecutorSpec, run_tasks
+from ..sweeps.executors import ExecutorSpec, Pools, run_tasks
 from ..sweeps.spec import Sweep
 from ..sweeps.summary import paired_summary, point_summary
 from ..trajectories import SampledReference
@@ -85,7 +85,9 @@ def chunk_key(scenario: Scenario, optimize_key: str, start: int, stop: int) -> s
     )
 
 
-def _schedules(ctx: StageContext, sweep: Sweep, executor: ExecutorSpec) -> list[tuple[str, str]]:
+def _schedules(
+    ctx: StageContext, sweep: Sweep, executor: ExecutorSpec, pools: Pools | None
+) -> list[tuple[str, str]]:
     """(build key, optimize key) of every point.
 
     Each distinct schedule is computed once; those not stored yet are computed by the
@@ -116,7 +118,7 @@ def _schedules(ctx: StageContext, sweep: Sweep, executor: ExecutorSpec) -> list[
             if found is None:  # unless another process wrote it meanwhile
                 write_schedule(sub, job, computed)
 
-    run_tasks(missing, compute_job, executor, store_schedule, lambda j: j.describe())
+    run_tasks(missing, compute_job, executor, store_schedule, lambda j: j.describe(), pools)
     return [(jobs[sig].build_key, jobs[sig].key) for sig in signature]
 
 
@@ -127,9 +129,12 @@ def _where(executor: ExecutorSpec) -> str:
     return executor.kind if executor.kind == "serial" else f"{executor.kind}, {executor.workers}"
 
 
-def run_sweep(ctx: StageContext, sweep: Sweep, executor: ExecutorSpec) -> StageResult:
-    """Run (or resume) ``sweep`` and write its artifact (skipped when it exists)."""
-    keys = _schedules(ctx, sweep, executor)
+def run_sweep(
+    ctx: StageContext, sweep: Sweep, executor: ExecutorSpec, pools: Pools | None = None
+) -> StageResult:
+    """Run (or resume) ``sweep`` and write its artifact (skipped when it exists); local worker
+    processes come from ``pools`` when given (see :class:`pipeline.sweeps.executors.Pools`)."""
+    keys = _schedules(ctx, sweep, executor, pools)
     params: dict[str, Any] = {
         "engine": ENGINE,
         "sweep": sweep.to_dict(),
@@ -137,7 +142,7 @@ def run_sweep(ctx: StageContext, sweep: Sweep, executor: ExecutorSpec) -> StageR
     }
     inputs = {f"optimize/point{p.index}": keys[p.index][1] for p in sweep.points}
     with claim(ctx, STAGE, sweep.name, inputs, params) as (key, found):
-        return found or _sweep(ctx, sweep, executor, keys, key, inputs, params)
+        return found or _sweep(ctx, sweep, executor, keys, key, inputs, params, pools)
 
 
 def _tasks(ctx: StageContext, sweep: Sweep, keys: list[tuple[str, str]]) -> list[ChunkTask]:
@@ -176,6 +181,7 @@ def _sweep(
     key: str,
     inputs: dict[str, str],
     params: dict[str, Any],
+    pools: Pools | None,
 ) -> StageResult:
     store = ctx.store
     tasks = _tasks(ctx, sweep, keys)
@@ -203,7 +209,7 @@ def _sweep(
         completed += 1
         ctx.report_progress(f"sweep {sweep.name}", completed, len(tasks))
 
-    run_tasks(missing, run_chunk, executor, store_chunk, lambda t: t.describe(sweep.name))
+    run_tasks(missing, run_chunk, executor, store_chunk, lambda t: t.describe(sweep.name), pools)
     runs = assemble_runs(ctx, sweep, tasks)
     roots = {p.index: p.scenario.simulation.seed for p in sweep.points}
     points = points_table(sweep)

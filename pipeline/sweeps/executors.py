@@ -5,6 +5,10 @@ completion order), retries a task that raises up to ``retries`` more times, and 
 :class:`TaskFailed` naming it; results already delivered stay delivered. A local worker process
 that dies (killed, out of memory) breaks the pool: the pool is restarted and the tasks it was
 running count one failed attempt each.
+
+A :class:`Pools` passed to :func:`run_tasks` keeps the local worker processes alive from one
+call to the next (``make reproduce`` runs every sweep on the same two workers instead of
+starting and importing fresh ones for each).
 """
 
 from __future__ import annotations
@@ -87,21 +91,71 @@ class _Attempts(Generic[T]):
             ) from None
 
 
+class Pools:
+    """Local process pools kept between calls of :func:`run_tasks`, one per number of workers;
+    a context manager that shuts them down on exit."""
+
+    def __init__(self) -> None:
+        self._pools: dict[int, ProcessPoolExecutor] = {}
+
+    def get(self, workers: int) -> ProcessPoolExecutor:
+        """The pool of ``workers`` processes (started on first use)."""
+        if workers not in self._pools:
+            self._pools[workers] = _new_pool(workers)
+        return self._pools[workers]
+
+    def replace(self, workers: int) -> ProcessPoolExecutor:
+        """Shut down the (broken) pool of ``workers`` processes and start a new one."""
+        old = self._pools.pop(workers, None)
+        if old is not None:
+            old.shutdown(wait=True, cancel_futures=True)
+        return self.get(workers)
+
+    def terminate(self) -> None:
+        """Stop every worker process now (Ctrl-C)."""
+        for pool in self._pools.values():
+            _terminate(pool)
+
+    def close(self) -> None:
+        """Shut every pool down."""
+        for pool in self._pools.values():
+            pool.shutdown(wait=True, cancel_futures=True)
+        self._pools.clear()
+
+    def __enter__(self) -> Pools:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _new_pool(workers: int) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(
+        max_workers=workers, mp_context=get_context("spawn"), initializer=_ignore_interrupts
+    )
+
+
 def run_tasks(
     tasks: Sequence[T],
     fn: Callable[[T], R],
     spec: ExecutorSpec,
     on_result: Callable[[T, R], None],
     describe: Callable[[T], str] = repr,
+    pools: Pools | None = None,
 ) -> None:
-    """Run ``fn`` on every task with the executor ``spec``; see the module docstring."""
+    """Run ``fn`` on every task with the executor ``spec``; see the module docstring. Local
+    processes come from ``pools`` when given (and stay alive), else from a pool of this call."""
     if not tasks:
         return
     attempts = _Attempts(tasks, describe, spec.retries)
     if spec.kind == "serial":
         _serial(tasks, fn, attempts, on_result)
     elif spec.kind == "processes":
-        _processes(tasks, fn, spec.workers, attempts, on_result)
+        if pools is None:
+            with Pools() as own:
+                _processes(tasks, fn, spec.workers, attempts, on_result, own)
+        else:
+            _processes(tasks, fn, spec.workers, attempts, on_result, pools)
     else:
         _dask(tasks, fn, spec, attempts, on_result)
 
@@ -130,17 +184,11 @@ def _processes(
     workers: int,
     attempts: _Attempts[T],
     on_result: Callable[[T, R], None],
+    pools: Pools,
 ) -> None:
     """At most ``workers`` tasks in flight, so a broken pool names the tasks it was running."""
     pending = list(range(len(tasks)))[::-1]  # a stack: pop() gives tasks in order
-    ctx = get_context("spawn")
-
-    def new_pool() -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(
-            max_workers=workers, mp_context=ctx, initializer=_ignore_interrupts
-        )
-
-    pool = new_pool()
+    pool = pools.get(workers)
     running: dict[Future[R], int] = {}
     try:
         while pending or running:
@@ -169,13 +217,13 @@ def _processes(
                     attempts.failed(i, BrokenProcessPool("a worker process died"))
                     pending.append(i)
                 running.clear()
-                pool.shutdown(wait=True, cancel_futures=True)
-                pool = new_pool()
+                pool = pools.replace(workers)
     except KeyboardInterrupt:  # Ctrl-C: stop the workers now rather than after their chunks
-        _terminate(pool)
+        pools.terminate()
         raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    except BaseException:  # the pool may hold tasks of this call still running: start afresh
+        pools.replace(workers)
+        raise
 
 
 def _ignore_interrupts() -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from pipeline.errors import InputError
-from pipeline.sweeps.executors import ExecutorSpec, TaskFailed, run_tasks
+from pipeline.sweeps.executors import ExecutorSpec, Pools, TaskFailed, run_tasks
 
 
 def square(x: int) -> int:
@@ -22,6 +22,10 @@ def flaky(task: tuple[str, int]) -> int:
         marker.write_text("1")
         raise RuntimeError(f"transient failure of task {task[1]}")
     return task[1]
+
+
+def worker_pid(task: int) -> int:
+    return os.getpid()
 
 
 def always_fails(task: int) -> int:
@@ -87,3 +91,22 @@ def test_bad_executor_options() -> None:
         ExecutorSpec("threads")
     with pytest.raises(InputError, match="needs --executor dask"):
         ExecutorSpec("processes", scheduler="tcp://127.0.0.1:8786")
+
+
+def test_shared_pools_keep_their_workers_between_calls(tmp_path: Path) -> None:
+    """Calls of run_tasks given one Pools run on the same worker processes; a dead worker in
+    between is replaced and the next call still completes."""
+    spec = ExecutorSpec("processes", 2)
+    with Pools() as pools:
+        first: set[int] = set()
+        second: set[int] = set()
+        run_tasks(list(range(6)), worker_pid, spec, lambda t, r: first.add(r), pools=pools)
+        run_tasks(list(range(6)), worker_pid, spec, lambda t, r: second.add(r), pools=pools)
+        assert second <= first and os.getpid() not in first
+        got: list[int] = []
+        tasks = [(str(tmp_path), i) for i in range(4)]
+        run_tasks(tasks, dies_once, spec, lambda t, r: got.append(r), pools=pools)
+        assert sorted(got) == [0, 1, 2, 3]
+        after: set[int] = set()
+        run_tasks(list(range(4)), worker_pid, spec, lambda t, r: after.add(r), pools=pools)
+        assert after and not after & first  # the broken pool's workers were replaced
