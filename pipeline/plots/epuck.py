@@ -1,6 +1,7 @@
 """Figures of the e-puck experiments (sec. V; in the spirit of the paper's figs. 6 and 7): paths
-with the estimate's covariance ellipses at the crossings, error bands, the filters' consistency
-(NEES and NIS against their χ² bands) and the self-calibrating filter's ratios over time."""
+with the estimate's covariance ellipses at the crossings, error bands, errors per loop, the
+filters' consistency (NEES and NIS against their χ² bands) and the self-calibrating filter's
+ratios over time."""
 
 from __future__ import annotations
 
@@ -140,6 +141,34 @@ def loops_figure(title: str, loops: pd.DataFrame, threshold: float) -> Figure:
     ax.set_ylabel("largest error in the loop (m)")
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def loop_rms_figure(title: str, loops: pd.DataFrame) -> Figure:
+    """Per loop: the tracking RMS (true position against x_d, left) and the estimate RMS
+    (right), medians over seeds with their bootstrap 95 % bands, one line per condition (in
+    registry order): how tracking and estimate evolve loop after loop."""
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 3.6))
+    panels = (
+        (axes[0], "tracking_rms_m", "tracking RMS against x_d in the loop (m)"),
+        (axes[1], "estimate_rms_m", "estimate RMS in the loop (m)"),
+    )
+    for cond in ordered(list(dict.fromkeys(loops["condition"]))):
+        g = loops[loops["condition"] == cond].sort_values("loop")
+        c = color(cond)
+        for ax, metric, _ in panels:
+            ax.fill_between(
+                g["loop"], g[f"{metric}_ci95_low"], g[f"{metric}_ci95_high"], color=c, alpha=0.2
+            )
+            ax.plot(g["loop"], g[f"{metric}_median"], "o-", color=c, ms=3, label=cond)
+    for ax, _, label in panels:
+        ax.set_xlabel("loop")
+        ax.set_ylabel(label, fontsize=9)
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(title + " (medians over seeds, 95 % bootstrap bands)", fontsize=10)
     fig.tight_layout()
     return fig
 

@@ -30,6 +30,7 @@ METRICS = (
     "heading_rms_rad",
     "heading_final_rad",
     "tracking_rms_m",
+    "tracking_max_m",
     "detected",
     "missed",
     "false_detections",
@@ -59,7 +60,8 @@ def run_table(
     lost_threshold: float,
     settle: float = 0.0,
 ) -> pd.DataFrame:
-    """One row per seed: estimate, heading and tracking errors, detection counts (``grazing``:
+    """One row per seed: estimate, heading and tracking errors (``tracking_*``: the true
+    position against x_d, RMS over time and largest, m), detection counts (``grazing``:
     updates whose side of the marking was ambiguous), lost, and the robot's true wheel and axle
     ratios (the same in every row unless the noise is a population).
 
@@ -94,6 +96,7 @@ def run_table(
             "heading_rms_rad": _rms(run.heading_error, t),
             "heading_final_rad": run.heading_error[:, -1],
             "tracking_rms_m": _rms(run.tracking_error, t),
+            "tracking_max_m": run.tracking_error.max(axis=1),
             "detected": run.detected,
             "missed": run.missed,
             "false_detections": run.false_detections,
@@ -219,23 +222,65 @@ def error_bands(run: EpuckRun, points: int = 400) -> pd.DataFrame:
     )
 
 
-def error_per_loop(run: EpuckRun, period: float) -> pd.DataFrame:
-    """Median over seeds of the largest estimate error within each loop of ``period`` s."""
-    loop = np.floor(run.t / period).astype(int)
+def error_per_loop(run: EpuckRun, period: float, scenario: str, entropy: int) -> pd.DataFrame:
+    """Per loop of x_d: the estimate and tracking errors of every seed within it, over seeds.
+
+    Loop k (from 1) holds the samples with (k − 1)·period ≤ t < k·period (the last loop may be
+    partial; a loop with fewer than two samples is left out). Per loop: its start and end (s),
+    the median and 95th percentile over seeds of the largest estimate error in it
+    (``max_error_*``, m), and the median over seeds of the loop's tracking RMS (true position
+    against x_d) and estimate RMS (estimated against true position), both m, time-weighted from
+    the loop's first sample to the next loop's first (trapezoid, so the loops tile the run),
+    with percentile-bootstrap 95 % intervals of the median (:func:`bootstrap_ci`).
+
+    Parameters
+    ----------
+    run
+        One condition over its seeds.
+    period
+        The loop period of x_d (s).
+    scenario
+        The scenario's name (first column, and a label of the generators).
+    entropy
+        Root of the bootstrap generators: each loop's is fixed by it, the scenario, the
+        condition and the loop (:func:`pair_generator`), so an interval depends on neither the
+        other conditions nor the other loops.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per loop.
+    """
+    t = run.t
+    loop = np.floor(t / period).astype(int)
     rows = []
     for k in np.unique(loop):
-        sel = loop == k
-        if sel.sum() < 2:
+        idx = np.flatnonzero(loop == k)
+        if idx.size < 2:
             continue
-        worst = run.position_error[:, sel].max(axis=1)
-        rows.append(
-            {
-                "condition": run.condition,
-                "loop": int(k) + 1,
-                "max_error_median_m": float(np.median(worst)),
-                "max_error_p95_m": float(np.percentile(worst, 95)),
-            }
-        )
+        span = slice(int(idx[0]), min(int(idx[-1]) + 2, t.size))
+        worst = run.position_error[:, idx].max(axis=1)
+        rng = pair_generator(entropy, scenario, "loops", run.condition, str(int(k) + 1))
+        row: dict[str, object] = {
+            "scenario": scenario,
+            "condition": run.condition,
+            "loop": int(k) + 1,
+            "t_start_s": float(t[span.start]),
+            "t_end_s": float(t[span.stop - 1]),
+            "seeds": int(run.position_error.shape[0]),
+            "max_error_median_m": float(np.median(worst)),
+            "max_error_p95_m": float(np.percentile(worst, 95)),
+        }
+        for name, err in (
+            ("tracking_rms_m", run.tracking_error),
+            ("estimate_rms_m", run.position_error),
+        ):
+            v = _rms(err[:, span], t[span])
+            lo, hi = bootstrap_ci(v, rng)
+            row[f"{name}_median"] = float(np.median(v))
+            row[f"{name}_ci95_low"] = lo
+            row[f"{name}_ci95_high"] = hi
+        rows.append(row)
     return pd.DataFrame(rows)
 
 

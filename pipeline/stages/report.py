@@ -25,6 +25,7 @@ from ..plots.epuck import (
     consistency_figure,
     epuck_paths_figure,
     error_bands_figure,
+    loop_rms_figure,
     loops_figure,
 )
 from ..plots.replay import errors_figure as replay_errors_figure
@@ -212,6 +213,7 @@ EPUCK_COLUMNS = [
     "estimate_final_m_median",
     "heading_rms_rad_median",
     "tracking_rms_m_median",
+    "tracking_max_m_median",
     "detected_median",
     "missed_median",
     "misassociated_median",
@@ -231,6 +233,21 @@ PAIRED_COLUMNS = [
     "tracking_rms_m_median",
     "tracking_rms_m_ci95_low",
     "tracking_rms_m_ci95_high",
+]
+
+
+LOOP_COLUMNS = [
+    "scenario",
+    "condition",
+    "loop",
+    "seeds",
+    "tracking_rms_m_median",
+    "tracking_rms_m_ci95_low",
+    "tracking_rms_m_ci95_high",
+    "estimate_rms_m_median",
+    "estimate_rms_m_ci95_low",
+    "estimate_rms_m_ci95_high",
+    "max_error_median_m",
 ]
 
 
@@ -354,6 +371,24 @@ def epuck_section(results: list[ScenarioResults]) -> Section | None:
             "the lost threshold after the first loop (`fraction_within_after_loop1`), and the "
             "average NEES inside its band.",
         ]
+    loop_tables = [
+        read_table(r.sim_dir / "loops.csv").assign(scenario=r.name)
+        for r in ep
+        if (r.sim_dir / "loops.csv").is_file()
+    ]
+    if loop_tables:
+        every_loop = pd.concat(loop_tables, ignore_index=True)
+        sec.tables["epuck_loops"] = every_loop[
+            [c for c in LOOP_COLUMNS if c in every_loop.columns]
+        ].reset_index(drop=True)
+        sec.text += [
+            "",
+            "**Per loop** (`epuck_loops`, scenarios whose x_d is a circle or a figure eight): "
+            "for each condition and loop of x_d (loop k from (k − 1)·period to k·period), the "
+            "median over seeds of the loop's tracking RMS (true position against x_d) and "
+            "estimate RMS (estimated against true position), with 95 % bootstrap intervals of "
+            "the median, and the median of the loop's largest estimate error.",
+        ]
     for r in ep:
         calib = r.sim_dir / "calibration.csv"
         if calib.is_file():
@@ -384,9 +419,14 @@ def epuck_section(results: list[ScenarioResults]) -> Section | None:
         )
         loops = r.sim_dir / "loops.csv"
         if loops.is_file():
+            per_loop = read_table(loops)
             sec.figures[f"{r.name}_epuck_loops.png"] = loops_figure(
-                f"{r.name}: largest estimate error per loop", read_table(loops), thr
+                f"{r.name}: largest estimate error per loop", per_loop, thr
             )
+            if "tracking_rms_m_median" in per_loop.columns:
+                sec.figures[f"{r.name}_epuck_loop_rms.png"] = loop_rms_figure(
+                    f"{r.name}: tracking and estimate RMS per loop", per_loop
+                )
         nees, nis = r.sim_dir / "nees.csv", r.sim_dir / "nis.csv"
         if nees.is_file() and nis.is_file():
             sec.figures[f"{r.name}_epuck_consistency.png"] = consistency_figure(
@@ -432,6 +472,9 @@ SWEEP_COLUMNS = [
     "estimate_rms_m_median",
     "estimate_rms_m_ci95_low",
     "estimate_rms_m_ci95_high",
+    "tracking_rms_m_median",
+    "tracking_rms_m_ci95_low",
+    "tracking_rms_m_ci95_high",
     "fraction_lost",
     "fraction_lost_ci95_low",
     "fraction_lost_ci95_high",
@@ -443,17 +486,19 @@ SWEEP_COLUMNS = [
 
 
 def sweeps_section(ctx: StageContext, names: list[str]) -> tuple[Section, dict[str, str]] | None:
-    """Parameter sweeps: per sweep, the summary per point and condition, the paired gain of
-    beam updates and the figures (redrawn from the stored summary)."""
+    """Parameter sweeps: per sweep, the summary per point and condition, the paired gains of
+    every pair of conditions and the figures (redrawn from the stored summary and gains)."""
     if not names:
         return None
     sec = Section("Parameter sweeps (sec. V, extended)")
     sec.text.append(
         "Each point runs every condition on the same seeds (and the same seeds across points). "
         "Bands and intervals are 95 %: bootstrap of the median for errors, Wilson for the "
-        "fraction lost. `rms_gain_m` is the paired median of (baseline − condition) estimate "
-        "RMS for every pair of conditions; positive means the condition helped, "
-        "`better_fraction` the fraction of seeds where it did."
+        "fraction lost. Tracking RMS is the true position against x_d. `rms_gain_m` and "
+        "`tracking_rms_gain_m` are the paired medians of (baseline − condition) estimate RMS "
+        "and tracking RMS for every pair of conditions; positive means the condition helped, "
+        "`better_fraction` and `tracking_better_fraction` the fractions of seeds where it did "
+        "(figures `SWEEP-AXIS-gains.png`)."
     )
     sec.text.append("")
     keys: dict[str, str] = {}
@@ -474,7 +519,7 @@ def sweeps_section(ctx: StageContext, names: list[str]) -> tuple[Section, dict[s
         cols = ["point", *axes, *[c for c in SWEEP_COLUMNS if c in summary.columns]]
         sec.tables[f"sweep_{name}"] = summary[cols]
         sec.tables[f"sweep_{name}_paired"] = paired
-        sec.figures.update(sweep_figures(name, summary, axes))
+        sec.figures.update(sweep_figures(name, summary, axes, paired))
     return sec, keys
 
 

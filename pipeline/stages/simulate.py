@@ -184,10 +184,13 @@ def simulate_epuck(
     conditions with bootstrap intervals), ``consistency`` (per condition: average NEES and NIS
     against their χ² bands), ``bands.csv`` (estimate error over time), ``nees.csv`` (average
     NEES over time), ``nis.csv`` (average NIS per time window), ``calibration.csv`` (estimated
-    against true ratios over time, for estimators that have them), ``loops.csv`` (error per
-    loop, for circular x_d), ``paths.csv`` (seed 0 of each condition: truth, estimate, x_d),
-    ``ellipses.csv`` (seed 0: the estimate and its pose covariance at every detection) and
-    ``logs/CONDITION-seedN.mcap`` for the first ``log_seeds`` seeds.
+    against true ratios over time, for estimators that have them), ``loops`` (per condition and
+    loop of a circular or figure-eight x_d: the largest estimate error, and the tracking and
+    estimate RMS over seeds with bootstrap intervals from child 0 of the bootstrap seed;
+    :func:`~pipeline.sim.epuck_metrics.error_per_loop`), ``paths.csv`` (seed 0 of each
+    condition: truth, estimate, x_d), ``ellipses.csv`` (seed 0: the estimate and its pose
+    covariance at every detection) and ``logs/CONDITION-seedN.mcap`` for the first
+    ``log_seeds`` seeds.
     """
     cfg = epuck_config(scenario, schedule["sequence"], schedule["times"], reference)
     children = np.random.SeedSequence(root).spawn(seeds + 1)
@@ -211,6 +214,7 @@ def simulate_epuck(
         [lm.name for lm in scenario.landmarks],
         2.0,
     )
+    loop_entropy = int(np.random.default_rng(stats_seed.spawn(1)[0]).integers(0, 2**63))
     every = max(1, round(0.1 / cfg.dt))
     t = np.arange(cfg.n_steps + 1, dtype=np.float64) * cfg.dt
     bands, loops, nees, nis, calib, paths, ellipses, consistency = ([] for _ in range(8))
@@ -221,7 +225,7 @@ def simulate_epuck(
         calib.append(calibration_series(run))
         consistency.append(consistency_summary(run, scenario.name, period or 0.0))
         if period is not None:
-            loops.append(error_per_loop(run, period))
+            loops.append(error_per_loop(run, period, scenario.name, loop_entropy))
         for seed_id, data in sorted(mc.recorded[cond].items()):
             writer.write_bytes(
                 f"logs/{cond}-seed{seed_id}.mcap",
@@ -251,7 +255,7 @@ def simulate_epuck(
     if calib:
         writer.write_bytes("calibration.csv", table_bytes(pd.concat(calib, ignore_index=True)))
     if loops:
-        writer.write_bytes("loops.csv", table_bytes(pd.concat(loops, ignore_index=True)))
+        write_table(writer, "loops", pd.concat(loops, ignore_index=True))
     if paths:
         writer.write_bytes("paths.csv", table_bytes(pd.concat(paths, ignore_index=True)))
         writer.write_bytes("ellipses.csv", table_bytes(pd.concat(ellipses, ignore_index=True)))

@@ -16,6 +16,12 @@ from ..sim.epuck_metrics import bootstrap_ci, condition_pairs
 #: ``(STATS_KEY, point)`` never collides with a trial's stream.
 STATS_KEY = 2**32 - 1
 Z95 = 1.959963984540054
+#: The paired gains of :func:`paired_summary`: runs-table metric, gain column prefix, and the
+#: column of the fraction of seeds where the condition did better.
+PAIRED_METRICS = (
+    ("estimate_rms_m", "rms_gain_m", "better_fraction"),
+    ("tracking_rms_m", "tracking_rms_gain_m", "tracking_better_fraction"),
+)
 
 
 def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
@@ -29,9 +35,24 @@ def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     return (max(0.0, center - half), min(1.0, center + half))
 
 
-def stats_generator(root: int, point: int) -> np.random.Generator:
-    """The bootstrap generator of one point (independent of the trial streams)."""
-    return np.random.default_rng(np.random.SeedSequence(root, spawn_key=(STATS_KEY, point)))
+def stats_generator(root: int, point: int, *labels: str) -> np.random.Generator:
+    """The bootstrap generator of one point (independent of the trial streams); with
+    ``labels``, a further one of that point, fixed by them (spawn key ``(STATS_KEY, point,
+    crc)``), so that statistics added later leave the earlier ones' draws alone."""
+    key: tuple[int, ...] = (STATS_KEY, point)
+    if labels:
+        key += (zlib.crc32("/".join(labels).encode()),)
+    return np.random.default_rng(np.random.SeedSequence(root, spawn_key=key))
+
+
+def gain_generator(root: int, point: int, metric: str, base: str, cond: str) -> np.random.Generator:
+    """The bootstrap generator of one pair's paired gain in ``metric`` at ``point`` (the
+    estimate RMS's spawn key ``(STATS_KEY, point + 1e6, crc(base/cond))``, each other metric's
+    ``(STATS_KEY, point + 1e6, crc(base/cond), crc(metric))``)."""
+    key: tuple[int, ...] = (STATS_KEY, point + 1_000_000, zlib.crc32(f"{base}/{cond}".encode()))
+    if metric != "estimate_rms_m":
+        key += (zlib.crc32(metric.encode()),)
+    return np.random.default_rng(np.random.SeedSequence(root, spawn_key=key))
 
 
 def _median_ci(v: NDArray[np.float64], rng: np.random.Generator) -> tuple[float, float, float]:
@@ -52,7 +73,9 @@ def _mean(c: pd.DataFrame, column: str) -> float:
 
 def point_summary(runs: pd.DataFrame, roots: dict[int, int]) -> pd.DataFrame:
     """Per point and condition (registry order): seeds; median estimate RMS and final error with
-    bootstrap 95 % intervals; median tracking RMS; fraction lost with its Wilson 95 % interval;
+    bootstrap 95 % intervals; median tracking RMS (true position against x_d) with its bootstrap
+    95 % interval (its own generator, :func:`stats_generator` with labels ``tracking_rms_m``
+    and the condition); fraction lost with its Wilson 95 % interval;
     the fraction within the lost threshold after the first loop (``within_settled``, with its
     Wilson interval); mean detections and misassociations; the mean over seeds of each seed's
     average NEES and NIS (consistency: about 3 and 1 for a consistent filter).
@@ -74,6 +97,10 @@ def point_summary(runs: pd.DataFrame, roots: dict[int, int]) -> pd.DataFrame:
             lost = int(c["lost"].astype(bool).sum())
             rms = _median_ci(c["estimate_rms_m"].to_numpy(dtype=float), rng)
             fin = _median_ci(c["estimate_final_m"].to_numpy(dtype=float), rng)
+            track = _median_ci(
+                c["tracking_rms_m"].to_numpy(dtype=float),
+                stats_generator(roots[p], p, "tracking_rms_m", cond),
+            )
             lo, hi = wilson_interval(lost, n)
             row: dict[str, object] = {
                 "point": p,
@@ -86,6 +113,8 @@ def point_summary(runs: pd.DataFrame, roots: dict[int, int]) -> pd.DataFrame:
                 "estimate_final_m_ci95_low": fin[1],
                 "estimate_final_m_ci95_high": fin[2],
                 "tracking_rms_m_median": float(np.median(c["tracking_rms_m"])),
+                "tracking_rms_m_ci95_low": track[1],
+                "tracking_rms_m_ci95_high": track[2],
                 "fraction_lost": lost / n if n else float("nan"),
                 "fraction_lost_ci95_low": lo,
                 "fraction_lost_ci95_high": hi,
@@ -108,33 +137,30 @@ def paired_summary(runs: pd.DataFrame, roots: dict[int, int]) -> pd.DataFrame:
     """Per point and pair of conditions (baseline, condition) in registry order
     (:func:`pipeline.sim.epuck_metrics.condition_pairs`; with the three defaults:
     odometry-only → beam-updates, odometry-only → self-calibrating, beam-updates →
-    self-calibrating): the paired difference baseline − condition of the estimate RMS (same
-    seeds), its median with a bootstrap 95 % interval, and the fraction of seeds where the
-    condition did better (``better_fraction``). Each pair has its own bootstrap generator,
-    fixed by the point and the pair's names."""
+    self-calibrating): the paired differences baseline − condition (same seeds) of the estimate
+    RMS (``rms_gain_m``) and of the tracking RMS against x_d (``tracking_rms_gain_m``), each
+    median with a bootstrap 95 % interval, and the fractions of seeds where the condition did
+    better (``better_fraction``, ``tracking_better_fraction``). Each pair and metric has its own
+    bootstrap generator (:func:`gain_generator`), fixed by the point and the pair's names."""
     rows = []
     for point, g in runs.groupby("point", sort=True):
         p = int(str(point))
         for base, cond in condition_pairs(list(g["condition"].unique())):
-            key = zlib.crc32(f"{base}/{cond}".encode())
-            rng = np.random.default_rng(
-                np.random.SeedSequence(roots[p], spawn_key=(STATS_KEY, p + 1_000_000, key))
-            )
-            a = g[g["condition"] == base].set_index("seed")["estimate_rms_m"]
-            b = g[g["condition"] == cond].set_index("seed")["estimate_rms_m"]
+            a = g[g["condition"] == base].set_index("seed")
+            b = g[g["condition"] == cond].set_index("seed")
             common = a.index.intersection(b.index)
-            d = (a.loc[common] - b.loc[common]).to_numpy(dtype=float)
-            med, lo, hi = _median_ci(d, rng)
-            rows.append(
-                {
-                    "point": p,
-                    "baseline": base,
-                    "condition": cond,
-                    "seeds": len(common),
-                    "rms_gain_m_median": med,
-                    "rms_gain_m_ci95_low": lo,
-                    "rms_gain_m_ci95_high": hi,
-                    "better_fraction": float((d > 0).mean()) if d.size else float("nan"),
-                }
-            )
+            row: dict[str, object] = {
+                "point": p,
+                "baseline": base,
+                "condition": cond,
+                "seeds": len(common),
+            }
+            for metric, gain, better in PAIRED_METRICS:
+                d = (a.loc[common, metric] - b.loc[common, metric]).to_numpy(dtype=float)
+                med, lo, hi = _median_ci(d, gain_generator(roots[p], p, metric, base, cond))
+                row[f"{gain}_median"] = med
+                row[f"{gain}_ci95_low"] = lo
+                row[f"{gain}_ci95_high"] = hi
+                row[better] = float((d > 0).mean()) if d.size else float("nan")
+            rows.append(row)
     return pd.DataFrame(rows)

@@ -7,9 +7,15 @@ from pathlib import Path
 import pytest
 
 from pipeline.errors import InputError
+from pipeline.estimation.registry import DEFAULT_CONDITIONS, ESTIMATORS, ordered
 from pipeline.sweeps.spec import load_sweep, valid_path
 
 from ..conftest import SCENARIOS
+
+#: The default conditions, as sec. V runs them.
+DEFAULT = ("odometry-only", "beam-updates", "self-calibrating")
+#: The re-planning conditions of the registry.
+REPLANNING = tuple(e.name for e in ESTIMATORS.values() if e.batched.replans)
 
 
 def write(d: Path, text: str, name: str = "s.toml") -> Path:
@@ -172,12 +178,44 @@ def test_conditions_are_picked_by_name_for_every_point(tiny_world: Path) -> None
     )
 
 
-def test_the_shipped_sweeps_run_the_three_conditions() -> None:
+def open_loop(condition: str) -> str:
+    """The registered estimator a re-planning condition's estimator extends: the same filter
+    without re-planning (the nearest registered base class)."""
+    names = {e.batched: e.name for e in ESTIMATORS.values()}
+    cls = ESTIMATORS[condition].batched
+    return next(names[base] for base in cls.__mro__[1:] if base in names)
+
+
+def test_the_registry_pairs_each_replanning_condition_with_its_filter() -> None:
+    assert DEFAULT_CONDITIONS == DEFAULT
+    assert REPLANNING == ("replanning", "replanning-calibrating")
+    assert [open_loop(c) for c in REPLANNING] == ["beam-updates", "self-calibrating"]
+    assert all(not ESTIMATORS[open_loop(c)].batched.replans for c in REPLANNING)
+
+
+def test_the_shipped_sweeps_run_the_default_or_the_paired_replanning_conditions() -> None:
+    """Every shipped sweep runs the three default conditions, but those named ``*-replanning``,
+    which run every re-planning condition beside its open-loop estimator (the plain filter on
+    the same seeds, for the paired gain of re-planning), in registry order."""
+    paired = tuple(ordered([c for r in REPLANNING for c in (open_loop(r), r)]))
+    replanning = set()
     for path in sorted((SCENARIOS / "sweeps").glob("*.toml")):
         sw = load_sweep(path, SCENARIOS)
+        expected = paired if sw.name.endswith("-replanning") else DEFAULT
+        if sw.name.endswith("-replanning"):
+            replanning.add(sw.name)
         for p in sw.points:
-            assert p.scenario.estimator.conditions == (
-                "odometry-only",
-                "beam-updates",
-                "self-calibrating",
-            ), path.name
+            assert p.scenario.estimator.conditions == expected, path.name
+    assert replanning == {"fig6-replanning", "fig7-replanning"}
+
+
+def test_the_replanning_sweeps_scale_the_base_noise_like_the_noise_sweeps() -> None:
+    for name in ("fig6-replanning", "fig7-replanning"):
+        sw = load_sweep(SCENARIOS / "sweeps" / f"{name}.toml", SCENARIOS)
+        noise = load_sweep(SCENARIOS / "sweeps" / f"{name.split('-')[0]}-noise.toml", SCENARIOS)
+        assert sw.base.name == noise.base.name and sw.axes == ("noise_level",)
+        levels = {p.values["noise_level"]: p.scenario.noise for p in sw.points}
+        same = {p.values["noise_level"]: p.scenario.noise for p in noise.points}
+        assert sorted(levels) == [0.0, 1.0, 2.0]
+        assert all(levels[lv] == same[lv] for lv in levels), name
+        assert levels[1.0] == sw.base.noise

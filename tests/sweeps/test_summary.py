@@ -1,18 +1,22 @@
-"""Sweep summaries with three conditions: rows in registry order, every pair's paired gain, and
-intervals that do not depend on which other conditions ran."""
+"""Sweep summaries with three conditions: rows in registry order, every pair's paired gain (of
+the estimate and of the tracking RMS), and intervals that do not depend on which other
+conditions ran nor on the statistics added beside them."""
 
 from __future__ import annotations
+
+import zlib
 
 import numpy as np
 import pandas as pd
 
-from pipeline.sim.epuck_metrics import condition_pairs, summary_table
-from pipeline.sweeps.summary import paired_summary, point_summary
+from pipeline.sim.epuck_metrics import bootstrap_ci, condition_pairs, summary_table
+from pipeline.sweeps.summary import STATS_KEY, paired_summary, point_summary, stats_generator
 
 
 def runs_table(conditions: list[str], seeds: int = 40) -> pd.DataFrame:
     """Synthetic runs: per seed, odometry-only 0.2 m, beam-updates 0.05 m, self-calibrating
-    0.01 m estimate RMS, plus seed noise; two points."""
+    0.01 m estimate RMS, plus seed noise; tracking RMS 0.1 m plus half the estimate RMS; two
+    points."""
     level = {"odometry-only": 0.2, "beam-updates": 0.05, "self-calibrating": 0.01}
     rng = np.random.default_rng(1)
     rows = []
@@ -29,7 +33,7 @@ def runs_table(conditions: list[str], seeds: int = 40) -> pd.DataFrame:
                         "seed": s,
                         "estimate_rms_m": rms,
                         "estimate_final_m": rms,
-                        "tracking_rms_m": 0.1,
+                        "tracking_rms_m": 0.1 + 0.5 * rms,
                         "lost": rms > 0.05,
                         "within_settled": rms < 0.03,
                         "detected": 10,
@@ -86,3 +90,53 @@ def test_the_simulate_summary_has_a_paired_row_per_pair() -> None:
     plain = s[~s["condition"].str.startswith("paired")]
     assert list(plain["condition"]) == ["odometry-only", "beam-updates", "self-calibrating"]
     assert plain["fraction_within_settled"].tolist() == [0.0, 0.0, 1.0]
+
+
+def test_tracking_rms_has_an_interval_and_a_paired_gain() -> None:
+    runs = runs_table(ALL)
+    s = point_summary(runs, {0: 3, 1: 3})
+    assert (s["tracking_rms_m_ci95_low"] <= s["tracking_rms_m_median"]).all()
+    assert (s["tracking_rms_m_median"] <= s["tracking_rms_m_ci95_high"]).all()
+    odo = s[(s["point"] == 1) & (s["condition"] == "odometry-only")].iloc[0]
+    assert abs(odo["tracking_rms_m_median"] - (0.1 + 0.5 * 0.4)) < 0.002
+    p = paired_summary(runs, {0: 3, 1: 3})
+    row = p[(p["point"] == 1) & (p["baseline"] == "odometry-only")].iloc[0]
+    assert row["condition"] == "beam-updates"
+    assert abs(row["tracking_rms_gain_m_median"] - 0.5 * 2 * (0.2 - 0.05)) < 0.002
+    assert (
+        row["tracking_rms_gain_m_ci95_low"]
+        < row["tracking_rms_gain_m_median"]
+        < row["tracking_rms_gain_m_ci95_high"]
+    )
+    assert row["tracking_better_fraction"] == 1.0
+
+
+def test_the_tracking_statistics_leave_the_estimate_intervals_as_they_were() -> None:
+    """The estimate RMS and final error intervals, and the estimate RMS gains, are drawn as
+    before the tracking statistics were added: from the point's generator in condition order,
+    and from each pair's own generator."""
+    runs = runs_table(ALL)
+    s = point_summary(runs, {0: 3, 1: 3})
+    p = paired_summary(runs, {0: 3, 1: 3})
+    for point in (0, 1):
+        rng = stats_generator(3, point)
+        g = runs[runs["point"] == point]
+        for cond in ("odometry-only", "beam-updates", "self-calibrating"):
+            c = g[g["condition"] == cond]
+            row = s[(s["point"] == point) & (s["condition"] == cond)].iloc[0]
+            for m in ("estimate_rms_m", "estimate_final_m"):
+                lo, hi = bootstrap_ci(c[m].to_numpy(dtype=float), rng)
+                assert (row[f"{m}_ci95_low"], row[f"{m}_ci95_high"]) == (lo, hi)
+        for base, cond in condition_pairs(ALL):
+            key = zlib.crc32(f"{base}/{cond}".encode())
+            rng = np.random.default_rng(
+                np.random.SeedSequence(3, spawn_key=(STATS_KEY, point + 1_000_000, key))
+            )
+            a = g[g["condition"] == base].set_index("seed")["estimate_rms_m"]
+            b = g[g["condition"] == cond].set_index("seed")["estimate_rms_m"]
+            lo, hi = bootstrap_ci((a - b).to_numpy(dtype=float), rng)
+            gain = p[(p["point"] == point) & (p["baseline"] == base) & (p["condition"] == cond)]
+            assert (gain["rms_gain_m_ci95_low"].item(), gain["rms_gain_m_ci95_high"].item()) == (
+                lo,
+                hi,
+            )
