@@ -221,7 +221,7 @@ def _sweep(
         write_table(w, "paired", paired)
         write_table(w, "points", points)
         w.write_json("sweep.json", params["sweep"])
-        for fname, fig in sweep_figures(sweep.name, summary, list(sweep.axes)).items():
+        for fname, fig in sweep_figures(sweep.name, summary, list(sweep.axes), paired).items():
             w.write_figure(f"figures/{fname}", fig)
             plt.close(fig)
         path = store.commit(
