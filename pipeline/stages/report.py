@@ -542,12 +542,17 @@ REPLAY_COLUMNS = [
 ]
 
 
+def _replay_keys(ctx: StageContext) -> dict[str, str]:
+    """``replay/NAME`` → the newest replay artifact's key, for every replayed dataset."""
+    root = ctx.store.root / REPLAY
+    names = sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
+    return {f"{REPLAY}/{n}": k for n in names if (k := ctx.store.latest(REPLAY, n)) is not None}
+
+
 def replay_section(ctx: StageContext) -> tuple[Section, dict[str, str]] | None:
     """Real robot data: the newest replay artifact of every dataset (tables as stored, the
     error figures redrawn from ``errors.csv``)."""
-    root = ctx.store.root / REPLAY
-    names = sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
-    keys = {f"{REPLAY}/{n}": k for n in names if (k := ctx.store.latest(REPLAY, n)) is not None}
+    keys = _replay_keys(ctx)
     if not keys:
         return None
     sec = Section("Real data: recorded Thymio runs (replay)")
@@ -607,34 +612,56 @@ def replay_section(ctx: StageContext) -> tuple[Section, dict[str, str]] | None:
     return sec, keys
 
 
+def report_inputs(
+    ctx: StageContext, names: list[str], sweeps: list[str] | None = None
+) -> dict[str, str]:
+    """The artifacts the report over ``names`` and ``sweeps`` is made from, by their keys: the
+    newest simulate artifact of every scenario and sweep, and the newest filtering and replay
+    artifacts when there are any (read from the store alone, so that an up-to-date report is
+    found without reading a table or drawing a figure)."""
+    store = ctx.store
+    inputs: dict[str, str] = {}
+    for name in names:
+        key = store.latest(SIMULATE, name)
+        if key is None:
+            raise StageError(f"no simulate artifact for {name}: run 'beamtrack simulate {name}'")
+        inputs[f"{SIMULATE}/{name}"] = key
+    filtering = store.latest(FILTERING, FILTERING_GROUP)
+    if filtering is not None:
+        inputs[f"{FILTERING}/{FILTERING_GROUP}"] = filtering
+    for name in sorted(sweeps or []):
+        key = store.latest(SWEEP, name)
+        if key is None:
+            raise StageError(f"no sweep artifact for {name}: run 'beamtrack sweep {name}'")
+        inputs[f"{SWEEP}/{name}"] = key
+    inputs.update(_replay_keys(ctx))
+    return inputs
+
+
 def run_report(
     ctx: StageContext, names: list[str], group: str = "all", sweeps: list[str] | None = None
 ) -> StageResult:
     """Build the report over scenarios ``names`` and the newest artifacts of ``sweeps``, and
-    write ``results/report.md``."""
+    write ``results/report.md``; the sections are read and drawn only when the report is not
+    stored yet."""
     if not names:
         raise StageError("nothing to report: no scenarios given or found")
-    results = [load_results(ctx, n) for n in names]
-    inputs = {f"{SIMULATE}/{r.name}": r.keys[SIMULATE] for r in results}
-    filtering = filtering_section(ctx)
-    if filtering is not None:
-        inputs[f"{FILTERING}/{FILTERING_GROUP}"] = filtering[1]
-    swept = sweeps_section(ctx, sorted(sweeps or []))
-    if swept is not None:
-        inputs.update(swept[1])
-    replayed = replay_section(ctx)
-    if replayed is not None:
-        inputs.update(replayed[1])
+    inputs = report_inputs(ctx, names, sweeps)
     params = {"scenarios": list(names), "sweeps": sorted(sweeps or [])}
     with claim(ctx, STAGE, group, inputs, params) as (key, found):
         if found:
             write_index(ctx, found.path)
-            for extra in (filtering, swept, replayed):
-                if extra is not None:
-                    for fig in extra[0].figures.values():
-                        plt.close(fig)
             return found
-        tail = [x[0] for x in (swept, filtering, replayed) if x is not None]
+        results = [load_results(ctx, n) for n in names]
+        tail = [
+            x[0]
+            for x in (
+                sweeps_section(ctx, sorted(sweeps or [])),
+                filtering_section(ctx),
+                replay_section(ctx),
+            )
+            if x is not None
+        ]
         return _report(ctx, results, tail, group, key, inputs, params)
 
 
