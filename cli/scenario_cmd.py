@@ -10,8 +10,8 @@ import typer
 
 from pipeline.errors import InputError
 from pipeline.io.scenario import list_scenarios, load_scenario
+from pipeline.io.sweep_file import load_sweep
 from pipeline.stages import run_through
-from pipeline.sweeps.spec import load_sweep
 
 from .common import (
     ScenarioArg,

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from pipeline.io.scenario import list_scenarios, load_scenario
+from pipeline.io.sweep_file import load_sweep
 from pipeline.replay.dataset import DATASET_DIR, list_datasets, load_dataset
 from pipeline.stages import run_report, run_through
 from pipeline.stages.filtering import DEFAULT_SEED, DEFAULT_TRIALS, run_filtering
@@ -21,7 +22,6 @@ from pipeline.stages.reference import (
 )
 from pipeline.stages.reproduce import Job, replay_job, reproduce_all, scenario_jobs
 from pipeline.stages.sweep import STAGE as SWEEP
-from pipeline.sweeps.spec import load_sweep
 
 from .common import (
     DEFAULT_WORKERS,

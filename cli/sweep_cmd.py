@@ -10,10 +10,10 @@ from typing import Annotated
 import typer
 
 from pipeline.io.reader import find_toml
+from pipeline.io.sweep_file import Sweep, load_sweep
 from pipeline.stages.sweep import points_table, run_sweep
 from pipeline.stages.tables import markdown
 from pipeline.sweeps.executors import ExecutorSpec
-from pipeline.sweeps.spec import Sweep, load_sweep
 
 from .common import DEFAULT_WORKERS, handle_errors, progress_bars, settings, stage_context
 

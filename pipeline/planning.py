@@ -12,8 +12,8 @@ import numpy as np
 from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
-from .io.scenario import Scenario, ScheduleSpec
 from .sim import tracking_metrics
+from .specs import Scenario, ScheduleSpec
 from .switching import (
     QuadraticTracking,
     ScheduleTrajectory,

@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .control import ChaseParameters, chase_modes
-from .io.scenario import Scenario, TrajectorySpec
+from .specs import Scenario, TrajectorySpec
 from .switching import Mode, ScheduleTrajectory, simulate_schedule
 from .trajectories import (
     CircleReference,

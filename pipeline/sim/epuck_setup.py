@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..io.scenario import Scenario, wheel_variance
 from ..robots import EpuckParams
+from ..specs import Scenario, wheel_variance
 from ..trajectories import SampledReference
 from ..world import chase_parameters, initial_state, landmark_array, sequence_indices
 from .epuck_config import EpuckConfig, MarkingSet
@@ -33,7 +33,7 @@ def epuck_config(
     The filters' wheel model is a variance per distance like the world's:
     ``estimator.wheel_sigma`` and ``estimator.calibrating_wheel_sigma``, per-step
     multiplicative σ, are converted the same way as the noise's ``wheel_speed_sigma``
-    (:func:`pipeline.io.scenario.wheel_variance`, at the 32 ms reference step and 0.05 m/s), so
+    (:func:`pipeline.specs.wheel_variance`, at the 32 ms reference step and 0.05 m/s), so
     they do not follow ``simulation.dt`` either.
     """
     sim = scenario.simulation

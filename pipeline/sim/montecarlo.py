@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from ..io.scenario import Scenario
+from ..specs import Scenario
 from .epuck_compiled import has_kernel, run_epuck_compiled
 from .epuck_config import EpuckConfig
 from .epuck_engine import EpuckRun, concat_runs, run_epuck

@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..io.scenario import Scenario
 from ..robots import STATE_NAMES
+from ..specs import Scenario
 from ..switching.simulate import time_grid
 from ..world import desired_trajectory
 from .context import StageContext, StageResult, claim, done

@@ -20,8 +20,8 @@ from numpy.typing import NDArray
 
 from ..artifacts import artifact_key
 from ..errors import InputError
-from ..io.scenario import Scenario, ScheduleSpec
 from ..planning import plan_schedule, simulate_plan
+from ..specs import Scenario, ScheduleSpec
 from ..trajectories import SampledReference
 from .build import STAGE as BUILD
 from .context import StageContext, StageResult, claim, done

@@ -21,10 +21,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..artifacts import ArtifactStore
-from ..io.scenario import Scenario, load_scenario
+from ..io.scenario import load_scenario
+from ..io.sweep_file import Sweep
 from ..replay.dataset import load_dataset
+from ..specs import Scenario
 from ..sweeps.executors import ExecutorSpec, Pools
-from ..sweeps.spec import Sweep
 from .context import StageContext, StageResult
 from .filtering import run_filtering
 from .replay import run_replay

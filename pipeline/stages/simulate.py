@@ -21,7 +21,6 @@ import pandas as pd
 
 from ..geometry import detect_crossings
 from ..io.mcap_log import world_scene, write_run_log
-from ..io.scenario import Scenario
 from ..robots import STATE_NAMES
 from ..sim import tracking_metrics
 from ..sim.epuck_metrics import (
@@ -35,6 +34,7 @@ from ..sim.epuck_metrics import (
 )
 from ..sim.epuck_setup import epuck_config
 from ..sim.montecarlo import loop_period, run_monte_carlo
+from ..specs import Scenario
 from ..switching import simulate_schedule
 from ..trajectories import SampledReference
 from ..world import initial_state, scenario_modes, sequence_indices

@@ -29,11 +29,11 @@ import pandas as pd
 
 from ..artifacts import artifact_key, canonical_json
 from ..estimation.registry import ordered
-from ..io.scenario import Scenario
+from ..io.sweep_file import Sweep
 from ..plots.sweep import sweep_figures
+from ..specs import Scenario
 from ..sweeps.chunks import ChunkTask, chunk_ranges, run_chunk
 from ..sweeps.executors import ExecutorSpec, Pools, run_tasks
-from ..sweeps.spec import Sweep
 from ..sweeps.summary import paired_summary, point_summary
 from ..trajectories import SampledReference
 from .build import run_build

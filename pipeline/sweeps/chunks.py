@@ -17,9 +17,9 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from ..io.scenario import Scenario
 from ..sim.epuck_setup import epuck_config
 from ..sim.montecarlo import loop_period, run_monte_carlo
+from ..specs import Scenario
 from ..trajectories import SampledReference
 
 

@@ -20,10 +20,10 @@ from pathlib import Path
 import pandas as pd
 
 from pipeline.artifacts import ArtifactStore
+from pipeline.io.sweep_file import load_sweep
 from pipeline.stages.context import StageContext
 from pipeline.stages.sweep import run_sweep
 from pipeline.sweeps.executors import ExecutorSpec
-from pipeline.sweeps.spec import load_sweep
 
 from ..conftest import SCENARIOS, TINY_SWEEP, TINYPUCK
 

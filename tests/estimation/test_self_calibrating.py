@@ -17,9 +17,10 @@ from pipeline.estimation.self_calibrating import (
     initial_state,
 )
 from pipeline.io.reader import read_toml
-from pipeline.io.scenario import EstimatorSpec, Scenario, parse_scenario
+from pipeline.io.scenario import parse_scenario
 from pipeline.robots import midpoint_pose
 from pipeline.sim.epuck_engine import true_travel
+from pipeline.specs import EstimatorSpec, Scenario
 
 from ..conftest import SCENARIOS
 from ..sim.test_epuck_engine import loop_config

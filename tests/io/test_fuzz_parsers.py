@@ -18,8 +18,9 @@ from typer.testing import CliRunner
 
 from cli.main import app
 from pipeline.errors import InputError
-from pipeline.io.scenario import Scenario, load_scenario, parse_scenario
-from pipeline.sweeps.spec import Sweep, load_sweep, parse_sweep
+from pipeline.io.scenario import load_scenario, parse_scenario
+from pipeline.io.sweep_file import Sweep, load_sweep, parse_sweep
+from pipeline.specs import Scenario
 
 from ..conftest import SCENARIOS, TINY_SWEEP, TINYPUCK
 

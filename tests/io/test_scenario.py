@@ -226,7 +226,7 @@ def test_swaplines_scenario_beams_are_the_swap_lines_of_its_landmarks() -> None:
 
 
 def test_epuck_noise_defaults_are_the_cited_values() -> None:
-    from pipeline.io.scenario import EPUCK_NOISE
+    from pipeline.specs import EPUCK_NOISE
 
     doc = base()
     doc["robot"] = {"model": "epuck"}
@@ -238,7 +238,7 @@ def test_epuck_noise_defaults_are_the_cited_values() -> None:
 
 
 def test_random_wheel_error_is_a_variance_per_distance() -> None:
-    from pipeline.io.scenario import EPUCK_NOISE, wheel_variance
+    from pipeline.specs import EPUCK_NOISE, wheel_variance
 
     doc = base()
     doc["robot"] = {"model": "epuck"}
@@ -263,7 +263,7 @@ def test_random_wheel_error_is_a_variance_per_distance() -> None:
 
 
 def test_population_fields() -> None:
-    from pipeline.io.scenario import EPUCK_NOISE
+    from pipeline.specs import EPUCK_NOISE
 
     doc = base()
     doc["robot"] = {"model": "epuck"}

@@ -21,11 +21,12 @@ from typer.testing import CliRunner
 from cli.main import app
 from pipeline.errors import StageError
 from pipeline.estimation.registry import DEFAULT_CONDITIONS
-from pipeline.io.scenario import Scenario, load_scenario
+from pipeline.io.scenario import load_scenario
 from pipeline.sim.epuck_compiled import run_epuck_compiled as run_epuck
 from pipeline.sim.epuck_config import CONDITIONS, EpuckConfig
 from pipeline.sim.epuck_metrics import run_table
 from pipeline.sim.epuck_setup import epuck_config
+from pipeline.specs import Scenario
 from pipeline.stages.reference import (
     FLOOR,
     METRICS,

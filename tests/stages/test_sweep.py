@@ -255,10 +255,10 @@ def test_a_bad_scheduler_is_one_line_exit_1(reference: tuple[Path, Path], tmp_pa
 
 
 def test_progress_is_reported_over_chunks(tiny_world: Path, tmp_path: Path) -> None:
+    from pipeline.io.sweep_file import load_sweep
     from pipeline.stages.context import StageContext
     from pipeline.stages.sweep import run_sweep as run_sweep_stage
     from pipeline.sweeps.executors import ExecutorSpec
-    from pipeline.sweeps.spec import load_sweep
 
     from ..conftest import SCENARIOS
 

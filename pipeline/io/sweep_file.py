@@ -27,7 +27,7 @@ grid. A dotted path names a scenario field: ``SECTION.FIELD`` for the tables (``
 ``beams`` value is an array of beam tables, or an array of names picked from the base's beams
 and the sweep's ``[[extra_beams]]``.
 
-Every point is built into a :class:`~pipeline.io.scenario.Scenario` and validated before
+Every point is built into a :class:`~pipeline.specs.Scenario` and validated before
 anything runs; a bad override is an :class:`InputError` naming the sweep file and the field.
 """
 
@@ -41,8 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..io.reader import TableReader, read_toml
-from ..io.scenario import (
+from ..specs import (
     ControlSpec,
     EstimatorSpec,
     NoiseSpec,
@@ -52,9 +51,9 @@ from ..io.scenario import (
     SensorSpec,
     SimulationSpec,
     TrajectorySpec,
-    find_scenario,
-    parse_scenario,
 )
+from .reader import TableReader, read_toml
+from .scenario import find_scenario, parse_scenario
 
 #: Sections whose fields a dotted path may name, with the dataclass listing the fields.
 SECTIONS: dict[str, tuple[str, ...]] = {

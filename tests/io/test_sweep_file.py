@@ -8,7 +8,7 @@ import pytest
 
 from pipeline.errors import InputError
 from pipeline.estimation.registry import DEFAULT_CONDITIONS, ESTIMATORS, ordered
-from pipeline.sweeps.spec import load_sweep, valid_path
+from pipeline.io.sweep_file import load_sweep, valid_path
 
 from ..conftest import SCENARIOS
 

@@ -1,0 +1,74 @@
+"""The core imports nothing from the shell: numpy in, numpy or frozen dataclasses out.
+
+The core is the domain model (``pipeline.specs``) and the packages that compute; the shell reads
+and writes files (``io``, ``artifacts``), runs stages (``stages``), draws (``plots``) and talks
+to the user (``cli``). A core module that imports from the shell fails here, naming the line.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pipeline
+
+ROOT = Path(pipeline.__file__).resolve().parent
+CORE = (
+    "geometry",
+    "control",
+    "switching",
+    "estimation",
+    "robots",
+    "sim",
+    "sweeps",
+    "claims",
+    "trajectories.py",
+    "specs.py",
+    "world.py",
+    "planning.py",
+    "errors.py",
+)
+SHELL = ("pipeline.io", "pipeline.artifacts", "pipeline.stages", "pipeline.plots", "cli")
+
+
+def _modules() -> list[Path]:
+    out: list[Path] = []
+    for name in CORE:
+        path = ROOT / name
+        out += sorted(path.rglob("*.py")) if path.is_dir() else [path]
+    return out
+
+
+def _imported(path: Path) -> list[tuple[int, str]]:
+    """(line, absolute module) of every import in ``path``."""
+    package = ".".join(("pipeline", *path.relative_to(ROOT).with_suffix("").parts[:-1]))
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                module = ".".join([*base, *([node.module] if node.module else [])])
+            else:
+                module = node.module or ""
+            found.append((node.lineno, module))
+    return found
+
+
+def test_the_core_imports_nothing_from_the_shell() -> None:
+    bad = [
+        f"{path.relative_to(ROOT.parent)}:{line}: imports {module}"
+        for path in _modules()
+        for line, module in _imported(path)
+        if any(module == s or module.startswith(s + ".") for s in SHELL)
+    ]
+    assert bad == []
+
+
+def test_the_checker_sees_relative_imports() -> None:
+    """The resolution above turns ``from ..io.scenario import X`` in ``pipeline/sim/x.py`` into
+    ``pipeline.io.scenario`` (so the rule cannot pass by not understanding the imports)."""
+    found = _imported(ROOT / "stages" / "sweep.py")
+    assert any(m == "pipeline.io.sweep_file" for _, m in found)
+    assert any(m == "pipeline.artifacts" for _, m in found)
