@@ -5,7 +5,8 @@ optimizes its switching times with the trust-region Newton method and exact deri
 (sec. IV-B); ``heuristic`` builds the mode sequence with the sec. IV-C heuristic, window by window.
 Writes ``schedule.json`` (sequence, times, costs, iterations, history, tracking error) and
 ``initial.csv`` / ``final.csv`` (the initial and final schedules simulated on the grid:
-t, x, y, mode).
+t, x, y, mode). The files depend on the inputs alone; the planning time is the manifest's
+``planning_time_s``.
 """
 
 from __future__ import annotations
@@ -121,12 +122,15 @@ class OptimizeJob:
 
 @dataclass(frozen=True)
 class ComputedSchedule:
-    """A computed schedule, ready to be written: ``schedule.json``'s content and the bytes of
-    ``final.csv`` and (when there is an initial schedule to draw) ``initial.csv``."""
+    """A computed schedule, ready to be written: ``schedule.json``'s content, the bytes of
+    ``final.csv`` and (when there is an initial schedule to draw) ``initial.csv``, and the
+    planning time (s), which goes to the manifest (``planning_time_s``), not into a file: the
+    files depend on the inputs alone."""
 
     result: dict[str, Any]
     final: bytes
     initial: bytes | None
+    wall_time: float = 0.0
 
 
 def optimize_job(ctx: StageContext, scenario: Scenario, build_key: str, source: str) -> OptimizeJob:
@@ -190,7 +194,6 @@ def compute_job(
         "iterations": plan.iterations,
         "evaluations": plan.evaluations,
         "converged": plan.converged,
-        "wall_time_s": plan.wall_time,
         "history": _jsonable(plan.history),
         **metrics,
     }
@@ -203,7 +206,8 @@ def compute_job(
     if plan.initial_times or len(plan.initial_sequence) == 1:
         init, _, _ = simulate_plan(scenario, reference, plan.initial_sequence, plan.initial_times)
         initial = table_bytes(_path_table(init, plan.initial_sequence))
-    return ComputedSchedule(result, table_bytes(_path_table(traj, plan.sequence)), initial)
+    final = table_bytes(_path_table(traj, plan.sequence))
+    return ComputedSchedule(result, final, initial, plan.wall_time)
 
 
 def write_schedule(ctx: StageContext, job: OptimizeJob, computed: ComputedSchedule) -> StageResult:
@@ -215,7 +219,10 @@ def write_schedule(ctx: StageContext, job: OptimizeJob, computed: ComputedSchedu
         if computed.initial is not None:
             w.write_bytes("initial.csv", computed.initial)
         path = ctx.store.commit(
-            w, params=job.params, inputs=job.inputs, extra={"build_key": job.build_key}
+            w,
+            params=job.params,
+            inputs=job.inputs,
+            extra={"build_key": job.build_key, "planning_time_s": computed.wall_time},
         )
     return done(ctx, STAGE, name, job.key, path)
 

@@ -131,7 +131,6 @@ def schedules_section(results: list[ScenarioResults]) -> Section:
                 "iterations": s["iterations"],
                 "evaluations": s.get("evaluations", 0),
                 "converged": s["converged"],
-                "wall_time_s": s.get("wall_time_s", 0.0),
                 "rms_error_m": s.get("tracking_rms"),
                 "max_error_m": s.get("tracking_max"),
                 "time_error_s": s.get("time_error_max"),
