@@ -10,7 +10,7 @@ import typer
 
 from pipeline.errors import InputError
 from pipeline.io.scenario import list_scenarios, load_scenario
-from pipeline.io.sweep_file import load_sweep
+from pipeline.io.sweep_file import list_sweeps, load_sweep
 from pipeline.stages import run_through
 
 from .common import (
@@ -45,7 +45,7 @@ def list_cmd(ctx: typer.Context) -> None:
     if not files:
         raise InputError(str(directory), "<dir>", "no scenario files (*.toml) found")
     echo_listing(files, _scenario_row, 8)
-    sweeps = sorted((directory / "sweeps").glob("*.toml"))
+    sweeps = list_sweeps(directory)
     if sweeps:
         typer.echo("\nsweeps (beamtrack sweep NAME):")
         echo_listing(sweeps, lambda f: _sweep_row(f, directory), 8)

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from pipeline.io.scenario import list_scenarios, load_scenario
-from pipeline.io.sweep_file import load_sweep
+from pipeline.io.sweep_file import list_sweeps, load_sweep
 from pipeline.replay.dataset import DATASET_DIR, list_datasets, load_dataset
 from pipeline.stages import run_report, run_through
 from pipeline.stages.filtering import DEFAULT_SEED, DEFAULT_TRIALS, run_filtering
@@ -33,7 +33,6 @@ from .common import (
     settings,
     stage_context,
 )
-from .sweep_cmd import list_sweeps
 from .sweep_cmd import load as load_sweep_file
 
 

@@ -4,20 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 from enum import StrEnum
-from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from pipeline.io.reader import find_toml
-from pipeline.io.sweep_file import Sweep, load_sweep
+from pipeline.io.sweep_file import Sweep, find_sweep, load_sweep
 from pipeline.stages.sweep import points_table, run_sweep
 from pipeline.stages.tables import markdown
 from pipeline.sweeps.executors import ExecutorSpec
 
 from .common import DEFAULT_WORKERS, handle_errors, progress_bars, settings, stage_context
-
-SWEEP_DIR = "sweeps"
 
 
 class Executor(StrEnum):
@@ -26,16 +22,6 @@ class Executor(StrEnum):
     serial = "serial"
     processes = "processes"
     dask = "dask"
-
-
-def find_sweep(name_or_file: str, scenario_dir: Path) -> Path:
-    """A sweep file given by path, or by name in ``SCENARIOS/sweeps/``."""
-    return find_toml(name_or_file, scenario_dir / SWEEP_DIR, "sweep")
-
-
-def list_sweeps(scenario_dir: Path) -> list[Path]:
-    """The shipped sweep files, sorted by name."""
-    return sorted((scenario_dir / SWEEP_DIR).glob("*.toml"))
 
 
 def load(ctx: typer.Context, name_or_file: str, chunk: int | None = None) -> Sweep:

@@ -52,7 +52,7 @@ from ..specs import (
     SimulationSpec,
     TrajectorySpec,
 )
-from .reader import TableReader, read_toml
+from .reader import TableReader, find_toml, read_toml
 from .scenario import find_scenario, parse_scenario
 
 #: Sections whose fields a dotted path may name, with the dataclass listing the fields.
@@ -418,3 +418,17 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, list | tuple):
         return [_jsonable(v) for v in value]
     return value
+
+
+#: Where sweep files live, inside the scenario directory.
+SWEEP_DIR = "sweeps"
+
+
+def find_sweep(name_or_file: str, scenario_dir: Path) -> Path:
+    """A sweep file given by path, or by name in ``SCENARIOS/sweeps/``."""
+    return find_toml(name_or_file, scenario_dir / SWEEP_DIR, "sweep")
+
+
+def list_sweeps(scenario_dir: Path) -> list[Path]:
+    """The shipped sweep files, sorted by name."""
+    return sorted((scenario_dir / SWEEP_DIR).glob("*.toml"))
