@@ -13,6 +13,7 @@ from typing import Any
 
 from .estimation.registry import DEFAULT_CONDITIONS
 from .geometry import Beam
+from .jsonable import jsonable
 
 TRAJECTORY_KINDS: tuple[str, ...] = ("primitives", "line", "circle", "lemniscate", "polyline")
 ROBOT_MODELS: tuple[str, ...] = ("unicycle", "epuck")
@@ -249,16 +250,8 @@ class Scenario:
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dictionary of every resolved field (the build stage's parameters)."""
-        out: dict[str, Any] = _jsonable(dataclasses.asdict(self))
+        out: dict[str, Any] = jsonable(dataclasses.asdict(self))
         return out
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    return value
 
 
 #: The step (s) and wheel speed (m/s) at which a per-step speed noise model is turned into a

@@ -27,6 +27,7 @@ CORE = (
     "world.py",
     "planning.py",
     "errors.py",
+    "jsonable.py",
 )
 SHELL = ("pipeline.io", "pipeline.artifacts", "pipeline.stages", "pipeline.plots", "cli")
 

@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..jsonable import jsonable
 from ..specs import (
     ControlSpec,
     EstimatorSpec,
@@ -229,7 +230,7 @@ def parse_sweep(
         merged = {**fixed, **overrides}
         fields = {**{k: fixed_fields[k] for k in fixed}, **fields}
         scenario = _point_scenario(source, base_data, base_path, merged, fields, pool)
-        points.append(SweepPoint(index, label, values, _jsonable(merged), scenario))
+        points.append(SweepPoint(index, label, values, jsonable(merged), scenario))
     return Sweep(name, description, source, base, base_path, axes, mode, chunk, tuple(points))
 
 
@@ -410,14 +411,6 @@ def _point_scenario(
                 (fields[p] for p in overrides if exc.field.startswith(p.split(".")[0])), "<point>"
             )
         raise InputError(source, culprit, f"scenario field {exc.field}: {exc.message}") from None
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    return value
 
 
 #: Where sweep files live, inside the scenario directory.

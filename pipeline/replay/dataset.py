@@ -20,6 +20,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..io.reader import TableReader, find_toml, read_toml
+from ..jsonable import jsonable
 
 LOG_FORMATS: tuple[str, ...] = ("thymio-text", "ros2-mcap")
 ESTIMATOR_KINDS: tuple[str, ...] = ("odometry", "ekf", "calibrating-ekf")
@@ -269,16 +270,8 @@ class Dataset:
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dictionary of every resolved field (paths as given, absolute)."""
-        out: dict[str, Any] = _jsonable(dataclasses.asdict(self))
+        out: dict[str, Any] = jsonable(dataclasses.asdict(self))
         return out
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    return value
 
 
 def load_dataset(path: str | Path) -> Dataset:

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from ..artifacts import artifact_key
 from ..errors import InputError
+from ..jsonable import jsonable
 from ..planning import plan_schedule, simulate_plan
 from ..specs import Scenario, ScheduleSpec
 from ..trajectories import SampledReference
@@ -194,7 +195,7 @@ def compute_job(
         "iterations": plan.iterations,
         "evaluations": plan.evaluations,
         "converged": plan.converged,
-        "history": _jsonable(plan.history),
+        "history": jsonable(plan.history, null_nonfinite=True),
         **metrics,
     }
     tr = scenario.trajectory
@@ -225,16 +226,3 @@ def write_schedule(ctx: StageContext, job: OptimizeJob, computed: ComputedSchedu
             extra={"build_key": job.build_key, "planning_time_s": computed.wall_time},
         )
     return done(ctx, STAGE, name, job.key, path)
-
-
-def _jsonable(value: Any) -> Any:
-    """Plain JSON types (numpy scalars and non-finite floats made safe)."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
