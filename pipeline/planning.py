@@ -22,7 +22,7 @@ from .switching import (
 )
 from .switching.cost import evaluate_switching_cost
 from .switching.heuristic import HeuristicOptions, run_windowed_heuristic
-from .trajectories import SampledReference
+from .trajectories import SampledTrajectory
 from .world import initial_state, landmark_array, scenario_modes, sequence_indices
 
 
@@ -70,7 +70,7 @@ def _names(scenario: Scenario, idx: list[int]) -> list[str]:
 
 def plan_schedule(
     scenario: Scenario,
-    reference: SampledReference,
+    reference: SampledTrajectory,
     schedule: ScheduleSpec | None,
     on_window: Callable[[int, int], None] | None = None,
 ) -> PlanResult:
@@ -87,7 +87,7 @@ def plan_schedule(
 
 def _plan(
     scenario: Scenario,
-    reference: SampledReference,
+    reference: SampledTrajectory,
     schedule: ScheduleSpec | None,
     on_window: Callable[[int, int], None] | None,
 ) -> PlanResult:
@@ -101,7 +101,7 @@ def _plan(
         assert schedule is not None
         seq = sequence_indices(scenario, schedule.sequence)
         tau0 = np.array(schedule.times, dtype=float)
-        ev0 = evaluate_switching_cost(modes, seq, x0, 0.0, tf, tau0, cost, 0, opt.steps)
+        ev0 = evaluate_switching_cost(modes, seq, x0, 0.0, tf, tau0, cost, order=0, steps=opt.steps)
         if opt.method == "given":
             return PlanResult(
                 "given",
@@ -171,9 +171,11 @@ def _plan(
             history.append({"window": w, **r})
     init_seq, init_tau = wres.initial_schedule
     final_ev = evaluate_switching_cost(
-        modes, wres.sequence, x0, 0.0, tf, wres.tau, cost, 0, opt.steps
+        modes, wres.sequence, x0, 0.0, tf, wres.tau, cost, order=0, steps=opt.steps
     )
-    init_ev = evaluate_switching_cost(modes, init_seq, x0, 0.0, tf, init_tau, cost, 0, opt.steps)
+    init_ev = evaluate_switching_cost(
+        modes, init_seq, x0, 0.0, tf, init_tau, cost, order=0, steps=opt.steps
+    )
     converged = all(r.optimizations[-1].converged for r in wres.windows)
     return PlanResult(
         "heuristic",
@@ -192,7 +194,7 @@ def _plan(
 
 
 def simulate_plan(
-    scenario: Scenario, reference: SampledReference, sequence: list[str], times: list[float]
+    scenario: Scenario, reference: SampledTrajectory, sequence: list[str], times: list[float]
 ) -> tuple[ScheduleTrajectory, NDArray[np.float64], dict[str, float]]:
     """The schedule on the simulation grid: trajectory, reference samples and tracking metrics."""
     sim = scenario.simulation

@@ -198,11 +198,15 @@ def revise_window(
     """
 
     def judge(seq: list[int], tau: NDArray[np.float64]) -> float:
-        ev = evaluate_switching_cost(modes, seq, x_now, window.t0, window.tf, tau, cost, 0, steps)
+        ev = evaluate_switching_cost(
+            modes, seq, x_now, window.t0, window.tf, tau, cost, order=0, steps=steps
+        )
         return float(ev.cost)
 
     seq, tau, fl = window.sequence, window.tau, window.floor
-    now = evaluate_switching_cost(modes, seq, x_now, window.t0, window.tf, tau, cost, 0, steps)
+    now = evaluate_switching_cost(
+        modes, seq, x_now, window.t0, window.tf, tau, cost, order=0, steps=steps
+    )
     best: tuple[float, Window, str] = (float(now.cost), window, "")
     bounds = np.concatenate([[window.t0], tau, [window.tf]])
     durations = np.diff(bounds)
@@ -323,7 +327,7 @@ def replan(
     split_seq, split_dur, fixed, ends = _split_window(window_seq, durations, lower, free)
     split_tau = t_now + np.cumsum(split_dur)[:-1]
     before = evaluate_switching_cost(
-        modes, split_seq, x, t_now, t_far, split_tau, cost, 0, opt.steps
+        modes, split_seq, x, t_now, t_far, split_tau, cost, order=0, steps=opt.steps
     ).cost
     res = optimize_switching_times(
         modes,

@@ -157,7 +157,7 @@ class BatchEstimator(ABC):
 
 class SingleEstimator(Protocol):
     """The single-run reference of a :class:`BatchEstimator` (one seed, scalars and small
-    matrices; the reference engine :func:`pipeline.sim.epuck_reference.run_reference` drives
+    matrices; the reference engine :func:`pipeline.sim.epuck_filterpy.run_filterpy_engine` drives
     it). Its constructor takes ``(model, pose (3,), pose_covariance (3, 3))``."""
 
     def predict(self, dl: float, dr: float) -> None:

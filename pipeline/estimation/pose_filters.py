@@ -20,7 +20,7 @@ sensor, :func:`pipeline.sim.epuck_engine.edge_measurement`).
 
 The batched filters keep each covariance as its six distinct entries (rows of a (6, S) array) and
 write the prediction out element by element: several times faster than batched 3 × 3 products.
-The single-run reference (:class:`PoseFilterReference`) runs filterpy's
+The single-run reference (:class:`FilterpyPoseFilter`) runs filterpy's
 ``ExtendedKalmanFilter`` (:class:`pipeline.estimation.ekf.FilterpyBeamEKF`).
 """
 
@@ -154,7 +154,7 @@ class BeamEKF(_PoseFilter):
     name: ClassVar[str] = "beam-updates"
 
 
-class PoseFilterReference:
+class FilterpyPoseFilter:
     """Single-run reference of both pose-only filters on filterpy's ``ExtendedKalmanFilter``.
 
     Parameters

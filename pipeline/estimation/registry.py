@@ -13,9 +13,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from .batched import Array, BatchEstimator, EstimatorModel, SingleEstimator
-from .pose_filters import BeamEKF, DeadReckoning, PoseFilterReference
+from .pose_filters import BeamEKF, DeadReckoning, FilterpyPoseFilter
 from .replanning_estimators import ReplanningBeamEKF, ReplanningCalibratingEKF
-from .self_calibrating import SelfCalibratingEKF, SelfCalibratingReference
+from .self_calibrating import FilterpySelfCalibrating, SelfCalibratingEKF
 
 
 @dataclass(frozen=True)
@@ -23,7 +23,7 @@ class Entry:
     """A registered estimator: the batched class and its single-run reference."""
 
     batched: type[BatchEstimator]
-    reference: Callable[[EstimatorModel, Array, Array], SingleEstimator]
+    filterpy: Callable[[EstimatorModel, Array, Array], SingleEstimator]
 
     @property
     def name(self) -> str:
@@ -32,11 +32,11 @@ class Entry:
 
 
 ENTRIES: tuple[Entry, ...] = (
-    Entry(DeadReckoning, PoseFilterReference),
-    Entry(BeamEKF, PoseFilterReference),
-    Entry(SelfCalibratingEKF, SelfCalibratingReference),
-    Entry(ReplanningBeamEKF, PoseFilterReference),
-    Entry(ReplanningCalibratingEKF, SelfCalibratingReference),
+    Entry(DeadReckoning, FilterpyPoseFilter),
+    Entry(BeamEKF, FilterpyPoseFilter),
+    Entry(SelfCalibratingEKF, FilterpySelfCalibrating),
+    Entry(ReplanningBeamEKF, FilterpyPoseFilter),
+    Entry(ReplanningCalibratingEKF, FilterpySelfCalibrating),
 )
 
 #: Name → entry, in the order tables list the conditions.

@@ -170,7 +170,7 @@ class SelfCalibratingEKF(BatchEstimator):
         return np.asarray(np.diagonal(self.P, axis1=1, axis2=2))
 
 
-class SelfCalibratingReference:
+class FilterpySelfCalibrating:
     """Single-run reference on filterpy's ``ExtendedKalmanFilter`` (dim_x = 6): the Jacobians of
     the module docstring built as explicit matrices, ``predict`` and ``update`` by filterpy."""
 

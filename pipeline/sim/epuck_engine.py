@@ -28,7 +28,7 @@ Besides the errors, the run keeps every seed's NEES of the pose at every step
 full state sampled about once a second (the self-calibrating filter's ratios).
 
 The random numbers of each seed come from its own generator (:class:`SeedStreams`), so results
-do not depend on how seeds are batched. :mod:`pipeline.sim.epuck_reference` runs the same model
+do not depend on how seeds are batched. :mod:`pipeline.sim.epuck_filterpy` runs the same model
 one seed at a time on each estimator's single-run reference; the tests check that both agree.
 """
 

@@ -126,8 +126,8 @@ class Replanner:
             2 * dt,
             [dt],
             self.cost,
-            2,
-            2,
+            order=2,
+            steps=2,
         )
 
     def chase_modes(self, kinematics: BodyKinematics) -> list[Mode]:

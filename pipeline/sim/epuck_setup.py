@@ -6,7 +6,7 @@ import numpy as np
 
 from ..robots import EpuckParams
 from ..specs import Scenario, wheel_variance
-from ..trajectories import SampledReference
+from ..trajectories import SampledTrajectory
 from ..world import chase_parameters, initial_state, landmark_array, sequence_indices
 from .epuck_config import EpuckConfig, MarkingSet
 from .epuck_replanning import ReplanSpec
@@ -26,7 +26,7 @@ def epuck_params(scenario: Scenario) -> EpuckParams:
 
 
 def epuck_config(
-    scenario: Scenario, sequence: list[str], times: list[float], reference: SampledReference
+    scenario: Scenario, sequence: list[str], times: list[float], reference: SampledTrajectory
 ) -> EpuckConfig:
     """Everything the engines need; the schedule maps each control step to a landmark.
 

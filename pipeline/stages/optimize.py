@@ -24,7 +24,7 @@ from ..errors import InputError
 from ..jsonable import jsonable
 from ..planning import plan_schedule, simulate_plan
 from ..specs import Scenario, ScheduleSpec
-from ..trajectories import SampledReference
+from ..trajectories import SampledTrajectory
 from .build import STAGE as BUILD
 from .context import StageContext, StageResult, claim, done
 from .tables import read_table, table_bytes
@@ -48,11 +48,11 @@ def given_schedule(scenario: Scenario, source: str) -> ScheduleSpec | None:
     return None
 
 
-def load_reference(ctx: StageContext, scenario: str, build_key: str) -> SampledReference:
+def load_desired(ctx: StageContext, scenario: str, build_key: str) -> SampledTrajectory:
     """``x_d`` as sampled by the build stage."""
     df = read_table(ctx.store.directory(BUILD, scenario, build_key) / "desired.csv")
     arr = df.to_numpy(dtype=float)
-    return SampledReference(arr[:, 0], arr[:, 1:])
+    return SampledTrajectory(arr[:, 0], arr[:, 1:])
 
 
 def _path_table(traj: Any, sequence: list[str]) -> pd.DataFrame:
@@ -103,7 +103,7 @@ class OptimizeJob:
         The build artifact holding its x_d.
     key, inputs, params
         The optimize artifact's key and what it is computed from.
-    reference_t, reference_x
+    desired_t, desired_x
         x_d as the build stage sampled it (s; x, y, θ, v, ω).
     """
 
@@ -113,8 +113,8 @@ class OptimizeJob:
     key: str
     inputs: dict[str, str]
     params: dict[str, Any]
-    reference_t: NDArray[np.float64]
-    reference_x: NDArray[np.float64]
+    desired_t: NDArray[np.float64]
+    desired_x: NDArray[np.float64]
 
     def describe(self) -> str:
         """``optimize SCENARIO`` for messages."""
@@ -145,7 +145,7 @@ def optimize_job(ctx: StageContext, scenario: Scenario, build_key: str, source: 
     params = planning_params(scenario, schedule)
     outputs = ctx.store.manifest(BUILD, scenario.name, build_key)["outputs"]
     inputs = {f"{BUILD}/desired.csv": str(outputs["desired.csv"]["sha256"])}
-    reference = load_reference(ctx, scenario.name, build_key)
+    reference = load_desired(ctx, scenario.name, build_key)
     return OptimizeJob(
         scenario,
         schedule,
@@ -177,7 +177,7 @@ def compute_job(
     """Compute the schedule of ``job`` (pure: reads and writes no artifact); ``on_window`` is
     called as the heuristic's windows complete."""
     scenario = job.scenario
-    reference = SampledReference(job.reference_t, job.reference_x)
+    reference = SampledTrajectory(job.desired_t, job.desired_x)
     plan = plan_schedule(scenario, reference, job.schedule, on_window)
     traj, _, metrics = simulate_plan(scenario, reference, plan.sequence, plan.times)
     result: dict[str, Any] = {

@@ -36,13 +36,13 @@ from ..sim.epuck_setup import epuck_config
 from ..sim.montecarlo import loop_period, run_monte_carlo
 from ..specs import Scenario
 from ..switching import simulate_schedule
-from ..trajectories import SampledReference
+from ..trajectories import SampledTrajectory
 from ..world import initial_state, scenario_modes, sequence_indices
 from .build import STAGE as BUILD
 from .context import StageContext, StageResult, claim, done
 from .epuck import ENGINE as EPUCK_ENGINE
 from .optimize import STAGE as OPTIMIZE
-from .optimize import load_reference
+from .optimize import load_desired
 from .tables import table_bytes, write_table
 
 STAGE = "simulate"
@@ -96,7 +96,7 @@ def _simulate(
     n_seeds, root, epuck = params["seeds"], params["seed"], "log_seeds" in params
     inputs = {BUILD: build_key, OPTIMIZE: optimize_key}
     schedule = load_schedule(ctx, scenario.name, optimize_key)
-    reference = load_reference(ctx, scenario.name, build_key)
+    reference = load_desired(ctx, scenario.name, build_key)
     if epuck:
         with ctx.store.open(STAGE, scenario.name, key) as w:
             extra = simulate_epuck(
@@ -170,7 +170,7 @@ def _simulate(
 def simulate_epuck(
     scenario: Scenario,
     schedule: dict[str, Any],
-    reference: SampledReference,
+    reference: SampledTrajectory,
     seeds: int,
     root: int,
     log_seeds: int,

@@ -35,7 +35,7 @@ from ..specs import Scenario
 from ..sweeps.chunks import ChunkTask, chunk_ranges, run_chunk
 from ..sweeps.executors import ExecutorSpec, Pools, run_tasks
 from ..sweeps.summary import paired_summary, point_summary
-from ..trajectories import SampledReference
+from ..trajectories import SampledTrajectory
 from .build import run_build
 from .context import StageContext, StageResult, claim, done
 from .epuck import ENGINE
@@ -45,7 +45,7 @@ from .optimize import (
     OptimizeJob,
     compute_job,
     given_schedule,
-    load_reference,
+    load_desired,
     optimize_job,
     planning_params,
     write_schedule,
@@ -147,13 +147,13 @@ def run_sweep(
 
 def _tasks(ctx: StageContext, sweep: Sweep, keys: list[tuple[str, str]]) -> list[ChunkTask]:
     tasks = []
-    loaded: dict[tuple[str, str], tuple[dict[str, Any], SampledReference]] = {}
+    loaded: dict[tuple[str, str], tuple[dict[str, Any], SampledTrajectory]] = {}
     for p in sweep.points:
         build_key, opt_key = keys[p.index]
         if keys[p.index] not in loaded:  # points sharing a schedule read it once
             loaded[keys[p.index]] = (
                 load_schedule(ctx, sweep.base.name, opt_key),
-                load_reference(ctx, sweep.base.name, build_key),
+                load_desired(ctx, sweep.base.name, build_key),
             )
         schedule, reference = loaded[keys[p.index]]
         for a, b in chunk_ranges(p.scenario.simulation.seeds, sweep.chunk):

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from ..sim.epuck_setup import epuck_config
 from ..sim.montecarlo import loop_period, run_monte_carlo
 from ..specs import Scenario
-from ..trajectories import SampledReference
+from ..trajectories import SampledTrajectory
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,7 @@ class ChunkTask:
         The point's validated scenario.
     sequence, times
         Its schedule: landmark names per mode and interior switching times (s).
-    reference_t, reference_x
+    desired_t, desired_x
         Its sampled x_d (s; x, y, θ, v, ω).
     key
         The chunk's artifact key.
@@ -49,8 +49,8 @@ class ChunkTask:
     scenario: Scenario
     sequence: tuple[str, ...]
     times: tuple[float, ...]
-    reference_t: NDArray[np.float64]
-    reference_x: NDArray[np.float64]
+    desired_t: NDArray[np.float64]
+    desired_x: NDArray[np.float64]
     key: str
 
     def describe(self, sweep: str) -> str:
@@ -71,7 +71,7 @@ def chunk_ranges(seeds: int, chunk: int) -> list[tuple[int, int]]:
 def run_chunk(task: ChunkTask) -> pd.DataFrame:
     """Run every condition of the point for the task's seeds: one row per condition and seed."""
     scenario = task.scenario
-    reference = SampledReference(task.reference_t, task.reference_x)
+    reference = SampledTrajectory(task.desired_t, task.desired_x)
     cfg = epuck_config(scenario, list(task.sequence), list(task.times), reference)
     seeds = trial_seeds(scenario.simulation.seed, task.start, task.stop)
     ids = np.arange(task.start, task.stop, dtype=np.int64)

@@ -27,7 +27,7 @@ cost (and from the forward route's) by the integration error, O(h⁴) in the ste
 work is O(m · steps · n³) per evaluation whatever the order; the Hessian adds O(m² n²).
 
 The reference x_d is given by samples ``(t_i, x_i)``, linearly interpolated and held constant
-outside, as :class:`pipeline.trajectories.SampledReference` does.
+outside, as :class:`pipeline.trajectories.SampledTrajectory` does.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ from .kernels import affine_kernel, chase_kernel
 
 
 @numba.njit(cache=True, inline="always")
-def _reference(
+def _desired(
     rt: NDArray[np.float64], rx: NDArray[np.float64], t: float, out: NDArray[np.float64]
 ) -> None:
     N = rt.size
@@ -226,7 +226,7 @@ def _forward(
                     _field(p, ys, order, f, A, H)
                     for i in range(n):
                         ks[st, i] = f[i]
-                    _reference(rt, rx, t + c, xd)
+                    _desired(rt, rx, t + c, xd)
                     for i in range(n):
                         xd[i] = ys[i] - xd[i]
                     kj[st] = _quad(W, xd)
@@ -298,7 +298,7 @@ def _coefficients(
 ) -> None:
     """A (and H for order 2) of the mode at x, and the tracking error e at time t."""
     _field(p, x, order, f, A, H)
-    _reference(rt, rx, t, e)
+    _desired(rt, rx, t, e)
     for i in range(x.size):
         e[i] = x[i] - e[i]
 
@@ -419,7 +419,7 @@ def switching_cost_kernel(
             hjk = _dot(S[j], v)
             hess[j, k] = hjk
             hess[k, j] = hjk
-        _reference(rt, rx, bounds[k + 1], xd)
+        _desired(rt, rx, bounds[k + 1], xd)
         e = x - xd
         second = _mv(Ab, fb) - 2.0 * _mv(Aa, fb) + _mv(Aa, fa)
         hess[k, k] = _dot(df, _mv(lk, df)) + _dot(rk, second) - 2.0 * _dot(e, _mv(W, df))

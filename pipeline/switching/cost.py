@@ -37,7 +37,7 @@ from .adjoint import BUILTIN_FAMILIES, build_cost_kernel, switching_cost_kernel
 from .kernels import CompiledMode
 from .modes import Mode
 
-Reference = Callable[[float], NDArray[np.float64]]
+DesiredFunction = Callable[[float], NDArray[np.float64]]
 
 #: Default number of RK4 steps per segment.
 DEFAULT_STEPS = 40
@@ -51,12 +51,12 @@ class QuadraticTracking:
     ----------
     weight
         W, shape (n, n), symmetric positive semi-definite (a 1-D array is taken as a diagonal).
-    reference
+    desired
         ``t ↦ x_d(t)``, shape (n,).
     """
 
     weight: NDArray[np.float64]
-    reference: Reference
+    desired: DesiredFunction
     samples: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
 
     def matrix(self) -> NDArray[np.float64]:
@@ -68,7 +68,7 @@ class QuadraticTracking:
     def sampled(cls, weight: ArrayLike, t: ArrayLike, x: ArrayLike) -> QuadraticTracking:
         """The cost with x_d given by samples ``t`` (N,) s and ``x`` (N, n), linearly
         interpolated and held constant outside (as
-        :class:`pipeline.trajectories.SampledReference`); such a cost takes the compiled path."""
+        :class:`pipeline.trajectories.SampledTrajectory`); such a cost takes the compiled path."""
         ts = np.ascontiguousarray(t, dtype=float).reshape(-1)
         xs = np.ascontiguousarray(x, dtype=float).reshape(ts.size, -1)
 
@@ -121,7 +121,7 @@ def _segment_rhs(
     pj: NDArray[np.int64],
     pk: NDArray[np.int64],
     W: NDArray[np.float64],
-    ref: Reference,
+    ref: DesiredFunction,
 ) -> Callable[[float, State], State]:
     """Right-hand side of (x, S, S_jk, J, ∂J, ∂²J) on one segment, ``ns`` switches behind."""
 
@@ -152,6 +152,7 @@ def evaluate_switching_cost(
     tf: float,
     tau: ArrayLike,
     cost: QuadraticTracking,
+    *,
     order: int = 2,
     steps: int = DEFAULT_STEPS,
     method: str = "auto",
@@ -200,7 +201,7 @@ def evaluate_switching_cost(
     if np.any(np.diff(bounds) < 0):
         raise ValueError("switching times must be non-decreasing inside [t0, tf]")
     W = cost.matrix()
-    ref = cost.reference
+    ref = cost.desired
     x = np.asarray(x0, dtype=float).copy()
     n = x.size
     Kd = K if order >= 1 else 0
@@ -352,5 +353,5 @@ def switching_cost(
 
     See :func:`evaluate_switching_cost` for the parameters and the method.
     """
-    ev = evaluate_switching_cost(modes, sequence, x0, t0, tf, tau, cost, 2, steps)
+    ev = evaluate_switching_cost(modes, sequence, x0, t0, tf, tau, cost, order=2, steps=steps)
     return ev.cost, ev.gradient, ev.hessian

@@ -237,8 +237,8 @@ def _other_landmark(
 def run_heuristic(
     modes: Sequence[Mode],
     landmarks: ArrayLike,
-    reference_t: ArrayLike,
-    reference_x: ArrayLike,
+    desired_t: ArrayLike,
+    desired_x: ArrayLike,
     x0: ArrayLike,
     cost: QuadraticTracking,
     options: HeuristicOptions | None = None,
@@ -252,9 +252,9 @@ def run_heuristic(
         One chase mode per landmark, in landmark order.
     landmarks
         Landmark positions (n, 2), m.
-    reference_t, reference_x
+    desired_t, desired_x
         x_d sampled on its horizon: times (N,) and states (N, 5); the horizon is
-        ``[reference_t[0], reference_t[-1]]``.
+        ``[desired_t[0], desired_t[-1]]``.
     x0
         Initial state.
     cost
@@ -264,8 +264,8 @@ def run_heuristic(
     """
     opt = options or HeuristicOptions()
     lm = np.asarray(landmarks, dtype=float).reshape(-1, 2)
-    t = np.asarray(reference_t, dtype=float)
-    xd = np.asarray(reference_x, dtype=float)
+    t = np.asarray(desired_t, dtype=float)
+    xd = np.asarray(desired_x, dtype=float)
     t0, tf = float(t[0]), float(t[-1])
     if start is None:
         seq, dur = initial_schedule(lm, t, xd, opt.switches_per_segment, opt.min_segment)
@@ -333,7 +333,9 @@ def run_heuristic(
             last_action = "removed"
             rounds.append(record)
             continue
-        ev = evaluate_switching_cost(modes, seq, x0, t0, tf, res.tau, cost, 0, opt.steps)
+        ev = evaluate_switching_cost(
+            modes, seq, x0, t0, tf, res.tau, cost, order=0, steps=opt.steps
+        )
         over = [
             int(i)
             for i in np.argsort(-ev.segment_costs)
@@ -367,7 +369,9 @@ def run_heuristic(
     seq, dur = best[1], best[2]
     seq, dur = drop_collapsed(seq, dur, COLLAPSED * (tf - t0))
     tau = t0 + np.cumsum(dur)[:-1]
-    final = evaluate_switching_cost(modes, seq, x0, t0, tf, tau, cost, 0, opt.steps).cost
+    final = evaluate_switching_cost(
+        modes, seq, x0, t0, tf, tau, cost, order=0, steps=opt.steps
+    ).cost
     return HeuristicResult(seq, tau, final, first_cost, rounds, results, initial[0], initial[1])
 
 
@@ -413,8 +417,8 @@ class WindowedResult:
 def run_windowed_heuristic(
     modes: Sequence[Mode],
     landmarks: ArrayLike,
-    reference_t: ArrayLike,
-    reference_x: ArrayLike,
+    desired_t: ArrayLike,
+    desired_x: ArrayLike,
     x0: ArrayLike,
     cost: QuadraticTracking,
     window: float,
@@ -428,8 +432,8 @@ def run_windowed_heuristic(
     from one window to the next.
     """
     opt = options or HeuristicOptions()
-    t = np.asarray(reference_t, dtype=float)
-    xd = np.asarray(reference_x, dtype=float)
+    t = np.asarray(desired_t, dtype=float)
+    xd = np.asarray(desired_x, dtype=float)
     t0, tf = float(t[0]), float(t[-1])
     n = max(1, round((tf - t0) / window))
     edges = np.linspace(t0, tf, n + 1)
@@ -446,7 +450,7 @@ def run_windowed_heuristic(
         seq += res.sequence
         durations += list(np.diff(np.concatenate([[a], res.tau, [b]])))
         state = evaluate_switching_cost(
-            modes, res.sequence, state, float(a), float(b), res.tau, cost, 0, opt.steps
+            modes, res.sequence, state, float(a), float(b), res.tau, cost, order=0, steps=opt.steps
         ).final_state
     seq, dur = drop_collapsed(seq, np.asarray(durations), COLLAPSED * (tf - t0))
     return WindowedResult(seq, t0 + np.cumsum(dur)[:-1], results, edges)

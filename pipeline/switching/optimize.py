@@ -268,7 +268,7 @@ def optimize_switching_times(
         nonlocal evals
         evals += 1
         return evaluate_switching_cost(
-            modes, sequence, x0, t0, tf, _to_tau(d, t0, tf), cost, order, steps
+            modes, sequence, x0, t0, tf, _to_tau(d, t0, tf), cost, order=order, steps=steps
         )
 
     ev = evaluate(delta, 2)

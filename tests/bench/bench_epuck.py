@@ -21,7 +21,7 @@ import pandas as pd
 
 from pipeline.sim.epuck_compiled import run_epuck_compiled
 from pipeline.sim.epuck_engine import run_epuck
-from pipeline.sim.epuck_reference import run_reference
+from pipeline.sim.epuck_filterpy import run_filterpy_engine
 
 from ..sim.test_epuck_engine import loop_config
 
@@ -95,7 +95,7 @@ def test_bench_epuck_throughput() -> None:
             rows.append(timed("batched numpy", run_epuck, condition, seeds, STEPS))
     cfg = loop_config(steps=1000)
     start = time.perf_counter()
-    run_reference(cfg, np.random.SeedSequence(1).spawn(1)[0], "beam-updates")
+    run_filterpy_engine(cfg, np.random.SeedSequence(1).spawn(1)[0], "beam-updates")
     wall = time.perf_counter() - start
     rows.append(
         {
@@ -109,7 +109,7 @@ def test_bench_epuck_throughput() -> None:
     )
     df = pd.DataFrame(rows)
     ref = df["robot_steps_per_s"].iloc[-1]
-    df["speedup_over_reference"] = df["robot_steps_per_s"] / ref
+    df["speedup_over_filterpy"] = df["robot_steps_per_s"] / ref
     numpy_rate = df[df.engine == "batched numpy"].set_index(["condition", "seeds"])
     df["speedup_over_numpy"] = [
         r.robot_steps_per_s / numpy_rate.loc[(r.condition, r.seeds), "robot_steps_per_s"]

@@ -32,7 +32,7 @@ from pipeline.sim.epuck_replanning import Replanner
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.stages.reference import SCHEDULES
 from pipeline.switching.simulate import time_grid
-from pipeline.trajectories import SampledReference
+from pipeline.trajectories import SampledTrajectory
 from pipeline.world import desired_trajectory
 
 from ..conftest import REPO, SCENARIOS
@@ -52,7 +52,7 @@ def config(name: str) -> tuple[EpuckConfig, int]:
     _, ref = desired_trajectory(scenario)
     sim = scenario.simulation
     t = time_grid(0.0, sim.duration, sim.dt, [])
-    reference = SampledReference(t, ref.sample(t))
+    reference = SampledTrajectory(t, ref.sample(t))
     cfg = epuck_config(scenario, schedule["sequence"], schedule["times"], reference)
     return cfg, sim.seed
 

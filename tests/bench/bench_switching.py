@@ -35,7 +35,7 @@ from pipeline.switching import (
 )
 from pipeline.switching.kernels import CompiledMode, kernel_callables
 from pipeline.switching.simulate import time_grid
-from pipeline.trajectories import LineReference
+from pipeline.trajectories import LineTrajectory
 from pipeline.world import desired_trajectory, initial_state, scenario_modes, sequence_indices
 
 from ..conftest import SCENARIOS
@@ -152,7 +152,15 @@ class Counted:
         order_idx = np.argsort(tau, kind="stable")
         srt = np.clip(tau[order_idx], p["t0"], p["tf"])
         e = evaluate_switching_cost(
-            p["modes"], p["seq"], p["x0"], p["t0"], p["tf"], srt, p["cost"], order, p["steps"]
+            p["modes"],
+            p["seq"],
+            p["x0"],
+            p["t0"],
+            p["tf"],
+            srt,
+            p["cost"],
+            order=order,
+            steps=p["steps"],
         )
         return e, order_idx
 
@@ -263,7 +271,7 @@ def test_bench_newton_vs_baselines() -> None:
 def test_bench_scaling_with_modes() -> None:
     lms = np.array([[-0.5, 3.0], [0.5, 3.0]])
     modes = chase_modes(lms, ChaseParameters(q=(0.002, 1, 1, 1)))
-    ref_fn = LineReference((0.0, 0.0), np.pi / 2, 0.1)
+    ref_fn = LineTrajectory((0.0, 0.0), np.pi / 2, 0.1)
     T = 20.0
     t = np.linspace(0, T, 1001)
     cost = QuadraticTracking.sampled(np.array([1.0, 1, 0, 0, 0]), t, ref_fn.sample(t))
@@ -275,11 +283,15 @@ def test_bench_scaling_with_modes() -> None:
         for method in ("forward", "adjoint"):
             if method == "forward" and m > 60:
                 continue
-            evaluate_switching_cost(modes, seq, x0, 0.0, T, tau0, cost, 2, 10, method)
+            evaluate_switching_cost(
+                modes, seq, x0, 0.0, T, tau0, cost, order=2, steps=10, method=method
+            )
             reps = 3 if method == "forward" else 20
             start = time.perf_counter()
             for _ in range(reps):
-                evaluate_switching_cost(modes, seq, x0, 0.0, T, tau0, cost, 2, 10, method)
+                evaluate_switching_cost(
+                    modes, seq, x0, 0.0, T, tau0, cost, order=2, steps=10, method=method
+                )
             rows.append(
                 {
                     "modes": m,

@@ -43,7 +43,7 @@ def optimal() -> np.ndarray:
 def state_at(tau: np.ndarray, t: float) -> np.ndarray:
     """x(t) under the schedule, by the optimizer's own integration."""
     k = int(np.searchsorted(tau, t))
-    ev = evaluate_switching_cost(MODES, SEQ[: k + 1], X0, 0.0, t, tau[:k], COST, 0, 40)
+    ev = evaluate_switching_cost(MODES, SEQ[: k + 1], X0, 0.0, t, tau[:k], COST, order=0, steps=40)
     return ev.final_state
 
 
@@ -73,8 +73,12 @@ def test_after_a_disturbance_the_replan_lowers_the_cost(optimal: np.ndarray) -> 
     res = replan(MODES, SEQ, optimal, t_now, x_now, COST, T, ReplanOptions(10.0, 10.0, 5, 40))
     assert res.cost_after < 0.8 * res.cost_before
     tail = SEQ[2:]
-    open_loop = evaluate_switching_cost(MODES, tail, x_now, t_now, T, optimal[2:], COST, 0, 40)
-    closed = evaluate_switching_cost(MODES, tail, x_now, t_now, T, res.times[2:], COST, 0, 40)
+    open_loop = evaluate_switching_cost(
+        MODES, tail, x_now, t_now, T, optimal[2:], COST, order=0, steps=40
+    )
+    closed = evaluate_switching_cost(
+        MODES, tail, x_now, t_now, T, res.times[2:], COST, order=0, steps=40
+    )
     assert closed.cost < 0.8 * open_loop.cost  # measured 6.93 against 9.32
     assert np.all(res.times[2:4] > optimal[2:4] + 1.0)  # the next switches wait for the robot
 
@@ -88,9 +92,13 @@ def test_a_myopic_window_is_what_the_tail_prevents(optimal: np.ndarray) -> None:
         res = replan(MODES, SEQ, optimal, t_now, x_now, COST, T, ReplanOptions(15.0, extra, 5, 40))
         assert res.cost_after < res.cost_before  # each lowers what it sees
         totals.append(
-            evaluate_switching_cost(MODES, tail, x_now, t_now, T, res.times[2:], COST, 0, 40).cost
+            evaluate_switching_cost(
+                MODES, tail, x_now, t_now, T, res.times[2:], COST, order=0, steps=40
+            ).cost
         )
-    open_loop = evaluate_switching_cost(MODES, tail, x_now, t_now, T, optimal[2:], COST, 0, 40)
+    open_loop = evaluate_switching_cost(
+        MODES, tail, x_now, t_now, T, optimal[2:], COST, order=0, steps=40
+    )
     assert totals[0] > 1.2 * open_loop.cost  # without a tail the run's cost rises (10.2 vs 6.6)
     assert totals[1] <= open_loop.cost
 
@@ -148,7 +156,9 @@ def detour(optimal: np.ndarray) -> tuple[list[int], np.ndarray, float, np.ndarra
     seq = [*SEQ[:3], 1, 2, *SEQ[3:]]
     tau = np.concatenate([optimal[:2], [9.0, 9.4], optimal[2:]])
     t_now = float(optimal[1] + 0.3)
-    x_now = evaluate_switching_cost(MODES, seq[:3], X0, 0.0, t_now, tau[:2], COST, 0, 40)
+    x_now = evaluate_switching_cost(
+        MODES, seq[:3], X0, 0.0, t_now, tau[:2], COST, order=0, steps=40
+    )
     return seq, tau, t_now, x_now.final_state
 
 
@@ -206,7 +216,9 @@ def test_on_a_calibrated_robots_optimal_trajectory_only_its_own_modes_change_not
     res = optimize_switching_times(modes, SEQ, X0, 0.0, T, tau0, COST, steps=40, max_iter=200)
     assert res.converged
     t_now = float(res.tau[1] + 0.3)
-    x_now = evaluate_switching_cost(modes, SEQ[:3], X0, 0.0, t_now, res.tau[:2], COST, 0, 40)
+    x_now = evaluate_switching_cost(
+        modes, SEQ[:3], X0, 0.0, t_now, res.tau[:2], COST, order=0, steps=40
+    )
     opts = ReplanOptions(1e9, 0.0, 20, 40)
     own = replan(modes, SEQ, res.tau, t_now, x_now.final_state, COST, T, opts)
     nominal = replan(MODES, SEQ, res.tau, t_now, x_now.final_state, COST, T, opts)

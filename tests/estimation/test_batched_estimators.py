@@ -18,10 +18,10 @@ from pipeline.estimation.batched import (
     kalman_update,
     pose_nees,
 )
-from pipeline.estimation.pose_filters import BeamEKF, PoseFilterReference
+from pipeline.estimation.pose_filters import BeamEKF, FilterpyPoseFilter
 from pipeline.estimation.registry import DEFAULT_CONDITIONS, ESTIMATORS, Entry, estimator, ordered
 from pipeline.sim.epuck_engine import run_epuck
-from pipeline.sim.epuck_reference import run_reference
+from pipeline.sim.epuck_filterpy import run_filterpy_engine
 from pipeline.sim.montecarlo import run_monte_carlo
 
 from ..sim.test_epuck_engine import loop_config
@@ -46,7 +46,7 @@ def test_each_batched_estimator_matches_its_reference_step_by_step(name: str) ->
     pose0 = np.column_stack([rng.normal(0, 0.1, (S, 2)), rng.uniform(-np.pi, np.pi, S)])
     P0 = np.diag([0.005**2, 0.005**2, 0.05**2])
     batch = entry.batched(MODEL, pose0, P0)
-    refs = [entry.reference(MODEL, pose0[i], P0) for i in range(S)]
+    refs = [entry.filterpy(MODEL, pose0[i], P0) for i in range(S)]
     updated = 0
     for _ in range(300):
         dl = rng.normal(0.0015, 0.002, S)
@@ -167,13 +167,13 @@ def test_an_estimator_added_in_one_line_runs_everywhere(monkeypatch: pytest.Monk
     """One class (here a subclass) and one registry line: both engines and the Monte Carlo
     driver run it, the engines agree, and it differs from the estimator it derives from."""
     assert issubclass(InflatedEKF, BatchEstimator)
-    entry = Entry(InflatedEKF, lambda m, p, c: PoseFilterReference(inflated(m), p, c))
+    entry = Entry(InflatedEKF, lambda m, p, c: FilterpyPoseFilter(inflated(m), p, c))
     monkeypatch.setitem(reg.ESTIMATORS, "inflated", entry)
     cfg = loop_config(steps=400)
     seeds = np.random.SeedSequence(4).spawn(2)
     batch = run_epuck(cfg, seeds, "inflated", record=(0, 1))
     for i, s in enumerate(seeds):
-        ref = run_reference(cfg, s, "inflated")
+        ref = run_filterpy_engine(cfg, s, "inflated")
         assert np.abs(ref["estimate"] - batch.recorded[i]["estimate"]).max() < 1e-9
     plain = run_epuck(cfg, seeds, "beam-updates")
     assert not np.array_equal(plain.nees, batch.nees)

@@ -12,8 +12,8 @@ import pytest
 from pipeline.errors import InputError
 from pipeline.estimation.batched import EstimatorModel
 from pipeline.estimation.self_calibrating import (
+    FilterpySelfCalibrating,
     SelfCalibratingEKF,
-    SelfCalibratingReference,
     initial_state,
 )
 from pipeline.io.reader import read_toml
@@ -60,7 +60,7 @@ def mean_step(s: np.ndarray, dl: float, dr: float, L: float) -> np.ndarray:
 @pytest.mark.parametrize(("dl", "dr"), [(0.0016, 0.0015), (-0.001, 0.002), (0.002, 0.002)])
 def test_the_jacobian_is_the_derivative_of_the_prediction(dl: float, dr: float) -> None:
     s0 = np.array([0.1, -0.2, 0.7, 1.02, 0.97, 1.05])
-    ref = SelfCalibratingReference(MODEL, s0[:3], np.eye(3) * 1e-6)
+    ref = FilterpySelfCalibrating(MODEL, s0[:3], np.eye(3) * 1e-6)
     ref.ekf.x = s0.reshape(6, 1).copy()
     ref.predict(dl, dr)
     assert np.allclose(ref.state, mean_step(s0, dl, dr, MODEL.axle_length), rtol=0, atol=1e-15)

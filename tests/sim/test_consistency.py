@@ -20,7 +20,7 @@ from pipeline.sim.epuck_config import MarkingSet
 from pipeline.sim.epuck_engine import EpuckRun, run_epuck
 from pipeline.sim.epuck_metrics import chi2_band, consistency_summary, nis_series
 from pipeline.sim.epuck_setup import epuck_config
-from pipeline.trajectories import SampledReference
+from pipeline.trajectories import SampledTrajectory
 from pipeline.world import desired_trajectory
 
 from ..conftest import SCENARIOS
@@ -78,7 +78,7 @@ def test_heading_fixes_in_two_directions_observe_the_axle_ratio() -> None:
             sc,
             [seq[i % len(seq)] for i in range(n)],
             list(np.arange(1, n) * dwell),
-            SampledReference(t, ref.sample(t)),
+            SampledTrajectory(t, ref.sample(t)),
         )
         run = run_epuck(cfg, np.random.SeedSequence(7).spawn(4), "self-calibrating")
         sd = np.sqrt(run.state_variance[:, -1, 3:])

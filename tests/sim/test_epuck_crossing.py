@@ -19,7 +19,7 @@ from pipeline.sim.epuck_engine import (
     edge_measurement,
     run_epuck,
 )
-from pipeline.sim.epuck_reference import entry_edge
+from pipeline.sim.epuck_filterpy import entry_edge
 
 from .test_epuck_engine import loop_config
 

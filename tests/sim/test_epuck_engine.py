@@ -15,9 +15,9 @@ from pipeline.geometry import Beam
 from pipeline.io.scenario import load_scenario
 from pipeline.robots import EpuckParams, wheel_speeds
 from pipeline.sim.epuck_engine import EpuckRun, concat_runs, run_epuck
-from pipeline.sim.epuck_reference import run_reference
+from pipeline.sim.epuck_filterpy import run_filterpy_engine
 from pipeline.sim.epuck_setup import epuck_config
-from pipeline.trajectories import SampledReference
+from pipeline.trajectories import SampledTrajectory
 from pipeline.world import desired_trajectory
 
 from ..conftest import SCENARIOS
@@ -28,7 +28,7 @@ def loop_config(steps: int = 1500, **changes):  # type: ignore[no-untyped-def]
     sc = load_scenario(SCENARIOS / "fig6.toml")
     _, ref = desired_trajectory(sc)
     t = np.arange(0, sc.simulation.duration + 1e-9, 0.032)
-    ref = SampledReference(t, ref.sample(t))
+    ref = SampledTrajectory(t, ref.sample(t))
     seq = ["E", "N", "W", "S"] * 3
     times = list(np.arange(1, len(seq)) * 4.7)
     cfg = epuck_config(sc, seq, times, ref)
@@ -76,7 +76,7 @@ def test_batched_engine_agrees_with_the_single_run_reference(condition: str) -> 
     batch = run_epuck(cfg, seeds, condition, record=(0, 1, 2))
     assert batch.state_steps[-1] == cfg.n_steps
     for i, s in enumerate(seeds):
-        ref = run_reference(cfg, s, condition)
+        ref = run_filterpy_engine(cfg, s, condition)
         assert_agrees(batch, i, ref)
         assert ref["detected"] > 0
         assert ref["nis"].size == (
@@ -92,7 +92,7 @@ def test_anonymous_markings_agree_too_and_count_associations(condition: str) -> 
     seeds = np.random.SeedSequence(5).spawn(4)
     batch = run_epuck(cfg, seeds, condition, record=(0, 1, 2, 3))
     for i, s in enumerate(seeds):
-        ref = run_reference(cfg, s, condition)
+        ref = run_filterpy_engine(cfg, s, condition)
         assert_agrees(batch, i, ref)
     assert batch.missed.sum() > 0 and batch.false_detections.sum() > 0
     assert batch.rejected.sum() + batch.misassociated.sum() > 0

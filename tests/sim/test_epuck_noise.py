@@ -13,9 +13,9 @@ from pipeline.io.scenario import load_scenario
 from pipeline.robots import midpoint_pose
 from pipeline.sim.epuck_config import SeedStreams
 from pipeline.sim.epuck_engine import command_step, odometry_noise, run_epuck
-from pipeline.sim.epuck_reference import run_reference
+from pipeline.sim.epuck_filterpy import run_filterpy_engine
 from pipeline.sim.epuck_setup import epuck_config
-from pipeline.trajectories import SampledReference
+from pipeline.trajectories import SampledTrajectory
 from pipeline.world import desired_trajectory
 
 from ..conftest import SCENARIOS
@@ -30,7 +30,7 @@ def loops_at(dt: float, **changes):  # type: ignore[no-untyped-def]
     )
     _, ref = desired_trajectory(sc)
     t = np.arange(0, 56.0 + 1e-9, 0.032)
-    ref = SampledReference(t, ref.sample(t))
+    ref = SampledTrajectory(t, ref.sample(t))
     seq = ["E", "N", "W", "S"] * 3
     cfg = epuck_config(sc, seq, list(np.arange(1, len(seq)) * 4.7), ref)
     return dataclasses.replace(cfg, **changes)
@@ -138,7 +138,7 @@ def test_population_runs_agree_with_the_reference_and_do_not_depend_on_batching(
     seeds = np.random.SeedSequence(13).spawn(4)
     batch = run_epuck(cfg, seeds, "beam-updates", record=(0, 3))
     for i in (0, 3):
-        ref = run_reference(cfg, seeds[i], "beam-updates")
+        ref = run_filterpy_engine(cfg, seeds[i], "beam-updates")
         assert np.abs(ref["truth"] - batch.recorded[i]["truth"]).max() < 1e-9
         assert np.abs(ref["estimate"] - batch.recorded[i]["estimate"]).max() < 1e-9
         assert np.array_equal(ref["ratios"], batch.ratios[i])

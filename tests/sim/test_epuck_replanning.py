@@ -15,7 +15,7 @@ from pipeline.sim.epuck_config import EpuckConfig
 from pipeline.sim.epuck_engine import replanner, run_epuck
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.switching import QuadraticTracking, optimize_switching_times
-from pipeline.trajectories import SampledReference
+from pipeline.trajectories import SampledTrajectory
 from pipeline.world import desired_trajectory
 
 from ..conftest import SCENARIOS
@@ -34,7 +34,7 @@ def optimal_loop() -> EpuckConfig:
     sc = load_scenario(SCENARIOS / "fig6.toml")
     _, ref = desired_trajectory(sc)
     t = np.arange(0, sc.simulation.duration + 1e-9, 0.032)
-    ref = SampledReference(t, ref.sample(t))
+    ref = SampledTrajectory(t, ref.sample(t))
     seq = ["E", "N", "W", "S"] * 3
     cfg = epuck_config(sc, seq, list(np.arange(1, len(seq)) * 3.3), ref)
     assert cfg.replan is not None

@@ -35,7 +35,7 @@ from pipeline.sim.epuck_engine import EpuckRun, run_epuck
 from pipeline.sim.epuck_metrics import chi2_band
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.sim.montecarlo import loop_period
-from pipeline.trajectories import SampledReference
+from pipeline.trajectories import SampledTrajectory
 from pipeline.world import desired_trajectory
 
 from ..conftest import SCENARIOS
@@ -67,7 +67,7 @@ def run_all(
     )
     _, ref = desired_trajectory(sc)
     t = np.arange(0, sc.simulation.duration + 1e-9, sc.simulation.dt)
-    ref = SampledReference(t, ref.sample(t))
+    ref = SampledTrajectory(t, ref.sample(t))
     n = int(sc.simulation.duration / dwell) + 1
     cfg = epuck_config(
         sc, [seq[i % len(seq)] for i in range(n)], list(np.arange(1, n) * dwell), ref

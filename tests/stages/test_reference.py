@@ -42,7 +42,7 @@ from pipeline.stages.reference import (
     summarize,
 )
 from pipeline.switching.simulate import time_grid
-from pipeline.trajectories import SampledReference
+from pipeline.trajectories import SampledTrajectory
 from pipeline.world import desired_trajectory
 
 from ..conftest import REPO, SCENARIOS, TINY_SWEEP, TINYPUCK
@@ -293,7 +293,7 @@ def _config(scenario: Scenario) -> EpuckConfig:
     _, ref = desired_trajectory(scenario)
     sim = scenario.simulation
     t = time_grid(0.0, sim.duration, sim.dt, [])
-    reference = SampledReference(t, ref.sample(t))
+    reference = SampledTrajectory(t, ref.sample(t))
     return epuck_config(scenario, schedule["sequence"], schedule["times"], reference)
 
 

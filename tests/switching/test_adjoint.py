@@ -99,7 +99,16 @@ def test_adjoint_matches_the_closed_form_for_linear_modes(tau: list[float]) -> N
     seq = [i % 2 for i in range(len(tau) + 1)]
     cost = QuadraticTracking.constant(np.eye(2), np.zeros(2))
     ev = evaluate_switching_cost(
-        [linear_mode(A1), linear_mode(A2)], seq, [1, 1], 0.0, 1.0, tau, cost, 2, 300, "adjoint"
+        [linear_mode(A1), linear_mode(A2)],
+        seq,
+        [1, 1],
+        0.0,
+        1.0,
+        tau,
+        cost,
+        order=2,
+        steps=300,
+        method="adjoint",
     )
     Jc = linear_switching_cost([A1, A2], seq, [1.0, 1.0], 0.0, 1.0, tau, np.eye(2))
     assert ev.cost == pytest.approx(Jc, rel=1e-11)
@@ -130,8 +139,12 @@ def test_adjoint_agrees_with_forward_sensitivities_to_the_integration_error(
     seq, tau, x0 = [2, 0, 1, 2, 0], np.array([1.5, 3.0, 4.2, 5.1]), [0, 0, 0.1, 0, 0]
     errors = []
     for steps in (40, 80):
-        fwd = evaluate_switching_cost(modes, seq, x0, 0.0, 6.0, tau, cost, 2, steps, "forward")
-        adj = evaluate_switching_cost(modes, seq, x0, 0.0, 6.0, tau, cost, 2, steps, "adjoint")
+        fwd = evaluate_switching_cost(
+            modes, seq, x0, 0.0, 6.0, tau, cost, order=2, steps=steps, method="forward"
+        )
+        adj = evaluate_switching_cost(
+            modes, seq, x0, 0.0, 6.0, tau, cost, order=2, steps=steps, method="adjoint"
+        )
         # the same RK4 for x and J: equal to rounding
         assert adj.cost == pytest.approx(fwd.cost, rel=1e-12)
         assert np.allclose(adj.final_state, fwd.final_state, rtol=1e-12, atol=1e-14)
@@ -157,7 +170,9 @@ def test_adjoint_matches_finite_differences_of_the_cost(kinematics: BodyKinemati
     steps = 200
 
     def ev(t: np.ndarray, order: int):  # type: ignore[no-untyped-def]
-        return evaluate_switching_cost(modes, seq, x0, 0.0, 6.0, t, cost, order, steps, "adjoint")
+        return evaluate_switching_cost(
+            modes, seq, x0, 0.0, 6.0, t, cost, order=order, steps=steps, method="adjoint"
+        )
 
     e0 = ev(tau, 2)
     eps = 1e-5
@@ -178,7 +193,7 @@ def test_orders_share_the_cost_and_zero_length_modes() -> None:
     seq, tau = [2, 0, 1, 2], np.array([1.5, 1.5, 4.2])
     evs = [
         evaluate_switching_cost(
-            modes, seq, [0, 0, 0.1, 0, 0], 0.0, 6.0, tau, cost, k, 40, "adjoint"
+            modes, seq, [0, 0, 0.1, 0, 0], 0.0, 6.0, tau, cost, order=k, steps=40, method="adjoint"
         )
         for k in (0, 1, 2)
     ]
@@ -186,22 +201,33 @@ def test_orders_share_the_cost_and_zero_length_modes() -> None:
     assert evs[0].gradient.size == 0 and evs[1].hessian.size == 0
     assert np.array_equal(evs[1].gradient, evs[2].gradient)
     fwd = evaluate_switching_cost(
-        modes, seq, [0, 0, 0.1, 0, 0], 0.0, 6.0, tau, cost, 2, 40, "forward"
+        modes, seq, [0, 0, 0.1, 0, 0], 0.0, 6.0, tau, cost, order=2, steps=40, method="forward"
     )
     assert np.abs(evs[2].gradient - fwd.gradient).max() < 1e-3 * np.abs(fwd.gradient).max()
     with pytest.raises(ValueError, match="non-decreasing"):
-        evaluate_switching_cost(modes, seq, [0] * 5, 0.0, 6.0, [2, 1, 3], cost, 2, 40, "adjoint")
+        evaluate_switching_cost(
+            modes, seq, [0] * 5, 0.0, 6.0, [2, 1, 3], cost, order=2, steps=40, method="adjoint"
+        )
 
 
 def test_auto_takes_the_forward_route_where_the_adjoint_does_not_apply() -> None:
     lam = QuadraticTracking(np.eye(2), lambda t: np.ones(2))  # no samples
     ev = evaluate_switching_cost(
-        fishing_modes(), [0, 1, 0], [0.5, 0.7], 0.0, 12.0, [2.0, 5.0], lam, 2, 50
+        fishing_modes(), [0, 1, 0], [0.5, 0.7], 0.0, 12.0, [2.0, 5.0], lam, order=2, steps=50
     )
     assert ev.hessian.shape == (2, 2)
     with pytest.raises(ValueError, match="adjoint path needs"):
         evaluate_switching_cost(
-            fishing_modes(), [0, 1, 0], [0.5, 0.7], 0.0, 12.0, [2.0, 5.0], lam, 2, 50, "adjoint"
+            fishing_modes(),
+            [0, 1, 0],
+            [0.5, 0.7],
+            0.0,
+            12.0,
+            [2.0, 5.0],
+            lam,
+            order=2,
+            steps=50,
+            method="adjoint",
         )
 
 
@@ -228,9 +254,11 @@ def test_a_family_written_for_the_compiler_takes_the_fast_path() -> None:
     tau = np.array([2.4, 4.2, 4.8, 5.2, 6.6, 6.8, 9.4, 9.5])
     seq = [0, 1] * 4 + [0]
     cost = QuadraticTracking.constant(np.eye(2), np.ones(2))
-    adj = evaluate_switching_cost(modes, seq, [0.5, 0.7], 0.0, 12.0, tau, cost, 2, 400, "adjoint")
+    adj = evaluate_switching_cost(
+        modes, seq, [0.5, 0.7], 0.0, 12.0, tau, cost, order=2, steps=400, method="adjoint"
+    )
     plain = evaluate_switching_cost(
-        fishing_modes(), seq, [0.5, 0.7], 0.0, 12.0, tau, cost, 2, 400, "forward"
+        fishing_modes(), seq, [0.5, 0.7], 0.0, 12.0, tau, cost, order=2, steps=400, method="forward"
     )
     assert adj.cost == pytest.approx(plain.cost, rel=1e-12)
     assert np.abs(adj.gradient - plain.gradient).max() < 1e-8

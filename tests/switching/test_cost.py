@@ -83,10 +83,12 @@ def fd_check(modes, seq, x0, t0, tf, tau, cost, steps):  # type: ignore[no-untyp
     _J, g, H = switching_cost(modes, seq, x0, t0, tf, tau, cost, steps=steps)
 
     def Jof(t):  # type: ignore[no-untyped-def]
-        return evaluate_switching_cost(modes, seq, x0, t0, tf, t, cost, 0, steps).cost
+        return evaluate_switching_cost(modes, seq, x0, t0, tf, t, cost, order=0, steps=steps).cost
 
     def gof(t):  # type: ignore[no-untyped-def]
-        return evaluate_switching_cost(modes, seq, x0, t0, tf, t, cost, 1, steps).gradient
+        return evaluate_switching_cost(
+            modes, seq, x0, t0, tf, t, cost, order=1, steps=steps
+        ).gradient
 
     eps = 1e-5
     E = np.eye(len(tau))
@@ -135,7 +137,15 @@ def test_zero_length_modes_and_bad_times() -> None:
 
 def test_segment_costs_add_up() -> None:
     ev = evaluate_switching_cost(
-        [linear_mode(A1), linear_mode(A2)], [0, 1, 0], [1, 1], 0.0, 1.0, [0.3, 0.6], ZERO, 0, 100
+        [linear_mode(A1), linear_mode(A2)],
+        [0, 1, 0],
+        [1, 1],
+        0.0,
+        1.0,
+        [0.3, 0.6],
+        ZERO,
+        order=0,
+        steps=100,
     )
     assert ev.segment_costs.sum() == pytest.approx(ev.cost, rel=1e-12)
     first = linear_switching_cost([A1], [0], [1.0, 1.0], 0.0, 0.3, [], np.eye(2))

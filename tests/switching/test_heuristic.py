@@ -18,15 +18,15 @@ from pipeline.switching.heuristic import (
     run_windowed_heuristic,
     tangent_pair,
 )
-from pipeline.trajectories import LineReference, SampledReference, reference_function
+from pipeline.trajectories import LineTrajectory, SampledTrajectory, desired_function
 
 LANDMARKS = np.array([[-0.5, 3.0], [0.5, 3.0]])
 
 
-def line(duration: float) -> SampledReference:
-    ref = LineReference((0.0, 0.0), np.pi / 2, 0.1)
+def line(duration: float) -> SampledTrajectory:
+    ref = LineTrajectory((0.0, 0.0), np.pi / 2, 0.1)
     t = np.linspace(0.0, duration, int(duration / 0.02) + 1)
-    return SampledReference(t, ref.sample(t))
+    return SampledTrajectory(t, ref.sample(t))
 
 
 def test_tangent_pair_brackets_the_ray() -> None:
@@ -56,7 +56,7 @@ def test_merge_identical() -> None:
 def test_heuristic_improves_and_records_rounds() -> None:
     ref = line(8.0)
     modes = chase_modes(LANDMARKS, ChaseParameters(q=(0.002, 1, 1, 1)))
-    cost = QuadraticTracking(np.array([1.0, 1, 0, 0, 0]), reference_function(ref))
+    cost = QuadraticTracking(np.array([1.0, 1, 0, 0, 0]), desired_function(ref))
     x0 = np.array([0.0, 0.0, np.pi / 2, 0.1, 0.0])
     opts = HeuristicOptions(steps=15, inner_max_iter=10, max_rounds=4, insert_threshold=1e-4)
     res = run_heuristic(modes, LANDMARKS, ref.t, ref.x, x0, cost, opts)

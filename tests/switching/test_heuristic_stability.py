@@ -21,7 +21,7 @@ from pipeline.io.scenario import load_scenario
 from pipeline.planning import plan_schedule
 from pipeline.stages.tables import table_bytes
 from pipeline.switching.simulate import time_grid
-from pipeline.trajectories import SampledReference
+from pipeline.trajectories import SampledTrajectory
 from pipeline.world import desired_trajectory
 
 from ..conftest import SCENARIOS
@@ -42,7 +42,7 @@ def plan(name: str, scale: float = 1.0) -> dict[str, object]:
     t = time_grid(0.0, sc.simulation.duration, sc.simulation.dt, [])
     table = pd.DataFrame(np.column_stack([t, ref.sample(t)]))
     stored = pd.read_csv(io.BytesIO(table_bytes(table))).to_numpy(dtype=float)
-    res = plan_schedule(sc, SampledReference(stored[:, 0], stored[:, 1:]), None)
+    res = plan_schedule(sc, SampledTrajectory(stored[:, 0], stored[:, 1:]), None)
     return {"sequence": res.sequence, "times": res.times, "cost": res.cost / scale}
 
 

@@ -10,7 +10,7 @@ import pytest
 
 from pipeline.io.scenario import load_scenario
 from pipeline.switching import QuadraticTracking, linear_mode, optimize_switching_times
-from pipeline.trajectories import reference_function
+from pipeline.trajectories import desired_function
 from pipeline.world import desired_trajectory, initial_state, scenario_modes, sequence_indices
 
 from ..conftest import SCENARIOS
@@ -102,7 +102,7 @@ def test_a_collapsed_mode_is_released_when_it_pays() -> None:
 def test_fig3_switching_times_are_recovered_in_few_iterations() -> None:
     sc = load_scenario(SCENARIOS / "fig3.toml")
     _traj, ref = desired_trajectory(sc)
-    cost = QuadraticTracking(np.array(sc.optimize.weight), reference_function(ref))
+    cost = QuadraticTracking(np.array(sc.optimize.weight), desired_function(ref))
     assert sc.schedule is not None
     r = optimize_switching_times(
         scenario_modes(sc),

@@ -64,7 +64,9 @@ def entry_edge(
     return (-0.5 * width if across > 0.0 else 0.5 * width) + 0.5 * across, sampling, False
 
 
-def run_reference(cfg: EpuckConfig, seed: np.random.SeedSequence, condition: str) -> dict[str, Any]:
+def run_filterpy_engine(
+    cfg: EpuckConfig, seed: np.random.SeedSequence, condition: str
+) -> dict[str, Any]:
     """One seed of ``condition``: truth, estimate (n + 1, 3) and pose covariance (n + 1, 3, 3),
     the full state after the last step, the NIS of every update in order, the robot's true
     ratios ``(k_l, k_r, k_b)`` and the detection counts (``grazing``: updates of ambiguous
@@ -77,7 +79,7 @@ def run_reference(cfg: EpuckConfig, seed: np.random.SeedSequence, condition: str
     ratios = cfg.robot_ratios(streams.ratio_normals)
     truth = cfg.x0.reshape(1, 3).copy()
     est0, p0 = initial_estimate(cfg, streams.initial)
-    filt = entry.reference(cfg.estimator_model(), est0[0], p0)
+    filt = entry.filterpy(cfg.estimator_model(), est0[0], p0)
     updates = entry.batched.uses_detections
     planner = replanner(cfg, 1) if entry.batched.replans else None
     vc, wc = np.array([cfg.v0]), np.array([cfg.w0])
