@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..claims import filtering as fc
+from ..claims import section3 as fc
 from .context import StageContext, StageResult, claim, done
 from .tables import table_bytes, write_table
 

@@ -1,5 +1,7 @@
 """Checks of the filtering claims of sec. III over random beams and random paths.
 
+The computation behind the sec. III stage (:mod:`pipeline.stages.filtering`).
+
 Every trial draws a beam arrangement and a smooth random path (unit speed, random turn rate) with
 one :class:`numpy.random.Generator`, detects the exact crossings, and asks the estimators what the
 first k crossings determine. The odometry frame is rotated from the world by a random angle ψ

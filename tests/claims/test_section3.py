@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.claims import filtering as fc
+from pipeline.claims import section3 as fc
 from pipeline.estimation.compass import MAX_CONDITION
 
 
