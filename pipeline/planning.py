@@ -23,7 +23,7 @@ from .switching import (
 from .switching.cost import evaluate_switching_cost
 from .switching.heuristic import HeuristicOptions, run_windowed_heuristic
 from .trajectories import SampledTrajectory
-from .world import initial_state, landmark_array, scenario_modes, sequence_indices
+from .scenario_numerics import initial_state, landmark_array, scenario_modes, sequence_indices
 
 
 @dataclass(frozen=True)

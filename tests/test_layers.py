@@ -24,7 +24,7 @@ CORE = (
     "claims",
     "trajectories.py",
     "specs.py",
-    "world.py",
+    "scenario_numerics.py",
     "planning.py",
     "errors.py",
     "jsonable.py",

@@ -7,7 +7,7 @@ import numpy as np
 from ..robots import EpuckParams
 from ..specs import Scenario, wheel_variance
 from ..trajectories import SampledTrajectory
-from ..world import chase_parameters, initial_state, landmark_array, sequence_indices
+from ..scenario_numerics import chase_parameters, initial_state, landmark_array, sequence_indices
 from .epuck_config import EpuckConfig, MarkingSet
 from .epuck_replanning import ReplanSpec
 

@@ -12,7 +12,7 @@ import pandas as pd
 from ..robots import STATE_NAMES
 from ..specs import Scenario
 from ..switching.simulate import time_grid
-from ..world import desired_trajectory
+from ..scenario_numerics import desired_trajectory
 from .context import StageContext, StageResult, claim, done
 from .tables import table_bytes
 

@@ -37,7 +37,7 @@ from ..sim.montecarlo import loop_period, run_monte_carlo
 from ..specs import Scenario
 from ..switching import simulate_schedule
 from ..trajectories import SampledTrajectory
-from ..world import initial_state, scenario_modes, sequence_indices
+from ..scenario_numerics import initial_state, scenario_modes, sequence_indices
 from .build import STAGE as BUILD
 from .context import StageContext, StageResult, claim, done
 from .epuck import ENGINE as EPUCK_ENGINE

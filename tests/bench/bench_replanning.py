@@ -33,7 +33,7 @@ from pipeline.sim.epuck_setup import epuck_config
 from pipeline.stages.reference import SCHEDULES
 from pipeline.switching.simulate import time_grid
 from pipeline.trajectories import SampledTrajectory
-from pipeline.world import desired_trajectory
+from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import REPO, SCENARIOS
 

@@ -36,7 +36,7 @@ from pipeline.switching import (
 from pipeline.switching.kernels import CompiledMode, kernel_callables
 from pipeline.switching.simulate import time_grid
 from pipeline.trajectories import LineTrajectory
-from pipeline.world import desired_trajectory, initial_state, scenario_modes, sequence_indices
+from pipeline.scenario_numerics import desired_trajectory, initial_state, scenario_modes, sequence_indices
 
 from ..conftest import SCENARIOS
 from ..switching.test_adjoint import fishing_kernel

@@ -21,7 +21,7 @@ from pipeline.sim.epuck_engine import EpuckRun, run_epuck
 from pipeline.sim.epuck_metrics import chi2_band, consistency_summary, nis_series
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.trajectories import SampledTrajectory
-from pipeline.world import desired_trajectory
+from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import SCENARIOS
 from .test_epuck_engine import loop_config

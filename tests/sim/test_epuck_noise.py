@@ -16,7 +16,7 @@ from pipeline.sim.epuck_engine import command_step, odometry_noise, run_epuck
 from pipeline.sim.epuck_filterpy import run_filterpy_engine
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.trajectories import SampledTrajectory
-from pipeline.world import desired_trajectory
+from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import SCENARIOS
 from .test_epuck_engine import loop_config

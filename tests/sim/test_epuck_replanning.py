@@ -16,7 +16,7 @@ from pipeline.sim.epuck_engine import replanner, run_epuck
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.switching import QuadraticTracking, optimize_switching_times
 from pipeline.trajectories import SampledTrajectory
-from pipeline.world import desired_trajectory
+from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import SCENARIOS
 

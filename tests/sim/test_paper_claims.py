@@ -36,7 +36,7 @@ from pipeline.sim.epuck_metrics import chi2_band
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.sim.montecarlo import loop_period
 from pipeline.trajectories import SampledTrajectory
-from pipeline.world import desired_trajectory
+from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import SCENARIOS
 

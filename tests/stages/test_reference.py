@@ -43,7 +43,7 @@ from pipeline.stages.reference import (
 )
 from pipeline.switching.simulate import time_grid
 from pipeline.trajectories import SampledTrajectory
-from pipeline.world import desired_trajectory
+from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import REPO, SCENARIOS, TINY_SWEEP, TINYPUCK
 

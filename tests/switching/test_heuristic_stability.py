@@ -22,7 +22,7 @@ from pipeline.planning import plan_schedule
 from pipeline.stages.tables import table_bytes
 from pipeline.switching.simulate import time_grid
 from pipeline.trajectories import SampledTrajectory
-from pipeline.world import desired_trajectory
+from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import SCENARIOS
 

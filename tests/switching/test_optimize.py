@@ -11,7 +11,7 @@ import pytest
 from pipeline.io.scenario import load_scenario
 from pipeline.switching import QuadraticTracking, linear_mode, optimize_switching_times
 from pipeline.trajectories import desired_function
-from pipeline.world import desired_trajectory, initial_state, scenario_modes, sequence_indices
+from pipeline.scenario_numerics import desired_trajectory, initial_state, scenario_modes, sequence_indices
 
 from ..conftest import SCENARIOS
 from .test_cost import A1, A2, ZERO, fishing_modes

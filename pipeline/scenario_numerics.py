@@ -1,4 +1,6 @@
-"""From a validated scenario to the numerical objects of the core: modes, reference, schedule."""
+"""The adapter from a validated scenario to the arrays and objects the core takes: landmark
+array, chase modes, mode indices, the desired trajectory x_d, the initial state and the schedule.
+"""
 
 from __future__ import annotations
 
