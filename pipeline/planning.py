@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
+from .scenario_numerics import initial_state, landmark_array, scenario_modes, sequence_indices
 from .sim import tracking_metrics
 from .specs import Scenario, ScheduleSpec
 from .switching import (
@@ -23,7 +24,6 @@ from .switching import (
 from .switching.cost import evaluate_switching_cost
 from .switching.heuristic import HeuristicOptions, run_windowed_heuristic
 from .trajectories import SampledTrajectory
-from .scenario_numerics import initial_state, landmark_array, scenario_modes, sequence_indices
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,5 @@
 """matplotlib figures (Agg backend, no screen needed)."""
 
-from .scenario_numerics import beam_from_dict, draw_world, schedule_figure
+from .world import beam_from_dict, draw_world, schedule_figure
 
 __all__ = ["beam_from_dict", "draw_world", "schedule_figure"]

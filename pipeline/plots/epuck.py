@@ -19,7 +19,7 @@ from scipy.stats import chi2
 
 from ..estimation.registry import ordered
 from ..geometry import Beam
-from .scenario_numerics import draw_world
+from .world import draw_world
 
 #: One colour per registered condition; other conditions take :data:`SPARE_COLORS` in turn.
 COLORS = {"odometry-only": "tab:red", "beam-updates": "tab:blue", "self-calibrating": "teal"}

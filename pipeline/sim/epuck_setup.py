@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..robots import EpuckParams
+from ..scenario_numerics import chase_parameters, initial_state, landmark_array, sequence_indices
 from ..specs import Scenario, wheel_variance
 from ..trajectories import SampledTrajectory
-from ..scenario_numerics import chase_parameters, initial_state, landmark_array, sequence_indices
 from .epuck_config import EpuckConfig, MarkingSet
 from .epuck_replanning import ReplanSpec
 

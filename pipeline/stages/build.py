@@ -10,9 +10,9 @@ import numpy as np
 import pandas as pd
 
 from ..robots import STATE_NAMES
+from ..scenario_numerics import desired_trajectory
 from ..specs import Scenario
 from ..switching.simulate import time_grid
-from ..scenario_numerics import desired_trajectory
 from .context import StageContext, StageResult, claim, done
 from .tables import table_bytes
 

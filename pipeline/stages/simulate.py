@@ -22,6 +22,7 @@ import pandas as pd
 from ..geometry import detect_crossings
 from ..io.mcap_log import world_scene, write_run_log
 from ..robots import STATE_NAMES
+from ..scenario_numerics import initial_state, scenario_modes, sequence_indices
 from ..sim import tracking_metrics
 from ..sim.epuck_metrics import (
     calibration_series,
@@ -37,7 +38,6 @@ from ..sim.montecarlo import loop_period, run_monte_carlo
 from ..specs import Scenario
 from ..switching import simulate_schedule
 from ..trajectories import SampledTrajectory
-from ..scenario_numerics import initial_state, scenario_modes, sequence_indices
 from .build import STAGE as BUILD
 from .context import StageContext, StageResult, claim, done
 from .epuck import ENGINE as EPUCK_ENGINE

@@ -6,8 +6,8 @@ import numpy as np
 
 from pipeline.geometry import Beam, detect_crossings, swap_lines
 from pipeline.io.scenario import load_scenario
-from pipeline.switching import simulate_schedule
 from pipeline.scenario_numerics import initial_state, scenario_modes, sequence_indices
+from pipeline.switching import simulate_schedule
 
 from ..conftest import SCENARIOS
 

@@ -27,13 +27,13 @@ from threadpoolctl import threadpool_limits
 
 import pipeline.sim.epuck_engine as engine
 from pipeline.io.scenario import load_scenario
+from pipeline.scenario_numerics import desired_trajectory
 from pipeline.sim.epuck_config import EpuckConfig
 from pipeline.sim.epuck_replanning import Replanner
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.stages.reference import SCHEDULES
 from pipeline.switching.simulate import time_grid
 from pipeline.trajectories import SampledTrajectory
-from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import REPO, SCENARIOS
 

@@ -26,6 +26,12 @@ from scipy.optimize import Bounds, LinearConstraint, minimize
 
 from pipeline.control import ChaseParameters, chase_modes
 from pipeline.io.scenario import load_scenario
+from pipeline.scenario_numerics import (
+    desired_trajectory,
+    initial_state,
+    scenario_modes,
+    sequence_indices,
+)
 from pipeline.switching import (
     Mode,
     QuadraticTracking,
@@ -36,7 +42,6 @@ from pipeline.switching import (
 from pipeline.switching.kernels import CompiledMode, kernel_callables
 from pipeline.switching.simulate import time_grid
 from pipeline.trajectories import LineTrajectory
-from pipeline.scenario_numerics import desired_trajectory, initial_state, scenario_modes, sequence_indices
 
 from ..conftest import SCENARIOS
 from ..switching.test_adjoint import fishing_kernel

@@ -16,12 +16,12 @@ from pipeline.estimation.batched import EstimatorModel
 from pipeline.estimation.self_calibrating import SelfCalibratingEKF
 from pipeline.geometry import Beam
 from pipeline.io.scenario import load_scenario
+from pipeline.scenario_numerics import desired_trajectory
 from pipeline.sim.epuck_config import MarkingSet
 from pipeline.sim.epuck_engine import EpuckRun, run_epuck
 from pipeline.sim.epuck_metrics import chi2_band, consistency_summary, nis_series
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.trajectories import SampledTrajectory
-from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import SCENARIOS
 from .test_epuck_engine import loop_config

@@ -14,11 +14,11 @@ from pipeline.estimation.registry import ESTIMATORS
 from pipeline.geometry import Beam
 from pipeline.io.scenario import load_scenario
 from pipeline.robots import EpuckParams, wheel_speeds
+from pipeline.scenario_numerics import desired_trajectory
 from pipeline.sim.epuck_engine import EpuckRun, concat_runs, run_epuck
 from pipeline.sim.epuck_filterpy import run_filterpy_engine
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.trajectories import SampledTrajectory
-from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import SCENARIOS
 

@@ -11,12 +11,12 @@ import pytest
 
 from pipeline.io.scenario import load_scenario
 from pipeline.robots import midpoint_pose
+from pipeline.scenario_numerics import desired_trajectory
 from pipeline.sim.epuck_config import SeedStreams
 from pipeline.sim.epuck_engine import command_step, odometry_noise, run_epuck
 from pipeline.sim.epuck_filterpy import run_filterpy_engine
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.trajectories import SampledTrajectory
-from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import SCENARIOS
 from .test_epuck_engine import loop_config

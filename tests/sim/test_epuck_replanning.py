@@ -11,12 +11,12 @@ import pytest
 
 from pipeline.control.chase import chase_modes_with_gain
 from pipeline.io.scenario import load_scenario
+from pipeline.scenario_numerics import desired_trajectory
 from pipeline.sim.epuck_config import EpuckConfig
 from pipeline.sim.epuck_engine import replanner, run_epuck
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.switching import QuadraticTracking, optimize_switching_times
 from pipeline.trajectories import SampledTrajectory
-from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import SCENARIOS
 

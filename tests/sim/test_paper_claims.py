@@ -31,12 +31,12 @@ import numpy as np
 import pytest
 
 from pipeline.io.scenario import load_scenario
+from pipeline.scenario_numerics import desired_trajectory
 from pipeline.sim.epuck_engine import EpuckRun, run_epuck
 from pipeline.sim.epuck_metrics import chi2_band
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.sim.montecarlo import loop_period
 from pipeline.trajectories import SampledTrajectory
-from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import SCENARIOS
 

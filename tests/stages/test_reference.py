@@ -22,6 +22,7 @@ from cli.main import app
 from pipeline.errors import StageError
 from pipeline.estimation.registry import DEFAULT_CONDITIONS
 from pipeline.io.scenario import load_scenario
+from pipeline.scenario_numerics import desired_trajectory
 from pipeline.sim.epuck_compiled import run_epuck_compiled as run_epuck
 from pipeline.sim.epuck_config import CONDITIONS, EpuckConfig
 from pipeline.sim.epuck_metrics import run_table
@@ -43,7 +44,6 @@ from pipeline.stages.reference import (
 )
 from pipeline.switching.simulate import time_grid
 from pipeline.trajectories import SampledTrajectory
-from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import REPO, SCENARIOS, TINY_SWEEP, TINYPUCK
 

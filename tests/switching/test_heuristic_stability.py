@@ -19,10 +19,10 @@ import pytest
 
 from pipeline.io.scenario import load_scenario
 from pipeline.planning import plan_schedule
+from pipeline.scenario_numerics import desired_trajectory
 from pipeline.stages.tables import table_bytes
 from pipeline.switching.simulate import time_grid
 from pipeline.trajectories import SampledTrajectory
-from pipeline.scenario_numerics import desired_trajectory
 
 from ..conftest import SCENARIOS
 

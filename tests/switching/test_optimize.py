@@ -9,9 +9,14 @@ import numpy as np
 import pytest
 
 from pipeline.io.scenario import load_scenario
+from pipeline.scenario_numerics import (
+    desired_trajectory,
+    initial_state,
+    scenario_modes,
+    sequence_indices,
+)
 from pipeline.switching import QuadraticTracking, linear_mode, optimize_switching_times
 from pipeline.trajectories import desired_function
-from pipeline.scenario_numerics import desired_trajectory, initial_state, scenario_modes, sequence_indices
 
 from ..conftest import SCENARIOS
 from .test_cost import A1, A2, ZERO, fishing_modes
