@@ -16,6 +16,7 @@ the SHA-256 of every data file it reads, not where they are.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -23,8 +24,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from ..artifacts import sha256_file
-from ..errors import InputError
+from ..artifacts import ArtifactStore, sha256_file
+from ..errors import InputError, StageError
 from ..plots.replay import (
     errors_figure,
     nis_figure,
@@ -40,11 +41,53 @@ from ..replay.log import read_log
 from ..replay.mcap_out import map_scene, write_replay_log
 from ..replay.run import ReplayResult, replay
 from .context import StageContext, StageResult, claim, done
-from .tables import table_bytes, write_table
+from .tables import read_table, table_bytes, write_table
 
 STAGE = "replay"
 ENGINE = "replay-single-run"
 STATUS_NAMES = {v: k for k, v in STATUS_CODES.items()}
+
+REPLAY_TABLES: tuple[str, ...] = (
+    "summary",
+    "ratios",
+    "errors",
+    "paths",
+    "detections",
+    "associations",
+    "alarms",
+    "kidnaps",
+    "recoveries",
+    "kidnap_recoveries",
+    "registration_grid",
+)
+"""The table stems a replay artifact may hold (``<stem>.csv``)."""
+OPTIONAL_TABLES = frozenset({"kidnaps", "recoveries", "kidnap_recoveries"})
+"""Tables written only when the run has kidnappings / recovering estimators."""
+
+
+def read_replay_table(
+    store: ArtifactStore, dataset: str, key: str, table: str
+) -> pd.DataFrame | None:
+    """A table of the replay artifact ``replay/DATASET/KEY`` (``table``: a stem of
+    :data:`REPLAY_TABLES`, no ``.csv``), read as written; ``None`` when an optional table
+    (kidnappings, recoveries) was not written. ``ValueError`` for an unknown stem."""
+    if table not in REPLAY_TABLES:
+        raise ValueError(f"unknown replay table {table!r} (one of {', '.join(REPLAY_TABLES)})")
+    path = store.directory(STAGE, dataset, key) / f"{table}.csv"
+    if table in OPTIONAL_TABLES and not path.is_file():
+        return None
+    return read_table(path)
+
+
+def read_registration(store: ArtifactStore, dataset: str, key: str) -> dict[str, Any]:
+    """``registration.json`` of the replay artifact ``replay/DATASET/KEY`` (the map offset,
+    lag, agreement, initial pose, and the share of detections the truth explains)."""
+    d = store.directory(STAGE, dataset, key)
+    try:
+        record: dict[str, Any] = json.loads((d / "registration.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise StageError(f"{d}: cannot read registration.json: {exc}") from None
+    return record
 
 
 def data_files(ds: Dataset) -> list[Path]:
