@@ -16,10 +16,9 @@ from typing import Any
 from ..errors import InputError
 from ..estimation.registry import ESTIMATORS
 from ..geometry import BEAM_KINDS, Beam
+from ..robots.registry import ROBOTS
 from ..specs import (
-    EPUCK_NOISE,
     OPTIMIZE_METHODS,
-    ROBOT_MODELS,
     TRAJECTORY_KINDS,
     ControlSpec,
     EstimatorSpec,
@@ -169,7 +168,7 @@ def _two_points(t: TableReader) -> tuple[tuple[float, float], tuple[float, float
 def _robot(t: TableReader) -> RobotSpec:
     d = RobotSpec()
     spec = RobotSpec(
-        model=t.string("model", d.model, choices=ROBOT_MODELS),
+        model=t.string("model", d.model, choices=tuple(ROBOTS)),
         wheel_radius=t.number("wheel_radius", d.wheel_radius, positive=True),
         axle_length=t.number("axle_length", d.axle_length, positive=True),
         steps_per_revolution=t.integer("steps_per_revolution", d.steps_per_revolution, low=1),
@@ -304,14 +303,15 @@ def _initial(top: TableReader) -> tuple[float, float, float, float, float] | Non
 
 
 def _noise(t: TableReader, model: str) -> NoiseSpec:
-    """The noise table; an e-puck's defaults are the cited values of :data:`EPUCK_NOISE`, the
-    unicycle's are zero (the noiseless robot of eq. 1).
+    """The noise table; its defaults are the robot model's (``ROBOTS[model].default_noise``): an
+    e-puck's are the cited values of :data:`~pipeline.specs.EPUCK_NOISE`, the unicycle's are zero
+    (the noiseless robot of eq. 1).
 
     The random wheel error is given either as ``wheel_variance_per_metre`` (m² per metre) or as
     ``wheel_speed_sigma``, the cited per-step form that :func:`wheel_variance` converts; it is
     held as the latter.
     """
-    d = EPUCK_NOISE if model == "epuck" else NoiseSpec()
+    d = ROBOTS[model].default_noise
     per_metre, per_step = "wheel_variance_per_metre", "wheel_speed_sigma"
     if t.has(per_metre) and t.has(per_step):
         raise t.error(per_step, f"give either {per_metre} or {per_step}, not both")

@@ -42,6 +42,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..jsonable import jsonable
+from ..robots.registry import ROBOTS
 from ..specs import (
     ControlSpec,
     EstimatorSpec,
@@ -196,7 +197,7 @@ def parse_sweep(
     base_path = _resolve_base(top, here, scenario_dir)
     base_data = _read_base(source, base_path)
     base = parse_scenario(base_data, str(base_path), default_name=base_path.stem)
-    if base.robot.model != "epuck":
+    if not ROBOTS[base.robot.model].sweepable:
         raise top.error("base", f"{base.name} is not an e-puck scenario (robot.model = 'epuck')")
     chunk = top.integer("chunk", DEFAULT_CHUNK, low=1)
     fixed: dict[str, Any] = {}

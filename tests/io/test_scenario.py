@@ -160,6 +160,31 @@ def test_times_out_of_order_and_out_of_range() -> None:
     expect(doc, "trajectory.times", "expected 1 numbers")
 
 
+def test_robot_registry() -> None:
+    """Every robot model names its engine; the parser's choices and noise defaults are its."""
+    from pipeline.robots.registry import ROBOTS
+    from pipeline.specs import EPUCK_NOISE, NoiseSpec
+
+    assert list(ROBOTS) == ["unicycle", "epuck"]
+    for name, model in ROBOTS.items():
+        assert model.name == name
+        assert isinstance(model.engine, str) and model.engine
+    assert ROBOTS["unicycle"].default_noise == NoiseSpec()
+    assert ROBOTS["epuck"].default_noise == EPUCK_NOISE
+    assert ROBOTS["epuck"].sweepable and not ROBOTS["unicycle"].sweepable
+    for name in ROBOTS:
+        doc = base()
+        doc["robot"] = {"model": name}
+        assert parse(doc).noise == ROBOTS[name].default_noise
+    doc = base()
+    doc["robot"] = {"model": "roomba"}
+    with pytest.raises(InputError) as info:
+        parse(doc)
+    assert str(info.value) == (
+        "test.toml: robot.model: must be one of unicycle, epuck; got 'roomba'"
+    )
+
+
 def test_choices_and_bounds() -> None:
     doc = base()
     doc["trajectory"]["kind"] = "spiral"
