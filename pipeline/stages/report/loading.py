@@ -1,0 +1,144 @@
+"""What the report reads from the store: the artifacts it is made from (by their keys), and per
+scenario the newest simulate artifact's tables with the build and optimize artifacts it was
+made from. Nothing is recomputed here."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from ...artifacts import ArtifactStore
+from ...errors import StageError
+from ..build import STAGE as BUILD
+from ..context import StageContext
+from ..epuck import ENGINE as EPUCK_ENGINE
+from ..filtering import GROUP as FILTERING_GROUP
+from ..filtering import STAGE as FILTERING
+from ..optimize import STAGE as OPTIMIZE
+from ..replay import STAGE as REPLAY
+from ..simulate import STAGE as SIMULATE
+from ..sweep import STAGE as SWEEP
+from ..tables import read_table
+
+
+def newest(store: ArtifactStore, stage: str, name: str) -> str:
+    """The key of the newest ``stage`` artifact of ``name`` (a scenario or a sweep).
+
+    Raises
+    ------
+    StageError
+        When there is none, naming the command that makes it (``beamtrack STAGE NAME``).
+    """
+    key = store.latest(stage, name)
+    if key is None:
+        raise StageError(f"no {stage} artifact for {name}: run 'beamtrack {stage} {name}'")
+    return key
+
+
+@dataclass(frozen=True)
+class ScenarioResults:
+    """The stored results of one scenario, as read from its artifacts."""
+
+    name: str
+    scenario: dict[str, Any]
+    schedule: dict[str, Any]
+    runs: pd.DataFrame
+    trajectory: pd.DataFrame | None
+    crossings: pd.DataFrame | None
+    keys: dict[str, str]
+    desired: pd.DataFrame
+    initial_path: pd.DataFrame | None
+    final_path: pd.DataFrame
+    sim_dir: Path
+    engine: str
+
+    @property
+    def monte_carlo(self) -> bool:
+        """Simulated by a Monte Carlo engine (runs and summary over seeds: the e-puck)."""
+        return self.engine == EPUCK_ENGINE
+
+    def table(self, stem: str) -> pd.DataFrame:
+        """The simulate artifact's table ``stem`` (no ``.csv``); StageError when it is missing."""
+        return read_table(self.sim_dir / f"{stem}.csv")
+
+    def optional_table(self, stem: str) -> pd.DataFrame | None:
+        """The simulate artifact's table ``stem`` (no ``.csv``), None when it was not written."""
+        return _optional_table(self.sim_dir / f"{stem}.csv")
+
+
+def load_results(ctx: StageContext, name: str) -> ScenarioResults:
+    """Read the newest simulate artifact of ``name`` and its inputs."""
+    store = ctx.store
+    sim_key = newest(store, SIMULATE, name)
+    manifest = store.manifest(SIMULATE, name, sim_key)
+    build_key = manifest["inputs"][BUILD]
+    opt_key = manifest["inputs"][OPTIMIZE]
+    sim_dir = store.directory(SIMULATE, name, sim_key)
+    try:
+        scenario = json.loads(
+            (store.directory(BUILD, name, build_key) / "scenario.json").read_text()
+        )
+        schedule = json.loads(
+            (store.directory(OPTIMIZE, name, opt_key) / "schedule.json").read_text()
+        )
+    except (OSError, ValueError) as exc:
+        raise StageError(f"{name}: cannot read its artifacts: {exc}") from None
+    opt_dir = store.directory(OPTIMIZE, name, opt_key)
+    initial = opt_dir / "initial.csv"
+    return ScenarioResults(
+        name,
+        scenario,
+        schedule,
+        read_table(sim_dir / "runs.csv"),
+        _optional_table(sim_dir / "trajectory.csv"),
+        _optional_table(sim_dir / "crossings.csv"),
+        {BUILD: build_key, OPTIMIZE: opt_key, SIMULATE: sim_key},
+        read_table(store.directory(BUILD, name, build_key) / "desired.csv"),
+        read_table(initial) if initial.is_file() else None,
+        read_table(opt_dir / "final.csv"),
+        sim_dir,
+        str(manifest["params"].get("engine", "")),
+    )
+
+
+def required(table: pd.DataFrame | None, what: str) -> pd.DataFrame:
+    """``table`` read by a stage's reader, or a StageError naming ``what`` when it was not
+    written."""
+    if table is None:
+        raise StageError(f"{what}: not in its artifact")
+    return table
+
+
+def _optional_table(path: Path) -> pd.DataFrame | None:
+    return read_table(path) if path.is_file() else None
+
+
+def replay_keys(ctx: StageContext) -> dict[str, str]:
+    """``replay/NAME`` → the newest replay artifact's key, for every replayed dataset."""
+    root = ctx.store.root / REPLAY
+    names = sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
+    return {f"{REPLAY}/{n}": k for n in names if (k := ctx.store.latest(REPLAY, n)) is not None}
+
+
+def report_inputs(
+    ctx: StageContext, names: list[str], sweeps: list[str] | None = None
+) -> dict[str, str]:
+    """The artifacts the report over ``names`` and ``sweeps`` is made from, by their keys: the
+    newest simulate artifact of every scenario and sweep, and the newest filtering and replay
+    artifacts when there are any (read from the store alone, so that an up-to-date report is
+    found without reading a table or drawing a figure)."""
+    store = ctx.store
+    inputs: dict[str, str] = {}
+    for name in names:
+        inputs[f"{SIMULATE}/{name}"] = newest(store, SIMULATE, name)
+    filtering = store.latest(FILTERING, FILTERING_GROUP)
+    if filtering is not None:
+        inputs[f"{FILTERING}/{FILTERING_GROUP}"] = filtering
+    for name in sorted(sweeps or []):
+        inputs[f"{SWEEP}/{name}"] = newest(store, SWEEP, name)
+    inputs.update(replay_keys(ctx))
+    return inputs
