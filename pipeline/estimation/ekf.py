@@ -12,21 +12,44 @@ forward, l to the left; the e-puck's ground sensors sit ~30 mm ahead of the axle
 measurement ``h(s) = a·(x + f cos θ − l sin θ) + b·(y + f sin θ + l cos θ) + c = 0`` (eqs. 5-6
 moved to the sensor), processed by the extended Kalman update (eq. 7 generalized).
 
-The functions here are the numpy implementation; :class:`FilterpyBeamEKF` is the reference built
-on filterpy's ``ExtendedKalmanFilter``, and the tests check that the two agree.
+The functions here are the numpy implementation; :class:`FilterpyBeamEKF` is the same estimator
+built on filterpy's ``ExtendedKalmanFilter``, and the tests check that the two agree.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
 
+class PoseEstimate(NamedTuple):
+    """A pose estimate ``(x, y, θ)`` (m, m, rad, world frame) and its covariance."""
+
+    #: Estimate (3,).
+    s: NDArray[np.float64]
+    #: Covariance (3, 3).
+    P: NDArray[np.float64]
+
+
+class BeamMeasurement(NamedTuple):
+    """The crossing measurement ``h(s)`` (m for a normalized line) and its gradient."""
+
+    h: float
+    #: ``∂h/∂s`` (3,).
+    jacobian: NDArray[np.float64]
+
+
 def odometry_predict(
-    s: ArrayLike, P: ArrayLike, ds: float, dth: float, var_ds: float, var_dth: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Propagate ``(s, P)`` by one odometry increment (see the module docstring)."""
+    s: ArrayLike, P: ArrayLike, ds: float, dth: float, *, var_ds: float, var_dth: float
+) -> PoseEstimate:
+    """Propagate ``(s, P)`` by one odometry increment (see the module docstring).
+
+    ``ds`` (m) and ``dth`` (rad) are the increment, ``var_ds`` (m²) and ``var_dth`` (rad²) their
+    variances.
+    """
     st = np.asarray(s, dtype=float)
     cov = np.asarray(P, dtype=float)
     th_m = st[2] + 0.5 * dth
@@ -35,12 +58,12 @@ def odometry_predict(
     F = np.array([[1.0, 0.0, -ds * sn], [0.0, 1.0, ds * c], [0.0, 0.0, 1.0]])
     G = np.array([[c, -0.5 * ds * sn], [sn, 0.5 * ds * c], [0.0, 1.0]])
     Q = G @ np.diag([var_ds, var_dth]) @ G.T
-    return new, F @ cov @ F.T + Q
+    return PoseEstimate(new, F @ cov @ F.T + Q)
 
 
 def beam_measurement(
     s: ArrayLike, line: ArrayLike, offset: ArrayLike = (0.0, 0.0)
-) -> tuple[float, NDArray[np.float64]]:
+) -> BeamMeasurement:
     """``(h(s), ∂h/∂s)`` of a crossing seen at sensor ``offset = (f, l)`` (m, robot frame)."""
     st = np.asarray(s, dtype=float)
     a, b, c = np.asarray(line, dtype=float)
@@ -50,12 +73,12 @@ def beam_measurement(
     sy = st[1] + f * snt + lat * ct
     h = a * sx + b * sy + c
     dh = np.array([a, b, a * (-f * snt - lat * ct) + b * (f * ct - lat * snt)])
-    return float(h), dh
+    return BeamMeasurement(float(h), dh)
 
 
 def ekf_beam_update(
-    s: ArrayLike, P: ArrayLike, line: ArrayLike, offset: ArrayLike, r: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    s: ArrayLike, P: ArrayLike, line: ArrayLike, offset: ArrayLike, *, r: float
+) -> PoseEstimate:
     """Extended Kalman update at a crossing (measurement ``z = 0``, variance ``r``, m²)."""
     st = np.asarray(s, dtype=float)
     cov = np.asarray(P, dtype=float)
@@ -65,11 +88,11 @@ def ekf_beam_update(
     K = PH / S
     new = st + K * (0.0 - h)
     I_KH = np.eye(3) - np.outer(K, H)
-    return new, I_KH @ cov @ I_KH.T + r * np.outer(K, K)
+    return PoseEstimate(new, I_KH @ cov @ I_KH.T + r * np.outer(K, K))
 
 
 class FilterpyBeamEKF:
-    """The same estimator on filterpy's ``ExtendedKalmanFilter`` (the reference implementation).
+    """The same estimator on filterpy's ``ExtendedKalmanFilter`` (the cross-check of the numpy one).
 
     Parameters
     ----------

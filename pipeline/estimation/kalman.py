@@ -7,6 +7,8 @@ place; eq. (5) and the update of eq. (7) need ``z_i = −c_i``.)
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from filterpy.kalman import KalmanFilter
 from numpy.typing import ArrayLike, NDArray
@@ -35,9 +37,16 @@ def eq7_update(q: ArrayLike, line: ArrayLike, sigma_r2: float) -> NDArray[np.flo
     )
 
 
-def beam_update(
-    x: ArrayLike, P: ArrayLike, line: ArrayLike, r: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+class PositionEstimate(NamedTuple):
+    """A position estimate (m, world frame) and its covariance."""
+
+    #: Estimate (2,), m.
+    x: NDArray[np.float64]
+    #: Covariance (2, 2), m².
+    P: NDArray[np.float64]
+
+
+def beam_update(x: ArrayLike, P: ArrayLike, line: ArrayLike, *, r: float) -> PositionEstimate:
     """Kalman update of a position estimate at a crossing of ``line`` (eqs. 5-7), by filterpy.
 
     Parameters
@@ -54,8 +63,9 @@ def beam_update(
 
     Returns
     -------
-    (x, P)
-        Posterior estimate (2,) and covariance (2, 2) (Joseph form, as filterpy computes it).
+    PositionEstimate
+        Posterior estimate ``x`` (2,) and covariance ``P`` (2, 2) (Joseph form, as filterpy
+        computes it).
     """
     a, b, c = (float(v) for v in np.asarray(line, dtype=float))
     kf = KalmanFilter(dim_x=2, dim_z=1)
@@ -64,4 +74,4 @@ def beam_update(
     kf.H = np.array([[a, b]])
     kf.R = np.array([[float(r)]])
     kf.update(np.array([[-c]]))
-    return np.asarray(kf.x, dtype=float).reshape(2), np.asarray(kf.P, dtype=float)
+    return PositionEstimate(np.asarray(kf.x, dtype=float).reshape(2), np.asarray(kf.P, dtype=float))

@@ -30,7 +30,7 @@ What follows (checked numerically in the tests and the filtering stage):
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import cast
+from typing import NamedTuple, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -70,7 +70,7 @@ def crossing_points(displacements: ArrayLike, pose: ArrayLike) -> NDArray[np.flo
     return np.asarray(np.array([x, y]) - disp @ rotation(float(psi)).T)
 
 
-def on_beams(beams: Sequence[Beam], points: ArrayLike, extent_tol: float = EXTENT_TOL) -> bool:
+def on_beams(beams: Sequence[Beam], points: ArrayLike, *, extent_tol: float = EXTENT_TOL) -> bool:
     """Whether point i (on beam i's supporting line) lies on beam i's extent, for every i."""
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(beams) != pts.shape[0]:
@@ -124,6 +124,7 @@ def pose_fits(
     lines: LinesOrBeams,
     displacements: ArrayLike,
     pose: ArrayLike,
+    *,
     tol: float = 1e-9,
     extent_tol: float = EXTENT_TOL,
 ) -> bool:
@@ -139,7 +140,7 @@ def pose_fits(
     dist = arr[:, 0] * q[:, 0] + arr[:, 1] * q[:, 1] + arr[:, 2]
     if not bool(np.all(np.abs(dist) <= tol)):
         return False
-    return beams is None or on_beams(beams, q, extent_tol)
+    return beams is None or on_beams(beams, q, extent_tol=extent_tol)
 
 
 def _linear_system(
@@ -152,9 +153,17 @@ def _linear_system(
     return mp, mc, ms, -c
 
 
-def residual_polynomial(
-    lines: ArrayLike, displacements: ArrayLike
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+class ResidualPolynomial(NamedTuple):
+    """The residual ``ρ(ψ) = g − cos ψ h1 − sin ψ h2`` (k,) after eliminating the position."""
+
+    g: NDArray[np.float64]
+    h1: NDArray[np.float64]
+    h2: NDArray[np.float64]
+    #: Orthonormal basis (k, 2) of the normals' column space (what was eliminated).
+    q1: NDArray[np.float64]
+
+
+def residual_polynomial(lines: ArrayLike, displacements: ArrayLike) -> ResidualPolynomial:
     """``(g, h1, h2, Q1)``: the residual ``ρ(ψ) = g − cos ψ h1 − sin ψ h2`` after eliminating the
     position (``Q1`` spans the normals' column space)."""
     arr = normalize_lines(lines)
@@ -165,7 +174,7 @@ def residual_polynomial(
     def perp(v: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.asarray(v - q1 @ (q1.T @ v))
 
-    return perp(r), perp(mc), perp(ms), q1
+    return ResidualPolynomial(perp(r), perp(mc), perp(ms), q1)
 
 
 def _trig_coefficients(
@@ -226,6 +235,7 @@ def poses_without_compass(
     displacements: ArrayLike,
     velocities: ArrayLike | None = None,
     signs: ArrayLike | None = None,
+    *,
     tol: float = DEFAULT_TOL,
     extent_tol: float = EXTENT_TOL,
 ) -> NDArray[np.float64]:
@@ -287,6 +297,29 @@ def poses_without_compass(
             "the displacements carry no information on the rotation (e.g. all zero): "
             "infinitely many poses"
         )
+    merged = _best_rotations(g, h1, h2, tol, size)
+    poses = _positions(mp, mc, ms, r, merged)
+    if beams is not None:
+        on = [on_beams(beams, crossing_points(disp, row), extent_tol=extent_tol) for row in poses]
+        poses = poses[np.array(on, dtype=bool).reshape(-1)]
+    if velocities is not None and signs is not None:
+        keep = [directions_agree(arr, velocities, signs, float(row[2])) for row in poses]
+        poses = poses[np.array(keep, dtype=bool).reshape(-1)]
+    return poses[np.argsort(poses[:, 2])] if poses.size else poses
+
+
+def _best_rotations(
+    g: NDArray[np.float64],
+    h1: NDArray[np.float64],
+    h2: NDArray[np.float64],
+    tol: float,
+    size: float,
+) -> list[float]:
+    """The rotations (rad, sorted, within :data:`MERGE_ANGLE` merged) whose residual e(ψ) is
+    within ``(tol·size)²`` of the smallest local minimum.
+
+    Raises ``ValueError`` when e(ψ) has no local minimum (it does not depend on ψ).
+    """
     angles = _local_minima(g, h1, h2)
     if angles.size == 0:
         raise ValueError("degenerate data: the residual does not depend on the rotation")
@@ -306,18 +339,20 @@ def poses_without_compass(
             merged.append(p)
     if len(merged) > 1 and abs(np.angle(np.exp(1j * (merged[0] - merged[-1])))) <= MERGE_ANGLE:
         merged.pop()
+    return merged
 
+
+def _positions(
+    mp: NDArray[np.float64],
+    mc: NDArray[np.float64],
+    ms: NDArray[np.float64],
+    r: NDArray[np.float64],
+    rotations: list[float],
+) -> NDArray[np.float64]:
+    """Poses (m, 3) ``(x, y, ψ)``: the least-squares position of the linear system for each ψ."""
     out = []
-    for psi in merged:
+    for psi in rotations:
         rhs = r - mc * np.cos(psi) - ms * np.sin(psi)
         pos, *_ = np.linalg.lstsq(mp, rhs, rcond=None)
         out.append((float(pos[0]), float(pos[1]), float(psi)))
-    poses = np.array(out, dtype=float).reshape(-1, 3)
-
-    if beams is not None:
-        on = [on_beams(beams, crossing_points(disp, row), extent_tol) for row in poses]
-        poses = poses[np.array(on, dtype=bool).reshape(-1)]
-    if velocities is not None and signs is not None:
-        keep = [directions_agree(arr, velocities, signs, float(row[2])) for row in poses]
-        poses = poses[np.array(keep, dtype=bool).reshape(-1)]
-    return poses[np.argsort(poses[:, 2])] if poses.size else poses
+    return np.array(out, dtype=float).reshape(-1, 3)

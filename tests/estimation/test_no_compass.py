@@ -206,7 +206,7 @@ def test_rays_from_one_point_exclude_the_pi_twin_that_lines_keep() -> None:
 
 def test_swap_line_rays_prune_twins_on_random_landmarks() -> None:
     # four landmarks, a random path, the first three crossings of swap lines on distinct lines
-    from pipeline.claims.section3 import random_path
+    from pipeline.claims.paths import random_path
 
     rng = np.random.default_rng(12)
     pruned = tried = 0

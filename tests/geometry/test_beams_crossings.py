@@ -1,4 +1,4 @@
-"""Beams and exact crossing detection, against a brute-force reference (hypothesis)."""
+"""Beams and exact crossing detection, against a brute-force oracle (hypothesis)."""
 
 from __future__ import annotations
 
@@ -81,7 +81,7 @@ def test_crossing_exactly_at_an_intersection_of_beams() -> None:
     assert c[0].time == pytest.approx(0.5) and c[1].time == pytest.approx(0.5)
 
 
-# ---------------------------------------------------------------- brute-force reference
+# ---------------------------------------------------------------- brute-force oracle
 def brute_force(beams: list[Beam], t: np.ndarray, xy: np.ndarray) -> list[tuple[float, int, int]]:
     """Segment-vs-support intersection by cross products, one pair at a time."""
     out = []

@@ -138,7 +138,7 @@ def test_duplicate_names() -> None:
     expect(doc, "beams[1].name", "duplicate")
 
 
-def test_undefined_landmark_reference() -> None:
+def test_undefined_landmark_name() -> None:
     doc = base()
     doc["trajectory"]["sequence"] = ["A", "Z"]
     expect(doc, "trajectory.sequence[1]", "undefined landmark 'Z'")
