@@ -5,6 +5,7 @@ ratios over time."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import Any
 
 import matplotlib
@@ -13,6 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse
 from scipy.stats import chi2
@@ -111,38 +113,45 @@ def epuck_paths_figure(
     return fig
 
 
-def error_bands_figure(title: str, bands: pd.DataFrame, threshold: float) -> Figure:
-    """Median and 5-95 % band of the estimate error over time, every condition."""
-    fig, ax = plt.subplots(figsize=(6.4, 3.6))
-    for cond, g in bands.groupby("condition"):
-        c = color(str(cond))
-        ax.fill_between(g["t"], g["p5_m"], g["p95_m"], color=c, alpha=0.2)
-        ax.plot(g["t"], g["median_m"], color=c, label=f"{cond} (median, 5-95 %)")
-    ax.axhline(threshold, color="0.3", ls=":", lw=1, label=f"lost threshold {threshold:g} m")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("position estimate error (m)")
+def by_condition(table: pd.DataFrame) -> Iterator[tuple[str, pd.DataFrame, str]]:
+    """``(condition, its rows, its colour)`` for every condition of ``table``, sorted by name
+    (the order of ``groupby``)."""
+    for cond, g in table.groupby("condition"):
+        yield str(cond), g, color(str(cond))
+
+
+def finish_panel(fig: Figure, ax: Axes, *, xlabel: str, ylabel: str, title: str) -> Figure:
+    """Label a one-panel figure's axes, title it and lay it out; the figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
 
 
+def error_bands_figure(title: str, bands: pd.DataFrame, threshold: float) -> Figure:
+    """Median and 5-95 % band of the estimate error (m) over time (s), every condition, and
+    the lost threshold (m)."""
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    for cond, g, c in by_condition(bands):
+        ax.fill_between(g["t"], g["p5_m"], g["p95_m"], color=c, alpha=0.2)
+        ax.plot(g["t"], g["median_m"], color=c, label=f"{cond} (median, 5-95 %)")
+    ax.axhline(threshold, color="0.3", ls=":", lw=1, label=f"lost threshold {threshold:g} m")
+    return finish_panel(fig, ax, xlabel="t (s)", ylabel="position estimate error (m)", title=title)
+
+
 def loops_figure(title: str, loops: pd.DataFrame, threshold: float) -> Figure:
-    """Largest estimate error in each loop (median and 95th percentile over seeds)."""
+    """Largest estimate error (m) in each loop (median and 95th percentile over seeds), and the
+    lost threshold (m)."""
     fig, ax = plt.subplots(figsize=(6.4, 3.4))
-    for cond, g in loops.groupby("condition"):
-        c = color(str(cond))
+    for cond, g, c in by_condition(loops):
         ax.plot(g["loop"], g["max_error_median_m"], "o-", color=c, label=f"{cond} median")
         ax.plot(
             g["loop"], g["max_error_p95_m"], "o--", color=c, alpha=0.5, label=f"{cond} 95th pct"
         )
     ax.axhline(threshold, color="0.3", ls=":", lw=1)
-    ax.set_xlabel("loop")
-    ax.set_ylabel("largest error in the loop (m)")
-    ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
+    return finish_panel(fig, ax, xlabel="loop", ylabel="largest error in the loop (m)", title=title)
 
 
 def loop_rms_figure(title: str, loops: pd.DataFrame) -> Figure:
