@@ -1,5 +1,5 @@
-"""The single-run reference engine of the e-puck experiment: one seed, one step at a time, the
-estimator's single-run reference (filterpy's ``ExtendedKalmanFilter`` for the registered ones;
+"""The filterpy engine of the e-puck experiment: one seed, one step at a time, with the
+estimator's single-run filter (filterpy's ``ExtendedKalmanFilter`` for the registered ones;
 :mod:`pipeline.estimation.registry`).
 
 It implements the same model as :func:`pipeline.sim.epuck_engine.run_epuck` (see there), with
@@ -10,12 +10,13 @@ check that both engines agree on the whole trajectory, estimate, covariance and 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..estimation import beam_measurement
+from ..estimation.batched import SingleEstimator
 from ..estimation.registry import estimator
 from ..robots import midpoint_pose
 from .epuck_config import EpuckConfig, SeedStreams
@@ -29,15 +30,25 @@ from .epuck_engine import (
 )
 
 
+class EntryEdge(NamedTuple):
+    """The measurement of one crossing: ``z`` (m, the sensor's signed distance from the line it
+    is taken at), the extra measurement variance ``extra`` (m²) and whether it is ``grazing``."""
+
+    z: float
+    extra: float
+    grazing: bool
+
+
 def entry_edge(
     s: NDArray[np.float64],
     theta_var: float,
     line: NDArray[np.float64],
     offset: NDArray[np.float64],
+    *,
     width: float,
     ds: float,
     dth: float,
-) -> tuple[float, float, bool]:
+) -> EntryEdge:
     """``(z, ΔR, grazing)`` of one crossing, written out on scalars (the model of
     :func:`pipeline.sim.epuck_engine.edge_measurement`).
 
@@ -60,8 +71,126 @@ def entry_edge(
     along = a * dy - b * dx
     sampling = across * across / 12.0
     if abs(across) <= GRAZING_SIGMAS * math.sqrt(theta_var) * abs(along):
-        return 0.0, sampling + 0.25 * width * width, True
-    return (-0.5 * width if across > 0.0 else 0.5 * width) + 0.5 * across, sampling, False
+        return EntryEdge(0.0, sampling + 0.25 * width * width, True)
+    return EntryEdge(
+        (-0.5 * width if across > 0.0 else 0.5 * width) + 0.5 * across, sampling, False
+    )
+
+
+#: The detection counts a filterpy run reports.
+COUNTS = ("detected", "missed", "false", "misassociated", "rejected", "grazing")
+
+
+class Detection(NamedTuple):
+    """A detection: the marking it reports, the sensor (index of the offsets) that saw it, and
+    whether it is a false detection."""
+
+    marking: int
+    sensor: int
+    is_false: bool
+
+
+class Crossings:
+    """One seed's ground sensors over the markings: which marking each pass is on, each
+    marking's entry depth (drawn afresh after each pass, :meth:`EpuckConfig.entry_thresholds`)
+    and its last detection time (s, for the debounce)."""
+
+    def __init__(self, cfg: EpuckConfig, streams: SeedStreams) -> None:
+        M = cfg.n_markings
+        self.cfg, self.streams = cfg, streams
+        self.prev_on = [False] * M
+        first = streams.entry_normals(np.ones((1, M), dtype=bool))
+        self.thr = [float(v) for v in cfg.entry_thresholds(first)]  # each marking's entry depth
+        self.reach = cfg.entry_reach()
+        self.last_det = [-np.inf] * M
+
+    def detect(
+        self,
+        sens: NDArray[np.float64],
+        t_now: float,
+        uni: NDArray[np.float64],
+        counts: dict[str, int],
+    ) -> list[Detection]:
+        """The detections at time ``t_now`` (s) of the sensors at world positions ``sens``
+        (sensors, 2) (m), with the step's uniforms ``uni`` (1, M + 3): the entries not missed,
+        then a false detection; ``counts`` is incremented."""
+        cfg, M = self.cfg, self.cfg.n_markings
+        events: list[Detection] = []
+        for j in range(M):
+            a, b, c = cfg.markings.lines[j]
+            on_s, near = [], False
+            for sx, sy in sens:
+                dist = abs(a * sx + b * sy + c)
+                extent = bool(cfg.markings.on_extent(j, np.array([sx, sy])))
+                on_s.append(dist <= self.thr[j] and extent)
+                near = near or (dist <= self.reach and extent)
+            on = any(on_s)
+            entering = on and not self.prev_on[j]
+            passing = (self.prev_on[j] or on) and near
+            if self.prev_on[j] and not passing:  # off the marking: the next entry's point
+                mask = np.zeros((1, M), dtype=bool)
+                mask[0, j] = True
+                self.thr[j] = float(cfg.entry_thresholds(self.streams.entry_normals(mask))[0])
+            self.prev_on[j] = passing
+            if entering and t_now - self.last_det[j] >= cfg.debounce:
+                self.last_det[j] = t_now
+                if uni[0, j] >= cfg.miss_probability:
+                    counts["detected"] += 1
+                    events.append(Detection(j, on_s.index(True), False))
+                else:
+                    counts["missed"] += 1
+        n_sensors = len(sens)
+        if cfg.false_rate > 0.0 and uni[0, M] < cfg.false_rate * cfg.dt:
+            counts["false"] += 1
+            jf = min(int(uni[0, M + 1] * M), M - 1)
+            sf = min(int(uni[0, M + 2] * n_sensors), n_sensors - 1)
+            events.append(Detection(jf, sf, True))
+        return events
+
+
+def apply_detections(
+    filt: SingleEstimator,
+    cfg: EpuckConfig,
+    events: list[Detection],
+    offsets: NDArray[np.float64],
+    counts: dict[str, int],
+    nis: list[float],
+) -> None:
+    """Update the filter ``filt`` with each detection in turn: anonymous ones associated with
+    the marking of least Mahalanobis distance within the gate (else rejected), each with the
+    measurement of :func:`entry_edge`; the NIS of every update is appended to ``nis`` and
+    ``counts`` incremented."""
+    M = cfg.n_markings
+    for j, sensor, is_false in events:
+        off = offsets[sensor]
+        r = cfg.sensor_sigma**2
+        used = j
+        ds, dth = filt.motion()
+        s_now, P_now = filt.pose, filt.pose_covariance
+        if not cfg.labelled:
+            best, best_d2 = -1, np.inf
+            for m in range(M):
+                line_m = cfg.markings.lines[m]
+                h, H = beam_measurement(s_now, line_m, off)
+                z, extra, _ = entry_edge(
+                    s_now, P_now[2, 2], line_m, off, width=cfg.width, ds=ds, dth=dth
+                )
+                d2 = (z - h) ** 2 / (float(H @ P_now @ H) + r + extra)
+                if d2 < best_d2:
+                    best, best_d2 = m, d2
+            if best_d2 > cfg.gate:
+                counts["rejected"] += 1
+                continue
+            used = best
+            if not is_false and used != j:
+                counts["misassociated"] += 1
+        line = cfg.markings.lines[used]
+        z, extra, grazing = entry_edge(
+            s_now, P_now[2, 2], line, off, width=cfg.width, ds=ds, dth=dth
+        )
+        counts["grazing"] += grazing
+        nu, var = filt.update(line, off, r + extra, z)
+        nis.append(nu * nu / var)
 
 
 def run_filterpy_engine(
@@ -73,9 +202,8 @@ def run_filterpy_engine(
     side)."""
     entry = estimator(condition)
     prm = cfg.params
-    dt, M = cfg.dt, cfg.n_markings
     offsets = prm.sensor_offsets()
-    streams = SeedStreams([seed], M, population=cfg.population)
+    streams = SeedStreams([seed], cfg.n_markings, population=cfg.population)
     ratios = cfg.robot_ratios(streams.ratio_normals)
     truth = cfg.x0.reshape(1, 3).copy()
     est0, p0 = initial_estimate(cfg, streams.initial)
@@ -83,18 +211,12 @@ def run_filterpy_engine(
     updates = entry.batched.uses_detections
     planner = replanner(cfg, 1) if entry.batched.replans else None
     vc, wc = np.array([cfg.v0]), np.array([cfg.w0])
-    prev_on = [False] * M
-    first = streams.entry_normals(np.ones((1, M), dtype=bool))
-    thr = [float(v) for v in cfg.entry_thresholds(first)]  # each marking's entry depth
-    reach = cfg.entry_reach()
-    last_det = [-np.inf] * M
+    crossings = Crossings(cfg, streams)
     out_truth = [truth[0].copy()]
     out_est = [filt.pose.copy()]
     out_cov = [filt.pose_covariance.copy()]
     nis: list[float] = []
-    counts = dict.fromkeys(
-        ("detected", "missed", "false", "misassociated", "rejected", "grazing"), 0
-    )
+    counts = dict.fromkeys(COUNTS, 0)
     for k in range(cfg.n_steps):
         est = filt.pose.reshape(1, 3)
         mode = cfg.mode_of_step[k] if planner is None else planner.table[0, k]
@@ -103,65 +225,11 @@ def run_filterpy_engine(
         normal, uni = streams.step(k)
         truth = midpoint_pose(truth, *true_travel(cfg, dl, dr, normal, ratios))
         filt.predict(float(dl[0]), float(dr[0]))
-        t_now = (k + 1) * dt
-        sens = sensor_positions(truth, offsets)[0]
-        events = []
-        for j in range(M):
-            a, b, c = cfg.markings.lines[j]
-            on_s, near = [], False
-            for sx, sy in sens:
-                dist = abs(a * sx + b * sy + c)
-                extent = bool(cfg.markings.on_extent(j, np.array([sx, sy])))
-                on_s.append(dist <= thr[j] and extent)
-                near = near or (dist <= reach and extent)
-            on = any(on_s)
-            entering = on and not prev_on[j]
-            passing = (prev_on[j] or on) and near
-            if prev_on[j] and not passing:  # off the marking: the next entry's point
-                mask = np.zeros((1, M), dtype=bool)
-                mask[0, j] = True
-                thr[j] = float(cfg.entry_thresholds(streams.entry_normals(mask))[0])
-            prev_on[j] = passing
-            if entering and t_now - last_det[j] >= cfg.debounce:
-                last_det[j] = t_now
-                if uni[0, j] >= cfg.miss_probability:
-                    counts["detected"] += 1
-                    events.append((j, on_s.index(True), False))
-                else:
-                    counts["missed"] += 1
-        if cfg.false_rate > 0.0 and uni[0, M] < cfg.false_rate * dt:
-            counts["false"] += 1
-            jf = min(int(uni[0, M + 1] * M), M - 1)
-            sf = min(int(uni[0, M + 2] * len(offsets)), len(offsets) - 1)
-            events.append((jf, sf, True))
-        for j, sensor, is_false in events:
-            if not updates:
-                continue
-            off = offsets[sensor]
-            r = cfg.sensor_sigma**2
-            used = j
-            step = filt.motion()
-            s_now, P_now = filt.pose, filt.pose_covariance
-            if not cfg.labelled:
-                best, best_d2 = -1, np.inf
-                for m in range(M):
-                    line_m = cfg.markings.lines[m]
-                    h, H = beam_measurement(s_now, line_m, off)
-                    z, extra, _ = entry_edge(s_now, P_now[2, 2], line_m, off, cfg.width, *step)
-                    d2 = (z - h) ** 2 / (float(H @ P_now @ H) + r + extra)
-                    if d2 < best_d2:
-                        best, best_d2 = m, d2
-                if best_d2 > cfg.gate:
-                    counts["rejected"] += 1
-                    continue
-                used = best
-                if not is_false and used != j:
-                    counts["misassociated"] += 1
-            line = cfg.markings.lines[used]
-            z, extra, grazing = entry_edge(s_now, P_now[2, 2], line, off, cfg.width, *step)
-            counts["grazing"] += grazing
-            nu, var = filt.update(line, off, r + extra, z)
-            nis.append(nu * nu / var)
+        events = crossings.detect(
+            sensor_positions(truth, offsets)[0], (k + 1) * cfg.dt, uni, counts
+        )
+        if updates:
+            apply_detections(filt, cfg, events, offsets, counts, nis)
         if planner is not None and len(nis) > n_updates:
             planner.after_updates(np.zeros(1, dtype=np.intp), k, filt.state.reshape(1, -1), vc, wc)
         out_truth.append(truth[0].copy())

@@ -59,14 +59,14 @@ def updated_batched(line, est, ds, dth, P, r):  # type: ignore[no-untyped-def]
     return new[0], bool(grazing[0])
 
 
-def updated_reference(line, est, ds, dth, P, r):  # type: ignore[no-untyped-def]
-    z, extra, grazing = entry_edge(est, P[2, 2], line, OFFSET, W, ds, dth)
+def updated_filterpy(line, est, ds, dth, P, r):  # type: ignore[no-untyped-def]
+    z, extra, grazing = entry_edge(est, P[2, 2], line, OFFSET, width=W, ds=ds, dth=dth)
     ekf = FilterpyBeamEKF(est, P)
     ekf.update(line, OFFSET, r + extra, z)
     return ekf.s, grazing
 
 
-@pytest.mark.parametrize("update", [updated_batched, updated_reference], ids=["batched", "ref"])
+@pytest.mark.parametrize("update", [updated_batched, updated_filterpy], ids=["batched", "filterpy"])
 @pytest.mark.parametrize("heading", [0.0, 2.2])
 @pytest.mark.parametrize(
     "lead", [1.5 * W, 3.0 * W, -1.5 * W, 0.0], ids=["lead1.5w", "lead3w", "lag1.5w", "exact"]
@@ -137,10 +137,13 @@ def test_both_implementations_agree_on_random_crossings() -> None:
     ds, dth = rng.normal(0.0015, 0.001, n), rng.normal(0, 0.02, n)
     var = 10 ** rng.uniform(-6, -1, n)
     z, _, _, extra, g = edge_measurement(est, var, lines, offs, W, ds, dth)
-    ref = [entry_edge(est[i], var[i], lines[i], offs[i], W, ds[i], dth[i]) for i in range(n)]
-    assert np.abs(z - [r[0] for r in ref]).max() < 1e-15
-    assert np.abs(extra - [r[1] for r in ref]).max() < 1e-18
-    assert np.array_equal(g, [r[2] for r in ref])
+    one = [
+        entry_edge(est[i], var[i], lines[i], offs[i], width=W, ds=ds[i], dth=dth[i])
+        for i in range(n)
+    ]
+    assert np.abs(z - [e.z for e in one]).max() < 1e-15
+    assert np.abs(extra - [e.extra for e in one]).max() < 1e-18
+    assert np.array_equal(g, [e.grazing for e in one])
     assert 0 < g.sum() < n  # both kinds occur
 
 
