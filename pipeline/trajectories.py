@@ -104,7 +104,7 @@ class PolylineTrajectory:
     """Constant-speed motion along the polyline ``points`` (m); ``closed`` repeats the loop.
 
     The heading jumps at corners; ``ω_d`` is zero between corners. Past the end of an open
-    polyline the reference stays at the last point with zero speed.
+    polyline x_d stays at the last point with zero speed.
     """
 
     points: tuple[tuple[float, float], ...]
@@ -142,7 +142,7 @@ class PolylineTrajectory:
 
 @dataclass(frozen=True)
 class SampledTrajectory:
-    """A reference known at samples ``t`` (N,), ``x`` (N, 5); linear interpolation between,
+    """An x_d known at samples ``t`` (N,), ``x`` (N, 5); linear interpolation between,
     held constant outside."""
 
     t: NDArray[np.float64]
@@ -165,9 +165,9 @@ class SampledTrajectory:
         return np.asarray((1.0 - w) * self.x[i] + w * self.x[i + 1])
 
 
-def desired_function(ref: DesiredTrajectory) -> Callable[[float], NDArray[np.float64]]:
+def desired_function(desired: DesiredTrajectory) -> Callable[[float], NDArray[np.float64]]:
     """A scalar-time function ``t ↦ x_d(t)`` (5,), using a fast path where there is one."""
-    at = getattr(ref, "at", None)
+    at = getattr(desired, "at", None)
     if callable(at):
         return at  # type: ignore[no-any-return]
-    return lambda t: np.asarray(ref.sample(np.array([t]))[0])
+    return lambda t: np.asarray(desired.sample(np.array([t]))[0])

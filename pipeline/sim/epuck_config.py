@@ -1,8 +1,12 @@
-"""Everything the e-puck engines need, resolved from a scenario and its schedule (sec. V)."""
+"""The e-puck engines' inputs (sec. V): :class:`EpuckConfig`, everything they need from a
+scenario and its schedule as numbers and arrays (built by
+:func:`pipeline.sim.epuck_setup.epuck_config`, the one place that reads the scenario), the
+markings as arrays (:class:`MarkingSet`) and each seed's random streams (:class:`SeedStreams`)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -62,6 +66,22 @@ class MarkingSet:
             return np.ones(xy.shape[:-1], dtype=bool)
         s = (xy - self.start[j]) @ self.direction[j]
         return np.asarray((s >= 0.0) & (s <= self.length[j]))
+
+
+class RobotRatios(NamedTuple):
+    """Each seed's true ratios of wheel radii and axle to the nominal ones, (S,) each."""
+
+    left: NDArray[np.float64]
+    right: NDArray[np.float64]
+    axle: NDArray[np.float64]
+
+
+class StepDraws(NamedTuple):
+    """One step's draws of every seed: wheel-noise ``normal`` (S, 2) and sensing ``uniform``
+    (S, M + 3) (miss draw per marking, false-detection draw, its marking, its sensor)."""
+
+    normal: NDArray[np.float64]
+    uniform: NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -188,9 +208,7 @@ class EpuckConfig:
         """Number of markings."""
         return int(self.markings.lines.shape[0])
 
-    def robot_ratios(
-        self, normals: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    def robot_ratios(self, normals: NDArray[np.float64]) -> RobotRatios:
         """The true ratios ``(k_l, k_r, k_b)`` of seeds whose ratio normals are ``normals``
         (S, 3); each of shape (S,).
 
@@ -203,11 +221,11 @@ class EpuckConfig:
         n = normals.shape[0]
         means = (self.left_scale, self.right_scale, self.axle_scale)
         if not self.population:
-            return (np.full(n, means[0]), np.full(n, means[1]), np.full(n, means[2]))
+            return RobotRatios(np.full(n, means[0]), np.full(n, means[1]), np.full(n, means[2]))
         e = np.clip(normals, -RATIO_CLIP, RATIO_CLIP)
         spread = (self.wheel_scale_spread, self.wheel_scale_spread, self.axle_scale_spread)
         kl, kr, kb = (means[i] + spread[i] * e[:, i] for i in range(3))
-        return kl, kr, kb
+        return RobotRatios(kl, kr, kb)
 
 
 def substream(seed: np.random.SeedSequence, index: int) -> np.random.SeedSequence:
@@ -273,12 +291,12 @@ class SeedStreams:
         self._entry_next[si, mj] = used + 1
         return np.asarray(out)
 
-    def step(self, k: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """``(normals (S, 2), uniforms (S, M + 3))`` of step k (visit steps in order)."""
+    def step(self, k: int) -> StepDraws:
+        """The draws of step k (visit steps in order)."""
         b, i = divmod(k, self.block)
         if b != self._index:
             for s in range(len(self.motion)):  # each seed's own streams, in order
                 self._normal[s] = self.motion[s].standard_normal((self.block, 2))
                 self._uniform[s] = self.sensing[s].random((self.block, self.m + 3))
             self._index = b
-        return self._normal[:, i], self._uniform[:, i]
+        return StepDraws(self._normal[:, i], self._uniform[:, i])

@@ -1,27 +1,26 @@
 """Tables from e-puck runs: per-run metrics, summaries with paired bootstrap intervals, error
-bands over time, error per loop, the filters' consistency (NEES and NIS against their χ² bands)
-and the self-calibrating filter's ratios over time."""
+bands over time and error per loop (sec. V). The filters' consistency and the self-calibrating
+filter's ratios over time are in :mod:`pipeline.sim.epuck_metrics_consistency`."""
 
 from __future__ import annotations
 
 import itertools
 import zlib
-from typing import Any
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
-from scipy.stats import chi2
 
 from ..estimation.batched import POSE_NAMES
 from ..estimation.registry import ordered
 from .epuck_engine import EpuckRun
 
-#: Probability mass of the consistency bands (two-sided).
-BAND = 0.95
-#: Degrees of freedom of the pose NEES and of a scalar update's NIS.
-POSE_DOF = 3
-NIS_DOF = 1
+# The consistency tables were in this module; the simulate stage imports them from here.
+from .epuck_metrics_consistency import calibration_series as calibration_series
+from .epuck_metrics_consistency import consistency_series as consistency_series
+from .epuck_metrics_consistency import consistency_summary as consistency_summary
+from .epuck_metrics_consistency import nis_series as nis_series
 
 METRICS = (
     "estimate_rms_m",
@@ -58,6 +57,7 @@ def run_table(
     scenario: str,
     seed_ids: NDArray[np.int64],
     lost_threshold: float,
+    *,
     settle: float = 0.0,
 ) -> pd.DataFrame:
     """One row per seed: estimate, heading and tracking errors (``tracking_*``: the true
@@ -122,16 +122,24 @@ def run_table(
     return out
 
 
+class Interval(NamedTuple):
+    """A confidence interval: its lower and upper bounds (the unit of the statistic)."""
+
+    low: float
+    high: float
+
+
 def bootstrap_ci(
-    x: NDArray[np.float64], rng: np.random.Generator, n: int = 2000, level: float = 0.95
-) -> tuple[float, float]:
-    """Percentile bootstrap interval of the median of ``x``."""
+    x: NDArray[np.float64], rng: np.random.Generator, *, n: int = 2000, level: float = 0.95
+) -> Interval:
+    """Percentile bootstrap interval of the median of ``x`` from ``n`` resamples drawn with
+    ``rng``, of coverage ``level``; NaN bounds for an empty ``x``."""
     if x.size == 0:
-        return (float("nan"), float("nan"))
+        return Interval(float("nan"), float("nan"))
     idx = rng.integers(0, x.size, size=(n, x.size))
     meds = np.median(x[idx], axis=1)
     lo, hi = np.quantile(meds, [(1 - level) / 2, 1 - (1 - level) / 2])
-    return float(lo), float(hi)
+    return Interval(float(lo), float(hi))
 
 
 def condition_pairs(conditions: list[str]) -> list[tuple[str, str]]:
@@ -282,139 +290,3 @@ def error_per_loop(run: EpuckRun, period: float, scenario: str, entropy: int) ->
             row[f"{name}_ci95_high"] = hi
         rows.append(row)
     return pd.DataFrame(rows)
-
-
-def chi2_band(dof: float, samples: NDArray[np.float64] | float) -> tuple[Any, Any]:
-    """The two-sided :data:`BAND` interval of the mean of ``samples`` independent χ² variables
-    with ``dof`` degrees of freedom: ``[χ²_lo(dof·n), χ²_hi(dof·n)] / n`` (Bar-Shalom's test of
-    the average NEES or NIS); NaN where ``n = 0``."""
-    n = np.asarray(samples, dtype=float)
-    tail = 0.5 * (1.0 - BAND)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        lo = np.where(n > 0, chi2.ppf(tail, dof * n) / np.where(n > 0, n, 1.0), np.nan)
-        hi = np.where(n > 0, chi2.ppf(1.0 - tail, dof * n) / np.where(n > 0, n, 1.0), np.nan)
-    return lo, hi
-
-
-def consistency_series(run: EpuckRun, points: int = 400) -> pd.DataFrame:
-    """The average pose NEES over seeds against its χ² band (3 dof × seeds) over time
-    (downsampled to about ``points`` times), with the median and the fraction of seeds whose
-    own NEES exceeds the single-run 95 % point (7.81)."""
-    n = run.t.size
-    idx = np.unique(np.linspace(0, n - 1, min(points, n)).astype(int))
-    nees = run.nees[:, idx]
-    lo, hi = chi2_band(POSE_DOF, run.seeds)
-    return pd.DataFrame(
-        {
-            "condition": run.condition,
-            "t": run.t[idx],
-            "nees_mean": nees.mean(axis=0),
-            "nees_median": np.median(nees, axis=0),
-            "band_low": float(lo),
-            "band_high": float(hi),
-            "fraction_above_95": (nees > chi2.ppf(0.95, POSE_DOF)).mean(axis=0),
-        }
-    )
-
-
-def nis_series(run: EpuckRun, bins: int = 24) -> pd.DataFrame:
-    """The average NIS of the updates within each of ``bins`` equal time windows, against its
-    χ² band (1 dof × updates in the window); no rows for an estimator without updates."""
-    if run.nis.size == 0:
-        return pd.DataFrame(
-            columns=[
-                "condition",
-                "t_start",
-                "t_end",
-                "updates",
-                "nis_mean",
-                "band_low",
-                "band_high",
-            ]
-        )
-    edges = np.linspace(run.t[0], run.t[-1], bins + 1)
-    which = np.clip(np.searchsorted(edges, run.t[run.nis_step], side="right") - 1, 0, bins - 1)
-    count = np.bincount(which, minlength=bins)
-    total = np.bincount(which, weights=run.nis, minlength=bins)
-    mean = np.divide(total, count, out=np.full(bins, np.nan), where=count > 0)
-    lo, hi = chi2_band(NIS_DOF, count.astype(float))
-    return pd.DataFrame(
-        {
-            "condition": run.condition,
-            "t_start": edges[:-1],
-            "t_end": edges[1:],
-            "updates": count,
-            "nis_mean": mean,
-            "band_low": lo,
-            "band_high": hi,
-        }
-    )
-
-
-def consistency_summary(run: EpuckRun, scenario: str, settle: float = 0.0) -> dict[str, object]:
-    """One row: the average NEES over seeds and time, the fraction of time the average NEES is
-    inside (and above) its band, the same from ``settle`` s on, and the average NIS of all
-    updates against its band and the fraction of updates above the single-update 95 % point
-    (3.84)."""
-    avg = run.nees.mean(axis=0)
-    lo, hi = chi2_band(POSE_DOF, run.seeds)
-    late = run.t >= settle
-    inside = (avg >= lo) & (avg <= hi)
-    n_upd = run.nis.size
-    nlo, nhi = chi2_band(NIS_DOF, float(n_upd))
-    return {
-        "scenario": scenario,
-        "condition": run.condition,
-        "seeds": run.seeds,
-        "nees_mean": float(avg.mean()),
-        "nees_median_over_time": float(np.median(avg)),
-        "nees_band_low": float(lo),
-        "nees_band_high": float(hi),
-        "nees_time_inside": float(inside.mean()),
-        "nees_time_above": float((avg > hi).mean()),
-        "nees_mean_settled": float(avg[late].mean()) if late.any() else float("nan"),
-        "nees_time_inside_settled": float(inside[late].mean()) if late.any() else float("nan"),
-        "updates": int(n_upd),
-        "nis_mean": float(run.nis.mean()) if n_upd else float("nan"),
-        "nis_band_low": float(nlo),
-        "nis_band_high": float(nhi),
-        "nis_above_95": float((run.nis > chi2.ppf(0.95, NIS_DOF)).mean())
-        if n_upd
-        else float("nan"),
-    }
-
-
-def calibration_series(run: EpuckRun) -> pd.DataFrame:
-    """The estimated wheel and axle ratios against each seed's true ones over time, one row per
-    sampled time and ratio: median and 5-95 % of the estimate, median of the truth, median and
-    95th percentile of |estimate − truth|, and the median posterior standard deviation (the
-    prior's at t = 0: a ratio whose σ does not shrink is not observed). Empty for an estimator
-    without ratios."""
-    names = run.state_names[len(POSE_NAMES) :]
-    if not names or run.state.size == 0:
-        return pd.DataFrame()
-    truth = {"k_l": run.ratios[:, 0], "k_r": run.ratios[:, 1], "k_b": run.ratios[:, 2]}
-    t = run.t[run.state_steps]
-    frames = []
-    for j, name in enumerate(names, start=len(POSE_NAMES)):
-        est = run.state[:, :, j]
-        sd = np.sqrt(run.state_variance[:, :, j])
-        true = truth.get(name, np.full(run.seeds, np.nan))[:, None]
-        err = np.abs(est - true)
-        frames.append(
-            pd.DataFrame(
-                {
-                    "condition": run.condition,
-                    "t": t,
-                    "ratio": name,
-                    "estimate_median": np.median(est, axis=0),
-                    "estimate_p5": np.percentile(est, 5, axis=0),
-                    "estimate_p95": np.percentile(est, 95, axis=0),
-                    "true_median": float(np.median(true)),
-                    "abs_error_median": np.median(err, axis=0),
-                    "abs_error_p95": np.percentile(err, 95, axis=0),
-                    "sigma_median": np.median(sd, axis=0),
-                }
-            )
-        )
-    return pd.concat(frames, ignore_index=True)

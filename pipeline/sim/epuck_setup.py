@@ -1,6 +1,17 @@
-"""Build an :class:`EpuckConfig` from a validated scenario, its schedule and its x_d."""
+"""The e-puck engines' side of the adapter from a scenario to arrays: an :class:`EpuckConfig`
+from a validated scenario, its schedule and its x_d sampled, and the loop period that the
+e-puck tables measure from.
+
+The simulate stage and the sweeps read the scenario here and nowhere else in :mod:`pipeline.sim`:
+the parts every engine takes (landmark array, chase parameters, mode indices, initial state) come
+from :mod:`pipeline.scenario_numerics`, the markings' arrays from
+:meth:`~pipeline.sim.epuck_config.MarkingSet.from_beams`; the engines and the Monte Carlo driver
+take the :class:`EpuckConfig` alone.
+"""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -16,24 +27,25 @@ def epuck_params(scenario: Scenario) -> EpuckParams:
     """The scenario's nominal e-puck parameters."""
     r = scenario.robot
     return EpuckParams(
-        r.wheel_radius,
-        r.axle_length,
-        r.steps_per_revolution,
-        r.max_steps_per_second,
-        r.sensor_forward,
-        tuple(r.sensor_lateral),
+        wheel_radius=r.wheel_radius,
+        axle_length=r.axle_length,
+        steps_per_revolution=r.steps_per_revolution,
+        max_steps_per_second=r.max_steps_per_second,
+        sensor_forward=r.sensor_forward,
+        sensor_lateral=tuple(r.sensor_lateral),
     )
 
 
 def epuck_config(
-    scenario: Scenario, sequence: list[str], times: list[float], reference: SampledTrajectory
+    scenario: Scenario, sequence: list[str], times: list[float], desired: SampledTrajectory
 ) -> EpuckConfig:
-    """Everything the engines need; the schedule maps each control step to a landmark.
+    """Everything the engines need from ``scenario``, its schedule (landmark names ``sequence``
+    switched at ``times``, s; it maps each control step to a landmark) and x_d ``desired``.
 
     The filters' wheel model is a variance per distance like the world's:
     ``estimator.wheel_sigma`` and ``estimator.calibrating_wheel_sigma``, per-step
     multiplicative σ, are converted the same way as the noise's ``wheel_speed_sigma``
-    (:func:`pipeline.specs.wheel_variance`, at the 32 ms reference step and 0.05 m/s), so
+    (:func:`pipeline.specs.wheel_variance`, at the nominal 32 ms step and 0.05 m/s), so
     they do not follow ``simulation.dt`` either.
     """
     sim = scenario.simulation
@@ -41,7 +53,7 @@ def epuck_config(
     t = np.arange(n + 1) * sim.dt
     seq = np.array(sequence_indices(scenario, sequence), dtype=np.int64)
     mode = seq[np.searchsorted(np.asarray(times, dtype=float), t[:-1], side="right")]
-    x0 = initial_state(scenario, reference)
+    x0 = initial_state(scenario, desired)
     noise, sensor, est = scenario.noise, scenario.sensor, scenario.estimator
     return EpuckConfig(
         params=epuck_params(scenario),
@@ -52,7 +64,7 @@ def epuck_config(
         cos_power=scenario.control.cos_power,
         fade=scenario.control.fade,
         mode_of_step=mode,
-        desired=reference.sample(t)[:, :2],
+        desired=desired.sample(t)[:, :2],
         x0=x0[:3].copy(),
         v0=float(x0[3]),
         w0=float(x0[4]),
@@ -80,10 +92,20 @@ def epuck_config(
         wheel_scale_sigma=est.wheel_scale_sigma,
         axle_scale_sigma=est.axle_scale_sigma,
         replan=ReplanSpec(
-            seq,
-            np.asarray(times, dtype=float),
-            np.array(scenario.optimize.weight),
-            t.astype(np.float64),
-            reference.sample(t),
+            sequence=seq,
+            times=np.asarray(times, dtype=float),
+            weight=np.array(scenario.optimize.weight),
+            t=t.astype(np.float64),
+            desired=desired.sample(t),
         ),
     )
+
+
+def loop_period(scenario: Scenario) -> float | None:
+    """The period (s) of a circular or figure-eight x_d, else None."""
+    tr = scenario.trajectory
+    if tr.kind == "circle":
+        return 2.0 * math.pi * tr.radius / tr.speed
+    if tr.kind == "lemniscate":
+        return tr.period
+    return None

@@ -1,4 +1,4 @@
-"""Tracking metrics of a sampled trajectory against its reference."""
+"""Tracking metrics of a sampled trajectory against the desired trajectory x_d."""
 
 from __future__ import annotations
 
@@ -34,7 +34,8 @@ class TrackingMetrics:
 def tracking_metrics(
     t: ArrayLike, x: ArrayLike, xd: ArrayLike, weight: ArrayLike
 ) -> TrackingMetrics:
-    """Metrics of states ``x`` (N, 5) against references ``xd`` (N, 5) at times ``t`` (N,)."""
+    """Metrics of states ``x`` (N, 5) against the desired states ``xd`` (N, 5) at times ``t``
+    (N,) (s), with the cost weight ``weight`` (the W diagonal (5,) or W (5, 5))."""
     tt = np.asarray(t, dtype=float)
     e = np.asarray(x, dtype=float) - np.asarray(xd, dtype=float)
     pos = np.hypot(e[:, 0], e[:, 1])

@@ -5,7 +5,7 @@ Trial ``i`` is seed sequence ``seeds[i]`` and is reported as seed ``ids[i]``; it
 are its own (:class:`~pipeline.sim.epuck_config.SeedStreams`), so the rows do not depend on how
 the trials are batched. Each condition is the registered estimator of that name
 (:mod:`pipeline.estimation.registry`), run on the same seeds (paired conditions) by the batched
-numpy engine (:func:`~pipeline.sim.epuck_engine.run_epuck`, the documented reference that every
+numpy engine (:func:`~pipeline.sim.epuck_engine.run_epuck`, the documented model that every
 estimator runs on) or, when the condition has a compiled kernel
 (:data:`pipeline.estimation.kernels.KERNELS`), by default by the compiled engine
 (:func:`~pipeline.sim.epuck_compiled.run_epuck_compiled`), which gives the same runs to rounding
@@ -14,7 +14,6 @@ estimator runs on) or, when the condition has a compiled kernel
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,11 +22,14 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from ..specs import Scenario
 from .epuck_compiled import has_kernel, run_epuck_compiled
 from .epuck_config import EpuckConfig
 from .epuck_engine import EpuckRun, concat_runs, run_epuck
 from .epuck_metrics import run_table
+
+# loop_period reads the scenario, so it moved to epuck_setup; the stage and the sweeps import it
+# from here.
+from .epuck_setup import loop_period as loop_period
 
 #: Seeds per batch (bounds memory; results do not depend on it).
 CHUNK = 250
@@ -61,16 +63,6 @@ def engine_for(condition: str, engine: str = "auto") -> Engine:
             "(or 'auto')"
         )
     return run_epuck
-
-
-def loop_period(scenario: Scenario) -> float | None:
-    """The period (s) of a circular or figure-eight x_d, else None."""
-    tr = scenario.trajectory
-    if tr.kind == "circle":
-        return 2.0 * math.pi * tr.radius / tr.speed
-    if tr.kind == "lemniscate":
-        return tr.period
-    return None
 
 
 @dataclass
@@ -149,7 +141,7 @@ def run_monte_carlo(
             batch_ids = ids[start : start + len(batch)]
             rec = tuple(i for i, sid in enumerate(batch_ids) if int(sid) in wanted)
             run = engines[cond](cfg, batch, cond, rec)
-            tables.append(run_table(run, scenario, batch_ids, cfg.lost_threshold, settle))
+            tables.append(run_table(run, scenario, batch_ids, cfg.lost_threshold, settle=settle))
             for i, data in run.recorded.items():
                 out.recorded[cond][int(batch_ids[i])] = data
             run.recorded = {}

@@ -49,11 +49,11 @@ def config(name: str) -> tuple[EpuckConfig, int]:
     heuristic run), and its root seed."""
     scenario = load_scenario(SCENARIOS / f"{name}.toml")
     schedule = json.loads((REPO / SCHEDULES / f"{name}.json").read_text())
-    _, ref = desired_trajectory(scenario)
+    _, desired_path = desired_trajectory(scenario)
     sim = scenario.simulation
     t = time_grid(0.0, sim.duration, sim.dt, [])
-    reference = SampledTrajectory(t, ref.sample(t))
-    cfg = epuck_config(scenario, schedule["sequence"], schedule["times"], reference)
+    desired = SampledTrajectory(t, desired_path.sample(t))
+    cfg = epuck_config(scenario, schedule["sequence"], schedule["times"], desired)
     return cfg, sim.seed
 
 

@@ -19,7 +19,7 @@ from pipeline.io.scenario import load_scenario
 from pipeline.scenario_numerics import desired_trajectory
 from pipeline.sim.epuck_config import MarkingSet
 from pipeline.sim.epuck_engine import EpuckRun, run_epuck
-from pipeline.sim.epuck_metrics import chi2_band, consistency_summary, nis_series
+from pipeline.sim.epuck_metrics_consistency import chi2_band, consistency_summary, nis_series
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.trajectories import SampledTrajectory
 
@@ -51,7 +51,7 @@ def test_the_self_calibrating_filter_is_consistent(three_loops: dict[str, EpuckR
 def test_the_pose_only_filters_are_overconfident(three_loops: dict[str, EpuckRun]) -> None:
     """Their white-noise odometry cannot represent the cited systematic errors. Measured:
     beam-updates NEES 84, NIS 43; odometry-only NEES 640 (against a band up to 4.06)."""
-    _, hi = chi2_band(3, 24)
+    _, hi = chi2_band(dof=3, samples=24)
     kf = consistency_summary(three_loops["beam-updates"], "loops")
     odo = consistency_summary(three_loops["odometry-only"], "loops")
     assert kf["nees_mean"] > 10 * hi and kf["nis_mean"] > 10
@@ -71,14 +71,14 @@ def test_heading_fixes_in_two_directions_observe_the_axle_ratio() -> None:
     ):
         sc = load_scenario(SCENARIOS / f"{name}.toml")
         sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, duration=120.0))
-        _, ref = desired_trajectory(sc)
+        _, desired = desired_trajectory(sc)
         t = np.arange(0, sc.simulation.duration + 1e-9, sc.simulation.dt)
         n = int(sc.simulation.duration / dwell) + 1
         cfg = epuck_config(
             sc,
             [seq[i % len(seq)] for i in range(n)],
             list(np.arange(1, n) * dwell),
-            SampledTrajectory(t, ref.sample(t)),
+            SampledTrajectory(t, desired.sample(t)),
         )
         run = run_epuck(cfg, np.random.SeedSequence(7).spawn(4), "self-calibrating")
         sd = np.sqrt(run.state_variance[:, -1, 3:])

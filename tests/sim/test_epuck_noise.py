@@ -28,11 +28,11 @@ def loops_at(dt: float, **changes):  # type: ignore[no-untyped-def]
     sc = dataclasses.replace(
         sc, simulation=dataclasses.replace(sc.simulation, dt=dt, duration=56.0)
     )
-    _, ref = desired_trajectory(sc)
+    _, desired = desired_trajectory(sc)
     t = np.arange(0, 56.0 + 1e-9, 0.032)
-    ref = SampledTrajectory(t, ref.sample(t))
+    desired = SampledTrajectory(t, desired.sample(t))
     seq = ["E", "N", "W", "S"] * 3
-    cfg = epuck_config(sc, seq, list(np.arange(1, len(seq)) * 4.7), ref)
+    cfg = epuck_config(sc, seq, list(np.arange(1, len(seq)) * 4.7), desired)
     return dataclasses.replace(cfg, **changes)
 
 
@@ -133,14 +133,14 @@ def test_population_leaves_the_motion_and_sensing_streams_alone() -> None:
         assert alone.missed[0] == pop.missed[i]
 
 
-def test_population_runs_agree_with_the_reference_and_do_not_depend_on_batching() -> None:
+def test_population_runs_agree_with_the_filterpy_engine_and_do_not_depend_on_batching() -> None:
     cfg = population(steps=900)
     seeds = np.random.SeedSequence(13).spawn(4)
     batch = run_epuck(cfg, seeds, "beam-updates", record=(0, 3))
     for i in (0, 3):
-        ref = run_filterpy_engine(cfg, seeds[i], "beam-updates")
-        assert np.abs(ref["truth"] - batch.recorded[i]["truth"]).max() < 1e-9
-        assert np.abs(ref["estimate"] - batch.recorded[i]["estimate"]).max() < 1e-9
-        assert np.array_equal(ref["ratios"], batch.ratios[i])
+        single = run_filterpy_engine(cfg, seeds[i], "beam-updates")
+        assert np.abs(single["truth"] - batch.recorded[i]["truth"]).max() < 1e-9
+        assert np.abs(single["estimate"] - batch.recorded[i]["estimate"]).max() < 1e-9
+        assert np.array_equal(single["ratios"], batch.ratios[i])
     parts = [run_epuck(cfg, seeds[:1], "beam-updates"), run_epuck(cfg, seeds[1:], "beam-updates")]
     assert np.array_equal(batch.position_error, np.concatenate([p.position_error for p in parts]))

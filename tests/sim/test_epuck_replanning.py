@@ -32,11 +32,11 @@ def optimal_loop() -> EpuckConfig:
     """fig6's world for 40 s without odometry or sensor noise, under the optimal switching times
     of a hand-written sequence (so that the offline schedule is optimal for its sequence)."""
     sc = load_scenario(SCENARIOS / "fig6.toml")
-    _, ref = desired_trajectory(sc)
+    _, desired = desired_trajectory(sc)
     t = np.arange(0, sc.simulation.duration + 1e-9, 0.032)
-    ref = SampledTrajectory(t, ref.sample(t))
+    desired = SampledTrajectory(t, desired.sample(t))
     seq = ["E", "N", "W", "S"] * 3
-    cfg = epuck_config(sc, seq, list(np.arange(1, len(seq)) * 3.3), ref)
+    cfg = epuck_config(sc, seq, list(np.arange(1, len(seq)) * 3.3), desired)
     assert cfg.replan is not None
     tf = STEPS * cfg.dt
     modes = chase_modes_with_gain(cfg.landmarks, cfg.gain, cfg.cos_power, cfg.fade)
@@ -45,7 +45,7 @@ def optimal_loop() -> EpuckConfig:
     res = optimize_switching_times(
         modes, cfg.replan.sequence.tolist(), x0, 0.0, tf, cfg.replan.times, cost, steps=20
     )
-    cfg = epuck_config(sc, seq, res.tau.tolist(), ref)
+    cfg = epuck_config(sc, seq, res.tau.tolist(), desired)
     return dataclasses.replace(
         cfg,
         n_steps=STEPS,

@@ -33,9 +33,8 @@ import pytest
 from pipeline.io.scenario import load_scenario
 from pipeline.scenario_numerics import desired_trajectory
 from pipeline.sim.epuck_engine import EpuckRun, run_epuck
-from pipeline.sim.epuck_metrics import chi2_band
-from pipeline.sim.epuck_setup import epuck_config
-from pipeline.sim.montecarlo import loop_period
+from pipeline.sim.epuck_metrics_consistency import chi2_band
+from pipeline.sim.epuck_setup import epuck_config, loop_period
 from pipeline.trajectories import SampledTrajectory
 
 from ..conftest import SCENARIOS
@@ -65,12 +64,12 @@ def run_all(
             axle_scale=1 + systematic * (n_.axle_scale - 1),
         ),
     )
-    _, ref = desired_trajectory(sc)
+    _, desired = desired_trajectory(sc)
     t = np.arange(0, sc.simulation.duration + 1e-9, sc.simulation.dt)
-    ref = SampledTrajectory(t, ref.sample(t))
+    desired = SampledTrajectory(t, desired.sample(t))
     n = int(sc.simulation.duration / dwell) + 1
     cfg = epuck_config(
-        sc, [seq[i % len(seq)] for i in range(n)], list(np.arange(1, n) * dwell), ref
+        sc, [seq[i % len(seq)] for i in range(n)], list(np.arange(1, n) * dwell), desired
     )
     ss = np.random.SeedSequence(sc.simulation.seed).spawn(seeds)
     period = loop_period(sc)
@@ -171,6 +170,6 @@ def test_the_self_calibrating_filter_stays_within_five_centimetres_after_the_fir
     after = cal.t >= period
     assert np.all(cal.position_error[:, after].max(axis=1) < 0.035)
     assert np.all(kf.position_error[:, after].max(axis=1) > LOST)
-    lo, hi = chi2_band(3, cal.seeds)
+    lo, hi = chi2_band(dof=3, samples=cal.seeds)
     assert lo < cal.nees.mean() < hi
     assert kf.nees.mean() > 5 * hi
