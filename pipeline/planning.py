@@ -1,28 +1,30 @@
 """Schedules for a scenario: evaluate, optimize the times (sec. IV-B) or run the heuristic
-(sec. IV-C). Pure: a scenario and its sampled reference in, a frozen result out."""
+(sec. IV-C). Pure: a scenario and its sampled x_d in, a frozen result out."""
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from threadpoolctl import threadpool_limits
 
 from .scenario_numerics import initial_state, landmark_array, scenario_modes, sequence_indices
 from .sim import tracking_metrics
-from .specs import Scenario, ScheduleSpec
+from .specs import OptimizeSpec, Scenario, ScheduleSpec
 from .switching import (
     QuadraticTracking,
     ScheduleTrajectory,
     optimize_switching_times,
     simulate_schedule,
 )
-from .switching.cost import evaluate_switching_cost
-from .switching.heuristic import HeuristicOptions, run_windowed_heuristic
+from .switching.cost import CostEvaluation, evaluate_switching_cost
+from .switching.heuristic import HeuristicOptions
+from .switching.modes import Mode
+from .switching.windowed import run_windowed_heuristic
 from .trajectories import SampledTrajectory
 
 
@@ -70,80 +72,125 @@ def _names(scenario: Scenario, idx: list[int]) -> list[str]:
 
 def plan_schedule(
     scenario: Scenario,
-    reference: SampledTrajectory,
+    desired: SampledTrajectory,
     schedule: ScheduleSpec | None,
     on_window: Callable[[int, int], None] | None = None,
 ) -> PlanResult:
-    """Find the schedule of ``scenario`` by its ``optimize.method``; ``on_window(done, total)``
-    is called as the heuristic's windows complete.
+    """Find the schedule of ``scenario`` by its ``optimize.method``, tracking the sampled x_d
+    ``desired``; ``on_window(done, total)`` is meant to be called as the heuristic's windows
+    complete (:func:`pipeline.switching.windowed.run_windowed_heuristic` takes it but does not
+    call it yet).
 
     The trust-region steps factor matrices of a few hundred rows, for which BLAS threads only
     contend (a 150 × 150 eigendecomposition took 56 ms with threads on a busy 2-core machine,
     1.3 ms without), so planning runs with one BLAS thread.
     """
     with threadpool_limits(limits=1, user_api="blas"):
-        return _plan(scenario, reference, schedule, on_window)
+        started = time.perf_counter()
+        problem = _Problem.of(scenario, desired)
+        if scenario.optimize.method in ("given", "times"):
+            assert schedule is not None
+            return _plan_given(problem, schedule, started)
+        return _plan_heuristic(problem, started, on_window)
 
 
-def _plan(
-    scenario: Scenario,
-    reference: SampledTrajectory,
-    schedule: ScheduleSpec | None,
-    on_window: Callable[[int, int], None] | None,
-) -> PlanResult:
-    started = time.perf_counter()
-    opt = scenario.optimize
-    modes = scenario_modes(scenario)
-    x0 = initial_state(scenario, reference)
-    tf = scenario.simulation.duration
-    cost = QuadraticTracking.sampled(np.array(opt.weight), reference.t, reference.x)
-    if opt.method in ("given", "times"):
-        assert schedule is not None
-        seq = sequence_indices(scenario, schedule.sequence)
-        tau0 = np.array(schedule.times, dtype=float)
-        ev0 = evaluate_switching_cost(modes, seq, x0, 0.0, tf, tau0, cost, order=0, steps=opt.steps)
-        if opt.method == "given":
-            return PlanResult(
-                "given",
-                list(schedule.sequence),
-                list(schedule.times),
-                list(schedule.sequence),
-                list(schedule.times),
-                ev0.cost,
-                ev0.cost,
-                0,
-                1,
-                None,
-                [],
-                time.perf_counter() - started,
-            )
-        res = optimize_switching_times(
-            modes,
-            seq,
-            x0,
-            0.0,
-            tf,
-            tau0,
+@dataclass(frozen=True)
+class _Problem:
+    """A scenario's planning problem on ``[0, tf]``: its modes, start, cost and options."""
+
+    scenario: Scenario
+    desired: SampledTrajectory
+    modes: list[Mode]
+    x0: NDArray[np.float64]
+    tf: float
+    cost: QuadraticTracking
+
+    @classmethod
+    def of(cls, scenario: Scenario, desired: SampledTrajectory) -> _Problem:
+        opt = scenario.optimize
+        cost = QuadraticTracking.sampled(np.array(opt.weight), desired.t, desired.x)
+        return cls(
+            scenario,
+            desired,
+            scenario_modes(scenario),
+            initial_state(scenario, desired),
+            scenario.simulation.duration,
             cost,
-            gtol=opt.gtol,
-            max_iter=opt.max_iter,
-            steps=opt.steps,
         )
+
+    @property
+    def opt(self) -> OptimizeSpec:
+        return self.scenario.optimize
+
+    def evaluate(self, sequence: Sequence[int], tau: ArrayLike) -> CostEvaluation:
+        """The cost (no derivatives) of the schedule ``(sequence, tau)`` from x0 on [0, tf]."""
+        return evaluate_switching_cost(
+            self.modes,
+            sequence,
+            self.x0,
+            0.0,
+            self.tf,
+            tau,
+            self.cost,
+            order=0,
+            steps=self.opt.steps,
+        )
+
+
+def _plan_given(problem: _Problem, schedule: ScheduleSpec, started: float) -> PlanResult:
+    """The ``given`` schedule evaluated, or its switching times optimized (``times``)."""
+    opt = problem.opt
+    seq = sequence_indices(problem.scenario, schedule.sequence)
+    tau0 = np.array(schedule.times, dtype=float)
+    if opt.method == "given":
+        cost = problem.evaluate(seq, tau0).cost
         return PlanResult(
-            "times",
-            list(schedule.sequence),
-            [float(v) for v in res.tau],
-            list(schedule.sequence),
-            list(schedule.times),
-            res.cost,
-            res.initial_cost,
-            res.iterations,
-            res.evaluations,
-            res.converged,
-            res.history,
-            time.perf_counter() - started,
+            method="given",
+            sequence=list(schedule.sequence),
+            times=list(schedule.times),
+            initial_sequence=list(schedule.sequence),
+            initial_times=list(schedule.times),
+            cost=cost,
+            initial_cost=cost,
+            iterations=0,
+            evaluations=1,
+            converged=None,
+            history=[],
+            wall_time=time.perf_counter() - started,
         )
-    hopt = HeuristicOptions(
+    res = optimize_switching_times(
+        problem.modes,
+        seq,
+        problem.x0,
+        0.0,
+        problem.tf,
+        tau0,
+        problem.cost,
+        gtol=opt.gtol,
+        max_iter=opt.max_iter,
+        steps=opt.steps,
+    )
+    return PlanResult(
+        method="times",
+        sequence=list(schedule.sequence),
+        times=[float(v) for v in res.tau],
+        initial_sequence=list(schedule.sequence),
+        initial_times=list(schedule.times),
+        cost=res.cost,
+        initial_cost=res.initial_cost,
+        iterations=res.iterations,
+        evaluations=res.evaluations,
+        converged=res.converged,
+        history=res.history,
+        wall_time=time.perf_counter() - started,
+    )
+
+
+def heuristic_options(opt: OptimizeSpec) -> HeuristicOptions:
+    """The heuristic's options of a scenario's ``[optimize]`` table (``gtol`` and ``max_iter``
+    are the ``times`` method's; the heuristic's own ``gtol`` and ``min_improvement`` keep their
+    defaults)."""
+    return HeuristicOptions(
         switches_per_segment=opt.switches_per_segment,
         min_dwell=opt.min_dwell,
         insert_threshold=opt.insert_threshold,
@@ -154,59 +201,71 @@ def _plan(
         inner_max_iter=opt.inner_max_iter,
         steps=opt.steps,
     )
+
+
+def _plan_heuristic(
+    problem: _Problem, started: float, on_window: Callable[[int, int], None] | None
+) -> PlanResult:
+    """The mode sequence and times by the windowed sec. IV-C heuristic."""
+    scenario, desired = problem.scenario, problem.desired
     wres = run_windowed_heuristic(
-        modes,
+        problem.modes,
         landmark_array(scenario),
-        reference.t,
-        reference.x,
-        x0,
-        cost,
-        opt.window,
-        hopt,
-        on_window,
+        desired.t,
+        desired.x,
+        problem.x0,
+        problem.cost,
+        window=problem.opt.window,
+        options=heuristic_options(problem.opt),
+        on_window=on_window,
     )
     history = []
     for w, window in enumerate(wres.windows):
         for r in window.rounds:
             history.append({"window": w, **r})
     init_seq, init_tau = wres.initial_schedule
-    final_ev = evaluate_switching_cost(
-        modes, wres.sequence, x0, 0.0, tf, wres.tau, cost, order=0, steps=opt.steps
-    )
-    init_ev = evaluate_switching_cost(
-        modes, init_seq, x0, 0.0, tf, init_tau, cost, order=0, steps=opt.steps
-    )
-    converged = all(r.optimizations[-1].converged for r in wres.windows)
+    final_ev = problem.evaluate(wres.sequence, wres.tau)
+    init_ev = problem.evaluate(init_seq, init_tau)
     return PlanResult(
-        "heuristic",
-        _names(scenario, wres.sequence),
-        [float(v) for v in wres.tau],
-        _names(scenario, init_seq),
-        [float(v) for v in init_tau],
-        final_ev.cost,
-        init_ev.cost,
-        wres.iterations,
-        wres.evaluations,
-        converged,
-        history,
-        time.perf_counter() - started,
+        method="heuristic",
+        sequence=_names(scenario, wres.sequence),
+        times=[float(v) for v in wres.tau],
+        initial_sequence=_names(scenario, init_seq),
+        initial_times=[float(v) for v in init_tau],
+        cost=final_ev.cost,
+        initial_cost=init_ev.cost,
+        iterations=wres.iterations,
+        evaluations=wres.evaluations,
+        converged=all(r.optimizations[-1].converged for r in wres.windows),
+        history=history,
+        wall_time=time.perf_counter() - started,
     )
+
+
+class PlanTrajectory(NamedTuple):
+    """A schedule on the simulation grid: the trajectory, x_d's samples on its times, and the
+    tracking metrics (``tracking_rms``, ``tracking_max``, ``tracking_final``)."""
+
+    trajectory: ScheduleTrajectory
+    desired: NDArray[np.float64]
+    metrics: dict[str, float]
 
 
 def simulate_plan(
-    scenario: Scenario, reference: SampledTrajectory, sequence: list[str], times: list[float]
-) -> tuple[ScheduleTrajectory, NDArray[np.float64], dict[str, float]]:
-    """The schedule on the simulation grid: trajectory, reference samples and tracking metrics."""
+    scenario: Scenario, desired: SampledTrajectory, sequence: list[str], times: list[float]
+) -> PlanTrajectory:
+    """The schedule on the simulation grid: trajectory, x_d's samples and tracking metrics."""
     sim = scenario.simulation
     traj = simulate_schedule(
         scenario_modes(scenario),
         sequence_indices(scenario, sequence),
         times,
-        initial_state(scenario, reference),
+        initial_state(scenario, desired),
         0.0,
         sim.duration,
         sim.dt,
     )
-    xd = reference.sample(traj.t)
+    xd = desired.sample(traj.t)
     m = tracking_metrics(traj.t, traj.x, xd, np.array(scenario.optimize.weight))
-    return traj, xd, {"tracking_rms": m.rms, "tracking_max": m.max, "tracking_final": m.final}
+    metrics = {"tracking_rms": m.rms, "tracking_max": m.max, "tracking_final": m.final}
+    return PlanTrajectory(traj, xd, metrics)

@@ -14,6 +14,9 @@ from typing import Any
 from .estimation.registry import DEFAULT_CONDITIONS
 from .geometry import Beam
 from .jsonable import jsonable
+from .robots.epuck import EpuckParams
+from .switching.defaults import GTOL, SCENARIO_MAX_ITER, SCENARIO_MAX_MODES, SCENARIO_STEPS
+from .switching.heuristic import HeuristicOptions
 
 TRAJECTORY_KINDS: tuple[str, ...] = ("primitives", "line", "circle", "lemniscate", "polyline")
 ROBOT_MODELS: tuple[str, ...] = ("unicycle", "epuck")
@@ -28,23 +31,28 @@ class Landmark:
     y: float
 
 
+#: The e-puck's nominal geometry and limits, the defaults of :class:`RobotSpec`.
+_EPUCK = EpuckParams()
+
+
 @dataclass(frozen=True)
 class RobotSpec:
     """The robot model and its parameters.
 
-    ``unicycle`` is eq. (1). The ``epuck`` fields (sec. V) are nominal values from the e-puck's
-    public simulator models and documentation (see ``pipeline/robots``): wheel radius 20.5 mm and
-    axle 53 mm (ARGoS, GCtronic), 1000 encoder steps per revolution and at most 1000 steps/s
-    (e-puck documentation), ground sensors 30 mm ahead of the axle at −9, 0, +9 mm (ARGoS/Webots).
+    ``unicycle`` is eq. (1). The ``epuck`` fields (sec. V) default to the nominal values of
+    :class:`pipeline.robots.epuck.EpuckParams`, from the e-puck's public simulator models and
+    documentation (sources there): wheel radius 20.5 mm and axle 53 mm (ARGoS, GCtronic), 1000
+    encoder steps per revolution and at most 1000 steps/s (e-puck documentation), ground sensors
+    30 mm ahead of the axle at −9, 0, +9 mm (ARGoS/Webots).
     """
 
     model: str = "unicycle"
-    wheel_radius: float = 0.0205
-    axle_length: float = 0.053
-    steps_per_revolution: int = 1000
-    max_steps_per_second: float = 1000.0
-    sensor_forward: float = 0.030
-    sensor_lateral: tuple[float, ...] = (-0.009, 0.0, 0.009)
+    wheel_radius: float = _EPUCK.wheel_radius
+    axle_length: float = _EPUCK.axle_length
+    steps_per_revolution: int = _EPUCK.steps_per_revolution
+    max_steps_per_second: float = _EPUCK.max_steps_per_second
+    sensor_forward: float = _EPUCK.sensor_forward
+    sensor_lateral: tuple[float, ...] = _EPUCK.sensor_lateral
 
 
 @dataclass(frozen=True)
@@ -193,6 +201,9 @@ class SimulationSpec:
 
 OPTIMIZE_METHODS: tuple[str, ...] = ("given", "times", "heuristic")
 
+#: The heuristic's library defaults, which scenarios share (all but ``max_modes`` and ``steps``).
+_HEURISTIC = HeuristicOptions()
+
 
 @dataclass(frozen=True)
 class OptimizeSpec:
@@ -201,24 +212,28 @@ class OptimizeSpec:
     ``method``: ``given`` evaluates the scenario's ``[schedule]`` as written; ``times`` optimizes
     its switching times (trust-region Newton, sec. IV-B); ``heuristic`` builds the mode sequence
     too (sec. IV-C). Default: ``times`` when a ``[schedule]`` is given, else ``heuristic``.
-    ``weight``: W (diagonal over x, y, θ, v, ω) of the cost (eq. 16, squared). The rest are the
-    optimizer's and heuristic's parameters (see ``pipeline.switching``).
+    ``weight``: W (diagonal over x, y, θ, v, ω) of the cost (eq. 16, squared). ``window``: the
+    heuristic's window (s; 0: the whole horizon at once). The rest are the optimizer's
+    (``steps``, ``gtol``, ``max_iter`` of ``times``) and the heuristic's parameters
+    (:class:`pipeline.switching.heuristic.HeuristicOptions`). Their defaults are the heuristic's,
+    except ``steps``, ``max_iter`` and ``max_modes``, whose scenario defaults differ from a
+    library call's (:mod:`pipeline.switching.defaults` says why).
     """
 
     weight: tuple[float, float, float, float, float] = (1.0, 1.0, 0.0, 0.0, 0.0)
     method: str = ""
-    steps: int = 30
+    steps: int = SCENARIO_STEPS
     window: float = 0.0
-    gtol: float = 1e-8
-    max_iter: int = 50
-    switches_per_segment: int = 4
-    min_dwell: float = 0.05
-    insert_threshold: float = 0.01
-    epsilon: float = 1e-4
-    max_rounds: int = 8
-    max_modes: int = 30
-    min_segment: float = 1.0
-    inner_max_iter: int = 100
+    gtol: float = GTOL
+    max_iter: int = SCENARIO_MAX_ITER
+    switches_per_segment: int = _HEURISTIC.switches_per_segment
+    min_dwell: float = _HEURISTIC.min_dwell
+    insert_threshold: float = _HEURISTIC.insert_threshold
+    epsilon: float = _HEURISTIC.epsilon
+    max_rounds: int = _HEURISTIC.max_rounds
+    max_modes: int = SCENARIO_MAX_MODES
+    min_segment: float = _HEURISTIC.min_segment
+    inner_max_iter: int = _HEURISTIC.inner_max_iter
 
 
 @dataclass(frozen=True)

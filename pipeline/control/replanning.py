@@ -18,8 +18,8 @@ enforced exactly by splitting it into a fixed part of that length and a free rem
 (:func:`_split_window`). *Revision.* After the times, one change to the window's sequence, as in
 the sec. IV-C heuristic, is tried: remove a mode pressed against its floor, or insert a mode in
 the middle third of the costliest one. It is kept only if the window's cost says it pays
-(:func:`revise_window`). So the sequence changes only by explicit, cost-justified removals and
-insertions.
+(:func:`pipeline.control.revision.revise_window`). So the sequence changes only by explicit,
+cost-justified removals and insertions.
 
 With the window reaching the end of the horizon and ``x_now`` on the optimal trajectory, the
 tail of the optimal schedule is optimal for the tail problem (Bellman's principle), so a
@@ -32,16 +32,19 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..switching.cost import QuadraticTracking, evaluate_switching_cost
+from ..switching.defaults import REPLAN_STEPS
 from ..switching.modes import Mode
 from ..switching.optimize import optimize_switching_times
+from .revision import Window, revise_window
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ReplanOptions:
     """How a re-plan is computed.
 
@@ -68,7 +71,7 @@ class ReplanOptions:
     horizon: float = 10.0
     tail: float = 10.0
     max_iter: int = 5
-    steps: int = 10
+    steps: int = REPLAN_STEPS
     revise: bool = True
 
 
@@ -140,111 +143,99 @@ def _split_window(
     return seq, np.asarray(dur), fixed, ends
 
 
-#: A mode this close (s) to its floor after the times' optimization is pressed against it.
-AT_FLOOR = 1e-9
+class _Span(NamedTuple):
+    """Where a re-plan's window lies in the schedule: ``first`` the mode running at ``t_now``,
+    ``last`` one past the last free switch, ``far`` the index of the window cost's last mode
+    (its end ``t_far``)."""
+
+    first: int
+    last: int
+    far: int
+    t_far: float
 
 
-@dataclass(frozen=True)
-class Window:
-    """The part of a schedule a re-plan may change, and the cost it is judged by.
-
-    Attributes
-    ----------
-    sequence
-        Mode of each window segment: the mode running at ``t0``, then the later ones up to
-        ``tf``.
-    tau
-        The window's interior switching times (s), in ``(t0, tf]``.
-    floor
-        Each window mode's floor (s), the running mode's reduced by the time it has run.
-    free
-        Window switches ``0..free − 1`` may move; the later ones stay.
-    t0, tf
-        The window's cost runs from ``t0`` (now) to ``tf`` (the window's end plus the tail).
-    """
-
-    sequence: list[int]
-    tau: NDArray[np.float64]
-    floor: NDArray[np.float64]
-    free: int
-    t0: float
-    tf: float
+def _span(tau: NDArray[np.float64], t_now: float, t_final: float, opt: ReplanOptions) -> _Span:
+    first = int(np.searchsorted(tau, t_now, side="right"))  # the mode running at t_now
+    last = int(np.searchsorted(tau, t_now + opt.horizon, side="right"))  # free: (t_now, t_now+H]
+    # the cost runs on past the window, over `tail` seconds of the schedule's fixed part, so that
+    # the state a re-plan leaves at the window's end is paid for
+    t_far = min(t_now + opt.horizon + opt.tail, t_final)
+    if last < tau.size:
+        t_far = min(max(t_far, float(tau[last])), t_final)
+    far = int(np.searchsorted(tau, t_far, side="left"))
+    last = min(last, far)  # switches at the end of the horizon stay there
+    return _Span(first, last, far, t_far)
 
 
-def revise_window(
+def _window_floor(
+    fl_all: NDArray[np.float64] | None,
+    tau: NDArray[np.float64],
+    span: _Span,
+    t_now: float,
+    durations: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """The floors of the window's modes: the running mode's less the time it has run, none
+    longer than the mode is (zeros without floors)."""
+    if fl_all is None:
+        return np.zeros(durations.size)
+    first = span.first
+    lower = fl_all[first : span.far + 1].copy()
+    ran = t_now - (float(tau[first - 1]) if first > 0 else 0.0)  # the running mode's past
+    lower[0] = max(lower[0] - ran, 0.0)
+    return np.asarray(np.minimum(lower, durations))  # a mode already shorter keeps its length
+
+
+def _optimize_window(
     modes: Sequence[Mode],
     window: Window,
-    x_now: NDArray[np.float64],
+    x: NDArray[np.float64],
     cost: QuadraticTracking,
-    steps: int,
-) -> tuple[Window, str, float]:
-    """One cost-justified change of the window's sequence: sec. IV-C's remove and insert.
-
-    *Remove*: a mode strictly inside the free part (both its switches free) that the times'
-    optimization pressed against its floor (it wanted to be shorter) is removed, its time going
-    to its neighbours (its two switches replaced by one at their midpoint; identical neighbours
-    are merged, their floors added). *Insert*: the free mode of largest segment cost (both
-    switches free) gets every other mode in its middle third, ``(τ_{i−1} + L/3, τ_{i−1} + 2L/3)``
-    with ``L = τ_i − τ_{i−1}``, each of the three pieces with a third of its floor. Every
-    candidate is judged by the window's cost alone (eq. 16, squared, one forward integration);
-    the cheapest, if it is cheaper than the window as it is, is returned. The times of a change
-    are optimized by the next re-plan, warm-started from them.
-
-    Returns
-    -------
-    window, change, cost
-        The window after the change (the same one if none pays), ``"removed"``, ``"inserted"``
-        or ``""``, and its cost.
-    """
-
-    def judge(seq: list[int], tau: NDArray[np.float64]) -> float:
-        ev = evaluate_switching_cost(
-            modes, seq, x_now, window.t0, window.tf, tau, cost, order=0, steps=steps
-        )
-        return float(ev.cost)
-
-    seq, tau, fl = window.sequence, window.tau, window.floor
-    now = evaluate_switching_cost(
-        modes, seq, x_now, window.t0, window.tf, tau, cost, order=0, steps=steps
+    opt: ReplanOptions,
+    upper: float,
+) -> tuple[Window, float, float, int]:
+    """The window with its free switching times optimized (floors exact by
+    :func:`_split_window`): the window, its cost before and after, the Newton iterations."""
+    t_now, t_far, free = window.t0, window.tf, window.free
+    durations = np.diff(np.concatenate([[t_now], window.tau, [t_far]]))
+    split_seq, split_dur, fixed, ends = _split_window(
+        window.sequence, durations, window.floor, free
     )
-    best: tuple[float, Window, str] = (float(now.cost), window, "")
-    bounds = np.concatenate([[window.t0], tau, [window.tf]])
-    durations = np.diff(bounds)
-    for p in range(1, window.free):
-        if fl[p] <= 0.0 or durations[p] > fl[p] + AT_FLOOR:
-            continue
-        if seq[p - 1] == seq[p + 1]:  # the neighbours merge
-            r_seq = seq[:p] + seq[p + 2 :]
-            r_tau = np.concatenate([tau[: p - 1], tau[p + 1 :]])
-            r_fl = np.concatenate([fl[:p], fl[p + 2 :]])
-            r_fl[p - 1] += fl[p + 1]
-            r_free = window.free - 2
-        else:
-            r_seq = seq[:p] + seq[p + 1 :]
-            r_tau = np.concatenate([tau[: p - 1], [0.5 * (tau[p - 1] + tau[p])], tau[p + 1 :]])
-            r_fl = np.concatenate([fl[:p], fl[p + 1 :]])
-            r_free = window.free - 1
-        c = judge(r_seq, r_tau)
-        if c < best[0]:
-            best = (c, Window(r_seq, r_tau, r_fl, r_free, window.t0, window.tf), "removed")
-    p = 1 + int(np.argmax(now.segment_costs[1 : window.free])) if window.free >= 2 else 0
-    if p > 0 and durations[p] > 0.0:
-        a, length = float(bounds[p]), float(durations[p])
-        cut = np.array([a + length / 3.0, a + 2.0 * length / 3.0])
-        i_tau = np.concatenate([tau[:p], cut, tau[p:]])
-        i_fl = np.concatenate([fl[:p], np.full(3, fl[p] / 3.0), fl[p + 1 :]])
-        for other in range(len(modes)):
-            if other == seq[p]:
-                continue
-            i_seq = [*seq[:p], seq[p], other, *seq[p:]]
-            c = judge(i_seq, i_tau)
-            if c < best[0]:
-                best = (
-                    c,
-                    Window(i_seq, i_tau, i_fl, window.free + 2, window.t0, window.tf),
-                    "inserted",
-                )
-    return best[1], best[2], best[0]
+    split_tau = t_now + np.cumsum(split_dur)[:-1]
+    before = evaluate_switching_cost(
+        modes, split_seq, x, t_now, t_far, split_tau, cost, order=0, steps=opt.steps
+    ).cost
+    res = optimize_switching_times(
+        modes,
+        split_seq,
+        x,
+        t_now,
+        t_far,
+        split_tau,
+        cost,
+        max_iter=opt.max_iter,
+        steps=opt.steps,
+        ftol=0.0,
+        fixed=fixed,
+    )
+    moved = window.tau.copy()
+    after = float(before)
+    if res.cost <= before and np.all(np.isfinite(res.tau)):
+        # ordered by construction up to the rounding of the durations' sums
+        moved[:free] = np.maximum.accumulate(np.clip(res.tau[ends[:free]], t_now, upper))
+        after = float(res.cost)
+    optimized = Window(window.sequence, moved, window.floor, free, t_now, t_far)
+    return optimized, float(before), after, res.iterations
+
+
+def _joined_floor(
+    fl_all: NDArray[np.float64], span: _Span, lower: NDArray[np.float64], window: Window
+) -> NDArray[np.float64]:
+    """Every mode's floor after the re-plan: the window's (after a revision) between the past's
+    and the later ones; the running mode's floor kept whole (its past counts against it, as in
+    :func:`_window_floor`)."""
+    head = fl_all[: span.first + 1].copy()
+    head[-1] = window.floor[0] + (fl_all[span.first] - lower[0])
+    return np.concatenate([head, window.floor[1:], fl_all[span.far + 1 :]])
 
 
 def replan(
@@ -293,84 +284,38 @@ def replan(
     if fl_all is not None and fl_all.size != tau.size + 1:
         raise ValueError(f"floor needs one duration per mode ({tau.size + 1}), got {fl_all.size}")
     x = np.asarray(x_now, dtype=float)
-    first = int(np.searchsorted(tau, t_now, side="right"))  # the mode running at t_now
-    last = int(np.searchsorted(tau, t_now + opt.horizon, side="right"))  # free: (t_now, t_now+H]
-    # the cost runs on past the window, over `tail` seconds of the schedule's fixed part, so that
-    # the state a re-plan leaves at the window's end is paid for
-    t_far = min(t_now + opt.horizon + opt.tail, t_final)
-    if last < tau.size:
-        t_far = min(max(t_far, float(tau[last])), t_final)
-    far = int(np.searchsorted(tau, t_far, side="left"))
-    last = min(last, far)  # switches at the end of the horizon stay there
-    free = last - first
+    span = _span(tau, t_now, t_final, opt)
+    first, far, t_far = span.first, span.far, span.t_far
+    free = span.last - first
     if free <= 0 or t_far <= t_now:
+        nan = float("nan")
         return Replan(
-            tau.copy(),
-            seq_all.copy(),
-            fl_all,
-            "",
-            float("nan"),
-            float("nan"),
-            0,
-            0,
-            time.perf_counter() - started,
+            tau.copy(), seq_all.copy(), fl_all, "", nan, nan, 0, 0, time.perf_counter() - started
         )
     window_seq = [int(v) for v in seq_all[first : far + 1]]
     window_tau = tau[first:far]
     durations = np.diff(np.concatenate([[t_now], window_tau, [t_far]]))
-    lower = np.zeros(len(window_seq))
-    if fl_all is not None:
-        lower = fl_all[first : far + 1].copy()
-        ran = t_now - (float(tau[first - 1]) if first > 0 else 0.0)  # the running mode's past
-        lower[0] = max(lower[0] - ran, 0.0)
-        lower = np.minimum(lower, durations)  # a mode already shorter keeps its length
-    split_seq, split_dur, fixed, ends = _split_window(window_seq, durations, lower, free)
-    split_tau = t_now + np.cumsum(split_dur)[:-1]
-    before = evaluate_switching_cost(
-        modes, split_seq, x, t_now, t_far, split_tau, cost, order=0, steps=opt.steps
-    ).cost
-    res = optimize_switching_times(
-        modes,
-        split_seq,
-        x,
-        t_now,
-        t_far,
-        split_tau,
-        cost,
-        max_iter=opt.max_iter,
-        steps=opt.steps,
-        ftol=0.0,
-        fixed=fixed,
+    lower = _window_floor(fl_all, tau, span, t_now, durations)
+    upper = float(tau[span.last]) if span.last < tau.size else t_far
+    window, before, after, iterations = _optimize_window(
+        modes, Window(window_seq, window_tau, lower, free, t_now, t_far), x, cost, opt, upper
     )
-    moved = window_tau.copy()
-    after = float(before)
-    if res.cost <= before and np.all(np.isfinite(res.tau)):
-        upper = float(tau[last]) if last < tau.size else t_far
-        # ordered by construction up to the rounding of the durations' sums
-        moved[:free] = np.maximum.accumulate(np.clip(res.tau[ends[:free]], t_now, upper))
-        after = float(res.cost)
-    window = Window(window_seq, moved, lower, free, t_now, t_far)
     change = ""
     if opt.revise and fl_all is not None:
-        window, change, revised = revise_window(modes, window, x, cost, opt.steps)
+        window, change, revised = revise_window(modes, window, x, cost, steps=opt.steps)
         if change:
             after = min(after, revised)
     new_tau = np.concatenate([tau[:first], window.tau, tau[far:]])
     new_seq = np.concatenate([seq_all[:first], window.sequence, seq_all[far + 1 :]])
-    new_fl = None
-    if fl_all is not None:
-        head = fl_all[: first + 1].copy()
-        # the running mode's floor is kept whole (its past counts against it, as above)
-        head[-1] = window.floor[0] + (fl_all[first] - lower[0])
-        new_fl = np.concatenate([head, window.floor[1:], fl_all[far + 1 :]])
+    new_fl = None if fl_all is None else _joined_floor(fl_all, span, lower, window)
     return Replan(
-        new_tau,
-        new_seq.astype(np.int64),
-        new_fl,
-        change,
-        float(before),
-        after,
-        res.iterations,
-        free,
-        time.perf_counter() - started,
+        times=new_tau,
+        sequence=new_seq.astype(np.int64),
+        floor=new_fl,
+        change=change,
+        cost_before=before,
+        cost_after=after,
+        iterations=iterations,
+        free=free,
+        wall_time=time.perf_counter() - started,
     )

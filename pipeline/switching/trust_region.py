@@ -9,6 +9,7 @@ to reach the boundary.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,10 +45,112 @@ def _hard_direction(
     return np.asarray(v if v[int(np.argmax(np.abs(v)))] > 0 else -v)
 
 
+class _Spectrum(NamedTuple):
+    """The symmetric part of H, its eigenvalues (ascending) and eigenvectors, g in that basis,
+    the smallest eigenvalue and the scale of the spectrum."""
+
+    Hs: NDArray[np.float64]
+    evals: NDArray[np.float64]
+    Q: NDArray[np.float64]
+    gq: NDArray[np.float64]
+    lmin: float
+    scale: float
+
+
+def _spectrum(g: NDArray[np.float64], H: NDArray[np.float64]) -> _Spectrum:
+    Hs = 0.5 * (H + H.T)
+    evals, Q = np.linalg.eigh(Hs)
+    gq = Q.T @ g
+    lmin = float(evals[0])
+    scale = max(float(np.abs(evals).max()), 1e-300)
+    return _Spectrum(Hs, evals, Q, gq, lmin, scale)
+
+
+def _model(g: NDArray[np.float64], Hs: NDArray[np.float64], p: NDArray[np.float64]) -> float:
+    """The model ``gᵀp + ½ pᵀHp``."""
+    return float(g @ p + 0.5 * p @ Hs @ p)
+
+
+def _step(sp: _Spectrum, lam: float) -> NDArray[np.float64]:
+    """``p(λ) = −(H + λI)⁻¹ g`` in the eigenbasis."""
+    return np.asarray(-(sp.gq / (sp.evals + lam)))
+
+
+def _hard_case(
+    g: NDArray[np.float64],
+    sp: _Spectrum,
+    radius: float,
+    orient: NDArray[np.float64] | None,
+) -> TrustRegionStep | None:
+    """The step of the hard case (or as good as), or None when it does not apply."""
+    n = g.size
+    lo = max(0.0, -sp.lmin)
+    small = np.abs(sp.evals - sp.lmin) <= 1e-10 * sp.scale
+    g_on_min = float(np.linalg.norm(sp.gq[small]))
+    # the hard case, or as good as: g's share on that eigenspace is below HARD_CASE, or so small
+    # that the multiplier it asks for, −λ_min + |g_min|/Δ, is −λ_min to rounding
+    if not (
+        g_on_min <= HARD_CASE * max(float(np.linalg.norm(g)), 1e-300)
+        or (g_on_min <= 1e-12 * sp.scale * radius)
+    ):
+        return None
+    # hard case candidate: p(λ = −λ_min) with the small components removed
+    pq = np.zeros(n)
+    rest = ~small
+    pq[rest] = -sp.gq[rest] / (sp.evals[rest] + lo)
+    norm = float(np.linalg.norm(pq))
+    if norm > radius:
+        return None
+    tau = np.sqrt(max(radius**2 - norm**2, 0.0))
+    V = sp.Q[:, small]
+    if g_on_min > HARD_CASE * float(np.linalg.norm(g)):
+        # g's share there is no rounding noise (only tiny): it says which way is down
+        down = -(V @ (V.T @ g))
+        direction = down / float(np.linalg.norm(down))
+    else:
+        direction = _hard_direction(V, orient)
+    p = sp.Q @ pq + tau * direction
+    return TrustRegionStep(p, lo, -_model(g, sp.Hs, p), True)
+
+
+def _secular(g: NDArray[np.float64], sp: _Spectrum, radius: float) -> TrustRegionStep:
+    """The boundary step: the root of the secular equation φ(λ) = 1/Δ − 1/‖p(λ)‖ = 0 on
+    (lo, hi]: φ decreases from 1/Δ (or a positive value) to negative; safeguarded Newton
+    (Moré-Sorensen) with bisection."""
+    lo = max(0.0, -sp.lmin)
+    gnorm = float(np.linalg.norm(g))
+    left = lo
+    # hi > lo by more than rounding, so that p(λ) stays finite on (lo, hi] (a tiny gradient
+    # with negative curvature would otherwise put hi on the pole at −λ_min)
+    hi = lo + max(gnorm / radius, 1e-12 * sp.scale) + 1e-300
+    while float(np.linalg.norm(_step(sp, hi))) > radius:  # guarantee φ(hi) ≤ 0
+        hi = 2.0 * hi + 1e-300
+    lam = hi
+    for _ in range(200):
+        pq = _step(sp, lam)
+        norm = float(np.linalg.norm(pq))
+        phi = 1.0 / radius - 1.0 / norm
+        if abs(norm - radius) <= 1e-12 * radius:
+            break
+        if phi > 0:  # step longer than Δ: λ too small
+            left = lam
+        else:
+            hi = lam
+        dnorm = -float(np.sum(sp.gq**2 / (sp.evals + lam) ** 3)) / norm  # d‖p‖/dλ
+        dphi = dnorm / norm**2
+        newton = lam - phi / dphi if dphi != 0 else np.inf
+        lam = newton if left < newton < hi else 0.5 * (left + hi)
+        if hi - left <= 1e-15 * max(1.0, abs(hi)):
+            break
+    p = sp.Q @ _step(sp, lam)
+    return TrustRegionStep(p, lam, -_model(g, sp.Hs, p), True)
+
+
 def solve_trust_region(
     g: NDArray[np.float64],
     H: NDArray[np.float64],
     radius: float,
+    *,
     orient: NDArray[np.float64] | None = None,
 ) -> TrustRegionStep:
     """Exact solution of the trust-region subproblem (dense, for a few hundred variables).
@@ -59,75 +162,13 @@ def solve_trust_region(
     on that eigenspace is below ``HARD_CASE`` (a choice of sign there changes the model value by
     no more than that share).
     """
-    n = g.size
-    if n == 0:
+    if g.size == 0:
         return TrustRegionStep(np.zeros(0), 0.0, 0.0, False)
-    Hs = 0.5 * (H + H.T)
-    evals, Q = np.linalg.eigh(Hs)
-    gq = Q.T @ g
-    lmin = float(evals[0])
-    scale = max(float(np.abs(evals).max()), 1e-300)
-
-    def step(lam: float) -> NDArray[np.float64]:
-        return np.asarray(-(gq / (evals + lam)))
-
-    def model(p: NDArray[np.float64]) -> float:
-        return float(g @ p + 0.5 * p @ Hs @ p)
-
-    if lmin > 1e-12 * scale:
-        pq = step(0.0)
+    sp = _spectrum(g, H)
+    if sp.lmin > 1e-12 * sp.scale:
+        pq = _step(sp, 0.0)
         if np.linalg.norm(pq) <= radius:
-            p = Q @ pq
-            return TrustRegionStep(p, 0.0, -model(p), False)
-    lo = max(0.0, -lmin)
-    small = np.abs(evals - lmin) <= 1e-10 * scale
-    g_on_min = float(np.linalg.norm(gq[small]))
-    # the hard case, or as good as: g's share on that eigenspace is below HARD_CASE, or so small
-    # that the multiplier it asks for, −λ_min + |g_min|/Δ, is −λ_min to rounding
-    if g_on_min <= HARD_CASE * max(float(np.linalg.norm(g)), 1e-300) or (
-        g_on_min <= 1e-12 * scale * radius
-    ):
-        # hard case candidate: p(λ = −λ_min) with the small components removed
-        pq = np.zeros(n)
-        rest = ~small
-        pq[rest] = -gq[rest] / (evals[rest] + lo)
-        norm = float(np.linalg.norm(pq))
-        if norm <= radius:
-            tau = np.sqrt(max(radius**2 - norm**2, 0.0))
-            V = Q[:, small]
-            if g_on_min > HARD_CASE * float(np.linalg.norm(g)):
-                # g's share there is no rounding noise (only tiny): it says which way is down
-                down = -(V @ (V.T @ g))
-                direction = down / float(np.linalg.norm(down))
-            else:
-                direction = _hard_direction(V, orient)
-            p = Q @ pq + tau * direction
-            return TrustRegionStep(p, lo, -model(p), True)
-    # secular equation φ(λ) = 1/Δ − 1/‖p(λ)‖ = 0 on (lo, hi]: φ decreases from 1/Δ (or a
-    # positive value) to negative; safeguarded Newton (Moré-Sorensen) with bisection.
-    gnorm = float(np.linalg.norm(g))
-    left = lo
-    # hi > lo by more than rounding, so that p(λ) stays finite on (lo, hi] (a tiny gradient
-    # with negative curvature would otherwise put hi on the pole at −λ_min)
-    hi = lo + max(gnorm / radius, 1e-12 * scale) + 1e-300
-    while float(np.linalg.norm(step(hi))) > radius:  # guarantee φ(hi) ≤ 0
-        hi = 2.0 * hi + 1e-300
-    lam = hi
-    for _ in range(200):
-        pq = step(lam)
-        norm = float(np.linalg.norm(pq))
-        phi = 1.0 / radius - 1.0 / norm
-        if abs(norm - radius) <= 1e-12 * radius:
-            break
-        if phi > 0:  # step longer than Δ: λ too small
-            left = lam
-        else:
-            hi = lam
-        dnorm = -float(np.sum(gq**2 / (evals + lam) ** 3)) / norm  # d‖p‖/dλ
-        dphi = dnorm / norm**2
-        newton = lam - phi / dphi if dphi != 0 else np.inf
-        lam = newton if left < newton < hi else 0.5 * (left + hi)
-        if hi - left <= 1e-15 * max(1.0, abs(hi)):
-            break
-    p = Q @ step(lam)
-    return TrustRegionStep(p, lam, -model(p), True)
+            p = sp.Q @ pq
+            return TrustRegionStep(p, 0.0, -_model(g, sp.Hs, p), False)
+    hard = _hard_case(g, sp, radius, orient)
+    return hard if hard is not None else _secular(g, sp, radius)

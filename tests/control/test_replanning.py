@@ -22,10 +22,10 @@ SEQ = [0, 1, 2, 0, 1, 2, 0]
 
 def circle_cost() -> QuadraticTracking:
     t = np.linspace(0.0, T, 3001)
-    ref = np.zeros((t.size, 5))
-    ref[:, 0] = 0.5 + 0.4 * np.cos(t / 4)
-    ref[:, 1] = 0.8 + 0.4 * np.sin(t / 4)
-    return QuadraticTracking.sampled([1.0, 1.0, 0.0, 0.0, 0.0], t, ref)
+    xd = np.zeros((t.size, 5))
+    xd[:, 0] = 0.5 + 0.4 * np.cos(t / 4)
+    xd[:, 1] = 0.8 + 0.4 * np.sin(t / 4)
+    return QuadraticTracking.sampled([1.0, 1.0, 0.0, 0.0, 0.0], t, xd)
 
 
 COST = circle_cost()
@@ -56,8 +56,8 @@ def test_on_the_optimal_trajectory_nothing_changes(optimal: np.ndarray, floored:
     t_now = float(optimal[1] + 0.3)
     x_now = state_at(optimal, t_now)
     floor = 0.5 * durations(optimal) if floored else None
-    opts = ReplanOptions(1e9, 0.0, 20, 40)
-    res = replan(MODES, SEQ, optimal, t_now, x_now, COST, T, opts, floor)
+    opts = ReplanOptions(horizon=1e9, tail=0.0, max_iter=20, steps=40)
+    res = replan(MODES, SEQ, optimal, t_now, x_now, COST, T, options=opts, floor=floor)
     assert res.free == len(SEQ) - 3
     assert res.change == "" and res.sequence.tolist() == SEQ  # no revision pays either
     # the tail of the optimal schedule is optimal for the tail problem (Bellman)
@@ -70,7 +70,16 @@ def test_after_a_disturbance_the_replan_lowers_the_cost(optimal: np.ndarray) -> 
     # the robot runs 1.5 s late: its state is where the plan had it 1.5 s ago
     t_now = float(optimal[1] + 0.3)
     x_now = state_at(optimal, t_now - 1.5)
-    res = replan(MODES, SEQ, optimal, t_now, x_now, COST, T, ReplanOptions(10.0, 10.0, 5, 40))
+    res = replan(
+        MODES,
+        SEQ,
+        optimal,
+        t_now,
+        x_now,
+        COST,
+        T,
+        options=ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40),
+    )
     assert res.cost_after < 0.8 * res.cost_before
     tail = SEQ[2:]
     open_loop = evaluate_switching_cost(
@@ -89,7 +98,16 @@ def test_a_myopic_window_is_what_the_tail_prevents(optimal: np.ndarray) -> None:
     tail = SEQ[2:]
     totals = []
     for extra in (0.0, 10.0):
-        res = replan(MODES, SEQ, optimal, t_now, x_now, COST, T, ReplanOptions(15.0, extra, 5, 40))
+        res = replan(
+            MODES,
+            SEQ,
+            optimal,
+            t_now,
+            x_now,
+            COST,
+            T,
+            options=ReplanOptions(horizon=15.0, tail=extra, max_iter=5, steps=40),
+        )
         assert res.cost_after < res.cost_before  # each lowers what it sees
         totals.append(
             evaluate_switching_cost(
@@ -122,8 +140,8 @@ def test_replanned_times_are_ordered_and_never_in_the_past(
     tau = np.sort(np.array(raw))
     x_now = X0 + np.array([*dx, 0.0, 0.0])
     floor = 0.5 * durations(tau) if floored else None
-    opts = ReplanOptions(horizon, 5.0, 3, 10)
-    res = replan(MODES, SEQ, tau, t_now, x_now, COST, T, opts, floor)
+    opts = ReplanOptions(horizon=horizon, tail=5.0, max_iter=3, steps=10)
+    res = replan(MODES, SEQ, tau, t_now, x_now, COST, T, options=opts, floor=floor)
     new = res.times
     assert new.size == res.sequence.size - 1
     assert np.all(np.diff(new) >= 0.0)
@@ -145,7 +163,16 @@ def test_replanned_times_are_ordered_and_never_in_the_past(
 def test_switches_at_the_end_of_the_horizon_stay(optimal: np.ndarray) -> None:
     tau = np.concatenate([optimal[:-1], [T]])  # the last mode has collapsed onto t_final
     t_now = float(tau[-2] - 1.0)
-    res = replan(MODES, SEQ, tau, t_now, X0, COST, T, ReplanOptions(10.0, 10.0, 3, 10))
+    res = replan(
+        MODES,
+        SEQ,
+        tau,
+        t_now,
+        X0,
+        COST,
+        T,
+        options=ReplanOptions(horizon=10.0, tail=10.0, max_iter=3, steps=10),
+    )
     assert res.times[-1] == T and res.free == 1
 
 
@@ -166,7 +193,16 @@ def test_without_floors_a_replan_closes_a_mode_for_good(
     detour: tuple[list[int], np.ndarray, float, np.ndarray],
 ) -> None:
     seq, tau, t_now, x_now = detour
-    res = replan(MODES, seq, tau, t_now, x_now, COST, T, ReplanOptions(10.0, 10.0, 5, 40))
+    res = replan(
+        MODES,
+        seq,
+        tau,
+        t_now,
+        x_now,
+        COST,
+        T,
+        options=ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40),
+    )
     d = durations(res.times)
     assert d[3] == 0.0  # the detour is closed: a zero-length mode
     assert d[2] == pytest.approx(t_now - tau[1])  # and so is the rest of the running mode
@@ -178,9 +214,18 @@ def test_floors_keep_every_mode_open(
 ) -> None:
     seq, tau, t_now, x_now = detour
     floor = 0.5 * durations(tau)
-    opts = ReplanOptions(10.0, 10.0, 5, 40, revise=False)
-    res = replan(MODES, seq, tau, t_now, x_now, COST, T, opts, floor)
-    closed = replan(MODES, seq, tau, t_now, x_now, COST, T, ReplanOptions(10.0, 10.0, 5, 40))
+    opts = ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40, revise=False)
+    res = replan(MODES, seq, tau, t_now, x_now, COST, T, options=opts, floor=floor)
+    closed = replan(
+        MODES,
+        seq,
+        tau,
+        t_now,
+        x_now,
+        COST,
+        T,
+        options=ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40),
+    )
     d = durations(res.times)
     assert res.sequence.tolist() == seq and res.change == ""
     assert np.all(d[2:] >= floor[2:] - 1e-9)  # the running mode counts the time it has run
@@ -195,9 +240,27 @@ def test_a_revision_removes_a_mode_where_the_cost_says_it_pays(
     seq, tau, t_now, x_now = detour
     floor = 0.5 * durations(tau)
     kept = replan(
-        MODES, seq, tau, t_now, x_now, COST, T, ReplanOptions(10.0, 10.0, 5, 40, False), floor
+        MODES,
+        seq,
+        tau,
+        t_now,
+        x_now,
+        COST,
+        T,
+        ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40, revise=False),
+        floor,
     )
-    res = replan(MODES, seq, tau, t_now, x_now, COST, T, ReplanOptions(10.0, 10.0, 5, 40), floor)
+    res = replan(
+        MODES,
+        seq,
+        tau,
+        t_now,
+        x_now,
+        COST,
+        T,
+        options=ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40),
+        floor=floor,
+    )
     assert res.change == "removed"
     assert res.sequence.tolist() == SEQ  # the detour removed, its neighbours merged
     assert res.cost_after < kept.cost_after  # measured 5.84 against 6.09
@@ -219,9 +282,9 @@ def test_on_a_calibrated_robots_optimal_trajectory_only_its_own_modes_change_not
     x_now = evaluate_switching_cost(
         modes, SEQ[:3], X0, 0.0, t_now, res.tau[:2], COST, order=0, steps=40
     )
-    opts = ReplanOptions(1e9, 0.0, 20, 40)
-    own = replan(modes, SEQ, res.tau, t_now, x_now.final_state, COST, T, opts)
-    nominal = replan(MODES, SEQ, res.tau, t_now, x_now.final_state, COST, T, opts)
+    opts = ReplanOptions(horizon=1e9, tail=0.0, max_iter=20, steps=40)
+    own = replan(modes, SEQ, res.tau, t_now, x_now.final_state, COST, T, options=opts)
+    nominal = replan(MODES, SEQ, res.tau, t_now, x_now.final_state, COST, T, options=opts)
     assert np.abs(own.times - res.tau).max() < 2e-3
     assert own.cost_after == pytest.approx(own.cost_before, rel=1e-6)
     assert np.abs(nominal.times - res.tau).max() > 0.1

@@ -9,15 +9,10 @@ import pytest
 
 from pipeline.control import ChaseParameters, chase_modes
 from pipeline.switching import QuadraticTracking
-from pipeline.switching.heuristic import (
-    HeuristicOptions,
-    initial_schedule,
-    merge_identical,
-    pair_segments,
-    run_heuristic,
-    run_windowed_heuristic,
-    tangent_pair,
-)
+from pipeline.switching.heuristic import HeuristicOptions, run_heuristic
+from pipeline.switching.sequences import merge_identical
+from pipeline.switching.tangent import initial_schedule, pair_segments, tangent_pair
+from pipeline.switching.windowed import run_windowed_heuristic
 from pipeline.trajectories import LineTrajectory, SampledTrajectory, desired_function
 
 LANDMARKS = np.array([[-0.5, 3.0], [0.5, 3.0]])
@@ -40,9 +35,9 @@ def test_tangent_pair_brackets_the_ray() -> None:
 
 def test_initial_schedule_has_four_switches_per_segment() -> None:
     ref = line(10.0)
-    segs = pair_segments(LANDMARKS, ref.t, ref.x, 1.0)
+    segs = pair_segments(LANDMARKS, ref.t, ref.x, min_segment=1.0)
     assert len(segs) == 1 and segs[0][2] == (0, 1)
-    seq, dur = initial_schedule(LANDMARKS, ref.t, ref.x, 4, 1.0)
+    seq, dur = initial_schedule(LANDMARKS, ref.t, ref.x, switches_per_segment=4, min_segment=1.0)
     assert len(seq) == 5 and len(set(seq)) == 2
     assert all(a != b for a, b in itertools.pairwise(seq))
     assert dur == pytest.approx(np.full(5, 2.0))
@@ -59,12 +54,12 @@ def test_heuristic_improves_and_records_rounds() -> None:
     cost = QuadraticTracking(np.array([1.0, 1, 0, 0, 0]), desired_function(ref))
     x0 = np.array([0.0, 0.0, np.pi / 2, 0.1, 0.0])
     opts = HeuristicOptions(steps=15, inner_max_iter=10, max_rounds=4, insert_threshold=1e-4)
-    res = run_heuristic(modes, LANDMARKS, ref.t, ref.x, x0, cost, opts)
+    res = run_heuristic(modes, LANDMARKS, ref.t, ref.x, x0, cost, options=opts)
     assert res.cost < res.initial_cost
     assert res.rounds and all("action" in r for r in res.rounds)
     assert all(a != b for a, b in zip(res.sequence, res.sequence[1:], strict=False))
     assert np.all(np.diff(res.tau) > 0)
     assert res.iterations >= 1 and res.evaluations >= res.iterations
-    win = run_windowed_heuristic(modes, LANDMARKS, ref.t, ref.x, x0, cost, 4.0, opts)
+    win = run_windowed_heuristic(modes, LANDMARKS, ref.t, ref.x, x0, cost, window=4.0, options=opts)
     assert len(win.windows) == 2
     assert np.all(np.diff(win.tau) > 0) and 0 < win.tau.min() and win.tau.max() < 8.0

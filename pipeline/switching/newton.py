@@ -1,0 +1,308 @@
+"""The trust-region Newton iteration of :func:`pipeline.switching.optimize_switching_times`.
+
+:class:`Search` holds the state of one optimization (durations, active bounds, trust radius, the
+last cost evaluation, the history) and takes one iteration at a time: the derivatives on the
+face of the active bounds, a release of a bound (by its multiplier, or by the second-order test
+at a first-order point), or a trust-region step, ratio-tested or polished. The method is
+described in :mod:`pipeline.switching.optimize`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .cost import CostEvaluation, QuadraticTracking, evaluate_switching_cost
+from .faces import (
+    duration_derivatives,
+    face_basis,
+    feasible_fraction,
+    newton_decrement,
+    predicted_decrease,
+    to_tau,
+)
+from .modes import Mode
+from .trust_region import solve_trust_region
+
+
+class Evaluator:
+    """The cost at given durations, counting the trajectory simulations."""
+
+    def __init__(
+        self,
+        modes: Sequence[Mode],
+        sequence: Sequence[int],
+        x0: ArrayLike,
+        horizon: tuple[float, float],
+        cost: QuadraticTracking,
+        steps: int,
+    ) -> None:
+        self.modes, self.sequence, self.x0 = modes, sequence, x0
+        self.t0, self.tf = horizon
+        self.cost, self.steps = cost, steps
+        self.count = 0
+
+    def __call__(self, delta: NDArray[np.float64], order: int) -> CostEvaluation:
+        self.count += 1
+        tau = to_tau(delta, self.t0, self.tf)
+        return evaluate_switching_cost(
+            self.modes,
+            self.sequence,
+            self.x0,
+            self.t0,
+            self.tf,
+            tau,
+            self.cost,
+            order=order,
+            steps=self.steps,
+        )
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """The optimizer's tolerances (see :func:`optimize_switching_times`) and the horizon T (s)."""
+
+    gtol: float
+    ftol: float
+    polish: float
+    collapse: float
+    eta: float
+    horizon: float
+
+
+class Face(NamedTuple):
+    """The derivatives at the current durations, on the face of the active bounds.
+
+    ``g``, ``Hd``: gradient and Hessian in the durations; ``free``: the free modes; ``lam``: the
+    active bounds' multipliers; ``release``: the bounds whose multiplier says reopen; ``Z``: the
+    face's basis; ``gz``, ``Hz``, ``gnorm``: reduced gradient, Hessian and gradient norm;
+    ``decrement``: the Newton decrement on the face.
+    """
+
+    g: NDArray[np.float64]
+    Hd: NDArray[np.float64]
+    free: NDArray[np.bool_]
+    lam: NDArray[np.float64]
+    release: NDArray[np.int64]
+    Z: NDArray[np.float64]
+    gz: NDArray[np.float64]
+    gnorm: float
+    Hz: NDArray[np.float64]
+    decrement: float
+
+
+def _trial_durations(
+    delta: NDArray[np.float64],
+    p: NDArray[np.float64],
+    alpha: float,
+    hit: int,
+    free: NDArray[np.bool_],
+    T: float,
+) -> NDArray[np.float64]:
+    """``δ + αp``, the mode ``hit`` closed exactly, kept ≥ 0 and summing to T exactly."""
+    trial = delta + alpha * p
+    if hit >= 0:
+        trial[hit] = 0.0
+    trial = np.maximum(trial, 0.0)
+    trial[free] += (T - trial.sum()) / max(int(free.sum()), 1)  # keep Σδ = T exactly
+    return np.maximum(trial, 0.0)
+
+
+def _updated_radius(rad: float, ratio: float, step_norm: float, T: float) -> float:
+    """The trust radius after a ratio-tested step: shrunk below a ratio of 0.25, doubled (up to
+    T) above 0.75 for a step that reached the boundary."""
+    if ratio < 0.25:
+        return 0.25 * max(step_norm, 1e-3 * rad)
+    if ratio > 0.75 and step_norm >= 0.99 * rad:
+        return min(2.0 * rad, T)
+    return rad
+
+
+class Search:
+    """The state of one optimization: durations, active bounds, trust radius, last evaluation,
+    history. :meth:`iterate` takes one iteration."""
+
+    def __init__(
+        self,
+        evaluate: Evaluator,
+        delta: NDArray[np.float64],
+        pinned: NDArray[np.bool_],
+        radius: float | None,
+        tol: Tolerances,
+    ) -> None:
+        m = delta.size
+        self.evaluate, self.tol = evaluate, tol
+        self.delta, self.pinned = delta, pinned
+        self.bound = (delta <= 0.0) & ~pinned
+        self.delta[self.bound] = 0.0
+        # a fixed direction in duration space that settles the trust region's hard case
+        self.orient = np.arange(1.0, m + 1.0) - 0.5 * (m + 1.0)
+        self.reopened = np.zeros(m, dtype=int)  # releases by the curvature test, per mode
+        self.just_reopened = False
+        self.eager = False
+        self.ev = evaluate(self.delta, 2)
+        self.initial_cost = self.ev.cost
+        self.rad = 0.1 * tol.horizon if radius is None else float(radius)
+        self.history: list[dict[str, Any]] = []
+        self.converged = False
+
+    def _face(self) -> Face:
+        g, Hd = duration_derivatives(self.ev.gradient, self.ev.hessian)
+        free = ~self.bound & ~self.pinned
+        # multipliers of the active bounds: g = μ·1 + λ on the face, λ_i ≥ 0 at bound i
+        mu = float(np.mean(g[free])) if free.any() else 0.0
+        lam = np.where(self.bound, g - mu, 0.0)
+        release = np.flatnonzero(self.bound & (lam < -self.tol.gtol))
+        Z = face_basis(free)
+        gz = Z.T @ g
+        gnorm = float(np.linalg.norm(gz))
+        Hz = Z.T @ Hd @ Z
+        return Face(g, Hd, free, lam, release, Z, gz, gnorm, Hz, newton_decrement(gz, Hz))
+
+    def _no_step(self, record: dict[str, Any], event: str) -> None:
+        record.update(accepted=False, ratio=None, step=0.0, event=event)
+        self.history.append(record)
+
+    def iterate(self, it: int) -> str | None:
+        """Iteration ``it``: its record appended to the history; the message if the search
+        stops here, else None."""
+        face = self._face()
+        record: dict[str, Any] = {
+            "iteration": it,
+            "cost": self.ev.cost,
+            "gradient_norm": face.gnorm,
+            "radius": self.rad,
+            "active": [int(i) for i in np.flatnonzero(self.bound)],
+            "newton_decrement": face.decrement,
+        }
+        tol = self.tol
+        first_order = face.gnorm <= tol.gtol or face.decrement <= tol.ftol * max(
+            self.initial_cost, 1e-300
+        )
+        if self.just_reopened:  # step along what the second-order test saw until a step is taken
+            first_order = False
+        if face.release.size == 0 and first_order and self.bound.any():
+            if self._release_by_curvature(face, record):
+                return None
+        if face.release.size == 0 and first_order:
+            self.converged = True
+            self._no_step(record, "converged")
+            if face.gnorm <= tol.gtol:
+                return "KKT conditions hold"
+            return "Newton decrement below ftol × initial cost"
+        if face.gnorm <= tol.gtol and face.release.size:
+            worst = int(face.release[np.argmin(face.lam[face.release])])
+            self.bound[worst] = False
+            self._no_step(record, f"released bound on mode {worst}")
+            return None
+        return self._step(face, record)
+
+    def _release_by_curvature(self, face: Face, record: dict[str, Any]) -> bool:
+        """At a first-order KKT point, reopen the closed modes :meth:`_curvature_release` picks,
+        if their predicted decrease is above ``polish`` × J; whether it did."""
+        reopen = self._curvature_release(face)
+        if reopen is None or not reopen[1] > self.tol.polish * abs(self.ev.cost):
+            return False
+        self.bound[reopen[0]] = False
+        self.reopened[reopen[0]] += 1
+        self.rad = max(self.rad, 0.1 * self.tol.horizon)
+        self.just_reopened = True
+        names = " and ".join(str(i) for i in reopen[0])
+        self._no_step(record, f"released bound on mode {names} (second-order test)")
+        return True
+
+    def _curvature_release(self, face: Face) -> tuple[list[int], float] | None:
+        """At a first-order KKT point, the closed modes whose reopening the second-order model
+        says pays most: ``(modes, predicted decrease)``, or None.
+
+        A mode closed by a step keeps a non-negative multiplier at an indefinite point even where
+        opening it again along a direction of negative curvature lowers the cost; the multiplier
+        test cannot see that. For each closed mode (reopened fewer than twice, against cycling),
+        the trust-region step of radius T/10 on the face with that mode (or that adjacent pair
+        of closed modes) free is solved; it qualifies if the step opens it (beyond ``collapse``
+        × T)."""
+        T = self.tol.horizon
+        radius, tol = 0.1 * T, self.tol.collapse * T
+        g, Hd = face.g, face.Hd
+        best: tuple[list[int], float] | None = None
+        closed = np.flatnonzero(self.bound & (self.reopened < 2))
+        # single modes, and adjacent pairs (two neighbours closed together reopen only together:
+        # with one of them closed, opening the other merges it with a like neighbour)
+        groups = [[int(i)] for i in closed] + [
+            [int(i), int(i) + 1] for i in closed if int(i) + 1 in set(closed.tolist())
+        ]
+        for group in groups:
+            free = ~self.bound & ~self.pinned
+            free[group] = True
+            Z = face_basis(free)
+            if Z.shape[1] == 0:
+                continue
+            sub = solve_trust_region(Z.T @ g, Z.T @ Hd @ Z, radius, orient=Z.T @ self.orient)
+            p = Z @ sub.p
+            if np.any(p[group] <= tol):
+                continue
+            others = free.copy()
+            others[group] = False
+            alpha, _ = feasible_fraction(self.delta, p, others, 0.0)
+            pred = predicted_decrease(alpha, g, Hd, p)
+            if best is None or pred > best[1]:
+                best = (group, pred)
+        return best
+
+    def _step(self, face: Face, record: dict[str, Any]) -> str | None:
+        """The trust-region step on the face, ratio-tested (or polished), taken or not."""
+        tol = self.tol
+        T = tol.horizon
+        sub = solve_trust_region(face.gz, face.Hz, self.rad, orient=face.Z.T @ self.orient)
+        p = face.Z @ sub.p
+        if not np.all(np.isfinite(p)):  # a failed subproblem: no step, a smaller region
+            self.rad *= 0.25
+            self._no_step(record, "no finite step")
+            return "trust region collapsed" if self.rad < 1e-14 * T else None
+        alpha, hit = feasible_fraction(self.delta, p, face.free, tol.collapse * T)
+        trial = _trial_durations(self.delta, p, alpha, hit, face.free, T)
+        pred = predicted_decrease(alpha, face.g, face.Hd, p)
+        # the cost alone decides, derivatives only where accepted; after a step the model
+        # predicted well the next is likely accepted too, and its derivatives come at once
+        new = self.evaluate(trial, 2 if self.eager else 0)
+        actual = self.ev.cost - new.cost
+        ratio = actual / pred if pred > 0 else (1.0 if actual >= 0 else -1.0)
+        step_norm = alpha * float(np.linalg.norm(p))
+        floor = tol.polish * abs(self.ev.cost)
+        # an interior Newton step on a positive-definite face whose predicted decrease is below
+        # what the discretized cost resolves: taken without the ratio test
+        polishing = (
+            not sub.on_boundary and np.isfinite(face.decrement) and hit < 0 and 0.0 < pred <= floor
+        )
+        if polishing:
+            accepted = actual >= -floor
+        else:
+            self.rad = _updated_radius(self.rad, ratio, step_norm, T)
+            accepted = ratio > tol.eta and actual >= 0
+        event = "polish" if polishing else ""
+        if accepted and hit >= 0:
+            event = f"mode {hit} collapsed"
+        record.update(accepted=bool(accepted), ratio=float(ratio), step=step_norm, event=event)
+        self.history.append(record)
+        self.eager = bool(accepted and ratio > 0.75)
+        if accepted:
+            self._accept(trial, new, hit)
+        if self.rad < 1e-14 * T:
+            return "trust region collapsed"
+        if accepted and step_norm < 1e-14 * T:
+            return "no further progress"
+        return None
+
+    def _accept(self, trial: NDArray[np.float64], new: CostEvaluation, hit: int) -> None:
+        """Move to ``trial`` (its derivatives evaluated if ``new`` has none); ``hit`` closes."""
+        self.just_reopened = False
+        m = trial.size
+        self.delta = trial
+        self.ev = new if new.hessian.shape[0] == m - 1 else self.evaluate(trial, 2)
+        if hit >= 0:
+            self.bound[hit] = True
+        self.bound |= (self.delta <= 0.0) & ~self.pinned
