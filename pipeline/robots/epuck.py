@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,9 +47,16 @@ class EpuckParams:
         return np.array([[self.sensor_forward, lat] for lat in self.sensor_lateral])
 
 
+class WheelSpeeds(NamedTuple):
+    """Left and right wheel surface speeds (m/s), shaped like the body speeds."""
+
+    left: NDArray[np.float64]
+    right: NDArray[np.float64]
+
+
 def wheel_speeds(
     v: NDArray[np.float64], omega: NDArray[np.float64], axle: float, vmax: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+) -> WheelSpeeds:
     """Left/right wheel speeds (m/s) for body speeds ``(v, ω)``, saturated at ``vmax``.
 
     When a wheel would exceed the limit both are scaled by the same factor, which keeps the
@@ -57,7 +65,7 @@ def wheel_speeds(
     vl = v - 0.5 * axle * omega
     vr = v + 0.5 * axle * omega
     scale = np.maximum(1.0, np.maximum(np.abs(vl), np.abs(vr)) / vmax)
-    return vl / scale, vr / scale
+    return WheelSpeeds(vl / scale, vr / scale)
 
 
 def midpoint_pose(

@@ -7,6 +7,8 @@ forward acceleration (m/s²) and angular acceleration (rad/s²).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -23,9 +25,14 @@ def unicycle_rhs(x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.f
     return np.stack([v * np.cos(theta), v * np.sin(theta), omega, u[..., 0], u[..., 1]], axis=-1)
 
 
-def unicycle_jacobians(
-    x: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+class UnicycleJacobians(NamedTuple):
+    """The Jacobians of eq. (1) at one state: ``a = ∂f/∂x`` (5, 5) and ``b = ∂f/∂u`` (5, 2)."""
+
+    a: NDArray[np.float64]
+    b: NDArray[np.float64]
+
+
+def unicycle_jacobians(x: NDArray[np.float64]) -> UnicycleJacobians:
     """``(∂f/∂x, ∂f/∂u)`` of eq. (1) at one state, shapes (5, 5) and (5, 2)."""
     theta, v = float(x[2]), float(x[3])
     a = np.zeros((5, 5))
@@ -37,4 +44,4 @@ def unicycle_jacobians(
     b = np.zeros((5, 2))
     b[3, 0] = 1.0
     b[4, 1] = 1.0
-    return a, b
+    return UnicycleJacobians(a, b)
