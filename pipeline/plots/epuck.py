@@ -54,6 +54,7 @@ def epuck_paths_figure(
     landmarks: list[dict[str, Any]],
     beams: list[Beam],
     paths: pd.DataFrame,
+    *,
     snapshots: int = 4,
     ellipses: pd.DataFrame | None = None,
 ) -> Figure:
@@ -69,7 +70,7 @@ def epuck_paths_figure(
         pts = np.vstack([p[["x", "y"]].to_numpy(), p[["x_d", "y_d"]].to_numpy()])
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         pad = 0.1 * float(max(hi - lo)) + 0.02
-        draw_world(ax, landmarks, beams, 3.0)
+        draw_world(ax, landmarks, beams, extent=3.0)
         c = color(cond)
         ax.plot(p["x_d"], p["y_d"], color="0.6", lw=4, alpha=0.6, label="desired $x_d$")
         ax.plot(p["x"], p["y"], color="k", lw=0.8, label="true path")
@@ -130,7 +131,7 @@ def finish_panel(fig: Figure, ax: Axes, *, xlabel: str, ylabel: str, title: str)
     return fig
 
 
-def error_bands_figure(title: str, bands: pd.DataFrame, threshold: float) -> Figure:
+def error_bands_figure(title: str, bands: pd.DataFrame, *, threshold: float) -> Figure:
     """Median and 5-95 % band of the estimate error (m) over time (s), every condition, and
     the lost threshold (m)."""
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
@@ -141,7 +142,7 @@ def error_bands_figure(title: str, bands: pd.DataFrame, threshold: float) -> Fig
     return finish_panel(fig, ax, xlabel="t (s)", ylabel="position estimate error (m)", title=title)
 
 
-def loops_figure(title: str, loops: pd.DataFrame, threshold: float) -> Figure:
+def loops_figure(title: str, loops: pd.DataFrame, *, threshold: float) -> Figure:
     """Largest estimate error (m) in each loop (median and 95th percentile over seeds), and the
     lost threshold (m)."""
     fig, ax = plt.subplots(figsize=(6.4, 3.4))

@@ -67,6 +67,7 @@ def _draw(
     axis: str,
     categories: list[Any] | None,
     column: str,
+    *,
     shift: float,
     style: str,
     marker: str,
@@ -117,7 +118,18 @@ def sweep_figure(title: str, summary: pd.DataFrame, axis: str, others: list[str]
             c = g[g["condition"] == cond]
             shift = 0.16 * (rank - 0.5 * (len(conds) - 1))
             for ax, (col, _, _) in zip(axes[0], panels, strict=True):
-                _draw(ax, c, axis, categories, col, shift, style, "o", color(cond), cond + suffix)
+                _draw(
+                    ax,
+                    c,
+                    axis,
+                    categories,
+                    col,
+                    shift=shift,
+                    style=style,
+                    marker="o",
+                    tint=color(cond),
+                    label=cond + suffix,
+                )
     _label_axes(list(axes[0]), axis, categories)
     for ax, (_, ylabel, log) in zip(axes[0], panels, strict=True):
         ax.set_ylabel(ylabel)
@@ -150,7 +162,18 @@ def gain_figure(title: str, paired: pd.DataFrame, axis: str, others: list[str]) 
             marker = MARKERS[bases.index(base) % len(MARKERS)]
             label = f"{base} − {cond}{suffix}"
             for ax, (col, _) in zip(axes[0], panels, strict=True):
-                _draw(ax, c, axis, categories, col, shift, style, marker, color(cond), label)
+                _draw(
+                    ax,
+                    c,
+                    axis,
+                    categories,
+                    col,
+                    shift=shift,
+                    style=style,
+                    marker=marker,
+                    tint=color(cond),
+                    label=label,
+                )
     _label_axes(list(axes[0]), axis, categories)
     for ax, (_, ylabel) in zip(axes[0], panels, strict=True):
         ax.axhline(0.0, color="0.3", lw=0.8)

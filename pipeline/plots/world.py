@@ -30,7 +30,9 @@ def beam_from_dict(d: dict[str, Any]) -> Beam:
     )
 
 
-def draw_world(ax: Axes, landmarks: list[dict[str, Any]], beams: list[Beam], extent: float) -> None:
+def draw_world(
+    ax: Axes, landmarks: list[dict[str, Any]], beams: list[Beam], *, extent: float
+) -> None:
     """Landmarks as labelled dots and beams as dashed lines, cut at ``extent`` metres."""
     for bm in beams:
         pts = bm.drawing_points(extent)
@@ -68,6 +70,7 @@ def schedule_figure(
     beams: list[Beam],
     desired: NDArray[np.float64],
     panels: list[tuple[str, Any]],
+    *,
     snapshots: int = 4,
 ) -> Figure:
     """One panel per schedule (e.g. initial and final iteration, like the paper's fig. 3).
@@ -84,7 +87,7 @@ def schedule_figure(
         pts = np.vstack([desired[:, 1:3], xy, lm_xy])
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         pad = 0.08 * float(max(hi - lo)) + 1e-3
-        draw_world(ax, landmarks, beams, float(np.abs(pts).max()) * 3 + 1.0)
+        draw_world(ax, landmarks, beams, extent=float(np.abs(pts).max()) * 3 + 1.0)
         ax.plot(desired[:, 1], desired[:, 2], color="0.6", lw=4, alpha=0.7, label="desired $x_d$")
         ax.plot(xy[:, 0], xy[:, 1], color="k", lw=1.0, label="robot")
         _label_switches(ax, path)

@@ -290,11 +290,11 @@ def _epuck_runs(scenario: Scenario, cfg: EpuckConfig) -> pd.DataFrame:
 def _config(scenario: Scenario) -> EpuckConfig:
     """The scenario under its committed reference schedule (no heuristic run)."""
     schedule = json.loads((REPO / SCHEDULES / f"{scenario.name}.json").read_text())
-    _, ref = desired_trajectory(scenario)
+    _, x_d = desired_trajectory(scenario)
     sim = scenario.simulation
     t = time_grid(0.0, sim.duration, sim.dt, [])
-    reference = SampledTrajectory(t, ref.sample(t))
-    return epuck_config(scenario, schedule["sequence"], schedule["times"], reference)
+    desired = SampledTrajectory(t, x_d.sample(t))
+    return epuck_config(scenario, schedule["sequence"], schedule["times"], desired)
 
 
 @pytest.mark.parametrize("name", ["fig6", "fig7"])

@@ -235,11 +235,11 @@ def epuck_figures(
         ellipses=r.optional_table("ellipses"),
     )
     sec.figures[f"{r.name}_epuck_error.png"] = error_bands_figure(
-        f"{r.name}: position estimate error", r.table("bands"), thr
+        f"{r.name}: position estimate error", r.table("bands"), threshold=thr
     )
     if loops is not None:
         sec.figures[f"{r.name}_epuck_loops.png"] = loops_figure(
-            f"{r.name}: largest estimate error per loop", loops, thr
+            f"{r.name}: largest estimate error per loop", loops, threshold=thr
         )
         if "tracking_rms_m_median" in loops.columns:
             sec.figures[f"{r.name}_epuck_loop_rms.png"] = loop_rms_figure(
