@@ -108,7 +108,7 @@ class NoiseSpec:
     wheel_speed_sigma
         The random wheel error, held in the form the cited simulator model gives it: the
         standard deviation (dimensionless) of a multiplicative per-wheel speed error drawn afresh
-        every :data:`NOISE_REFERENCE_STEP` at :data:`NOISE_REFERENCE_SPEED`. The simulator uses
+        every :data:`NOISE_CONVERSION_STEP` at :data:`NOISE_CONVERSION_SPEED`. The simulator uses
         its variance per distance, :attr:`wheel_variance_per_metre`; it does *not* follow
         ``simulation.dt``. (A scenario file may give either form; sweeps set this one.)
     left_wheel_scale, right_wheel_scale, axle_scale
@@ -272,8 +272,8 @@ class Scenario:
 #: The step (s) and wheel speed (m/s) at which a per-step speed noise model is turned into a
 #: variance per distance: the Webots e-puck controller step, and the pace of fig6's x_d (the
 #: wheels' mean speed is 0.050 m/s on fig6 and 0.036 m/s on fig7 under their schedules).
-NOISE_REFERENCE_STEP = 0.032
-NOISE_REFERENCE_SPEED = 0.05
+NOISE_CONVERSION_STEP = 0.032
+NOISE_CONVERSION_SPEED = 0.05
 
 
 def wheel_variance(speed_sigma: float) -> float:
@@ -282,9 +282,9 @@ def wheel_variance(speed_sigma: float) -> float:
     A wheel at speed v whose speed is off by a factor ``1 + σε`` drawn afresh every step Δt
     travels ``d = vΔt`` per step with error variance ``σ²d²``; over a distance D (D/d steps) the
     variance is ``σ² d D``. So the model means ``q = σ² v Δt`` per metre, which depends on the
-    step; it is taken at :data:`NOISE_REFERENCE_STEP` and :data:`NOISE_REFERENCE_SPEED`.
+    step; it is taken at :data:`NOISE_CONVERSION_STEP` and :data:`NOISE_CONVERSION_SPEED`.
     """
-    return speed_sigma * speed_sigma * NOISE_REFERENCE_SPEED * NOISE_REFERENCE_STEP
+    return speed_sigma * speed_sigma * NOISE_CONVERSION_SPEED * NOISE_CONVERSION_STEP
 
 
 #: e-puck defaults, with sources: ±5 % uniform per-wheel speed noise (a common simulator model,

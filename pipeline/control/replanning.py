@@ -271,10 +271,9 @@ def replan(
     floor
         Optional shortest duration (s) of each of the m modes: the times' optimization keeps
         every mode of the window at least this long (the running mode counts the time it has
-        already run), or as long as it is if it is already shorter; only a revision removes a
-        mode. Without it the optimization may close a mode (duration 0) for good, whatever that
-        costs later. The bound is exact: each mode is split into a fixed part of its floor and a
-        free remainder (:func:`_split_window`).
+        already run), or as long as it is if shorter; only a revision removes a mode. Without
+        it a mode may close (duration 0) for good, whatever that costs later. The bound is exact
+        (:func:`_split_window`).
     """
     opt = options or ReplanOptions()
     started = time.perf_counter()

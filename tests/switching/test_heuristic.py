@@ -19,9 +19,9 @@ LANDMARKS = np.array([[-0.5, 3.0], [0.5, 3.0]])
 
 
 def line(duration: float) -> SampledTrajectory:
-    ref = LineTrajectory((0.0, 0.0), np.pi / 2, 0.1)
+    desired = LineTrajectory((0.0, 0.0), np.pi / 2, 0.1)
     t = np.linspace(0.0, duration, int(duration / 0.02) + 1)
-    return SampledTrajectory(t, ref.sample(t))
+    return SampledTrajectory(t, desired.sample(t))
 
 
 def test_tangent_pair_brackets_the_ray() -> None:
@@ -34,10 +34,12 @@ def test_tangent_pair_brackets_the_ray() -> None:
 
 
 def test_initial_schedule_has_four_switches_per_segment() -> None:
-    ref = line(10.0)
-    segs = pair_segments(LANDMARKS, ref.t, ref.x, min_segment=1.0)
+    desired = line(10.0)
+    segs = pair_segments(LANDMARKS, desired.t, desired.x, min_segment=1.0)
     assert len(segs) == 1 and segs[0][2] == (0, 1)
-    seq, dur = initial_schedule(LANDMARKS, ref.t, ref.x, switches_per_segment=4, min_segment=1.0)
+    seq, dur = initial_schedule(
+        LANDMARKS, desired.t, desired.x, switches_per_segment=4, min_segment=1.0
+    )
     assert len(seq) == 5 and len(set(seq)) == 2
     assert all(a != b for a, b in itertools.pairwise(seq))
     assert dur == pytest.approx(np.full(5, 2.0))
@@ -49,17 +51,19 @@ def test_merge_identical() -> None:
 
 
 def test_heuristic_improves_and_records_rounds() -> None:
-    ref = line(8.0)
+    desired = line(8.0)
     modes = chase_modes(LANDMARKS, ChaseParameters(q=(0.002, 1, 1, 1)))
-    cost = QuadraticTracking(np.array([1.0, 1, 0, 0, 0]), desired_function(ref))
+    cost = QuadraticTracking(np.array([1.0, 1, 0, 0, 0]), desired_function(desired))
     x0 = np.array([0.0, 0.0, np.pi / 2, 0.1, 0.0])
     opts = HeuristicOptions(steps=15, inner_max_iter=10, max_rounds=4, insert_threshold=1e-4)
-    res = run_heuristic(modes, LANDMARKS, ref.t, ref.x, x0, cost, options=opts)
+    res = run_heuristic(modes, LANDMARKS, desired.t, desired.x, x0, cost, options=opts)
     assert res.cost < res.initial_cost
     assert res.rounds and all("action" in r for r in res.rounds)
     assert all(a != b for a, b in zip(res.sequence, res.sequence[1:], strict=False))
     assert np.all(np.diff(res.tau) > 0)
     assert res.iterations >= 1 and res.evaluations >= res.iterations
-    win = run_windowed_heuristic(modes, LANDMARKS, ref.t, ref.x, x0, cost, window=4.0, options=opts)
+    win = run_windowed_heuristic(
+        modes, LANDMARKS, desired.t, desired.x, x0, cost, window=4.0, options=opts
+    )
     assert len(win.windows) == 2
     assert np.all(np.diff(win.tau) > 0) and 0 < win.tau.min() and win.tau.max() < 8.0

@@ -38,9 +38,9 @@ def plan(name: str, scale: float = 1.0) -> dict[str, object]:
     sc = load_scenario(SCENARIOS / f"{name}.toml")
     weight = tuple(w * scale for w in sc.optimize.weight)
     sc = dataclasses.replace(sc, optimize=dataclasses.replace(sc.optimize, weight=weight))
-    _, ref = desired_trajectory(sc)
+    _, desired = desired_trajectory(sc)
     t = time_grid(0.0, sc.simulation.duration, sc.simulation.dt, [])
-    table = pd.DataFrame(np.column_stack([t, ref.sample(t)]))
+    table = pd.DataFrame(np.column_stack([t, desired.sample(t)]))
     stored = pd.read_csv(io.BytesIO(table_bytes(table))).to_numpy(dtype=float)
     res = plan_schedule(sc, SampledTrajectory(stored[:, 0], stored[:, 1:]), None)
     return {"sequence": res.sequence, "times": res.times, "cost": res.cost / scale}

@@ -106,8 +106,8 @@ def test_a_collapsed_mode_is_released_when_it_pays() -> None:
 
 def test_fig3_switching_times_are_recovered_in_few_iterations() -> None:
     sc = load_scenario(SCENARIOS / "fig3.toml")
-    _traj, ref = desired_trajectory(sc)
-    cost = QuadraticTracking(np.array(sc.optimize.weight), desired_function(ref))
+    _traj, desired = desired_trajectory(sc)
+    cost = QuadraticTracking(np.array(sc.optimize.weight), desired_function(desired))
     assert sc.schedule is not None
     r = optimize_switching_times(
         scenario_modes(sc),
