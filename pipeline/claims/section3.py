@@ -1,7 +1,7 @@
 """Checks of the filtering claims of sec. III over random beams and random paths.
 
 The computation behind the sec. III stage (:mod:`pipeline.stages.filtering`), in three modules
-re-exported here:
+(the stage's entry points are re-exported here):
 
 * :mod:`pipeline.claims.paths`: the draws. Every trial draws a beam arrangement and a smooth
   random path (unit speed, random turn rate) with one :class:`numpy.random.Generator` and
@@ -18,28 +18,10 @@ re-exported here:
 
 from __future__ import annotations
 
-from .paths import (
-    BEAM_SOURCES,
-    BOX,
-    CrossingData,
-    PathSample,
-    SwapLineExample,
-    arrangement,
-    beam_arrangement,
-    crossing_data,
-    distinct_lines,
-    random_lines,
-    random_path,
-    swap_line_example,
-)
+from .paths import BEAM_SOURCES, arrangement, swap_line_example
 from .trials import (
-    FIT_TOL,
     FIX_TOL,
-    KALMAN_TOLERANCES,
     KS,
-    ODOMETRY_ERROR,
-    PROBES,
-    TRUTH_TOL,
     compass_trials,
     kalman_checks,
     no_compass_trials,
@@ -50,28 +32,14 @@ from .verdicts import Tally, claims_table, tally
 
 __all__ = [
     "BEAM_SOURCES",
-    "BOX",
-    "FIT_TOL",
     "FIX_TOL",
-    "KALMAN_TOLERANCES",
     "KS",
-    "ODOMETRY_ERROR",
-    "PROBES",
-    "TRUTH_TOL",
-    "CrossingData",
-    "PathSample",
-    "SwapLineExample",
     "Tally",
     "arrangement",
-    "beam_arrangement",
     "claims_table",
     "compass_trials",
-    "crossing_data",
-    "distinct_lines",
     "kalman_checks",
     "no_compass_trials",
-    "random_lines",
-    "random_path",
     "summarize_compass",
     "summarize_no_compass",
     "swap_line_example",

@@ -143,14 +143,21 @@ def pose_fits(
     return beams is None or on_beams(beams, q, extent_tol=extent_tol)
 
 
-def _linear_system(
-    lines: NDArray[np.float64], disp: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+class _LinearSystem(NamedTuple):
+    """The k equations ``mp·p + mc·cos ψ + ms·sin ψ = r`` of the module docstring."""
+
+    mp: NDArray[np.float64]  # (k, 2): the normals
+    mc: NDArray[np.float64]  # (k,)
+    ms: NDArray[np.float64]  # (k,)
+    r: NDArray[np.float64]  # (k,): −c
+
+
+def _linear_system(lines: NDArray[np.float64], disp: NDArray[np.float64]) -> _LinearSystem:
     a, b, c = lines[:, 0], lines[:, 1], lines[:, 2]
     mp = lines[:, :2]
     mc = -(a * disp[:, 0] + b * disp[:, 1])
     ms = -(b * disp[:, 0] - a * disp[:, 1])
-    return mp, mc, ms, -c
+    return _LinearSystem(mp, mc, ms, -c)
 
 
 class ResidualPolynomial(NamedTuple):
@@ -286,19 +293,20 @@ def poses_without_compass(
             f"{k} crossing(s) determine a one-parameter family of poses: every rotation of the "
             "odometry frame has a position; at least 3 crossings are needed"
         )
-    mp, mc, ms, r = _linear_system(arr, disp)
+    system = _linear_system(arr, disp)
+    mp, mc, ms, r = system
     if np.linalg.matrix_rank(mp, tol=1e-9) < 2:
         raise ValueError("all beams are parallel: the position along them is undetermined")
-    g, h1, h2, _ = residual_polynomial(arr, disp)
+    poly = residual_polynomial(arr, disp)
     size = float(np.linalg.norm(r) + np.linalg.norm(mc) + np.linalg.norm(ms)) + 1e-300
-    hn = float(np.hypot(np.linalg.norm(h1), np.linalg.norm(h2)))
+    hn = float(np.hypot(np.linalg.norm(poly.h1), np.linalg.norm(poly.h2)))
     if hn <= 1e-9 * size:
         raise ValueError(
             "the displacements carry no information on the rotation (e.g. all zero): "
             "infinitely many poses"
         )
-    merged = _best_rotations(g, h1, h2, tol, size)
-    poses = _positions(mp, mc, ms, r, merged)
+    merged = _best_rotations(poly, tol=tol, size=size)
+    poses = _positions(system, merged)
     if beams is not None:
         on = [on_beams(beams, crossing_points(disp, row), extent_tol=extent_tol) for row in poses]
         poses = poses[np.array(on, dtype=bool).reshape(-1)]
@@ -308,18 +316,13 @@ def poses_without_compass(
     return poses[np.argsort(poses[:, 2])] if poses.size else poses
 
 
-def _best_rotations(
-    g: NDArray[np.float64],
-    h1: NDArray[np.float64],
-    h2: NDArray[np.float64],
-    tol: float,
-    size: float,
-) -> list[float]:
+def _best_rotations(poly: ResidualPolynomial, *, tol: float, size: float) -> list[float]:
     """The rotations (rad, sorted, within :data:`MERGE_ANGLE` merged) whose residual e(ψ) is
     within ``(tol·size)²`` of the smallest local minimum.
 
     Raises ``ValueError`` when e(ψ) has no local minimum (it does not depend on ψ).
     """
+    g, h1, h2 = poly.g, poly.h1, poly.h2
     angles = _local_minima(g, h1, h2)
     if angles.size == 0:
         raise ValueError("degenerate data: the residual does not depend on the rotation")
@@ -342,14 +345,9 @@ def _best_rotations(
     return merged
 
 
-def _positions(
-    mp: NDArray[np.float64],
-    mc: NDArray[np.float64],
-    ms: NDArray[np.float64],
-    r: NDArray[np.float64],
-    rotations: list[float],
-) -> NDArray[np.float64]:
+def _positions(system: _LinearSystem, rotations: list[float]) -> NDArray[np.float64]:
     """Poses (m, 3) ``(x, y, ψ)``: the least-squares position of the linear system for each ψ."""
+    mp, mc, ms, r = system
     out = []
     for psi in rotations:
         rhs = r - mc * np.cos(psi) - ms * np.sin(psi)

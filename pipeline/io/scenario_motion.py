@@ -13,6 +13,7 @@ from .reader import TableReader
 
 
 def read_simulation(t: TableReader) -> SimulationSpec:
+    """``[simulation]``: step ``dt`` and ``duration`` (s), ``seeds`` and the first ``seed``."""
     dt = t.number("dt", positive=True)
     duration = t.number("duration", positive=True)
     if dt >= duration:
@@ -33,6 +34,7 @@ def _sequence(t: TableReader, names: set[str]) -> tuple[str, ...]:
 
 
 def read_trajectory(t: TableReader, names: set[str], sim: SimulationSpec) -> TrajectorySpec:
+    """``[trajectory]``: the desired trajectory x_d of one ``kind`` (``names``: the landmarks)."""
     kind = t.string("kind", choices=TRAJECTORY_KINDS)
     if kind == "primitives":
         seq = _sequence(t, names)
@@ -104,6 +106,7 @@ def _times_required(t: TableReader, key: str, n: int, sim: SimulationSpec) -> tu
 
 
 def read_initial(top: TableReader) -> tuple[float, float, float, float, float] | None:
+    """``[initial]``: the initial state ``(x, y, θ, v, ω)`` (m, rad, m/s, rad/s), or ``None``."""
     if not top.has("initial"):
         return None
     t = top.table("initial")

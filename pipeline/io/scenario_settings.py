@@ -25,6 +25,7 @@ from .reader import TableReader
 
 
 def read_robot(t: TableReader) -> RobotSpec:
+    """``[robot]``: the ``model`` (a key of ``ROBOTS``) and the e-puck geometry (m) and limits."""
     d = RobotSpec()
     spec = RobotSpec(
         model=t.string("model", d.model, choices=tuple(ROBOTS)),
@@ -42,6 +43,7 @@ def read_robot(t: TableReader) -> RobotSpec:
 
 
 def read_control(t: TableReader) -> ControlSpec:
+    """``[control]``: the LQR weight diagonals ``q``, ``r`` (eq. 12) and ``cos_power`` (eq. 17)."""
     d = ControlSpec()
     q = t.numbers("q", list(d.q), length=4, positive=True)
     r = t.numbers("r", list(d.r), length=2, positive=True)
@@ -137,6 +139,7 @@ def read_optimize(t: TableReader, *, has_schedule: bool, sim: SimulationSpec) ->
 
 
 def read_sensor(t: TableReader) -> SensorSpec:
+    """``[sensor]``: the marking width (m), debounce (s) and the detection error model."""
     d = SensorSpec()
     spec = SensorSpec(
         marking_width=t.number("marking_width", d.marking_width, positive=True),
@@ -153,6 +156,7 @@ def read_sensor(t: TableReader) -> SensorSpec:
 
 
 def read_estimator(t: TableReader) -> EstimatorSpec:
+    """``[estimator]``: the filters' noise, gate and the estimator ``conditions`` to run."""
     d = EstimatorSpec()
     conditions = t.strings("conditions", list(d.conditions), min_length=1)
     for i, name in enumerate(conditions):

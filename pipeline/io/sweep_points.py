@@ -55,6 +55,7 @@ def valid_path(path: str) -> bool:
 
 
 def path_error(source: str, field: str, path: str) -> InputError:
+    """The error for an unknown dotted ``path``, with a hint at the known fields."""
     section, _, name = path.partition(".")
     if section in SECTIONS and name:
         hint = f"{section} has {', '.join(SECTIONS[section])}"
