@@ -34,7 +34,7 @@ class Crossing:
 
 
 def detect_crossings(
-    beams: Sequence[Beam], t: ArrayLike, xy: ArrayLike, extent_tol: float = 1e-12
+    beams: Sequence[Beam], t: ArrayLike, xy: ArrayLike, *, extent_tol: float = 1e-12
 ) -> list[Crossing]:
     """All proper crossings of ``beams`` by the piecewise-linear path ``(t, xy)``, in time order.
 

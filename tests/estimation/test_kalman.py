@@ -90,13 +90,13 @@ def test_numpy_ekf_equals_filterpy() -> None:
     for step in range(300):
         ds, dth = rng.uniform(0, 0.01), rng.normal(0, 0.05)
         s, P = odometry_predict(s, P, ds, dth, var_ds=1e-6, var_dth=1e-5)
-        fp.predict(ds, dth, 1e-6, 1e-5)
+        fp.predict(ds, dth, var_ds=1e-6, var_dth=1e-5)
         if step % 17 == 0:
             n = rng.normal(size=2)
             n /= np.hypot(*n)  # a marking passing within a few cm of the estimate
             line = np.array([*n, -(n @ s[:2]) + rng.normal(0, 0.02)])
             s, P = ekf_beam_update(s, P, line, (0.03, -0.009), r=1e-6)
-            fp.update(line, (0.03, -0.009), 1e-6)
+            fp.update(line, (0.03, -0.009), r=1e-6)
         assert s == pytest.approx(fp.s, abs=1e-12)
         assert P == pytest.approx(fp.P, abs=1e-12)
 
