@@ -160,6 +160,13 @@ def test_times_out_of_order_and_out_of_range() -> None:
     expect(doc, "trajectory.times", "expected 1 numbers")
 
 
+@pytest.mark.parametrize("bad", ["", "a b", "x/y", "fig6;"])
+def test_scenario_name_rule(bad: str) -> None:
+    doc = base()
+    doc["name"] = bad
+    expect(doc, "name", "use letters, digits, '-', '_' or '.' only")
+
+
 def test_robot_registry() -> None:
     """Every robot model names its engine; the parser's choices and noise defaults are its."""
     from pipeline.robots.registry import ROBOTS

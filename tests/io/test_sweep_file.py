@@ -219,3 +219,12 @@ def test_the_replanning_sweeps_scale_the_base_noise_like_the_noise_sweeps() -> N
         assert sorted(levels) == [0.0, 1.0, 2.0]
         assert all(levels[lv] == same[lv] for lv in levels), name
         assert levels[1.0] == sw.base.noise
+
+
+@pytest.mark.parametrize("bad", ["", "a b", "x/y"])
+def test_sweep_name_rule(tmp_path: Path, bad: str) -> None:
+    p = write(tmp_path, f'name = "{bad}"\nbase = "fig6"\n')
+    with pytest.raises(InputError) as info:
+        load_sweep(p, SCENARIOS)
+    assert info.value.field == "name"
+    assert info.value.message == "use letters, digits, '-', '_' or '.' only"
