@@ -1,15 +1,8 @@
 """Versioned, content-addressed artifacts and their manifests."""
 
+from .files import atomic_write_bytes, sha256_file
 from .provenance import code_version, environment, git_state
-from .store import (
-    ArtifactInfo,
-    ArtifactStore,
-    ArtifactWriter,
-    artifact_key,
-    atomic_write_bytes,
-    canonical_json,
-    sha256_file,
-)
+from .store import ArtifactInfo, ArtifactStore, ArtifactWriter, artifact_key, canonical_json
 
 __all__ = [
     "ArtifactInfo",

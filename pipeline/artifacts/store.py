@@ -28,91 +28,31 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import StageError
+from .files import (
+    atomic_write_bytes,
+    fsync_dir,
+    pid_alive,
+    remove_stale_temporaries,
+    sha256_file,
+)
+from .keys import artifact_key, canonical_json, is_key
 from .provenance import code_version, environment, git_state
+
+__all__ = [
+    "ArtifactInfo",
+    "ArtifactStore",
+    "ArtifactWriter",
+    "artifact_key",
+    "atomic_write_bytes",
+    "canonical_json",
+    "remove_stale_temporaries",
+    "sha256_file",
+]
 
 MANIFEST = "manifest.json"
 LATEST = "latest"
 STAGING_PREFIX = ".staging-"
 LOCK_PREFIX = ".lock-"
-
-
-def canonical_json(value: Any) -> bytes:
-    """Canonical JSON: sorted keys, no spaces, UTF-8, finite floats only."""
-    return json.dumps(
-        value, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False
-    ).encode("utf-8")
-
-
-def artifact_key(stage: str, inputs: dict[str, str], params: dict[str, Any]) -> str:
-    """SHA-256 (hex) of canonical JSON of (stage, input keys, parameters, code version)."""
-    payload = {"stage": stage, "inputs": inputs, "params": params, "code": code_version()}
-    return hashlib.sha256(canonical_json(payload)).hexdigest()
-
-
-def sha256_file(path: Path) -> str:
-    """SHA-256 (hex) of a file's bytes."""
-    h = hashlib.sha256()
-    with path.open("rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
-def _fsync_dir(path: Path) -> None:
-    with contextlib.suppress(OSError):
-        fd = os.open(path, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same directory."""
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with tmp.open("wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
-
-
-def remove_stale_temporaries(directory: Path) -> list[Path]:
-    """Remove ``.NAME.tmp-PID`` files in ``directory`` whose writer process is gone (a write
-    that was killed between creating its temporary file and renaming it)."""
-    removed: list[Path] = []
-    try:
-        entries = list(directory.iterdir())
-    except OSError:
-        return removed
-    for entry in entries:
-        name = entry.name
-        if not (name.startswith(".") and ".tmp-" in name):
-            continue
-        pid_text = name.rsplit(".tmp-", 1)[1]
-        if not pid_text.isdigit() or _pid_alive(int(pid_text)):
-            continue
-        with contextlib.suppress(OSError):
-            entry.unlink()
-            removed.append(entry)
-    return removed
-
-
-def _pid_alive(pid: int) -> bool:
-    if pid == os.getpid():
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 @dataclass
@@ -333,7 +273,7 @@ class ArtifactStore:
         }
         text = json.dumps(manifest, indent=2, sort_keys=True, allow_nan=False) + "\n"
         atomic_write_bytes(writer.staging / MANIFEST, text.encode())
-        _fsync_dir(writer.staging)
+        fsync_dir(writer.staging)
         final = writer.final
         try:
             if final.exists() and not (final / MANIFEST).is_file():
@@ -342,7 +282,7 @@ class ArtifactStore:
         except OSError:
             if not (final / MANIFEST).is_file():  # lost a race only if the winner is complete
                 raise
-        _fsync_dir(final.parent)
+        fsync_dir(final.parent)
         atomic_write_bytes(final.parent / LATEST, (writer.key + "\n").encode())
         return final
 
@@ -359,7 +299,7 @@ class ArtifactStore:
             if entry.name.startswith(STAGING_PREFIX):
                 parts = entry.name[len(STAGING_PREFIX) :].split("-")
                 pid = int(parts[1]) if len(parts) > 1 and parts[1].isdigit() else -1
-                if pid > 0 and _pid_alive(pid) and pid != os.getpid():
+                if pid > 0 and pid_alive(pid) and pid != os.getpid():
                     continue
                 if pid == os.getpid():
                     continue
@@ -370,34 +310,45 @@ class ArtifactStore:
         return removed
 
     # ------------------------------------------------------------------ reading
+    def names(self, stage: str, *, complete: bool = True) -> list[str]:
+        """The scenario (dataset, sweep, group) names of ``stage``, sorted.
+
+        Parameters
+        ----------
+        stage
+            The stage directory under the results directory.
+        complete
+            Only names whose ``latest`` marker points at a complete artifact (default); with
+            False every name the stage has a directory for, finished or not.
+        """
+        parent = self.root / stage
+        if not parent.is_dir():
+            return []
+        found = sorted(p.name for p in parent.iterdir() if p.is_dir())
+        return [n for n in found if not complete or self.latest(stage, n) is not None]
+
     def iter_artifacts(self) -> list[ArtifactInfo]:
-        """Every artifact directory (complete or not), sorted by stage, scenario and time."""
+        """Every artifact directory (complete or not), sorted by stage, scenario and time.
+
+        Only directories named like a key are artifacts: other directories under the results
+        directory (``results/reference``, ``results/bench``) are not walked into.
+        """
         out: list[ArtifactInfo] = []
         if not self.root.is_dir():
             return out
         for stage_dir in sorted(p for p in self.root.iterdir() if p.is_dir()):
-            for scen_dir in sorted(p for p in stage_dir.iterdir() if p.is_dir()):
-                for art in sorted(p for p in scen_dir.iterdir() if p.is_dir()):
-                    if art.name.startswith("."):
-                        continue
-                    mpath = art / MANIFEST
-                    manifest = None
-                    if mpath.is_file():
-                        try:
-                            manifest = json.loads(mpath.read_text())
-                        except (OSError, ValueError):
-                            manifest = None
-                    out.append(
-                        ArtifactInfo(
-                            stage_dir.name,
-                            scen_dir.name,
-                            art.name,
-                            art,
-                            manifest is not None,
-                            manifest,
-                        )
-                    )
+            for name in self.names(stage_dir.name, complete=False):
+                out += self._artifacts_of(stage_dir.name, name)
         out.sort(key=lambda a: (a.stage, a.scenario, (a.manifest or {}).get("finished", "")))
+        return out
+
+    def _artifacts_of(self, stage: str, scenario: str) -> list[ArtifactInfo]:
+        """The artifact directories of one scenario of one stage (sorted by key)."""
+        parent = self.root / stage / scenario
+        out = []
+        for art in sorted(p for p in parent.iterdir() if p.is_dir() and is_key(p.name)):
+            manifest = _read_manifest(art / MANIFEST)
+            out.append(ArtifactInfo(stage, scenario, art.name, art, manifest is not None, manifest))
         return out
 
     def verify(self) -> list[str]:
@@ -424,3 +375,14 @@ class ArtifactStore:
                 if path.is_file() and path.relative_to(art.path).as_posix() not in listed:
                     problems.append(f"{rel}/{path.relative_to(art.path)}: not in the manifest")
         return problems
+
+
+def _read_manifest(path: Path) -> dict[str, Any] | None:
+    """A manifest's content, or None when it is missing or unreadable."""
+    if not path.is_file():
+        return None
+    try:
+        value: dict[str, Any] = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return value

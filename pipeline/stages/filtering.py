@@ -16,14 +16,39 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..artifacts import ArtifactStore
 from ..claims import section3 as fc
 from .context import StageContext, StageResult, claim, done
-from .tables import table_bytes, write_table
+from .tables import check_table, read_table, table_bytes, write_table
 
 STAGE = "filtering"
 GROUP = "sec3"
 DEFAULT_TRIALS = 1000
 DEFAULT_SEED = 20100503
+#: The tables (file stems) of the filtering artifact.
+FILTERING_TABLES = (
+    "claims",
+    "no_compass",
+    "no_compass_by_arrangement",
+    "compass",
+    "kalman",
+    "swap_landmarks",
+    "swap_path",
+    "swap_events",
+)
+
+
+def read_filtering_table(store: ArtifactStore, key: str, table: str) -> pd.DataFrame:
+    """The table ``table`` (a stem of :data:`FILTERING_TABLES`) of the filtering artifact
+    ``key``.
+
+    Raises
+    ------
+    ValueError
+        When ``table`` is not a filtering table.
+    """
+    check_table(table, FILTERING_TABLES, STAGE)
+    return read_table(store.directory(STAGE, GROUP, key) / f"{table}.csv")
 
 
 def run_filtering(

@@ -19,17 +19,20 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from ..artifacts import artifact_key
+from ..artifacts import ArtifactStore, artifact_key
 from ..errors import InputError
 from ..jsonable import jsonable
 from ..planning import plan_schedule, simulate_plan
 from ..specs import Scenario, ScheduleSpec
 from ..trajectories import SampledTrajectory
-from .build import STAGE as BUILD
+from .build import desired_inputs, read_desired_trajectory
 from .context import StageContext, StageResult, claim, done
-from .tables import read_table, table_bytes
+from .tables import check_table, read_json, read_optional_table, read_table, table_bytes
 
 STAGE = "optimize"
+SCHEDULE_FILE = "schedule.json"
+#: The path tables: ``final`` always, ``initial`` when there is an initial schedule to draw.
+PATH_TABLES = ("initial", "final")
 
 
 def given_schedule(scenario: Scenario, source: str) -> ScheduleSpec | None:
@@ -48,11 +51,32 @@ def given_schedule(scenario: Scenario, source: str) -> ScheduleSpec | None:
     return None
 
 
-def load_desired(ctx: StageContext, scenario: str, build_key: str) -> SampledTrajectory:
-    """``x_d`` as sampled by the build stage."""
-    df = read_table(ctx.store.directory(BUILD, scenario, build_key) / "desired.csv")
-    arr = df.to_numpy(dtype=float)
-    return SampledTrajectory(arr[:, 0], arr[:, 1:])
+def read_schedule(store: ArtifactStore, scenario: str, key: str) -> dict[str, Any]:
+    """The ``schedule.json`` of the optimize artifact ``key`` of ``scenario`` (sequence, times,
+    costs, … ; see the module docstring).
+
+    Raises
+    ------
+    OSError, ValueError
+        When the file cannot be read or is not JSON.
+    """
+    return read_json(store.directory(STAGE, scenario, key) / SCHEDULE_FILE)
+
+
+def read_path_table(
+    store: ArtifactStore, scenario: str, key: str, which: str
+) -> pd.DataFrame | None:
+    """The ``which`` (``initial`` or ``final``) schedule simulated on the grid (t, x, y, mode)
+    of the optimize artifact ``key``; None for an ``initial`` table that was not written.
+
+    Raises
+    ------
+    ValueError
+        When ``which`` is neither ``initial`` nor ``final``.
+    """
+    check_table(which, PATH_TABLES, STAGE)
+    path = store.directory(STAGE, scenario, key) / f"{which}.csv"
+    return read_optional_table(path) if which == "initial" else read_table(path)
 
 
 def _path_table(traj: Any, sequence: list[str]) -> pd.DataFrame:
@@ -143,9 +167,8 @@ def optimize_job(ctx: StageContext, scenario: Scenario, build_key: str, source: 
     """
     schedule = given_schedule(scenario, source)
     params = planning_params(scenario, schedule)
-    outputs = ctx.store.manifest(BUILD, scenario.name, build_key)["outputs"]
-    inputs = {f"{BUILD}/desired.csv": str(outputs["desired.csv"]["sha256"])}
-    reference = load_desired(ctx, scenario.name, build_key)
+    inputs = desired_inputs(ctx.store, scenario.name, build_key)
+    desired = read_desired_trajectory(ctx.store, scenario.name, build_key)
     return OptimizeJob(
         scenario,
         schedule,
@@ -153,8 +176,8 @@ def optimize_job(ctx: StageContext, scenario: Scenario, build_key: str, source: 
         artifact_key(STAGE, inputs, params),
         inputs,
         params,
-        reference.t,
-        reference.x,
+        desired.t,
+        desired.x,
     )
 
 
@@ -177,9 +200,9 @@ def compute_job(
     """Compute the schedule of ``job`` (pure: reads and writes no artifact); ``on_window`` is
     called as the heuristic's windows complete."""
     scenario = job.scenario
-    reference = SampledTrajectory(job.desired_t, job.desired_x)
-    plan = plan_schedule(scenario, reference, job.schedule, on_window)
-    traj, _, metrics = simulate_plan(scenario, reference, plan.sequence, plan.times)
+    desired = SampledTrajectory(job.desired_t, job.desired_x)
+    plan = plan_schedule(scenario, desired, job.schedule, on_window)
+    traj, _, metrics = simulate_plan(scenario, desired, plan.sequence, plan.times)
     result: dict[str, Any] = {
         "method": plan.method,
         "sequence": plan.sequence,
@@ -205,7 +228,7 @@ def compute_job(
         result["time_error_max"] = float(err.max()) if err.size else 0.0
     initial = None
     if plan.initial_times or len(plan.initial_sequence) == 1:
-        init, _, _ = simulate_plan(scenario, reference, plan.initial_sequence, plan.initial_times)
+        init, _, _ = simulate_plan(scenario, desired, plan.initial_sequence, plan.initial_times)
         initial = table_bytes(_path_table(init, plan.initial_sequence))
     final = table_bytes(_path_table(traj, plan.sequence))
     return ComputedSchedule(result, final, initial, plan.wall_time)
@@ -215,7 +238,7 @@ def write_schedule(ctx: StageContext, job: OptimizeJob, computed: ComputedSchedu
     """Write the schedule artifact of ``job`` (the caller holds its claim)."""
     name = job.scenario.name
     with ctx.store.open(STAGE, name, job.key) as w:
-        w.write_json("schedule.json", computed.result)
+        w.write_json(SCHEDULE_FILE, computed.result)
         w.write_bytes("final.csv", computed.final)
         if computed.initial is not None:
             w.write_bytes("initial.csv", computed.initial)

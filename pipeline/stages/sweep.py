@@ -27,7 +27,7 @@ from typing import Any
 import matplotlib.pyplot as plt
 import pandas as pd
 
-from ..artifacts import artifact_key, canonical_json
+from ..artifacts import ArtifactStore, artifact_key, canonical_json
 from ..estimation.registry import ordered
 from ..io.sweep_file import Sweep
 from ..plots.sweep import sweep_figures
@@ -36,7 +36,7 @@ from ..sweeps.chunks import ChunkTask, chunk_ranges, run_chunk
 from ..sweeps.executors import ExecutorSpec, Pools, run_tasks
 from ..sweeps.summary import paired_summary, point_summary
 from ..trajectories import SampledTrajectory
-from .build import run_build
+from .build import read_desired_trajectory, run_build
 from .context import StageContext, StageResult, claim, done
 from .epuck import ENGINE
 from .optimize import STAGE as OPTIMIZE
@@ -45,16 +45,48 @@ from .optimize import (
     OptimizeJob,
     compute_job,
     given_schedule,
-    load_desired,
     optimize_job,
     planning_params,
+    read_schedule,
     write_schedule,
 )
-from .simulate import load_schedule
-from .tables import read_table, table_bytes, write_table
+from .tables import check_table, read_json, read_table, table_bytes, write_table
 
 STAGE = "sweep"
 CHUNKS = "sweep-chunks"
+SPEC_FILE = "sweep.json"
+RUNS_FILE = "runs.csv"
+#: The tables (file stems) of a sweep artifact.
+SWEEP_TABLES = ("runs", "summary", "paired", "points")
+
+
+def read_sweep_spec(store: ArtifactStore, name: str, key: str) -> dict[str, Any]:
+    """The sweep file as run (``sweep.json``) of the sweep artifact ``key`` of sweep ``name``.
+
+    Raises
+    ------
+    OSError, ValueError
+        When the file cannot be read or is not JSON.
+    """
+    return read_json(store.directory(STAGE, name, key) / SPEC_FILE)
+
+
+def read_sweep_table(store: ArtifactStore, name: str, key: str, table: str) -> pd.DataFrame:
+    """The table ``table`` (a stem of :data:`SWEEP_TABLES`; every sweep artifact holds each)
+    of the sweep artifact ``key`` of sweep ``name``.
+
+    Raises
+    ------
+    ValueError
+        When ``table`` is not a sweep table.
+    """
+    check_table(table, SWEEP_TABLES, STAGE)
+    return read_table(store.directory(STAGE, name, key) / f"{table}.csv")
+
+
+def read_chunk_runs(store: ArtifactStore, name: str, key: str) -> pd.DataFrame:
+    """The rows of the stored chunk ``key`` of sweep ``name``."""
+    return read_table(store.directory(CHUNKS, name, key) / RUNS_FILE)
 
 
 def planning_scenario(base: Scenario, point: Scenario) -> Scenario:
@@ -152,10 +184,10 @@ def _tasks(ctx: StageContext, sweep: Sweep, keys: list[tuple[str, str]]) -> list
         build_key, opt_key = keys[p.index]
         if keys[p.index] not in loaded:  # points sharing a schedule read it once
             loaded[keys[p.index]] = (
-                load_schedule(ctx, sweep.base.name, opt_key),
-                load_desired(ctx, sweep.base.name, build_key),
+                read_schedule(ctx.store, sweep.base.name, opt_key),
+                read_desired_trajectory(ctx.store, sweep.base.name, build_key),
             )
-        schedule, reference = loaded[keys[p.index]]
+        schedule, desired = loaded[keys[p.index]]
         for a, b in chunk_ranges(p.scenario.simulation.seeds, sweep.chunk):
             tasks.append(
                 ChunkTask(
@@ -165,8 +197,8 @@ def _tasks(ctx: StageContext, sweep: Sweep, keys: list[tuple[str, str]]) -> list
                     p.scenario,
                     tuple(schedule["sequence"]),
                     tuple(schedule["times"]),
-                    reference.t,
-                    reference.x,
+                    desired.t,
+                    desired.x,
                     chunk_key(p.scenario, opt_key, a, b),
                 )
             )
@@ -199,7 +231,7 @@ def _sweep(
         nonlocal completed
         chunk_params = {"point": task.point, "start": task.start, "stop": task.stop}
         with store.open(CHUNKS, sweep.name, task.key) as w:
-            w.write_bytes("runs.csv", table_bytes(rows))
+            w.write_bytes(RUNS_FILE, table_bytes(rows))
             store.commit(
                 w,
                 params=chunk_params,
@@ -216,11 +248,11 @@ def _sweep(
     summary = _with_values(point_summary(runs, roots), points, sweep)
     paired = _with_values(paired_summary(runs, roots), points, sweep)
     with store.open(STAGE, sweep.name, key) as w:
-        w.write_bytes("runs.csv", table_bytes(_with_values(runs, points, sweep)))
+        w.write_bytes(RUNS_FILE, table_bytes(_with_values(runs, points, sweep)))
         write_table(w, "summary", summary)
         write_table(w, "paired", paired)
         write_table(w, "points", points)
-        w.write_json("sweep.json", params["sweep"])
+        w.write_json(SPEC_FILE, params["sweep"])
         for fname, fig in sweep_figures(sweep.name, summary, list(sweep.axes), paired).items():
             w.write_figure(f"figures/{fname}", fig)
             plt.close(fig)
@@ -236,9 +268,7 @@ def _sweep(
 
 def assemble_runs(ctx: StageContext, sweep: Sweep, tasks: list[ChunkTask]) -> pd.DataFrame:
     """Every stored chunk's rows, ordered by point, condition (as in sec. V) and seed."""
-    frames = [
-        read_table(ctx.store.directory(CHUNKS, sweep.name, t.key) / "runs.csv") for t in tasks
-    ]
+    frames = [read_chunk_runs(ctx.store, sweep.name, t.key) for t in tasks]
     runs = pd.concat(frames, ignore_index=True)
     order = ordered(list(runs["condition"].unique()))
     runs["_c"] = runs["condition"].map({c: i for i, c in enumerate(order)})

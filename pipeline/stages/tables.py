@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import io
+import json
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -35,3 +37,27 @@ def read_table(path: Path) -> pd.DataFrame:
         return pd.read_csv(path)
     except (OSError, ValueError) as exc:
         raise StageError(f"{path}: cannot read table: {exc}") from None
+
+
+def read_optional_table(path: Path) -> pd.DataFrame | None:
+    """Read a CSV table of an artifact that the stage writes only in some cases (None when
+    this artifact has none)."""
+    return read_table(path) if path.is_file() else None
+
+
+def read_json(path: Path) -> dict[str, Any]:
+    """Read a JSON file of an artifact.
+
+    Raises
+    ------
+    OSError, ValueError
+        When the file is missing or is not JSON (the caller says which artifact it was).
+    """
+    value: dict[str, Any] = json.loads(path.read_text())
+    return value
+
+
+def check_table(table: str, tables: tuple[str, ...], stage: str) -> None:
+    """Raise ValueError unless ``table`` is one of the stems ``stage`` writes."""
+    if table not in tables:
+        raise ValueError(f"{stage} writes no table {table!r} (one of {', '.join(tables)})")
