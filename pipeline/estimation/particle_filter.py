@@ -195,8 +195,9 @@ class Particles:
 
 
 def sensor_points(state: Array, offset: tuple[float, float]) -> Array:
-    """(2, N) world positions (m) of the sensor at ``offset = (f, l)`` (m, robot frame) for
-    the particle states ``state`` (5, N)."""
+    """(2, N) world positions (m) of the sensor at ``offset = (f, l)`` (m, robot frame, l to
+    the left) for the states ``state`` (≥3, N) whose first rows are x, y (m) and θ (rad):
+    ``(x + f cos θ − l sin θ, y + f sin θ + l cos θ)``."""
     f, lat = offset
     c, s = np.cos(state[2]), np.sin(state[2])
     return np.stack([state[0] + f * c - lat * s, state[1] + f * s + lat * c])

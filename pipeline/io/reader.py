@@ -6,11 +6,19 @@ import math
 import tomllib
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..errors import InputError
 
 _MISSING: Any = object()
+
+
+class SensorPlacement(NamedTuple):
+    """Where a robot's ground sensors are, robot frame: ``forward`` (m, ahead of the axle
+    centre) and ``lateral`` (m, one per sensor, left positive)."""
+
+    forward: float
+    lateral: tuple[float, ...]
 
 
 class TableReader:
@@ -168,6 +176,14 @@ class TableReader:
         if len(value) < min_length:
             raise self.error(key, f"expected at least {min_length} entries, got {len(value)}")
         return tuple(value)
+
+    def sensor_placement(self, *, forward: float, lateral: Sequence[float]) -> SensorPlacement:
+        """The fields ``sensor_forward`` and ``sensor_lateral`` (at least one sensor) of a
+        robot table, ``forward`` and ``lateral`` when absent."""
+        return SensorPlacement(
+            self.number("sensor_forward", forward),
+            self.numbers("sensor_lateral", list(lateral), min_length=1),
+        )
 
     def table(self, key: str, required: bool = False) -> TableReader:
         """A sub-table (empty when absent and not ``required``)."""

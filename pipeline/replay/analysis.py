@@ -6,6 +6,7 @@ ratios the truth implies.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -13,6 +14,9 @@ from scipy.optimize import least_squares
 
 from .association import direction_ok, nearest_on_segments
 from .registration import sensor_points
+
+if TYPE_CHECKING:
+    from .engine import ReplayInputs
 
 Array = NDArray[np.float64]
 
@@ -40,7 +44,7 @@ def distance_travelled(truth: Array, window: int = 5) -> Array:
     return np.concatenate([[0.0], np.cumsum(step)])
 
 
-def kidnappings(t: Array, truth: Array, speed: float) -> list[tuple[int, int]]:
+def kidnappings(t: Array, truth: Array, *, speed: float) -> list[tuple[int, int]]:
     """Sample ranges ``(first, last)`` where the truth moves faster than ``speed`` (m/s): the
     robot was carried. Ranges less than 2 s apart are merged."""
     v = np.hypot(*np.diff(truth[:, :2], axis=0).T) / np.diff(t)
@@ -54,24 +58,24 @@ def kidnappings(t: Array, truth: Array, speed: float) -> list[tuple[int, int]]:
     return out
 
 
-def true_segments(
-    t: Array,
-    truth: Array,
-    det_time: Array,
-    det_sensor: NDArray[np.int64],
-    det_white: NDArray[np.bool_],
-    offsets: Array,
-    p0: Array,
-    p1: Array,
-    normal: Array,
-    tolerance: float,
-    direction_tolerance: float,
-) -> tuple[NDArray[np.int64], Array]:
-    """For each detection, the segment the truth says it crossed, or −1.
+class TrueSegments(NamedTuple):
+    """What the truth says of each detection (:func:`true_segments`): ``segment`` (m,) the
+    segment crossed or −1, ``distance`` (m,) from the true sensor point to the nearest segment
+    it can have crossed (m)."""
 
-    The true sensor point at the detection time (truth interpolated linearly, heading
-    unwrapped) and its motion over ±0.1 s select, among the segments whose direction agrees with
-    the colour entered, the nearest one; it counts when it is within ``tolerance`` (m).
+    segment: NDArray[np.int64]
+    distance: Array
+
+
+def true_segments(
+    truth: Array, inp: ReplayInputs, *, tolerance: float, direction_tolerance: float
+) -> TrueSegments:
+    """For each detection of ``inp``, the segment the truth says it crossed, or −1.
+
+    The true sensor point at the detection time (``truth`` (n, 3) at the sample times
+    interpolated linearly, heading unwrapped) and its motion over ±0.1 s select, among the
+    segments whose direction agrees with the colour entered, the nearest one; it counts when it
+    is within ``tolerance`` (m).
 
     Returns
     -------
@@ -80,6 +84,7 @@ def true_segments(
     distance
         (m,) distance (m) from the true sensor point to the nearest such segment.
     """
+    t, det_time, offsets, normal = inp.t, inp.det_time, inp.offsets, inp.normal
     heading = np.unwrap(truth[:, 2])
     seg = np.full(len(det_time), -1, dtype=np.int64)
     dist = np.full(len(det_time), np.inf)
@@ -89,7 +94,7 @@ def true_segments(
             [[np.interp(x, t, truth[:, 0]), np.interp(x, t, truth[:, 1]), np.interp(x, t, heading)]]
         )
 
-    for i, (tc, j, w) in enumerate(zip(det_time, det_sensor, det_white, strict=True)):
+    for i, (tc, j, w) in enumerate(zip(det_time, inp.det_sensor, inp.det_white, strict=True)):
         f, lat = offsets[int(j)]
         p = sensor_points(pose_at(tc), f, lat)[0]
         vel = (
@@ -100,12 +105,12 @@ def true_segments(
         if not np.any(ok):
             continue
         idx = np.nonzero(ok)[0]
-        d = np.hypot(*(p - nearest_on_segments(p, p0[idx], p1[idx])).T)
+        d = np.hypot(*(p - nearest_on_segments(p, inp.p0[idx], inp.p1[idx])).T)
         b = int(np.argmin(d))
         dist[i] = float(d[b])
         if d[b] <= tolerance:
             seg[i] = int(idx[b])
-    return seg, dist
+    return TrueSegments(seg, dist)
 
 
 @dataclass(frozen=True)
@@ -121,7 +126,7 @@ class ErrorSummary:
     fraction_within_goal: float
 
 
-def error_summary(pos: Array, head: Array, mask: NDArray[np.bool_], goal: float) -> ErrorSummary:
+def error_summary(pos: Array, head: Array, mask: NDArray[np.bool_], *, goal: float) -> ErrorSummary:
     """Statistics of the errors ``pos`` (m) and ``head`` (rad, signed) over ``mask``."""
     p, h = pos[mask], np.abs(head[mask])
     if len(p) == 0:
@@ -178,6 +183,7 @@ def fit_ratios(
     truth: Array,
     d_l: Array,
     d_r: Array,
+    *,
     axle: float,
     window: int = 20,
     prior_sigma: float = 0.1,
@@ -237,202 +243,3 @@ def fit_ratios(
         float(np.sqrt(np.mean(np.sum(nominal**2, axis=1)))),
         len(starts),
     )
-
-
-@dataclass(frozen=True)
-class RecoveryOutcome:
-    """One search of a recovering estimator, judged against the truth.
-
-    Attributes
-    ----------
-    alarm_time, handback_time
-        When the search started (its alarm) and when the EKF took its pose (s; NaN: never).
-    search_time
-        ``handback_time − alarm_time`` (s).
-    travelled
-        Distance the truth travelled during the search (m).
-    detections, particles
-        Detections the search used, and its particles at the end.
-    position_error, heading_error
-        Of the pose handed back, against the truth at that time (m; rad, absolute).
-    nees
-        Normalized estimation error squared of the pose handed back under the covariance
-        handed back (3 dof: 7.81 is its 95 % point for a consistent estimate).
-    false
-        The pose handed back was farther than the dataset's ``false_recovery`` from the
-        truth.
-    kidnap
-        Index of the kidnapping the alarm follows (under way, or ended within 30 s), or −1.
-    """
-
-    alarm_time: float
-    handback_time: float
-    search_time: float
-    travelled: float
-    detections: int
-    particles: int
-    position_error: float
-    heading_error: float
-    nees: float
-    false: bool
-    kidnap: int
-
-
-def truth_at(t: Array, truth: Array, time: float) -> Array:
-    """(3,) the truth pose interpolated at ``time`` (s; heading unwrapped, then wrapped)."""
-    heading = np.unwrap(truth[:, 2])
-    return np.array(
-        [
-            float(np.interp(time, t, truth[:, 0])),
-            float(np.interp(time, t, truth[:, 1])),
-            float(wrap(np.array(np.interp(time, t, heading)))),
-        ]
-    )
-
-
-def follows_kidnap(time: float, kidnap_times: list[tuple[float, float]], within: float) -> int:
-    """Index of the last kidnapping under way at ``time`` or ended at most ``within`` (s)
-    before it, or −1."""
-    hits = [k for k, (a, b) in enumerate(kidnap_times) if a <= time <= b + within]
-    return hits[-1] if hits else -1
-
-
-def judge_recoveries(
-    t: Array,
-    truth: Array,
-    distance: Array,
-    alarm_times: list[float],
-    handback_times: list[float],
-    poses: list[Array],
-    covariances: list[Array],
-    detections: list[int],
-    particles: list[int],
-    kidnap_times: list[tuple[float, float]],
-    false_distance: float,
-) -> list[RecoveryOutcome]:
-    """Judge every search of one estimator (see :class:`RecoveryOutcome`)."""
-    out = []
-    for a, h, pose, cov, nd, npart in zip(
-        alarm_times, handback_times, poses, covariances, detections, particles, strict=True
-    ):
-        k = follows_kidnap(a, kidnap_times, 30.0)
-        if not np.isfinite(h):
-            nan = float("nan")
-            travelled = float(np.interp(t[-1], t, distance) - np.interp(a, t, distance))
-            out.append(RecoveryOutcome(a, nan, nan, travelled, nd, npart, nan, nan, nan, False, k))
-            continue
-        true = truth_at(t, truth, h)
-        err = pose - true
-        err[2] = float(wrap(np.array(err[2])))
-        try:
-            nees = float(err @ np.linalg.solve(cov, err))
-        except np.linalg.LinAlgError:
-            nees = float("inf")
-        pos = float(np.hypot(err[0], err[1]))
-        out.append(
-            RecoveryOutcome(
-                a,
-                h,
-                h - a,
-                float(np.interp(h, t, distance) - np.interp(a, t, distance)),
-                nd,
-                npart,
-                pos,
-                abs(float(err[2])),
-                nees,
-                pos > false_distance,
-                k,
-            )
-        )
-    return out
-
-
-@dataclass(frozen=True)
-class KidnapRecovery:
-    """How one recovering estimator came back after one kidnapping.
-
-    Attributes
-    ----------
-    kidnap
-        Index of the kidnapping.
-    put_down
-        When it ended (s): the robot was put down.
-    alarm_delay
-        First alarm after the kidnapping started, from its start (s; NaN: none before the next
-        kidnapping).
-    time_to_recover, distance_to_recover
-        From the put-down to the first hand-back that was not false, in s and in metres the
-        truth travelled (NaN: none before the next kidnapping or the end).
-    false_before
-        False hand-backs between the put-down and that one.
-    error_at_recovery
-        Position error of that hand-back (m).
-    after_rms, after_max
-        Position error (m) from that hand-back to the next kidnapping (or the run's end).
-    after_within_goal
-        Fraction of those samples within the goal.
-    """
-
-    kidnap: int
-    put_down: float
-    alarm_delay: float
-    time_to_recover: float
-    distance_to_recover: float
-    false_before: int
-    error_at_recovery: float
-    after_rms: float
-    after_max: float
-    after_within_goal: float
-
-
-def kidnap_recoveries(
-    t: Array,
-    distance: Array,
-    position_error: Array,
-    alarms: tuple[float, ...],
-    outcomes: list[RecoveryOutcome],
-    kidnap_times: list[tuple[float, float]],
-    goal: float,
-) -> list[KidnapRecovery]:
-    """Per kidnapping, the first alarm, the first good hand-back and the error after it."""
-    out = []
-    nan = float("nan")
-    for k, (a, b) in enumerate(kidnap_times):
-        nxt = kidnap_times[k + 1][0] if k + 1 < len(kidnap_times) else float(t[-1]) + 1.0
-        first_alarm = [x for x in alarms if a <= x < nxt]
-        hand = [o for o in outcomes if np.isfinite(o.handback_time) and b <= o.handback_time < nxt]
-        good = [o for o in hand if not o.false]
-        if not good:
-            out.append(
-                KidnapRecovery(
-                    k,
-                    b,
-                    first_alarm[0] - a if first_alarm else nan,
-                    nan,
-                    nan,
-                    len(hand),
-                    nan,
-                    nan,
-                    nan,
-                    nan,
-                )
-            )
-            continue
-        g = good[0]
-        sel = (t >= g.handback_time) & (t < nxt)
-        e = position_error[sel]
-        out.append(
-            KidnapRecovery(
-                k,
-                b,
-                first_alarm[0] - a if first_alarm else nan,
-                g.handback_time - b,
-                float(np.interp(g.handback_time, t, distance) - np.interp(b, t, distance)),
-                sum(1 for o in hand if o.false and o.handback_time < g.handback_time),
-                g.position_error,
-                float(np.sqrt(np.mean(e**2))) if len(e) else nan,
-                float(e.max()) if len(e) else nan,
-                float(np.mean(e <= goal)) if len(e) else nan,
-            )
-        )
-    return out

@@ -146,6 +146,7 @@ def associate(
     p0: Array,
     p1: Array,
     normal: Array,
+    *,
     gate: float,
     ambiguity: float,
     tolerance: float,

@@ -81,7 +81,7 @@ def detect_changes(
 
 
 def detect_all(
-    t: NDArray[np.float64], sensors: NDArray[np.float64], low: float, high: float
+    t: NDArray[np.float64], sensors: NDArray[np.float64], *, low: float, high: float
 ) -> Detections:
     """The detections of every sensor column, merged in time order (ties: sensor order)."""
     parts = [detect_changes(t, sensors[:, j], low, high) for j in range(sensors.shape[1])]

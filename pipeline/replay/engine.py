@@ -37,13 +37,15 @@ from ..estimation.odometry_filters import (
 from ..estimation.particle_filter import CellMap, body_velocity
 from .analysis import CHI2_1_99
 from .association import ACCEPTED, NO_CANDIDATE, associate, segment_runs
-from .dataset import EstimatorConfig
+from .dataset_spec import EstimatorConfig
 from .recovery import AlarmMonitor, RecoveryEvent, Search
 
 Array = NDArray[np.float64]
 
 #: Status codes of a detection in an estimator run.
 STATUS_CODES = {"unused": 0, "accepted": 1, "no-candidate": 2, "ambiguous": 3, "searching": 4}
+#: Status code → name.
+STATUS_NAMES = {v: k for k, v in STATUS_CODES.items()}
 
 
 @dataclass(frozen=True)
@@ -161,6 +163,180 @@ def _restore_scales(s: Array, P: Array, scales: Array, cov: Array) -> tuple[Arra
     return s, P
 
 
+class _Estimator:
+    """One estimator's state while it runs over a log: the filter, what it made of each
+    detection so far, its alarm monitor and its search (see the module docstring)."""
+
+    def __init__(self, cfg: EstimatorConfig, inp: ReplayInputs) -> None:
+        rec = cfg.recovery
+        if rec is not None and inp.cells is None:
+            raise ValueError(f"estimator {cfg.name} recovers but the inputs have no cell map")
+        self.cfg, self.inp = cfg, inp
+        self.dim = dim = 6 if cfg.kind == "calibrating-ekf" else 3
+        self.s = np.zeros(dim)
+        self.s[:3] = inp.start
+        if dim == 6:
+            self.s[3:] = 1.0
+        self.P = initial_covariance(
+            dim,
+            cfg.initial_position_sigma,
+            cfg.initial_heading_sigma,
+            cfg.scale_sigma,
+            cfg.axle_sigma,
+        )
+        self.noise = OdometryNoise(
+            cfg.wheel_variance_per_metre,
+            cfg.wheel_variance_per_second,
+            cfg.scale_variance_per_metre,
+        )
+        self.r = cfg.sensor_sigma**2
+        m = len(inp.det_time)
+        self.status = np.zeros(m, dtype=np.int64)
+        self.segment = np.full(m, -1, dtype=np.int64)
+        self.d2 = np.full(m, np.inf)
+        self.innov = np.full(m, np.nan)
+        self.innov_var = np.full(m, np.nan)
+        self.runs = segment_runs(inp.p0, inp.p1, inp.normal) if cfg.extent_update else None
+        self.monitor = AlarmMonitor(inp.alarm_window, inp.alarm_fraction)
+        self.alarms: list[float] = []
+        self.rng = (
+            np.random.default_rng(np.random.SeedSequence(rec.seed)) if rec is not None else None
+        )
+        self.colour = np.full(len(inp.offsets), -1, dtype=np.int8)  # colour last entered
+        self.search: Search | None = None
+        self.events: list[RecoveryEvent] = []
+        self.history: deque[tuple[Array, Array]] = deque(maxlen=inp.alarm_window)
+
+    def advance(self, part: float, dl: float, dr: float, dt: float) -> None:
+        """Predict through the fraction ``part`` of a step (wheel travels ``dl``, ``dr`` m,
+        duration ``dt`` s); a running search takes the same motion."""
+        self.s, self.P = predict(
+            self.s, self.P, part * dl, part * dr, part * dt, self.inp.axle, self.noise
+        )
+        if self.search is not None:
+            self.search.add_motion(part * dl, part * dr, part * dt)
+
+    def detect(self, i: int, dl: float, dr: float) -> None:
+        """Detection ``i``, inside a step of wheel travels ``dl``, ``dr`` (m)."""
+        inp = self.inp
+        j = int(inp.det_sensor[i])
+        white = bool(inp.det_white[i])
+        self.colour[j] = 1 if white else 0
+        if self.cfg.kind == "odometry":
+            return
+        off = inp.offsets[j]
+        s = self.s
+        kl, kr, kb = (s[3], s[4], s[5]) if self.dim == 6 else (1.0, 1.0, 1.0)
+        ds = 0.5 * (kl * dl + kr * dr)
+        dth = (kr * dr - kl * dl) / (kb * inp.axle)
+        if self.search is not None:
+            # lost: the EKF only predicts (updates from a wrong pose would be wrong, and a
+            # self-calibrating filter's scales would absorb them); the search takes it
+            self.status[i] = STATUS_CODES["searching"]
+            self._search_report(i, j, white, off, ds, dth)
+            return
+        if self._update(i, white, off, ds, dth):
+            self.alarms.append(float(inp.det_time[i]))
+            if self.cfg.recovery is not None and self.rng is not None and inp.cells is not None:
+                self._start_search(i, j, white, off, ds, dth)
+
+    def _update(self, i: int, white: bool, off: Array, ds: float, dth: float) -> bool:
+        """Associate detection ``i`` and, when accepted, update by it (eqs. 5-7 at the
+        sensor, then the extent); whether the alarm monitor raised an alarm on it."""
+        inp, cfg = self.inp, self.cfg
+        s, P, r = self.s, self.P, self.r
+        if self.dim == 6:
+            self.history.append((s[3:].copy(), P[3:, 3:].copy()))
+        p, J = sensor_point(s, off)
+        vel = sensor_velocity(s, off, ds, dth)
+        cov = J @ P @ J.T + r * np.eye(2)
+        a = associate(
+            p,
+            cov,
+            vel,
+            white,
+            inp.p0,
+            inp.p1,
+            inp.normal,
+            gate=cfg.gate,
+            ambiguity=cfg.ambiguity,
+            tolerance=cfg.direction_tolerance,
+            rule=cfg.association,
+            heading_var=float(P[2, 2]),
+        )
+        self.status[i] = STATUS_CODES[a.status]
+        self.d2[i] = a.d2
+        nis = float("nan")
+        if a.status == ACCEPTED:
+            self.segment[i] = a.segment
+            nrm = inp.normal[a.segment]
+            upd = line_update(s, P, nrm, float(nrm @ inp.p0[a.segment]), off, r)
+            s, P = upd.s, upd.P
+            self.innov[i], self.innov_var[i] = upd.innovation, upd.variance
+            nis = upd.nis
+            if self.runs is not None:
+                tang, lo, hi = self.runs
+                b = a.segment
+                s, P = extent_update(s, P, tang[b], float(lo[b]), float(hi[b]), off, r)
+        self.s, self.P = s, P
+        return self.monitor.add(a.status == NO_CANDIDATE or nis > CHI2_1_99)
+
+    def _start_search(self, i: int, j: int, white: bool, off: Array, ds: float, dth: float) -> None:
+        """Answer the alarm at detection ``i`` with a global search, started from it."""
+        inp = self.inp
+        assert self.cfg.recovery is not None and self.rng is not None and inp.cells is not None
+        if self.dim == 6:
+            # the scales as they were before the detections that raised the alarm (since the
+            # loss they have been absorbing wrong updates)
+            self.s, self.P = _restore_scales(self.s, self.P, *self.history[0])
+        self.search = Search(
+            self.cfg.recovery,
+            self.rng,
+            inp.cells,
+            inp.p0,
+            inp.p1,
+            inp.normal,
+            inp.offsets,
+            axle=inp.axle,
+            colour=self.colour,
+            alarm_time=float(inp.det_time[i]),
+        )
+        self.search.report(j, white, body_velocity((float(off[0]), float(off[1])), ds, dth))
+
+    def _search_report(
+        self, i: int, j: int, white: bool, off: Array, ds: float, dth: float
+    ) -> None:
+        """Detection ``i`` to the running search; take its pose once it has converged."""
+        search = self.search
+        assert search is not None
+        search.report(j, white, body_velocity((float(off[0]), float(off[1])), ds, dth))
+        est = search.converged()
+        if est is not None:
+            self.s, self.P = _hand_back(self.s, self.P, est.mean, search.handback_covariance(est))
+            self.events.append(search.event(float(self.inp.det_time[i]), est))
+            self.search = None
+            self.monitor.clear()
+
+    def finish(self, states: Array, variances: Array, searching: NDArray[np.bool_]) -> EstimatorRun:
+        """The run, given the states, variances and search flags after each sample."""
+        if self.search is not None:
+            self.events.append(self.search.event(float(self.inp.t[-1]), None))
+        return EstimatorRun(
+            self.cfg.name,
+            self.cfg.kind,
+            states,
+            variances,
+            self.status,
+            self.segment,
+            self.d2,
+            self.innov,
+            self.innov_var,
+            tuple(self.alarms),
+            tuple(self.events),
+            searching,
+        )
+
+
 def run_estimator(cfg: EstimatorConfig, inp: ReplayInputs) -> EstimatorRun:
     """Run the estimator ``cfg`` over the run ``inp`` (deterministic: a recovering estimator
     draws from ``numpy.random.default_rng(SeedSequence(seed))`` of its dataset entry).
@@ -170,51 +346,16 @@ def run_estimator(cfg: EstimatorConfig, inp: ReplayInputs) -> EstimatorRun:
     ValueError
         When ``cfg`` recovers but ``inp`` has no cell map.
     """
-    dim = 6 if cfg.kind == "calibrating-ekf" else 3
-    s = np.zeros(dim)
-    s[:3] = inp.start
-    if dim == 6:
-        s[3:] = 1.0
-    P = initial_covariance(
-        dim, cfg.initial_position_sigma, cfg.initial_heading_sigma, cfg.scale_sigma, cfg.axle_sigma
-    )
-    noise = OdometryNoise(
-        cfg.wheel_variance_per_metre, cfg.wheel_variance_per_second, cfg.scale_variance_per_metre
-    )
-    r = cfg.sensor_sigma**2
-    use = cfg.kind != "odometry"
+    est = _Estimator(cfg, inp)
     n, m = len(inp.t), len(inp.det_time)
-    states = np.zeros((n, dim))
-    variances = np.zeros((n, dim))
-    states[0], variances[0] = s, np.diag(P)
-    status = np.zeros(m, dtype=np.int64)
-    segment = np.full(m, -1, dtype=np.int64)
-    d2 = np.full(m, np.inf)
-    innov = np.full(m, np.nan)
-    innov_var = np.full(m, np.nan)
-    runs = segment_runs(inp.p0, inp.p1, inp.normal) if cfg.extent_update else None
-    monitor = AlarmMonitor(inp.alarm_window, inp.alarm_fraction)
-    alarms: list[float] = []
-    rec = cfg.recovery
-    if rec is not None and inp.cells is None:
-        raise ValueError(f"estimator {cfg.name} recovers but the inputs have no cell map")
-    rng = np.random.default_rng(np.random.SeedSequence(rec.seed)) if rec is not None else None
-    colour = np.full(len(inp.offsets), -1, dtype=np.int8)  # colour each sensor last entered
-    search: Search | None = None
-    events: list[RecoveryEvent] = []
+    states = np.zeros((n, est.dim))
+    variances = np.zeros((n, est.dim))
+    states[0], variances[0] = est.s, np.diag(est.P)
     searching = np.zeros(n, dtype=bool)
-    history: deque[tuple[Array, Array]] = deque(maxlen=inp.alarm_window)
     # detections per step: those with t_k < time <= t_{k+1}
     step_of = np.searchsorted(inp.t, inp.det_time, side="left") - 1
     order = np.argsort(inp.det_time, kind="stable")
     pos = 0
-
-    def advance(part: float, dl: float, dr: float, dt: float) -> None:
-        nonlocal s, P
-        s, P = predict(s, P, part * dl, part * dr, part * dt, inp.axle, noise)
-        if search is not None:
-            search.add_motion(part * dl, part * dr, part * dt)
-
     for k in range(n - 1):
         t0, t1 = inp.t[k], inp.t[k + 1]
         dt = t1 - t0
@@ -228,100 +369,11 @@ def run_estimator(cfg: EstimatorConfig, inp: ReplayInputs) -> EstimatorRun:
             frac = float(np.clip((inp.det_time[i] - t0) / dt, done, 1.0))
             part = frac - done
             if part > 0.0:
-                advance(part, dl, dr, dt)
+                est.advance(part, dl, dr, dt)
                 done = frac
-            j = int(inp.det_sensor[i])
-            white = bool(inp.det_white[i])
-            colour[j] = 1 if white else 0
-            if not use:
-                continue
-            off = inp.offsets[j]
-            p, J = sensor_point(s, off)
-            kl, kr, kb = (s[3], s[4], s[5]) if dim == 6 else (1.0, 1.0, 1.0)
-            ds = 0.5 * (kl * dl + kr * dr)
-            dth = (kr * dr - kl * dl) / (kb * inp.axle)
-            if search is not None:
-                # lost: the EKF only predicts (updates from a wrong pose would be wrong, and a
-                # self-calibrating filter's scales would absorb them); the search takes it
-                status[i] = STATUS_CODES["searching"]
-                search.report(j, white, body_velocity((float(off[0]), float(off[1])), ds, dth))
-                est = search.converged()
-                if est is not None:
-                    s, P = _hand_back(s, P, est.mean, search.handback_covariance(est))
-                    events.append(search.event(float(inp.det_time[i]), est))
-                    search = None
-                    monitor.clear()
-                continue
-            if dim == 6:
-                history.append((s[3:].copy(), P[3:, 3:].copy()))
-            vel = sensor_velocity(s, off, ds, dth)
-            cov = J @ P @ J.T + r * np.eye(2)
-            a = associate(
-                p,
-                cov,
-                vel,
-                white,
-                inp.p0,
-                inp.p1,
-                inp.normal,
-                cfg.gate,
-                cfg.ambiguity,
-                cfg.direction_tolerance,
-                cfg.association,
-                float(P[2, 2]),
-            )
-            status[i] = STATUS_CODES[a.status]
-            d2[i] = a.d2
-            nis = float("nan")
-            if a.status == ACCEPTED:
-                segment[i] = a.segment
-                nrm = inp.normal[a.segment]
-                upd = line_update(s, P, nrm, float(nrm @ inp.p0[a.segment]), off, r)
-                s, P = upd.s, upd.P
-                innov[i], innov_var[i] = upd.innovation, upd.variance
-                nis = upd.nis
-                if runs is not None:
-                    tang, lo, hi = runs
-                    b = a.segment
-                    s, P = extent_update(s, P, tang[b], float(lo[b]), float(hi[b]), off, r)
-            bad = a.status == NO_CANDIDATE or nis > CHI2_1_99
-            if monitor.add(bad):
-                alarms.append(float(inp.det_time[i]))
-                if rec is not None and rng is not None and inp.cells is not None:
-                    if dim == 6:
-                        # the scales as they were before the detections that raised the alarm
-                        # (since the loss they have been absorbing wrong updates)
-                        s, P = _restore_scales(s, P, *history[0])
-                    search = Search(
-                        rec,
-                        rng,
-                        inp.cells,
-                        inp.p0,
-                        inp.p1,
-                        inp.normal,
-                        inp.offsets,
-                        inp.axle,
-                        colour,
-                        float(inp.det_time[i]),
-                    )
-                    search.report(j, white, body_velocity((float(off[0]), float(off[1])), ds, dth))
+            est.detect(i, dl, dr)
         if done < 1.0:
-            advance(1.0 - done, dl, dr, dt)
-        states[k + 1], variances[k + 1] = s, np.diag(P)
-        searching[k + 1] = search is not None
-    if search is not None:
-        events.append(search.event(float(inp.t[-1]), None))
-    return EstimatorRun(
-        cfg.name,
-        cfg.kind,
-        states,
-        variances,
-        status,
-        segment,
-        d2,
-        innov,
-        innov_var,
-        tuple(alarms),
-        tuple(events),
-        searching,
-    )
+            est.advance(1.0 - done, dl, dr, dt)
+        states[k + 1], variances[k + 1] = est.s, np.diag(est.P)
+        searching[k + 1] = est.search is not None
+    return est.finish(states, variances, searching)

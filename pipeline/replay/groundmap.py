@@ -91,7 +91,7 @@ def grid_from_cells(white: NDArray[np.bool_], cell: float) -> GroundMap:
 
 
 def load_ground_map(
-    path: str | Path, resolution: float, cell: float, white_above: float = 0.5
+    path: str | Path, *, resolution: float, cell: float, white_above: float = 0.5
 ) -> GroundMap:
     """Read a map image (PNG, any bit depth; values scaled to 0-1) of square cells.
 

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InputError
-from .dataset import LogSpec
+from .dataset_spec import LogSpec
 
 THYMIO_SENSORS = ("sensor_left.txt", "sensor_right.txt")
 

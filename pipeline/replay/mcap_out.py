@@ -2,82 +2,45 @@
 (black cells and beam segments) as a scene, detections as log lines, errors and NIS as plots.
 
 JSON messages with JSON Schemas named after the ``foxglove.*`` schemas, timestamps the log's
-time in integer nanoseconds, a fixed library string: equal replays give equal bytes.
+time in integer nanoseconds, a fixed library string: equal replays give equal bytes
+(:mod:`pipeline.io.mcap_json`).
 """
 
 from __future__ import annotations
 
-import io
-import json
-import math
 from typing import Any
 
 import numpy as np
-from mcap.writer import Writer
 from numpy.typing import NDArray
 
-from ..io.mcap_log import LIBRARY, SCHEMAS
+from ..io.mcap_json import (
+    JsonMcapWriter,
+    log_line,
+    numbers_schema,
+    pose_in_frame,
+    pose_msg,
+    scene_entity,
+    scene_line,
+    time_msg,
+)
+from ..io.mcap_log import SCHEMAS
+from .engine import STATUS_NAMES
+from .run import ReplayResult
+from .tables import black_cells
 
 Array = NDArray[np.float64]
 
-_TIME = SCHEMAS["foxglove.PoseInFrame"]["properties"]["timestamp"]
 REPLAY_SCHEMAS: dict[str, dict[str, Any]] = {
     "foxglove.PoseInFrame": SCHEMAS["foxglove.PoseInFrame"],
     "foxglove.SceneUpdate": SCHEMAS["foxglove.SceneUpdate"],
     "foxglove.Log": SCHEMAS["foxglove.Log"],
-    "beamtrack.ReplayErrors": {
-        "title": "beamtrack.ReplayErrors",
-        "type": "object",
-        "properties": {
-            "timestamp": _TIME,
-            "position_error": {"type": "number"},
-            "heading_error": {"type": "number"},
-            "distance": {"type": "number"},
-        },
-        "required": ["timestamp", "position_error", "heading_error", "distance"],
-    },
-    "beamtrack.Innovation": {
-        "title": "beamtrack.Innovation",
-        "type": "object",
-        "properties": {
-            "timestamp": _TIME,
-            "innovation": {"type": "number"},
-            "variance": {"type": "number"},
-            "nis": {"type": "number"},
-        },
-        "required": ["timestamp", "innovation", "variance", "nis"],
-    },
+    "beamtrack.ReplayErrors": numbers_schema(
+        "beamtrack.ReplayErrors", ("position_error", "heading_error", "distance")
+    ),
+    "beamtrack.Innovation": numbers_schema(
+        "beamtrack.Innovation", ("innovation", "variance", "nis")
+    ),
 }
-
-
-def _time(ns: int) -> dict[str, int]:
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-
-
-def _pose(x: float, y: float, theta: float) -> dict[str, Any]:
-    return {
-        "position": {"x": float(x), "y": float(y), "z": 0.0},
-        "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(theta / 2), "w": math.cos(theta / 2)},
-    }
-
-
-def _entity(eid: str, lines: list[dict[str, Any]], cubes: list[dict[str, Any]]) -> dict[str, Any]:
-    return {
-        "timestamp": _time(0),
-        "frame_id": "world",
-        "id": eid,
-        "lifetime": _time(0),
-        "frame_locked": False,
-        "metadata": [],
-        "lines": lines,
-        "spheres": [],
-        "texts": [],
-        "arrows": [],
-        "cubes": cubes,
-        "cylinders": [],
-        "triangles": [],
-        "models": [],
-    }
 
 
 def map_scene(black_cells: Array, cell: float, p0: Array, p1: Array) -> dict[str, Any]:
@@ -85,7 +48,7 @@ def map_scene(black_cells: Array, cell: float, p0: Array, p1: Array) -> dict[str
     every beam segment as one line list (red)."""
     cubes = [
         {
-            "pose": _pose(x + cell / 2, y + cell / 2, 0.0),
+            "pose": pose_msg(x + cell / 2, y + cell / 2, 0.0),
             "size": {"x": float(cell), "y": float(cell), "z": 0.001},
             "color": {"r": 0.15, "g": 0.15, "b": 0.15, "a": 1.0},
         }
@@ -95,19 +58,69 @@ def map_scene(black_cells: Array, cell: float, p0: Array, p1: Array) -> dict[str
     for a, b in zip(p0, p1, strict=True):
         pts.append({"x": float(a[0]), "y": float(a[1]), "z": 0.002})
         pts.append({"x": float(b[0]), "y": float(b[1]), "z": 0.002})
-    line = {
-        "type": 2,
-        "pose": _pose(0.0, 0.0, 0.0),
-        "thickness": 0.001,
-        "scale_invariant": False,
-        "points": pts,
-        "color": {"r": 0.8, "g": 0.1, "b": 0.1, "a": 1.0},
-        "colors": [],
-        "indices": [],
-    }
+    line = scene_line(2, pts, 0.001, {"r": 0.8, "g": 0.1, "b": 0.1, "a": 1.0})
     return {
         "deletions": [],
-        "entities": [_entity("map/cells", [], cubes), _entity("map/beams", [line], [])],
+        "entities": [
+            scene_entity("map/cells", cubes=cubes),
+            scene_entity("map/beams", lines=[line]),
+        ],
+    }
+
+
+def replay_topics(estimates: dict[str, Array], innovations: dict[str, Any]) -> dict[str, str]:
+    """Topic → schema name of a replay log: the map, truth, odometry, detections, and per
+    estimator its pose, its errors and (with beam updates) its innovations."""
+    topics: dict[str, str] = {
+        "/map": "foxglove.SceneUpdate",
+        "/robot/truth": "foxglove.PoseInFrame",
+        "/robot/odometry": "foxglove.PoseInFrame",
+        "/detections": "foxglove.Log",
+    }
+    for name in estimates:
+        topics[f"/estimate/{name}"] = "foxglove.PoseInFrame"
+        topics[f"/errors/{name}"] = "beamtrack.ReplayErrors"
+        if name in innovations:
+            topics[f"/innovation/{name}"] = "beamtrack.Innovation"
+    return topics
+
+
+def _put_sample(
+    w: JsonMcapWriter,
+    ns: int,
+    k: int,
+    poses: dict[str, Array],
+    estimates: dict[str, Array],
+    errors: dict[str, tuple[Array, Array]],
+    distance: Array,
+) -> None:
+    """Sample ``k``: the poses (``poses``: topic → (n, ≥3) truth and odometry), each
+    estimate and its errors."""
+    for topic, states in poses.items():
+        p = states[k]
+        w.put(topic, ns, pose_in_frame(ns, p[0], p[1], p[2]))
+    for est, states in estimates.items():
+        p = states[k]
+        w.put(f"/estimate/{est}", ns, pose_in_frame(ns, p[0], p[1], p[2]))
+        pe, he = errors[est]
+        w.put(
+            f"/errors/{est}",
+            ns,
+            {
+                "timestamp": time_msg(ns),
+                "position_error": float(pe[k]),
+                "heading_error": float(he[k]),
+                "distance": float(distance[k]),
+            },
+        )
+
+
+def _innovation_msg(ns: int, nu: float, var: float) -> dict[str, Any]:
+    return {
+        "timestamp": time_msg(ns),
+        "innovation": float(nu),
+        "variance": float(var),
+        "nis": float(nu * nu / var),
     }
 
 
@@ -143,85 +156,85 @@ def write_replay_log(
     scene
         The map scene (:func:`map_scene`).
     """
-    buf = io.BytesIO()
-    w = Writer(buf)
-    w.start(profile="", library=LIBRARY)
-    sid = {
-        name: w.register_schema(name, "jsonschema", json.dumps(s, sort_keys=True).encode())
-        for name, s in REPLAY_SCHEMAS.items()
-    }
-    topics: dict[str, str] = {
-        "/map": "foxglove.SceneUpdate",
-        "/robot/truth": "foxglove.PoseInFrame",
-        "/robot/odometry": "foxglove.PoseInFrame",
-        "/detections": "foxglove.Log",
-    }
-    for name in estimates:
-        topics[f"/estimate/{name}"] = "foxglove.PoseInFrame"
-        topics[f"/errors/{name}"] = "beamtrack.ReplayErrors"
-        if name in innovations:
-            topics[f"/innovation/{name}"] = "beamtrack.Innovation"
-    cid = {
-        topic: w.register_channel(topic, "json", sid[schema]) for topic, schema in topics.items()
-    }
-    seq = dict.fromkeys(topics, 0)
-
-    def put(topic: str, ns: int, msg: dict[str, Any]) -> None:
-        data = json.dumps(msg, sort_keys=True, separators=(",", ":")).encode()
-        w.add_message(cid[topic], log_time=ns, data=data, publish_time=ns, sequence=seq[topic])
-        seq[topic] += 1
-
-    def pose_msg(ns: int, p: Array) -> dict[str, Any]:
-        return {"timestamp": _time(ns), "frame_id": "world", "pose": _pose(p[0], p[1], p[2])}
-
-    put("/map", int(stamps[0]), scene)
+    w = JsonMcapWriter(REPLAY_SCHEMAS, replay_topics(estimates, innovations))
+    w.put("/map", int(stamps[0]), scene)
     events: list[tuple[int, int, str, Any]] = [(int(ns), 0, "", k) for k, ns in enumerate(stamps)]
     events += [(ns, 1, "/detections", text) for ns, text in detections]
     for name, rows in innovations.items():
         events += [(ns, 2, name, (nu, var)) for ns, nu, var in rows]
     events.sort(key=lambda e: (e[0], e[1], e[2]))
+    poses = {"/robot/truth": truth, "/robot/odometry": odometry}
     for ns, kind, name, item in events:
         if kind == 0:
-            k = int(item)
-            put("/robot/truth", ns, pose_msg(ns, truth[k]))
-            put("/robot/odometry", ns, pose_msg(ns, odometry[k]))
-            for est, states in estimates.items():
-                put(f"/estimate/{est}", ns, pose_msg(ns, states[k]))
-                pe, he = errors[est]
-                put(
-                    f"/errors/{est}",
-                    ns,
-                    {
-                        "timestamp": _time(ns),
-                        "position_error": float(pe[k]),
-                        "heading_error": float(he[k]),
-                        "distance": float(distance[k]),
-                    },
-                )
+            _put_sample(w, ns, int(item), poses, estimates, errors, distance)
         elif kind == 1:
-            put(
-                "/detections",
-                ns,
-                {
-                    "timestamp": _time(ns),
-                    "level": 2,
-                    "message": str(item),
-                    "name": "ground-sensors",
-                    "file": "",
-                    "line": 0,
-                },
-            )
+            w.put("/detections", ns, log_line(ns, str(item)))
         else:
-            nu, var = item
-            put(
-                f"/innovation/{name}",
-                ns,
-                {
-                    "timestamp": _time(ns),
-                    "innovation": float(nu),
-                    "variance": float(var),
-                    "nis": float(nu * nu / var),
-                },
+            w.put(f"/innovation/{name}", ns, _innovation_msg(ns, *item))
+    return w.finish()
+
+
+def _ns(seconds: float) -> int:
+    """A log time (s) in whole nanoseconds, not before the log's start."""
+    return max(0, round(seconds * 1e9))
+
+
+def detection_texts(r: ReplayResult) -> list[tuple[int, str]]:
+    """``(time ns, text)`` of each detection (sensor, colour, the segment the truth crossed,
+    what each estimator with beam updates made of it) and of each alarm and hand-back of a
+    recovering estimator, in time order."""
+    det = r.detections
+    texts = []
+    for i in range(len(det)):
+        seg = int(r.true_segment[i])
+        text = f"sensor {int(det.sensor[i])} entered {'white' if det.white[i] else 'black'}" + (
+            f"; truth: segment {seg}" if seg >= 0 else "; truth: no segment within 1 cm"
+        )
+        for e in r.beam_estimators:
+            text += f"; {e.run.name}: {STATUS_NAMES[int(e.run.status[i])]}"
+            if e.run.segment[i] >= 0:
+                text += f" {int(e.run.segment[i])}"
+        texts.append((_ns(float(r.det_time[i])), text))
+    for e in r.estimators:
+        for o in e.recoveries:
+            texts.append((_ns(o.alarm_time), f"{e.run.name}: alarm, global search starts"))
+            if np.isfinite(o.handback_time):
+                texts.append(
+                    (
+                        _ns(o.handback_time),
+                        f"{e.run.name}: recovered pose taken after {o.search_time:.1f} s "
+                        f"({o.detections} detections); truth error {o.position_error * 100:.1f} cm"
+                        + (" (false recovery)" if o.false else ""),
+                    )
+                )
+    texts.sort(key=lambda x: x[0])
+    return texts
+
+
+def replay_log(r: ReplayResult) -> bytes:
+    """The MCAP log of a replay (:func:`write_replay_log` of its poses, errors, detections,
+    innovations and map)."""
+    assert r.log.truth is not None
+    innovations = {
+        e.run.name: [
+            (
+                _ns(float(r.det_time[i])),
+                float(e.run.innovation[i]),
+                float(e.run.innovation_var[i]),
             )
-    w.finish()  # type: ignore[no-untyped-call]
-    return buf.getvalue()
+            for i in np.nonzero(np.isfinite(e.run.innovation))[0]
+        ]
+        for e in r.beam_estimators
+    }
+    p0, p1 = r.segments_world
+    return write_replay_log(
+        r.log.stamps,
+        r.log.truth,
+        r.odometry_world,
+        {e.run.name: e.run.states for e in r.estimators},
+        {e.run.name: (e.position_error, e.heading_error) for e in r.estimators},
+        r.distance,
+        detection_texts(r),
+        innovations,
+        map_scene(black_cells(r), r.gmap.cell, p0, p1),
+    )

@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..estimation import particle_filter as pf
-from .dataset import RecoveryConfig
+from .dataset_spec import RecoveryConfig
 
 Array = NDArray[np.float64]
 
@@ -148,6 +148,7 @@ class Search:
         p1: Array,
         normal: Array,
         offsets: Array,
+        *,
         axle: float,
         colour: NDArray[np.int8],
         alarm_time: float,

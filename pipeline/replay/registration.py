@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..estimation.particle_filter import sensor_points as sensor_points_of
 from .groundmap import GroundMap
 
 
@@ -63,11 +64,9 @@ def sensor_points(
     poses: NDArray[np.float64], forward: float, lateral: float
 ) -> NDArray[np.float64]:
     """(n, 2) world positions (m) of a sensor at ``(forward, lateral)`` (m, robot frame, left
-    positive) for (n, 3) poses (x, y, θ)."""
-    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-    return np.column_stack(
-        [poses[:, 0] + forward * c - lateral * s, poses[:, 1] + forward * s + lateral * c]
-    )
+    positive) for (n, 3) poses (x, y, θ) (:func:`pipeline.estimation.particle_filter.sensor_points`
+    on rows)."""
+    return sensor_points_of(poses.T, (forward, lateral)).T
 
 
 def agreement(
@@ -99,6 +98,7 @@ def register_map(
     gmap: GroundMap,
     truth: NDArray[np.float64],
     white: NDArray[np.bool_],
+    *,
     forward: float,
     lateral: tuple[float, ...],
     max_offset: float,
@@ -161,7 +161,7 @@ def register_map(
     )
 
 
-def initial_pose(truth: NDArray[np.float64], samples: int) -> NDArray[np.float64]:
+def initial_pose(truth: NDArray[np.float64], *, samples: int) -> NDArray[np.float64]:
     """Median of the first ``samples`` truth poses (heading unwrapped about the first)."""
     head = truth[:samples].copy()
     head[:, 2] = truth[0, 2] + np.remainder(head[:, 2] - truth[0, 2] + np.pi, 2 * np.pi) - np.pi

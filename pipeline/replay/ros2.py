@@ -23,6 +23,7 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +36,8 @@ from numpy.typing import NDArray
 
 from ..errors import InputError
 from .log import RobotLog, yaw_from_quaternion
+
+Array = NDArray[np.float64]
 
 _TIME = "int32 sec\nuint32 nanosec\n"
 _HEADER = "builtin_interfaces/Time stamp\nstring frame_id\n"
@@ -167,6 +170,94 @@ def _yaw(q: Any) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+@dataclass
+class _BagSeries:
+    """The messages of a bag's topics as they were read: odometry and truth stamps (ns) and
+    poses (m, m, rad), and per sensor topic its stamps and values."""
+
+    odo_t: list[int] = field(default_factory=list)
+    odo: list[tuple[float, float, float]] = field(default_factory=list)
+    sens: dict[str, tuple[list[int], list[float]]] = field(default_factory=dict)
+    tru_t: list[int] = field(default_factory=list)
+    tru: list[tuple[float, float, float]] = field(default_factory=list)
+
+
+def _truth_pose(msg: Any, sname: str) -> tuple[float, float, float]:
+    """(x, y, θ) of a truth message of one of :data:`TRUTH_TYPES`."""
+    if sname.endswith("Pose2D"):
+        return (float(msg.x), float(msg.y), float(msg.theta))
+    p = msg.pose.pose if sname.endswith("CovarianceStamped") else msg.pose
+    return (float(p.position.x), float(p.position.y), _yaw(p.orientation))
+
+
+def _read_series(
+    source: str,
+    odometry_topic: str,
+    sensor_topics: Sequence[str],
+    truth_topic: str | None,
+    sensor_field: str,
+) -> _BagSeries:
+    """Every message of the wanted topics, checked for its type or numeric field."""
+    out = _BagSeries(sens={t: ([], []) for t in sensor_topics})
+    wanted = [odometry_topic, *sensor_topics] + ([truth_topic] if truth_topic else [])
+    with open(source, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, msg in reader.iter_decoded_messages(wanted):
+            topic = channel.topic
+            sname = schema.name if schema is not None else ""
+            stamp = _time_of(msg, message.log_time)
+            if topic == odometry_topic:
+                if sname != "nav_msgs/msg/Odometry":
+                    raise InputError(
+                        source, "log.odometry_topic", f"{topic} is {sname}, not Odometry"
+                    )
+                p = msg.pose.pose
+                out.odo_t.append(stamp)
+                out.odo.append((float(p.position.x), float(p.position.y), _yaw(p.orientation)))
+            elif topic in out.sens:
+                value = getattr(msg, sensor_field, None)
+                if isinstance(value, bool) or not isinstance(value, int | float):
+                    raise InputError(
+                        source,
+                        "log.sensor_field",
+                        f"{topic} ({sname}) has no numeric field {sensor_field!r}",
+                    )
+                out.sens[topic][0].append(stamp)
+                out.sens[topic][1].append(float(value))
+            elif topic == truth_topic:
+                if sname not in TRUTH_TYPES:
+                    raise InputError(source, "log.truth_topic", f"{topic} is {sname}, not a pose")
+                out.tru.append(_truth_pose(msg, sname))
+                out.tru_t.append(stamp)
+    return out
+
+
+def _held(ts: NDArray[np.int64], vs: NDArray[np.float64], stamps: NDArray[np.int64]) -> Array:
+    """Values ``vs`` stamped ``ts`` on the odometry ``stamps``: the last one at or before each
+    (the first before the first)."""
+    if np.array_equal(ts, stamps):
+        return vs
+    idx = np.searchsorted(ts, stamps, side="right") - 1
+    return np.asarray(vs[np.clip(idx, 0, len(vs) - 1)])
+
+
+def _truth_on(tt: NDArray[np.int64], tv: Array, stamps: NDArray[np.int64]) -> Array:
+    """Truth poses ``tv`` stamped ``tt`` on the odometry ``stamps``, linearly interpolated
+    (heading unwrapped)."""
+    if np.array_equal(tt, stamps):
+        return tv
+    rel = (tt - stamps[0]).astype(np.float64)
+    at = (stamps - stamps[0]).astype(np.float64)
+    heading = np.unwrap(tv[:, 2])
+    return np.column_stack(
+        [
+            np.interp(at, rel, tv[:, 0]),
+            np.interp(at, rel, tv[:, 1]),
+            np.interp(at, rel, heading),
+        ]
+    )
+
+
 def read_ros2_bag(
     path: str | Path,
     odometry_topic: str,
@@ -183,86 +274,29 @@ def read_ros2_bag(
         sensor field, or time stamps out of order.
     """
     source = str(path)
-    odo_t: list[int] = []
-    odo: list[tuple[float, float, float]] = []
-    sens: dict[str, tuple[list[int], list[float]]] = {t: ([], []) for t in sensor_topics}
-    tru_t: list[int] = []
-    tru: list[tuple[float, float, float]] = []
-    wanted = [odometry_topic, *sensor_topics] + ([truth_topic] if truth_topic else [])
     try:
-        with open(source, "rb") as fh:
-            reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-            for schema, channel, message, msg in reader.iter_decoded_messages(wanted):
-                topic = channel.topic
-                sname = schema.name if schema is not None else ""
-                stamp = _time_of(msg, message.log_time)
-                if topic == odometry_topic:
-                    if sname != "nav_msgs/msg/Odometry":
-                        raise InputError(
-                            source, "log.odometry_topic", f"{topic} is {sname}, not Odometry"
-                        )
-                    p = msg.pose.pose
-                    odo_t.append(stamp)
-                    odo.append((float(p.position.x), float(p.position.y), _yaw(p.orientation)))
-                elif topic in sens:
-                    value = getattr(msg, sensor_field, None)
-                    if isinstance(value, bool) or not isinstance(value, int | float):
-                        raise InputError(
-                            source,
-                            "log.sensor_field",
-                            f"{topic} ({sname}) has no numeric field {sensor_field!r}",
-                        )
-                    sens[topic][0].append(stamp)
-                    sens[topic][1].append(float(value))
-                elif topic == truth_topic:
-                    if sname not in TRUTH_TYPES:
-                        raise InputError(
-                            source, "log.truth_topic", f"{topic} is {sname}, not a pose"
-                        )
-                    if sname.endswith("Pose2D"):
-                        tru.append((float(msg.x), float(msg.y), float(msg.theta)))
-                    else:
-                        p = msg.pose.pose if sname.endswith("CovarianceStamped") else msg.pose
-                        tru.append((float(p.position.x), float(p.position.y), _yaw(p.orientation)))
-                    tru_t.append(stamp)
+        got = _read_series(source, odometry_topic, sensor_topics, truth_topic, sensor_field)
     except FileNotFoundError:
         raise InputError(source, "<file>", "no such file") from None
     except (McapError, OSError, ValueError, EOFError) as exc:
         raise InputError(source, "<file>", f"not a readable MCAP file: {exc}") from None
-    if len(odo_t) < 2:
+    if len(got.odo_t) < 2:
         raise InputError(source, "log.odometry_topic", f"fewer than 2 messages on {odometry_topic}")
     for i, topic in enumerate(sensor_topics):
-        if len(sens[topic][0]) < 1:
+        if len(got.sens[topic][0]) < 1:
             raise InputError(source, f"log.sensor_topics[{i}]", f"no messages on {topic}")
-    if truth_topic and not tru_t:
+    if truth_topic and not got.tru_t:
         raise InputError(source, "log.truth_topic", f"no messages on {truth_topic}")
-    stamps = np.asarray(odo_t, dtype=np.int64)
+    stamps = np.asarray(got.odo_t, dtype=np.int64)
     if np.any(np.diff(stamps) <= 0):
         raise InputError(source, "log.odometry_topic", "time stamps not strictly increasing")
-    odometry = np.asarray(odo, dtype=np.float64)
-    columns = []
-    for topic in sensor_topics:
-        ts, vs = np.asarray(sens[topic][0], dtype=np.int64), np.asarray(sens[topic][1])
-        if np.array_equal(ts, stamps):
-            columns.append(vs)
-        else:
-            idx = np.searchsorted(ts, stamps, side="right") - 1
-            columns.append(vs[np.clip(idx, 0, len(vs) - 1)])
+    columns = [
+        _held(np.asarray(got.sens[t][0], dtype=np.int64), np.asarray(got.sens[t][1]), stamps)
+        for t in sensor_topics
+    ]
     truth = None
-    if tru_t:
-        tt = np.asarray(tru_t, dtype=np.int64)
-        tv = np.asarray(tru, dtype=np.float64)
-        if np.array_equal(tt, stamps):
-            truth = tv
-        else:
-            rel = (tt - stamps[0]).astype(np.float64)
-            at = (stamps - stamps[0]).astype(np.float64)
-            heading = np.unwrap(tv[:, 2])
-            truth = np.column_stack(
-                [
-                    np.interp(at, rel, tv[:, 0]),
-                    np.interp(at, rel, tv[:, 1]),
-                    np.interp(at, rel, heading),
-                ]
-            )
+    if got.tru_t:
+        tv = np.asarray(got.tru, dtype=np.float64)
+        truth = _truth_on(np.asarray(got.tru_t, dtype=np.int64), tv, stamps)
+    odometry = np.asarray(got.odo, dtype=np.float64)
     return RobotLog(stamps - stamps[0], odometry, np.column_stack(columns), truth)

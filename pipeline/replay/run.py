@@ -3,6 +3,7 @@ truth. Pure: a log, a map and a dataset in; frozen results out (the stage writes
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,22 +17,24 @@ from .analysis import (
     CHI2_1_95,
     ErrorSummary,
     FittedRatios,
-    KidnapRecovery,
-    RecoveryOutcome,
     distance_travelled,
     error_summary,
     fit_ratios,
-    judge_recoveries,
-    kidnap_recoveries,
     kidnappings,
     true_segments,
     wrap,
 )
-from .dataset import Dataset
+from .dataset_spec import Dataset, EstimatorConfig
 from .detections import Detections, detect_all, hysteresis_colour
 from .engine import STATUS_CODES, EstimatorRun, ReplayInputs, run_estimator
 from .groundmap import GroundMap
 from .log import RobotLog
+from .recovery_judging import (
+    KidnapRecovery,
+    RecoveryOutcome,
+    judge_recoveries,
+    kidnap_recoveries,
+)
 from .registration import Registration, align_odometry, initial_pose, register_map
 
 Array = NDArray[np.float64]
@@ -92,6 +95,22 @@ class ReplayResult:
     estimators: tuple[EstimatorResult, ...]
     ratios: FittedRatios
 
+    @property
+    def beam_estimators(self) -> tuple[EstimatorResult, ...]:
+        """The estimators with beam updates (all but the odometry-only ones)."""
+        return tuple(e for e in self.estimators if e.run.kind != "odometry")
+
+    @property
+    def kidnap_times(self) -> list[tuple[float, float]]:
+        """(start, end) time (s) of each kidnapping."""
+        return kidnap_times(self.log.t, self.kidnaps)
+
+
+def kidnap_times(t: Array, kidnaps: Sequence[tuple[int, int]]) -> list[tuple[float, float]]:
+    """(start, end) time (s) of each kidnapping given by sample indices (the end clipped to
+    the last sample)."""
+    return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in kidnaps]
+
 
 def same_line(
     a: NDArray[np.int64], b: NDArray[np.int64], gmap: GroundMap, p0: Array
@@ -106,14 +125,8 @@ def same_line(
     return np.asarray(same & (a >= 0) & (b >= 0))
 
 
-def replay(ds: Dataset, log: RobotLog, gmap: GroundMap) -> ReplayResult:
-    """Register the map, extract detections, run every estimator of ``ds`` and judge them.
-
-    Raises
-    ------
-    InputError
-        When the log has no truth, or its sensor columns do not match the dataset's sensors.
-    """
+def _checked_truth(ds: Dataset, log: RobotLog) -> Array:
+    """The log's truth poses, once the log fits the dataset."""
     if log.truth is None:
         raise InputError(ds.source, "log", "the log has no truth poses: nothing to judge against")
     lateral = ds.robot.sensor_lateral
@@ -123,29 +136,109 @@ def replay(ds: Dataset, log: RobotLog, gmap: GroundMap) -> ReplayResult:
             "robot.sensor_lateral",
             f"{len(lateral)} sensors but the log has {log.sensors.shape[1]}",
         )
-    truth = log.truth
-    t = log.t
-    sens = ds.sensor
-    white = np.column_stack([log.sensors[:, j] > sens.mid for j in range(log.sensors.shape[1])])
+    return log.truth
+
+
+def _register(ds: Dataset, log: RobotLog, gmap: GroundMap, truth: Array) -> Registration:
+    """The map registered to the truth from the thresholded sensor traces."""
+    white = np.column_stack(
+        [log.sensors[:, j] > ds.sensor.mid for j in range(log.sensors.shape[1])]
+    )
     rg = ds.registration
-    reg = register_map(
+    return register_map(
         gmap,
         truth,
         white,
-        ds.robot.sensor_forward,
-        lateral,
-        rg.max_offset,
-        rg.step,
-        rg.lag_min,
-        rg.lag_max,
+        forward=ds.robot.sensor_forward,
+        lateral=ds.robot.sensor_lateral,
+        max_offset=rg.max_offset,
+        step=rg.step,
+        lag_min=rg.lag_min,
+        lag_max=rg.lag_max,
     )
-    start = initial_pose(truth, rg.initial_samples)
-    det = detect_all(t, log.sensors, sens.low, sens.high)
+
+
+@dataclass(frozen=True)
+class _Judge:
+    """What an estimator run is judged against: sample times (s), truth poses, distance
+    travelled (m), the samples judged, the kidnappings' times (s), the segment the truth
+    crossed at each detection, the map and its segments' start points (world frame)."""
+
+    ds: Dataset
+    t: Array
+    truth: Array
+    distance: Array
+    judged: NDArray[np.bool_]
+    kid_times: list[tuple[float, float]]
+    true_segment: NDArray[np.int64]
+    gmap: GroundMap
+    p0: Array
+
+    def __call__(self, cfg: EstimatorConfig, r: EstimatorRun) -> EstimatorResult:
+        """The run ``r`` of the estimator ``cfg`` against the truth."""
+        t, truth, ev, tseg = self.t, self.truth, self.ds.evaluation, self.true_segment
+        pos = np.hypot(*(r.states[:, :2] - truth[:, :2]).T)
+        head = wrap(r.states[:, 2] - truth[:, 2])
+        acc = r.status == STATUS_CODES["accepted"]
+        nis = r.nis[acc]
+        explained = tseg >= 0
+        outcomes = judge_recoveries(
+            t,
+            truth,
+            self.distance,
+            [e.alarm_time for e in r.recoveries],
+            [e.handback_time for e in r.recoveries],
+            [e.pose for e in r.recoveries],
+            [e.covariance for e in r.recoveries],
+            [e.detections for e in r.recoveries],
+            [e.particles for e in r.recoveries],
+            self.kid_times,
+            ev.false_recovery,
+        )
+        per_kidnap = (
+            kidnap_recoveries(t, self.distance, pos, r.alarms, outcomes, self.kid_times, ev.goal)
+            if cfg.recovery is not None
+            else []
+        )
+        misassociated = acc & explained & ~same_line(r.segment, tseg, self.gmap, self.p0)
+        return EstimatorResult(
+            r,
+            pos,
+            head,
+            error_summary(pos, head, self.judged, goal=ev.goal),
+            error_summary(pos, head, np.ones(len(t), dtype=bool), goal=ev.goal),
+            int(np.count_nonzero(acc)),
+            int(np.count_nonzero(r.status == STATUS_CODES["no-candidate"])),
+            int(np.count_nonzero(r.status == STATUS_CODES["ambiguous"])),
+            int(np.count_nonzero(misassociated)),
+            int(np.count_nonzero(acc & ~explained)),
+            float(np.mean(nis)) if len(nis) else float("nan"),
+            float(np.mean(nis > CHI2_1_95)) if len(nis) else float("nan"),
+            r.alarms,
+            tuple(outcomes),
+            tuple(per_kidnap),
+        )
+
+
+def replay(ds: Dataset, log: RobotLog, gmap: GroundMap) -> ReplayResult:
+    """Register the map, extract detections, run every estimator of ``ds`` and judge them.
+
+    Raises
+    ------
+    InputError
+        When the log has no truth, or its sensor columns do not match the dataset's sensors.
+    """
+    truth = _checked_truth(ds, log)
+    t = log.t
+    sens = ds.sensor
+    reg = _register(ds, log, gmap, truth)
+    start = initial_pose(truth, samples=ds.registration.initial_samples)
+    det = detect_all(t, log.sensors, low=sens.low, high=sens.high)
     dt = float(np.median(np.diff(t)))
     det_time = det.time - reg.lag * dt  # sensor time → odometry / truth time
     d_l, d_r, _ = wheel_travels(log.odometry, ds.robot.axle_length)
     p0, p1 = gmap.shifted(reg.offset)
-    offsets = np.array([[ds.robot.sensor_forward, lat] for lat in lateral])
+    offsets = np.array([[ds.robot.sensor_forward, lat] for lat in ds.robot.sensor_lateral])
     inputs = ReplayInputs(
         t,
         d_l,
@@ -164,72 +257,19 @@ def replay(ds: Dataset, log: RobotLog, gmap: GroundMap) -> ReplayResult:
         ds.evaluation.nis_alarm,
     )
     tol = max(c.direction_tolerance for c in ds.estimators)
-    tseg, tdist = true_segments(
-        t,
-        truth,
-        det_time,
-        det.sensor,
-        det.white,
-        offsets,
-        p0,
-        p1,
-        gmap.normal,
-        TRUTH_TOLERANCE,
-        tol,
-    )
+    tseg, tdist = true_segments(truth, inputs, tolerance=TRUTH_TOLERANCE, direction_tolerance=tol)
     distance = distance_travelled(truth)
     ev = ds.evaluation
-    kid = kidnappings(t, truth, ev.kidnap_speed)
+    kid = kidnappings(t, truth, speed=ev.kidnap_speed)
     first_kidnap = kid[0][0] if kid else len(t)
     judged = (distance >= ev.skip_distance) & (np.arange(len(t)) < first_kidnap)
-    kid_times = [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in kid]
+    judge = _Judge(ds, t, truth, distance, judged, kidnap_times(t, kid), tseg, gmap, p0)
     results = []
     for cfg in ds.estimators:
         with threadpool_limits(limits=1, user_api="blas"):  # small matrices: threads only cost
-            r = run_estimator(cfg, inputs)
-        pos = np.hypot(*(r.states[:, :2] - truth[:, :2]).T)
-        head = wrap(r.states[:, 2] - truth[:, 2])
-        acc = r.status == STATUS_CODES["accepted"]
-        nis = r.nis[acc]
-        explained = tseg >= 0
-        outcomes = judge_recoveries(
-            t,
-            truth,
-            distance,
-            [e.alarm_time for e in r.recoveries],
-            [e.handback_time for e in r.recoveries],
-            [e.pose for e in r.recoveries],
-            [e.covariance for e in r.recoveries],
-            [e.detections for e in r.recoveries],
-            [e.particles for e in r.recoveries],
-            kid_times,
-            ev.false_recovery,
-        )
-        per_kidnap = (
-            kidnap_recoveries(t, distance, pos, r.alarms, outcomes, kid_times, ev.goal)
-            if cfg.recovery is not None
-            else []
-        )
-        results.append(
-            EstimatorResult(
-                r,
-                pos,
-                head,
-                error_summary(pos, head, judged, ev.goal),
-                error_summary(pos, head, np.ones(len(t), dtype=bool), ev.goal),
-                int(np.count_nonzero(acc)),
-                int(np.count_nonzero(r.status == STATUS_CODES["no-candidate"])),
-                int(np.count_nonzero(r.status == STATUS_CODES["ambiguous"])),
-                int(np.count_nonzero(acc & explained & ~same_line(r.segment, tseg, gmap, p0))),
-                int(np.count_nonzero(acc & ~explained)),
-                float(np.mean(nis)) if len(nis) else float("nan"),
-                float(np.mean(nis > CHI2_1_95)) if len(nis) else float("nan"),
-                r.alarms,
-                tuple(outcomes),
-                tuple(per_kidnap),
-            )
-        )
-    ratios = fit_ratios(truth, d_l, d_r, ds.robot.axle_length, exclude=kid)
+            run = run_estimator(cfg, inputs)
+        results.append(judge(cfg, run))
+    ratios = fit_ratios(truth, d_l, d_r, axle=ds.robot.axle_length, exclude=kid)
     return ReplayResult(
         ds,
         log,

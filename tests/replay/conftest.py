@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.replay.dataset import Dataset, load_dataset
+from pipeline.replay.dataset import load_dataset
+from pipeline.replay.dataset_spec import Dataset
 from pipeline.replay.groundmap import GroundMap, load_ground_map
 from pipeline.replay.log import read_log
 from pipeline.replay.run import ReplayResult, replay
@@ -19,7 +20,9 @@ DATA = SCENARIOS / "data" / "thymio-ground-localisation"
 
 def load(name: str) -> tuple[Dataset, GroundMap]:
     ds = load_dataset(DATASETS / f"{name}.toml")
-    return ds, load_ground_map(ds.map.path, ds.map.resolution, ds.map.cell, ds.map.white_above)
+    return ds, load_ground_map(
+        ds.map.path, resolution=ds.map.resolution, cell=ds.map.cell, white_above=ds.map.white_above
+    )
 
 
 @pytest.fixture(scope="session")

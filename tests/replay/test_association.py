@@ -39,9 +39,11 @@ def test_near_a_corner_the_rate_picks_the_line_ahead_not_the_one_alongside() -> 
     v = np.array([0.006, 0.0])  # the sensor runs along +x, just below y = 0.03
     p = np.array([0.026, 0.027])  # 4 mm short of x = 0.03 but 3 mm from y = 0.03
     cov = np.eye(2) * 0.003**2
-    args = (p, cov, v, True, g.p0, g.p1, g.normal, 9.21, 0.0, 0.1)
-    near = associate(*args, rule=NEAREST)
-    rate = associate(*args, rule=CROSSING_RATE, heading_var=0.03**2)
+    args = (p, cov, v, True, g.p0, g.p1, g.normal)
+    near = associate(*args, gate=9.21, ambiguity=0.0, tolerance=0.1, rule=NEAREST)
+    rate = associate(
+        *args, gate=9.21, ambiguity=0.0, tolerance=0.1, rule=CROSSING_RATE, heading_var=0.03**2
+    )
     assert near.status == rate.status == ACCEPTED
     assert g.p0[near.segment][1] == g.p1[near.segment][1] == pytest.approx(0.03)  # y = 0.03
     assert g.p0[rate.segment][0] == g.p1[rate.segment][0] == pytest.approx(0.03)  # x = 0.03

@@ -44,7 +44,7 @@ def test_hysteresis_ignores_noise_between_thresholds_and_times_the_midpoint() ->
     # and 5 (420), 5/12 of the way; entering black between samples 8 (380) and 9 (200)
     assert times[0] == pytest.approx(0.4 + 0.1 * 50 / 120)
     assert times[1] == pytest.approx(0.8 + 0.1 * 30 / 180)
-    both = detect_all(t, np.column_stack([v, v[::-1]]), 250, 450)
+    both = detect_all(t, np.column_stack([v, v[::-1]]), low=250, high=450)
     assert np.all(np.diff(both.time) >= 0) and sorted(both.sensor.tolist()) == [0, 0, 1, 1]
 
 
@@ -61,7 +61,17 @@ def test_registration_recovers_a_known_offset_and_lag() -> None:
     for j, lt in enumerate(lat):
         col = g.colour_at(sensor_points(truth, 0.072, lt) + offset)
         white[lag:, j] = col[: n - lag] > 0.5  # sensors see the floor `lag` samples late
-    reg = register_map(g, truth, white, 0.072, lat, 0.03, 0.0025, -3, 3)
+    reg = register_map(
+        g,
+        truth,
+        white,
+        forward=0.072,
+        lateral=lat,
+        max_offset=0.03,
+        step=0.0025,
+        lag_min=-3,
+        lag_max=3,
+    )
     assert reg.offset == pytest.approx(offset) and reg.lag == lag
     assert reg.agreement > 0.99 and reg.agreement_unregistered < 0.7
 
@@ -131,12 +141,56 @@ def test_association_respects_the_colour_entered_and_the_gate() -> None:
     cov = np.eye(2) * 0.003**2
     moving_east = np.array([0.003, 0.0])
     # entering white moving east: only x = 0.03 (normal +x) fits, even nearer x = 0.06
-    a = associate(np.array([0.05, 0.015]), cov, moving_east, True, p0, p1, nrm, 9.21, 0.0, 0.1)
+    a = associate(
+        np.array([0.05, 0.015]),
+        cov,
+        moving_east,
+        True,
+        p0,
+        p1,
+        nrm,
+        gate=9.21,
+        ambiguity=0.0,
+        tolerance=0.1,
+    )
     assert a.status == NO_CANDIDATE  # 2 cm from x = 0.03: outside the gate
-    a = associate(np.array([0.035, 0.015]), cov, moving_east, True, p0, p1, nrm, 9.21, 0.0, 0.1)
+    a = associate(
+        np.array([0.035, 0.015]),
+        cov,
+        moving_east,
+        True,
+        p0,
+        p1,
+        nrm,
+        gate=9.21,
+        ambiguity=0.0,
+        tolerance=0.1,
+    )
     assert a.status == ACCEPTED and p0[a.segment][0] == pytest.approx(0.03)
-    a = associate(np.array([0.058, 0.015]), cov, moving_east, False, p0, p1, nrm, 9.21, 0.0, 0.1)
+    a = associate(
+        np.array([0.058, 0.015]),
+        cov,
+        moving_east,
+        False,
+        p0,
+        p1,
+        nrm,
+        gate=9.21,
+        ambiguity=0.0,
+        tolerance=0.1,
+    )
     assert a.status == ACCEPTED and p0[a.segment][0] == pytest.approx(0.06)
     wide = np.eye(2) * 0.02**2
-    a = associate(np.array([0.045, 0.015]), wide, np.zeros(2), True, p0, p1, nrm, 9.21, 2.0, 0.1)
+    a = associate(
+        np.array([0.045, 0.015]),
+        wide,
+        np.zeros(2),
+        True,
+        p0,
+        p1,
+        nrm,
+        gate=9.21,
+        ambiguity=2.0,
+        tolerance=0.1,
+    )
     assert a.status == AMBIGUOUS

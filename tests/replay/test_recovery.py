@@ -13,18 +13,14 @@ import pytest
 from pipeline.estimation import particle_filter as pf
 from pipeline.plots.replay import recovery_figure
 from pipeline.replay import run as replay_run
-from pipeline.replay.analysis import (
-    RecoveryOutcome,
-    divergence_alarms,
-    judge_recoveries,
-    kidnap_recoveries,
-)
+from pipeline.replay.analysis import divergence_alarms
 from pipeline.replay.association import direction_ok, nearest_on_segments
-from pipeline.replay.dataset import RecoveryConfig
+from pipeline.replay.dataset_spec import RecoveryConfig
 from pipeline.replay.groundmap import grid_from_cells
 from pipeline.replay.log import read_log
 from pipeline.replay.recovery import AlarmMonitor, Search
-from pipeline.stages.replay import errors_table, kidnap_recoveries_table, recoveries_table
+from pipeline.replay.recovery_judging import RecoveryOutcome, judge_recoveries, kidnap_recoveries
+from pipeline.replay.tables import errors_table, kidnap_recoveries_table, recoveries_table
 
 from .conftest import load
 
@@ -128,7 +124,9 @@ def test_a_search_is_reproducible_from_its_seed_and_restarts_after_max_travel() 
         cfg = RecoveryConfig(seed=seed, particles=3000, min_particles=500, max_travel=max_travel)
         colour = np.array([1, 0], dtype=np.int8)
         rng = np.random.default_rng(np.random.SeedSequence(cfg.seed))
-        sr = Search(cfg, rng, cmap, p0, p1, normal, offsets, 0.095, colour, 0.0)
+        sr = Search(
+            cfg, rng, cmap, p0, p1, normal, offsets, axle=0.095, colour=colour, alarm_time=0.0
+        )
         for k in range(30):
             sr.add_motion(0.004, 0.0045, 0.1)
             if k % 3 == 0:

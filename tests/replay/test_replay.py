@@ -13,7 +13,7 @@ from mcap.reader import make_reader
 
 from pipeline.artifacts import ArtifactStore
 from pipeline.errors import InputError
-from pipeline.replay.dataset import LogSpec
+from pipeline.replay.dataset_spec import LogSpec
 from pipeline.replay.log import read_log, read_thymio_text
 from pipeline.replay.mcap_out import REPLAY_SCHEMAS
 from pipeline.replay.ros2 import read_ros2_bag, write_ros2_bag
