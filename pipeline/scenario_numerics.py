@@ -52,15 +52,21 @@ def sequence_indices(scenario: Scenario, names: tuple[str, ...] | list[str]) -> 
 def parametric_desired(spec: TrajectorySpec) -> DesiredTrajectory:
     """The closed-form x_d of a parametric trajectory spec."""
     if spec.kind == "line":
-        return LineTrajectory(spec.start, spec.heading, spec.speed)
+        return LineTrajectory(start=spec.start, heading=spec.heading, speed=spec.speed)
     if spec.kind == "circle":
         return CircleTrajectory(
-            spec.center, spec.radius, spec.speed, spec.start_angle, spec.direction
+            center=spec.center,
+            radius=spec.radius,
+            speed=spec.speed,
+            start_angle=spec.start_angle,
+            direction=spec.direction,
         )
     if spec.kind == "lemniscate":
-        return LemniscateTrajectory(spec.center, spec.half_width, spec.period)
+        return LemniscateTrajectory(
+            center=spec.center, half_width=spec.half_width, period=spec.period
+        )
     if spec.kind == "polyline":
-        return PolylineTrajectory(spec.points, spec.speed, spec.closed)
+        return PolylineTrajectory(points=spec.points, speed=spec.speed, closed=spec.closed)
     raise ValueError(f"{spec.kind!r} is not a parametric trajectory")
 
 
@@ -99,9 +105,9 @@ def desired_trajectory(scenario: Scenario) -> DesiredPath:
             sequence_indices(scenario, spec.sequence),
             spec.times,
             initial_state(scenario),
-            0.0,
-            sim.duration,
-            sim.dt,
+            t0=0.0,
+            tf=sim.duration,
+            dt=sim.dt,
         )
         return DesiredPath(traj, SampledTrajectory(traj.t, traj.x))
     return DesiredPath(None, parametric_desired(spec))

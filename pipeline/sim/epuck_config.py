@@ -257,6 +257,7 @@ class SeedStreams:
         self,
         seeds: list[np.random.SeedSequence],
         n_markings: int,
+        *,
         block: int = 256,
         population: bool = False,
     ) -> None:

@@ -110,7 +110,7 @@ class Replanner:
         self.sequences = [spec.sequence.astype(np.int64) for _ in range(seeds)]
         self.times = [spec.times.copy() for _ in range(seeds)]
         self.floors = [floor.copy() for _ in range(seeds)]
-        first = self.mode_table(spec.sequence, spec.times, 0)
+        first = self.mode_table(spec.sequence, spec.times, start=0)
         self.table = np.tile(first, (seeds, 1))  # (seeds, n_steps): landmark of each step
         self.last = np.full(seeds, -np.inf)
         self.count = np.zeros(seeds, dtype=np.int64)
@@ -145,7 +145,7 @@ class Replanner:
         return self.chase_modes(BodyKinematics.from_ratios(kl, kr, kb, self.axle))
 
     def mode_table(
-        self, sequence: NDArray[np.int64], times: NDArray[np.float64], start: int
+        self, sequence: NDArray[np.int64], times: NDArray[np.float64], *, start: int
     ) -> NDArray[np.int64]:
         """Landmark of each control step from ``start`` on under ``sequence`` switched at
         ``times``."""
@@ -210,4 +210,4 @@ class Replanner:
             self.sequences[s], self.times[s] = res.sequence, res.times
             if res.floor is not None:
                 self.floors[s] = res.floor
-            self.table[s, k + 1 :] = self.mode_table(res.sequence, res.times, k + 1)
+            self.table[s, k + 1 :] = self.mode_table(res.sequence, res.times, start=k + 1)
