@@ -10,12 +10,13 @@ import pandas as pd
 from ...artifacts import ArtifactStore
 from ...errors import StageError
 from ..context import StageContext
-from ..epuck import ENGINE
+from ..engines import is_monte_carlo
 from ..optimize import STAGE as OPTIMIZE
+from ..optimize import read_schedule
 from ..simulate import STAGE as SIMULATE
-from ..simulate import load_schedule
+from ..simulate import read_simulation_table
 from ..sweep import STAGE as SWEEP
-from ..tables import read_table
+from ..sweep import read_sweep_table
 from .schedules import schedule_record
 from .statistics import KEYS, METRICS, SWEEP_KEYS, as_stored
 
@@ -23,23 +24,16 @@ from .statistics import KEYS, METRICS, SWEEP_KEYS, as_stored
 RUN_COLUMNS = ["seed", *METRICS, "lost"]
 
 
-def stage_names(store: ArtifactStore, stage: str) -> list[str]:
-    """Every name ``stage`` has a directory for, sorted (finished or not)."""
-    root = store.root / stage
-    return sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
-
-
 def newest_keys(store: ArtifactStore, stage: str) -> dict[str, str]:
     """Name → key of the newest ``stage`` artifact, for every name that has one, sorted."""
-    names = stage_names(store, stage)
-    return {n: k for n in names if (k := store.latest(stage, n)) is not None}
+    return {n: k for n in store.names(stage) if (k := store.latest(stage, n)) is not None}
 
 
 def current_schedules(ctx: StageContext) -> dict[str, dict[str, Any]]:
     """Scenario → :func:`schedule_record` of the schedule its results were simulated under:
     the optimize input of its newest simulate artifact, else its newest optimize artifact."""
     out: dict[str, dict[str, Any]] = {}
-    for scen in stage_names(ctx.store, OPTIMIZE):
+    for scen in ctx.store.names(OPTIMIZE, complete=False):
         key: str | None = None
         sim = ctx.store.latest(SIMULATE, scen)
         if sim is not None:
@@ -47,17 +41,20 @@ def current_schedules(ctx: StageContext) -> dict[str, dict[str, Any]]:
         if key is None or not ctx.store.exists(OPTIMIZE, scen, key):
             key = ctx.store.latest(OPTIMIZE, scen)
         if key is not None:
-            out[scen] = schedule_record(load_schedule(ctx, scen, key))
+            out[scen] = schedule_record(read_schedule(ctx.store, scen, key))
     return out
 
 
 def current_runs(ctx: StageContext) -> pd.DataFrame:
     """The runs of every e-puck scenario's newest simulate artifact (the columns compared)."""
+    store = ctx.store
     frames = []
-    for scen, key in newest_keys(ctx.store, SIMULATE).items():
-        if ctx.store.manifest(SIMULATE, scen, key)["params"].get("engine") != ENGINE:
+    for scen, key in newest_keys(store, SIMULATE).items():
+        if not is_monte_carlo(store.manifest(SIMULATE, scen, key)["params"].get("engine")):
             continue
-        runs = read_table(ctx.store.directory(SIMULATE, scen, key) / "runs.csv")
+        runs = read_simulation_table(store, scen, key, "runs")
+        if runs is None:  # every simulate artifact has its runs (the reader raises otherwise)
+            raise StageError(f"{SIMULATE}/{scen}/{key}: no runs table")
         frames.append(runs[[*KEYS, *RUN_COLUMNS]])
     if not frames:
         raise StageError("no e-puck simulate artifacts to compare: run 'beamtrack reproduce'")
@@ -68,7 +65,7 @@ def current_sweep_runs(ctx: StageContext) -> pd.DataFrame | None:
     """The runs of every sweep's newest artifact (None when there is none)."""
     frames = []
     for name, key in newest_keys(ctx.store, SWEEP).items():
-        runs = read_table(ctx.store.directory(SWEEP, name, key) / "runs.csv")
+        runs = read_sweep_table(ctx.store, name, key, "runs")
         runs.insert(0, "sweep", name)
         frames.append(runs[[*SWEEP_KEYS, *RUN_COLUMNS]])
     return as_stored(pd.concat(frames, ignore_index=True)) if frames else None

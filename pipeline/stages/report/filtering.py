@@ -6,11 +6,13 @@ from ...plots.swaplines import swap_lines_figure
 from ..context import StageContext
 from ..filtering import GROUP as FILTERING_GROUP
 from ..filtering import STAGE as FILTERING
-from ..tables import read_table
+from ..filtering import read_filtering_table
 from .section import FoundSection, Section
 
 #: The filtering artifact's tables shown as they are, in this order.
 CLAIM_TABLES = ("claims", "no_compass", "compass", "kalman")
+#: The swap-line example's landmarks, path and events (the figure's tables).
+SWAP_TABLES = ("swap_landmarks", "swap_path", "swap_events")
 
 
 def filtering_section(ctx: StageContext) -> FoundSection | None:
@@ -19,7 +21,6 @@ def filtering_section(ctx: StageContext) -> FoundSection | None:
     key = ctx.store.latest(FILTERING, FILTERING_GROUP)
     if key is None:
         return None
-    d = ctx.store.directory(FILTERING, FILTERING_GROUP, key)
     manifest = ctx.store.manifest(FILTERING, FILTERING_GROUP, key)
     sec = Section("Filtering from beam crossings (sec. III)")
     prm = manifest["params"]
@@ -29,9 +30,7 @@ def filtering_section(ctx: StageContext) -> FoundSection | None:
         "directions are used. Fractions are of trials."
     )
     for name in CLAIM_TABLES:
-        sec.tables[name] = read_table(d / f"{name}.csv")
-    lms = read_table(d / "swap_landmarks.csv")
-    path = read_table(d / "swap_path.csv")
-    events = read_table(d / "swap_events.csv")
+        sec.tables[name] = read_filtering_table(ctx.store, key, name)
+    lms, path, events = (read_filtering_table(ctx.store, key, t) for t in SWAP_TABLES)
     sec.figures["swap_lines.png"] = swap_lines_figure(lms, path, events)
     return FoundSection(sec, {f"{FILTERING}/{FILTERING_GROUP}": key})

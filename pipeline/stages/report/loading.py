@@ -4,9 +4,7 @@ made from. Nothing is recomputed here."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -14,15 +12,17 @@ import pandas as pd
 from ...artifacts import ArtifactStore
 from ...errors import StageError
 from ..build import STAGE as BUILD
+from ..build import read_desired, read_scenario_record
 from ..context import StageContext
-from ..epuck import ENGINE as EPUCK_ENGINE
+from ..engines import is_monte_carlo
 from ..filtering import GROUP as FILTERING_GROUP
 from ..filtering import STAGE as FILTERING
 from ..optimize import STAGE as OPTIMIZE
+from ..optimize import read_path_table, read_schedule
 from ..replay import STAGE as REPLAY
 from ..simulate import STAGE as SIMULATE
+from ..simulate import read_simulation_table
 from ..sweep import STAGE as SWEEP
-from ..tables import read_table
 
 
 def newest(store: ArtifactStore, stage: str, name: str) -> str:
@@ -40,6 +40,24 @@ def newest(store: ArtifactStore, stage: str, name: str) -> str:
 
 
 @dataclass(frozen=True)
+class SimulateArtifact:
+    """One simulate artifact (``simulate/SCENARIO/KEY``), its tables read through
+    :func:`~pipeline.stages.simulate.read_simulation_table`."""
+
+    store: ArtifactStore
+    scenario: str
+    key: str
+
+    def table(self, stem: str) -> pd.DataFrame:
+        """The table ``stem`` (no ``.csv``); StageError when this artifact has none."""
+        return required(self.optional_table(stem), f"{SIMULATE}/{self.scenario}/{stem}")
+
+    def optional_table(self, stem: str) -> pd.DataFrame | None:
+        """The table ``stem`` (no ``.csv``), None when this artifact has none."""
+        return read_simulation_table(self.store, self.scenario, self.key, stem)
+
+
+@dataclass(frozen=True)
 class ScenarioResults:
     """The stored results of one scenario, as read from its artifacts."""
 
@@ -53,21 +71,21 @@ class ScenarioResults:
     desired: pd.DataFrame
     initial_path: pd.DataFrame | None
     final_path: pd.DataFrame
-    sim_dir: Path
+    simulation: SimulateArtifact
     engine: str
 
     @property
     def monte_carlo(self) -> bool:
         """Simulated by a Monte Carlo engine (runs and summary over seeds: the e-puck)."""
-        return self.engine == EPUCK_ENGINE
+        return is_monte_carlo(self.engine)
 
     def table(self, stem: str) -> pd.DataFrame:
         """The simulate artifact's table ``stem`` (no ``.csv``); StageError when it is missing."""
-        return read_table(self.sim_dir / f"{stem}.csv")
+        return self.simulation.table(stem)
 
     def optional_table(self, stem: str) -> pd.DataFrame | None:
         """The simulate artifact's table ``stem`` (no ``.csv``), None when it was not written."""
-        return _optional_table(self.sim_dir / f"{stem}.csv")
+        return self.simulation.optional_table(stem)
 
 
 def load_results(ctx: StageContext, name: str) -> ScenarioResults:
@@ -77,30 +95,24 @@ def load_results(ctx: StageContext, name: str) -> ScenarioResults:
     manifest = store.manifest(SIMULATE, name, sim_key)
     build_key = manifest["inputs"][BUILD]
     opt_key = manifest["inputs"][OPTIMIZE]
-    sim_dir = store.directory(SIMULATE, name, sim_key)
     try:
-        scenario = json.loads(
-            (store.directory(BUILD, name, build_key) / "scenario.json").read_text()
-        )
-        schedule = json.loads(
-            (store.directory(OPTIMIZE, name, opt_key) / "schedule.json").read_text()
-        )
+        scenario = read_scenario_record(store, name, build_key)
+        schedule = read_schedule(store, name, opt_key)
     except (OSError, ValueError) as exc:
         raise StageError(f"{name}: cannot read its artifacts: {exc}") from None
-    opt_dir = store.directory(OPTIMIZE, name, opt_key)
-    initial = opt_dir / "initial.csv"
+    simulation = SimulateArtifact(store, name, sim_key)
     return ScenarioResults(
         name,
         scenario,
         schedule,
-        read_table(sim_dir / "runs.csv"),
-        _optional_table(sim_dir / "trajectory.csv"),
-        _optional_table(sim_dir / "crossings.csv"),
+        simulation.table("runs"),
+        simulation.optional_table("trajectory"),
+        simulation.optional_table("crossings"),
         {BUILD: build_key, OPTIMIZE: opt_key, SIMULATE: sim_key},
-        read_table(store.directory(BUILD, name, build_key) / "desired.csv"),
-        read_table(initial) if initial.is_file() else None,
-        read_table(opt_dir / "final.csv"),
-        sim_dir,
+        read_desired(store, name, build_key),
+        read_path_table(store, name, opt_key, "initial"),
+        required(read_path_table(store, name, opt_key, "final"), f"{OPTIMIZE}/{name}/final"),
+        simulation,
         str(manifest["params"].get("engine", "")),
     )
 
@@ -113,14 +125,9 @@ def required(table: pd.DataFrame | None, what: str) -> pd.DataFrame:
     return table
 
 
-def _optional_table(path: Path) -> pd.DataFrame | None:
-    return read_table(path) if path.is_file() else None
-
-
 def replay_keys(ctx: StageContext) -> dict[str, str]:
     """``replay/NAME`` → the newest replay artifact's key, for every replayed dataset."""
-    root = ctx.store.root / REPLAY
-    names = sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
+    names = ctx.store.names(REPLAY)
     return {f"{REPLAY}/{n}": k for n in names if (k := ctx.store.latest(REPLAY, n)) is not None}
 
 

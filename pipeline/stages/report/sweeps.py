@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import json
-
 from ...errors import StageError
 from ...plots.sweep import sweep_figures
 from ..context import StageContext
 from ..sweep import STAGE as SWEEP
-from ..tables import read_table
+from ..sweep import read_sweep_spec, read_sweep_table
 from .loading import newest
 from .section import RMS_INTERVAL_COLUMNS, FoundSection, Section, present
 
@@ -48,14 +46,13 @@ def sweeps_section(ctx: StageContext, names: list[str]) -> FoundSection | None:
     for name in names:
         key = newest(ctx.store, SWEEP, name)
         keys[f"{SWEEP}/{name}"] = key
-        d = ctx.store.directory(SWEEP, name, key)
         try:
-            spec = json.loads((d / "sweep.json").read_text())
+            spec = read_sweep_spec(ctx.store, name, key)
         except (OSError, ValueError) as exc:
-            raise StageError(f"{d}: cannot read sweep.json: {exc}") from None
+            raise StageError(f"{SWEEP}/{name}/{key}: cannot read its sweep file: {exc}") from None
         axes = list(spec["axes"])
-        summary = read_table(d / "summary.csv")
-        paired = read_table(d / "paired.csv")
+        summary = read_sweep_table(ctx.store, name, key, "summary")
+        paired = read_sweep_table(ctx.store, name, key, "paired")
         sec.text.append(f"- **{name}**: {spec.get('description', '')} (base `{spec['base']}`).")
         sec.tables[f"sweep_{name}"] = summary[["point", *axes, *present(summary, SWEEP_COLUMNS)]]
         sec.tables[f"sweep_{name}_paired"] = paired
