@@ -173,9 +173,12 @@ def test_robot_registry() -> None:
     from pipeline.specs import EPUCK_NOISE, NoiseSpec
 
     assert list(ROBOTS) == ["unicycle", "epuck"]
+    from pipeline.stages.engines import ENGINES
+
     for name, model in ROBOTS.items():
         assert model.name == name
         assert isinstance(model.engine, str) and model.engine
+        assert model.engine in ENGINES  # the engine that simulates it
     assert ROBOTS["unicycle"].default_noise == NoiseSpec()
     assert ROBOTS["epuck"].default_noise == EPUCK_NOISE
     assert ROBOTS["epuck"].sweepable and not ROBOTS["unicycle"].sweepable
