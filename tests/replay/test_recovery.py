@@ -198,7 +198,9 @@ def test_a_replay_started_lost_finds_itself_from_the_crossings(
     start = replay_run.initial_pose
     # the robot is not where the estimators are told it starts: 32 cm and 57° away
     monkeypatch.setattr(
-        replay_run, "initial_pose", lambda truth, n: start(truth, n) + np.array([0.25, -0.2, 1.0])
+        replay_run,
+        "initial_pose",
+        lambda truth, *, samples: start(truth, samples=samples) + np.array([0.25, -0.2, 1.0]),
     )
     r = replay_run.replay(ds, read_log(ds.log), gmap)
     lost, found = r.estimators
