@@ -19,14 +19,17 @@ from pathlib import Path
 
 __version__ = "0.1.0"
 
-#: The modules holding numba-compiled functions, relative to this package. numba keys a cached
+#: The modules holding numba-compiled functions (or formulas registered with numba, see
+#: :mod:`pipeline.estimation.kernel_formulas`), relative to this package. numba keys a cached
 #: function by its own source file only, and these functions call and inline each other across
 #: files, so the cache directory is named by the hash of all of them together.
 COMPILED_MODULES = (
     "switching/kernels.py",
     "switching/adjoint.py",
+    "estimation/kernel_formulas.py",
     "estimation/kernels.py",
-    "sim/epuck_compiled.py",
+    "sim/epuck_formulas.py",
+    "sim/epuck_compiled_step.py",
 )
 
 

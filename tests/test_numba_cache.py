@@ -14,11 +14,13 @@ ROOT = Path(pipeline.__file__).resolve().parent
 
 
 def test_every_module_with_compiled_code_names_the_cache() -> None:
-    """A module that imports numba but is missing from the list could be loaded stale."""
+    """A module that imports numba, or defines formulas for it (``@formula``,
+    :mod:`pipeline.estimation.kernel_formulas`), but is missing from the list could be loaded
+    stale."""
     using = {
         str(p.relative_to(ROOT))
         for p in ROOT.rglob("*.py")
-        if "import numba" in p.read_text(encoding="utf-8")
+        if any(s in p.read_text(encoding="utf-8") for s in ("import numba", "@formula"))
     }
     assert using == set(COMPILED_MODULES)
 

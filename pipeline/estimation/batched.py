@@ -1,5 +1,5 @@
 """Estimators as components: the interface every batched estimator implements, its single-run
-reference, and the filter's own model of the robot.
+form, and the filter's own model of the robot.
 
 An estimator tracks, for every seed s of a batch, a state whose first three entries are the pose
 ``(x, y, θ)`` (m, m, rad; world frame) and its covariance. The engine
@@ -18,7 +18,7 @@ An estimator tracks, for every seed s of a batch, a state whose first three entr
    ``(Δs, Δθ)`` as the estimator believes it happened (the side of a marking a sensor entered
    through comes from it).
 
-Each estimator also has a single-run reference (:class:`SingleEstimator`, one seed, filterpy or
+Each estimator also has a single-run form (:class:`SingleEstimator`, one seed, filterpy or
 plain numpy, written independently of the vectorized code); the tests run both engines on the
 same seeds and require them to agree to 1e-9. Estimators are picked by name from
 :mod:`pipeline.estimation.registry`.
@@ -28,10 +28,12 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import ClassVar, Protocol
+from typing import ClassVar, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from .kernel_formulas import nees_adjugate
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
@@ -156,8 +158,8 @@ class BatchEstimator(ABC):
 
 
 class SingleEstimator(Protocol):
-    """The single-run reference of a :class:`BatchEstimator` (one seed, scalars and small
-    matrices; the reference engine :func:`pipeline.sim.epuck_filterpy.run_filterpy_engine` drives
+    """The single-run form of a :class:`BatchEstimator` (one seed, scalars and small
+    matrices; the filterpy engine :func:`pipeline.sim.epuck_filterpy.run_filterpy_engine` drives
     it). Its constructor takes ``(model, pose (3,), pose_covariance (3, 3))``."""
 
     def predict(self, dl: float, dr: float) -> None:
@@ -197,9 +199,20 @@ def _batched_matmul(A: Array, B: Array) -> Array:
     return out
 
 
-def kalman_update(
-    est: Array, P: Array, z: Array, h: Array, H: Array, R: Array
-) -> tuple[Array, Array, Array, Array]:
+class KalmanUpdate(NamedTuple):
+    """The outcome of :func:`kalman_update` for a batch (k,)."""
+
+    state: Array
+    """The updated states (k, n)."""
+    covariance: Array
+    """The updated covariances (k, n, n)."""
+    innovation: Array
+    """``ν = z − h`` (k,)."""
+    variance: Array
+    """The innovation variance ``S = H P Hᵀ + R`` (k,)."""
+
+
+def kalman_update(est: Array, P: Array, z: Array, h: Array, H: Array, R: Array) -> KalmanUpdate:
     """Scalar-measurement EKF update of a batch, Joseph form (as filterpy computes it).
 
     Parameters
@@ -213,7 +226,7 @@ def kalman_update(
 
     Returns
     -------
-    est, P, innovation, variance
+    KalmanUpdate
         ``x + K ν`` with ``K = P Hᵀ / S``; ``(I − K H) P (I − K H)ᵀ + R K Kᵀ``; ``ν = z − h``;
         ``S = H P Hᵀ + R``. Every sum runs in a fixed order, so a seed's update does not depend
         on the other seeds of the batch (:func:`_batched_matmul`).
@@ -231,7 +244,7 @@ def kalman_update(
     P_new = _batched_matmul(_batched_matmul(IKH, P), IKH.transpose(0, 2, 1)) + R[:, None, None] * (
         K[:, :, None] * K[:, None, :]
     )
-    return new, P_new, nu, S
+    return KalmanUpdate(new, P_new, nu, S)
 
 
 _FULL = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]])
@@ -261,12 +274,4 @@ def nees_of(ex: Array, ey: Array, et: Array, P6: Array) -> Array:
     packed covariances (6, that shape), written out with the adjugate of the symmetric 3 × 3
     matrix (no batched inverse)."""
     a, b, c, d, e, f = P6  # [[a b c] [b d e] [c e f]]
-    A = d * f - e * e
-    B = c * e - b * f
-    C = b * e - c * d
-    D = a * f - c * c
-    E = b * c - a * e
-    F = a * d - b * b
-    det = a * A + b * B + c * C
-    q = A * ex * ex + D * ey * ey + F * et * et + 2.0 * (B * ex * ey + C * ex * et + E * ey * et)
-    return np.asarray(q / det)
+    return np.asarray(nees_adjugate(ex, ey, et, a, b, c, d, e, f))

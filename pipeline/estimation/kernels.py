@@ -13,7 +13,7 @@ full covariance ``P`` (n, n), and provides
   innovation and its variance.
 
 The update takes a scratch array ``work`` (3, n, n) from the engine: the kernels allocate
-nothing, so the engine's step loop runs without numba's reference counting; they are inlined
+nothing, so the engine's step loop runs without numba's runtime (NRT); they are inlined
 into it (``inline="always"``) and follow numpy's floating-point error model.
 
 The pose covariance, the packed covariance, the state and its variance are read off ``x`` and
@@ -33,6 +33,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .batched import Array, BatchEstimator, EstimatorModel
+from .kernel_formulas import midpoint_covariance_jit as midpoint_covariance
+from .kernel_formulas import wheel_noise_entries_jit as wheel_noise_entries
 from .pose_filters import BeamEKF, DeadReckoning
 from .self_calibrating import SelfCalibratingEKF, initial_state
 
@@ -71,22 +73,14 @@ def pose_predict(
     ds, dth = 0.5 * (dl + dr), (dr - dl) / L
     th_m = x[2] + 0.5 * dth
     c, s = np.cos(th_m), np.sin(th_m)
-    ql, qr = q * abs(dl), q * abs(dr)
-    sss, sst, stt = 0.25 * (ql + qr), 0.5 * (qr - ql) / L, (ql + qr) / (L * L)
-    al, be = -ds * s, ds * c
-    p00, p01, p02, p11, p12, p22 = P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2]
-    hal, hbe = 0.5 * al, 0.5 * be
-    u = c * sss + hal * sst
-    w = c * sst + hal * stt
-    v = s * sss + hbe * sst
-    y = s * sst + hbe * stt
-    A, B = al * p22, be * p22
-    P[0, 0] = p00 + al * (2.0 * p02 + A) + c * u + hal * w
-    P[0, 1] = P[1, 0] = p01 + al * p12 + be * (p02 + A) + c * v + hal * y
-    P[0, 2] = P[2, 0] = p02 + A + w
-    P[1, 1] = p11 + be * (2.0 * p12 + B) + s * v + hbe * y
-    P[1, 2] = P[2, 1] = p12 + B + y
-    P[2, 2] = p22 + stt
+    sss, sst, stt = wheel_noise_entries(dl, dr, L, q)
+    p00, p01, p02, p11, p12, p22 = midpoint_covariance(
+        P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2], c, s, ds, sss, sst, stt
+    )
+    P[0, 0], P[1, 1], P[2, 2] = p00, p11, p22
+    P[0, 1] = P[1, 0] = p01
+    P[0, 2] = P[2, 0] = p02
+    P[1, 2] = P[2, 1] = p12
     x[0] = x[0] + ds * c
     x[1] = x[1] + ds * s
     x[2] = x[2] + dth
@@ -159,11 +153,7 @@ def calibrating_predict(
     for i in range(3):
         for j in range(3):
             P[i, j] += g0[i] * g0[j] * wl + g1[i] * g1[j] * wr
-    for i in range(6):  # (P + Pᵀ)/2
-        for j in range(i):
-            m2 = 0.5 * (P[i, j] + P[j, i])
-            P[i, j] = m2
-            P[j, i] = m2
+    symmetrize(P)
     x[0] = x[0] + ds * c
     x[1] = x[1] + ds * sn
     x[2] = x[2] + dth
@@ -222,43 +212,24 @@ def joseph_update(
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def pose_update(
-    x: NDArray[np.float64],
-    P: NDArray[np.float64],
-    z: float,
-    h: float,
-    H: NDArray[np.float64],
-    R: float,
-    work: NDArray[np.float64],
-) -> tuple[float, float]:
-    """``beam-updates``: :func:`joseph_update` of ``(x, y, θ)``, the covariance kept by its
-    upper triangle (as the batched filter's six packed entries keep it)."""
-    nu, S = joseph_update(x, P, z, h, H, R, work)
-    for i in range(3):
-        for j in range(i):
-            P[i, j] = P[j, i]
-    return nu, S
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def calibrating_update(
-    x: NDArray[np.float64],
-    P: NDArray[np.float64],
-    z: float,
-    h: float,
-    H: NDArray[np.float64],
-    R: float,
-    work: NDArray[np.float64],
-) -> tuple[float, float]:
-    """``self-calibrating``: :func:`joseph_update` of the six-state filter (``H`` zero on the
-    ratios: they move through their correlation with the pose), then ``(P + Pᵀ)/2``."""
-    nu, S = joseph_update(x, P, z, h, H, R, work)
-    for i in range(6):
+def symmetrize(P: NDArray[np.float64]) -> None:
+    """``P ← (P + Pᵀ)/2`` in place (as the self-calibrating filter symmetrizes)."""
+    n = P.shape[0]
+    for i in range(n):
         for j in range(i):
             m = 0.5 * (P[i, j] + P[j, i])
             P[i, j] = m
             P[j, i] = m
-    return nu, S
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def copy_upper(P: NDArray[np.float64]) -> None:
+    """``P``'s lower triangle set from its upper one, in place (as the pose filters' six packed
+    entries keep the covariance)."""
+    n = P.shape[0]
+    for i in range(n):
+        for j in range(i):
+            P[i, j] = P[j, i]
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -289,10 +260,17 @@ def update(
     R: float,
     work: NDArray[np.float64],
 ) -> tuple[float, float]:
-    """The update of kernel ``code``; returns the innovation (m) and its variance (m²)."""
+    """The update of kernel ``code``: :func:`joseph_update`, then the covariance made symmetric
+    as the batched filter keeps it: ``beam-updates`` by its upper triangle (:func:`copy_upper`),
+    ``self-calibrating`` as ``(P + Pᵀ)/2`` (:func:`symmetrize`; ``H`` zero on the ratios: they
+    move through their correlation with the pose). Returns the innovation (m) and its variance
+    (m²)."""
+    nu, S = joseph_update(x, P, z, h, H, R, work)
     if code == CALIBRATING:
-        return calibrating_update(x, P, z, h, H, R, work)
-    return pose_update(x, P, z, h, H, R, work)
+        symmetrize(P)
+    else:
+        copy_upper(P)
+    return nu, S
 
 
 def _pose_initial(

@@ -1,6 +1,6 @@
 """Single-run pose estimators from wheel odometry and anonymous beam crossings.
 
-These are the reference implementations (plain numpy, one run, one step at a time) of three
+These are the single-run implementations (plain numpy, one run, one step at a time) of three
 estimators, written so that a batched engine can later be checked against them:
 
 - **odometry-only**: dead reckoning, :func:`predict` without updates (its covariance is still
@@ -36,10 +36,13 @@ heading column ``∂h/∂θ``. The extended Kalman update uses the Joseph form.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import ndtr
+
+from .kernel_formulas import sensor_position
 
 Array = NDArray[np.float64]
 
@@ -63,7 +66,16 @@ class OdometryNoise:
     scale_per_metre: float = 0.0
 
 
-def wheel_travels(odometry: ArrayLike, axle: float) -> tuple[Array, Array, Array]:
+class WheelTravels(NamedTuple):
+    """Per step (n − 1,): the wheel travels ``d_l``, ``d_r`` (m) and heading increments ``dth``
+    (rad) (:func:`wheel_travels`)."""
+
+    d_l: Array
+    d_r: Array
+    dth: Array
+
+
+def wheel_travels(odometry: ArrayLike, axle: float) -> WheelTravels:
     """Per step, ``(d_l, d_r, Δθ)`` from consecutive odometry poses.
 
     Parameters
@@ -86,7 +98,7 @@ def wheel_travels(odometry: ArrayLike, axle: float) -> tuple[Array, Array, Array
     th_m = od[:-1, 2] + 0.5 * dth
     d = np.diff(od[:, :2], axis=0)
     ds = d[:, 0] * np.cos(th_m) + d[:, 1] * np.sin(th_m)
-    return ds - 0.5 * axle * dth, ds + 0.5 * axle * dth, dth
+    return WheelTravels(ds - 0.5 * axle * dth, ds + 0.5 * axle * dth, dth)
 
 
 def predict(
@@ -153,18 +165,25 @@ def predict(
     return new, F @ P @ F.T + Q
 
 
-def sensor_point(s: Array, offset: ArrayLike) -> tuple[Array, Array]:
+class SensorPoint(NamedTuple):
+    """A sensor's world ``position`` (2,) (m) and its ``jacobian`` (2, n) on the state."""
+
+    position: Array
+    jacobian: Array
+
+
+def sensor_point(s: Array, offset: ArrayLike) -> SensorPoint:
     """World position (2,) of the sensor at ``offset = (f, l)`` (m, robot frame) and its
     Jacobian (2, n) with respect to the state."""
     f, lat = (float(v) for v in np.asarray(offset, dtype=float))
     c, sn = np.cos(s[2]), np.sin(s[2])
-    p = np.array([s[0] + f * c - lat * sn, s[1] + f * sn + lat * c])
+    p = np.array(sensor_position(s[0], s[1], c, sn, f, lat))
     J = np.zeros((2, s.shape[0]))
     J[0, 0] = 1.0
     J[1, 1] = 1.0
     J[0, 2] = -f * sn - lat * c
     J[1, 2] = f * c - lat * sn
-    return p, J
+    return SensorPoint(p, J)
 
 
 def sensor_velocity(s: Array, offset: ArrayLike, ds: float, dth: float) -> Array:

@@ -20,7 +20,7 @@ sensor, :func:`pipeline.sim.epuck_engine.edge_measurement`).
 
 The batched filters keep each covariance as its six distinct entries (rows of a (6, S) array) and
 write the prediction out element by element: several times faster than batched 3 × 3 products.
-The single-run reference (:class:`FilterpyPoseFilter`) runs filterpy's
+The single-run form (:class:`FilterpyPoseFilter`) runs filterpy's
 ``ExtendedKalmanFilter`` (:class:`pipeline.estimation.ekf.FilterpyBeamEKF`).
 """
 
@@ -41,16 +41,17 @@ from .batched import (
     packed_covariance,
 )
 from .ekf import FilterpyBeamEKF
+from .kernel_formulas import midpoint_covariance, wheel_noise_entries
 
 
 def wheel_noise_covariance(dl: Array, dr: Array, axle: float, q: float) -> Array:
     """The covariance (S, 2, 2) of ``(Δs, Δθ)`` for wheel travels ``dl``, ``dr`` (m, (S,)):
     independent wheel errors of variance ``q |d|`` (``q`` in m² per metre, ``axle`` in m)."""
-    ql, qr = q * np.abs(dl), q * np.abs(dr)
+    sss, sst, stt = wheel_noise_entries(dl, dr, axle, q)
     out = np.empty((dl.shape[0], 2, 2))
-    out[:, 0, 0] = 0.25 * (ql + qr)
-    out[:, 1, 1] = (ql + qr) / (axle * axle)
-    out[:, 0, 1] = out[:, 1, 0] = 0.5 * (qr - ql) / axle
+    out[:, 0, 0] = sss
+    out[:, 1, 1] = stt
+    out[:, 0, 1] = out[:, 1, 0] = sst
     return out
 
 
@@ -65,22 +66,11 @@ def predict_covariance6(
     heading θ_m = θ + Δθ/2 (θ before the step); ``sss, sst, stt`` the entries of Σ, the
     covariance of (Δs, Δθ) (m², m·rad, rad²).
     """
-    al, be = -ds * s, ds * c
     p00, p01, p02, p11, p12, p22 = P6
-    hal, hbe = 0.5 * al, 0.5 * be
-    # G Σ Gᵀ through the products of G's rows with Σ
-    u = c * sss + hal * sst
-    w = c * sst + hal * stt
-    v = s * sss + hbe * sst
-    y = s * sst + hbe * stt
-    A, B = al * p22, be * p22
     out = np.empty_like(P6)
-    out[0] = p00 + al * (2.0 * p02 + A) + c * u + hal * w
-    out[1] = p01 + al * p12 + be * (p02 + A) + c * v + hal * y
-    out[2] = p02 + A + w
-    out[3] = p11 + be * (2.0 * p12 + B) + s * v + hbe * y
-    out[4] = p12 + B + y
-    out[5] = p22 + stt
+    out[0], out[1], out[2], out[3], out[4], out[5] = midpoint_covariance(
+        p00, p01, p02, p11, p12, p22, c, s, ds, sss, sst, stt
+    )
     return out
 
 
@@ -101,10 +91,7 @@ class _PoseFilter(BatchEstimator):
         est = self._pose
         th_m = est[:, 2] + 0.5 * dth
         cm, sm = np.cos(th_m), np.sin(th_m)
-        ql, qr = q * np.abs(dl), q * np.abs(dr)
-        self.P6 = predict_covariance6(
-            self.P6, cm, sm, ds, 0.25 * (ql + qr), 0.5 * (qr - ql) / L, (ql + qr) / (L * L)
-        )
+        self.P6 = predict_covariance6(self.P6, cm, sm, ds, *wheel_noise_entries(dl, dr, L, q))
         self._pose = np.stack([est[:, 0] + ds * cm, est[:, 1] + ds * sm, est[:, 2] + dth], axis=1)
         self._ds, self._dth = ds, dth
 
@@ -155,7 +142,7 @@ class BeamEKF(_PoseFilter):
 
 
 class FilterpyPoseFilter:
-    """Single-run reference of both pose-only filters on filterpy's ``ExtendedKalmanFilter``.
+    """Single-run form of both pose-only filters on filterpy's ``ExtendedKalmanFilter``.
 
     Parameters
     ----------

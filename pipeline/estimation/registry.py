@@ -1,7 +1,7 @@
 """The estimators of the e-puck experiments by name: the conditions scenarios and sweeps pick.
 
 Each entry pairs a batched estimator (:class:`~pipeline.estimation.batched.BatchEstimator`)
-with its single-run reference (:class:`~pipeline.estimation.batched.SingleEstimator`); the
+with its single-run form (:class:`~pipeline.estimation.batched.SingleEstimator`); the
 condition's name is the batched class's ``name``. To add an estimator, write one module with
 both classes and add one line to :data:`ENTRIES`: the scenario parser, the engines, the Monte
 Carlo driver, the sweeps, the tables and the engine-agreement test pick it up from here.
@@ -20,7 +20,7 @@ from .self_calibrating import FilterpySelfCalibrating, SelfCalibratingEKF
 
 @dataclass(frozen=True)
 class Entry:
-    """A registered estimator: the batched class and its single-run reference."""
+    """A registered estimator: the batched class and its single-run form."""
 
     batched: type[BatchEstimator]
     filterpy: Callable[[EstimatorModel, Array, Array], SingleEstimator]

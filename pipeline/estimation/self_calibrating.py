@@ -43,7 +43,7 @@ combinations of the three ratios affect the motion at all.
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
@@ -55,9 +55,14 @@ from .ekf import beam_measurement
 RATIO_NAMES = ("k_l", "k_r", "k_b")
 
 
-def initial_state(
-    model: EstimatorModel, pose: Array, pose_covariance: Array
-) -> tuple[Array, Array]:
+class InitialState(NamedTuple):
+    """The filter's initial states ``state`` (S, 6) and their covariance ``covariance`` (6, 6)."""
+
+    state: Array
+    covariance: Array
+
+
+def initial_state(model: EstimatorModel, pose: Array, pose_covariance: Array) -> InitialState:
     """``(s₀ (S, 6), P₀ (6, 6))``: the pose estimates, nominal ratios, and the block-diagonal
     prior of the module docstring."""
     est = np.asarray(pose, dtype=float).reshape(-1, 3)
@@ -66,7 +71,7 @@ def initial_state(
     P0[:3, :3] = pose_covariance
     w, b = model.wheel_scale_sigma, model.axle_scale_sigma
     P0[3:, 3:] = np.diag([w * w, w * w, b * b])
-    return s0, P0
+    return InitialState(s0, P0)
 
 
 class SelfCalibratingEKF(BatchEstimator):
@@ -171,7 +176,7 @@ class SelfCalibratingEKF(BatchEstimator):
 
 
 class FilterpySelfCalibrating:
-    """Single-run reference on filterpy's ``ExtendedKalmanFilter`` (dim_x = 6): the Jacobians of
+    """Single-run form on filterpy's ``ExtendedKalmanFilter`` (dim_x = 6): the Jacobians of
     the module docstring built as explicit matrices, ``predict`` and ``update`` by filterpy."""
 
     def __init__(self, model: EstimatorModel, pose: Array, pose_covariance: Array) -> None:

@@ -1,7 +1,7 @@
 """e-puck engine throughput (``make bench``): robot-steps per second (one robot advanced one
 control period, estimator included) of the compiled engine and the batched numpy engine at 1, 32,
 100 and 1000 seeds for ``beam-updates`` and ``self-calibrating``, and of the single-run filterpy
-reference engine, in one run (best of two runs each; the machine may be shared: compare rows of
+engine, in one run (best of two runs each; the machine may be shared: compare rows of
 one run, and the rates per CPU second); and the compiled engine's first call in a fresh process,
 on a cold numba cache (compilation) and on a warm one (loading the cache). Writes
 results/bench/epuck_throughput.csv."""
@@ -99,7 +99,7 @@ def test_bench_epuck_throughput() -> None:
     wall = time.perf_counter() - start
     rows.append(
         {
-            "engine": "reference (filterpy, one seed)",
+            "engine": "filterpy (one seed)",
             "condition": "beam-updates",
             "seeds": 1,
             "steps": 1000,

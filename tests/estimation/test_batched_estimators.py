@@ -1,4 +1,4 @@
-"""The batched estimators against their single-run references, step by step; the batched Kalman
+"""The batched estimators against their single-run forms, step by step; the batched Kalman
 update and NEES; the registry, and an estimator added to it in one line."""
 
 from __future__ import annotations
@@ -36,10 +36,10 @@ MODEL = EstimatorModel(
 
 
 @pytest.mark.parametrize("name", list(ESTIMATORS))
-def test_each_batched_estimator_matches_its_reference_step_by_step(name: str) -> None:
+def test_each_batched_estimator_matches_its_single_run_form_step_by_step(name: str) -> None:
     """Random odometry (forward, backward, turning in place) and updates of random subsets of
     seeds by random crossings: pose, pose covariance, full state, innovation and its variance
-    agree with the single-run reference to 1e-9 after every call."""
+    agree with the single-run form to 1e-9 after every call."""
     entry = ESTIMATORS[name]
     rng = np.random.default_rng(7)
     S = 6

@@ -1,4 +1,4 @@
-"""The e-puck engines: batched numpy against the filterpy reference, batching independence,
+"""The e-puck engines: batched numpy against the filterpy engine, batching independence,
 the detection model and the estimator conditions."""
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ def test_wheel_saturation_keeps_the_turning_radius() -> None:
 
 
 def assert_agrees(batch: EpuckRun, i: int, ref: dict[str, Any]) -> None:
-    """Seed ``i`` of a batched run against the reference engine's run of that seed: the whole
+    """Seed ``i`` of a batched run against the filterpy engine's run of that seed: the whole
     truth, estimate and pose covariance to 1e-9 (m, rad; m²), the NIS of every update to 1e-9
     relative, the final full state, the counts."""
     rec = batch.recorded[i]
@@ -68,9 +68,9 @@ def assert_agrees(batch: EpuckRun, i: int, ref: dict[str, Any]) -> None:
 
 
 @pytest.mark.parametrize("condition", list(ESTIMATORS))
-def test_batched_engine_agrees_with_the_single_run_reference(condition: str) -> None:
-    """Every registered estimator against its single-run reference (filterpy), driven by the
-    reference engine, on whole runs (1250 steps: the state is sampled at the last one)."""
+def test_batched_engine_agrees_with_the_single_run_form(condition: str) -> None:
+    """Every registered estimator against its single-run form (filterpy), driven by the
+    filterpy engine, on whole runs (1250 steps: the state is sampled at the last one)."""
     cfg = loop_config(steps=1250)
     seeds = np.random.SeedSequence(11).spawn(3)
     batch = run_epuck(cfg, seeds, condition, record=(0, 1, 2))

@@ -1,0 +1,131 @@
+"""Formulas written once for the numpy estimators and engine (arrays) and the compiled kernels
+(scalars).
+
+Each function uses only ``+ − × /``, ``abs``, ``np.cos``, ``np.sin``, ``np.sqrt``, ``np.arctan2``
+and tuples, which numpy evaluates elementwise on arrays and numba on scalars with the same
+IEEE operations in the same order, so both give the same bits. The numpy code calls the plain
+functions; the compiled code calls their ``*_jit`` forms (:func:`compiled`:
+``numba.njit(cache=True, inline="always", error_model="numpy")`` of the same function), which
+numba inlines into its loops. Each formula is also registered with numba
+(:func:`numba.extending.register_jitable`), so that one formula can call another in both.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import numba.extending
+import numpy as np
+
+#: A float (in compiled code) or an array of them (in numpy code).
+T = Any
+
+Fn = TypeVar("Fn", bound=Callable[..., Any])
+
+
+def formula(fn: Fn) -> Fn:
+    """Register ``fn`` with numba (callable from compiled code, numpy's error model) and return
+    it unchanged."""
+    numba.extending.register_jitable(error_model="numpy")(fn)
+    return fn
+
+
+def compiled(fn: Callable[..., Any]) -> Any:
+    """The compiled form of a formula: inlined into its compiled caller, numpy's error model."""
+    return numba.njit(cache=True, inline="always", error_model="numpy")(fn)
+
+
+@formula
+def sensor_position(x: T, y: T, c: T, s: T, f: T, lat: T) -> tuple[T, T]:
+    """World position ``(x, y) + R(θ)(f, l)`` (m) of a sensor at ``(f, lat)`` (forward, left;
+    m, robot frame) of a robot at ``(x, y)`` with heading cosine ``c`` and sine ``s``."""
+    return x + f * c - lat * s, y + f * s + lat * c
+
+
+@formula
+def edge_geometry(
+    x: T, y: T, th: T, a: T, b: T, cc: T, f: T, lat: T, ds: T, dth: T
+) -> tuple[T, T, T, T]:
+    """``(h, ∂h/∂θ, n·δ, t·δ)`` of the edge measurement (eqs. 5-7 at the sensor;
+    :func:`pipeline.sim.epuck_sensing.edge_measurement` explains it).
+
+    ``h = a s_x + b s_y + c`` at the sensor position ``s`` of the pose ``(x, y, th)`` (m, m,
+    rad) for the line ``a x + b y + cc = 0`` (unit normal ``n = (a, b)``), its derivative in
+    the heading (``∂h/∂x = a``, ``∂h/∂y = b``), and the components across (``n·δ``) and along
+    (``t·δ``, ``t = (−b, a)``) the line of the sensor's motion ``δ`` over the step of odometry
+    ``(ds, dth)`` (m, rad) that ended at ``th``.
+    """
+    c, s = np.cos(th), np.sin(th)
+    sx, sy = sensor_position(x, y, c, s, f, lat)
+    h = a * sx + b * sy + cc
+    H2 = a * (-f * s - lat * c) + b * (f * c - lat * s)
+    thb = th - dth
+    cb, sb = np.cos(thb), np.sin(thb)
+    cm, sm = np.cos(th - 0.5 * dth), np.sin(th - 0.5 * dth)
+    dx = ds * cm + f * (c - cb) - lat * (s - sb)
+    dy = ds * sm + f * (s - sb) + lat * (c - cb)
+    across = a * dx + b * dy
+    along = a * dy - b * dx
+    return h, H2, across, along
+
+
+@formula
+def grazing_test(across: T, along: T, theta_var: T, k: float) -> T:
+    """Whether a crossing is grazing: ``|n·δ| ≤ k σ_θ |t·δ|`` (σ_θ² = ``theta_var``, rad²)."""
+    return abs(across) <= k * np.sqrt(theta_var) * abs(along)
+
+
+@formula
+def nees_adjugate(ex: T, ey: T, et: T, a: T, b: T, c: T, d: T, e: T, f: T) -> T:
+    """``eᵀ P⁻¹ e`` of the pose error ``(ex, ey, et)`` (m, m, rad) under the symmetric
+    ``P = [[a b c] [b d e] [c e f]]``, written out with its adjugate (no inverse)."""
+    A = d * f - e * e
+    B = c * e - b * f
+    C = b * e - c * d
+    D = a * f - c * c
+    E = b * c - a * e
+    F = a * d - b * b
+    det = a * A + b * B + c * C
+    q = A * ex * ex + D * ey * ey + F * et * et + 2.0 * (B * ex * ey + C * ex * et + E * ey * et)
+    return q / det
+
+
+@formula
+def wheel_noise_entries(dl: T, dr: T, axle: float, q: float) -> tuple[T, T, T]:
+    """``(Var Δs, Cov(Δs, Δθ), Var Δθ)`` (m², m·rad, rad²) for wheel travels ``dl``, ``dr`` (m)
+    with independent wheel errors of variance ``q |d|`` (``q`` in m² per metre, ``axle`` in m)."""
+    ql, qr = q * abs(dl), q * abs(dr)
+    return 0.25 * (ql + qr), 0.5 * (qr - ql) / axle, (ql + qr) / (axle * axle)
+
+
+@formula
+def midpoint_covariance(
+    p00: T, p01: T, p02: T, p11: T, p12: T, p22: T, c: T, s: T, ds: T, sss: T, sst: T, stt: T
+) -> tuple[T, T, T, T, T, T]:
+    """The six distinct entries (00, 01, 02, 11, 12, 22) of ``F P Fᵀ + G Σ Gᵀ`` of the midpoint
+    odometry model (:func:`pipeline.estimation.pose_filters.predict_covariance6`)."""
+    al, be = -ds * s, ds * c
+    hal, hbe = 0.5 * al, 0.5 * be
+    # G Σ Gᵀ through the products of G's rows with Σ
+    u = c * sss + hal * sst
+    w = c * sst + hal * stt
+    v = s * sss + hbe * sst
+    y = s * sst + hbe * stt
+    A, B = al * p22, be * p22
+    return (
+        p00 + al * (2.0 * p02 + A) + c * u + hal * w,
+        p01 + al * p12 + be * (p02 + A) + c * v + hal * y,
+        p02 + A + w,
+        p11 + be * (2.0 * p12 + B) + s * v + hbe * y,
+        p12 + B + y,
+        p22 + stt,
+    )
+
+
+sensor_position_jit = compiled(sensor_position)
+edge_geometry_jit = compiled(edge_geometry)
+grazing_test_jit = compiled(grazing_test)
+nees_adjugate_jit = compiled(nees_adjugate)
+wheel_noise_entries_jit = compiled(wheel_noise_entries)
+midpoint_covariance_jit = compiled(midpoint_covariance)
