@@ -4,7 +4,7 @@ swept axis, and the paired gains of every pair of conditions."""
 from __future__ import annotations
 
 import itertools
-from typing import Any
+from typing import Any, NamedTuple
 
 import matplotlib
 
@@ -38,6 +38,15 @@ GAIN_PANELS = (
 )
 
 
+class Line(NamedTuple):
+    """How one curve of a sweep figure is drawn: line style, marker, colour, legend label."""
+
+    style: str
+    marker: str
+    tint: str
+    label: str
+
+
 def _numeric(values: pd.Series) -> bool:
     return bool(pd.api.types.is_numeric_dtype(values)) and not pd.api.types.is_bool_dtype(values)
 
@@ -69,14 +78,12 @@ def _draw(
     column: str,
     *,
     shift: float,
-    style: str,
-    marker: str,
-    tint: str,
-    label: str,
+    line: Line,
 ) -> None:
-    """``column`` of ``rows`` against ``axis`` with its 95 % interval: on a numeric axis
-    (``categories`` None) a curve with its band, on a categorical one (``categories``: the axis
-    values in order) points with error bars, moved by ``shift`` along the axis."""
+    """``column`` of ``rows`` against ``axis`` with its 95 % interval, drawn as ``line`` says:
+    on a numeric axis (``categories`` None) a curve with its band, on a categorical one
+    (``categories``: the axis values in order) points with error bars, moved by ``shift`` along
+    the axis."""
     if categories is None:
         rows = rows.sort_values(axis)
         x = rows[axis].to_numpy(dtype=float)
@@ -84,11 +91,11 @@ def _draw(
         x = np.array([categories.index(v) for v in rows[axis]], dtype=float) + shift
     y, lo, hi = (rows[k].to_numpy(dtype=float) for k in (column, *_interval(column)))
     if categories is None:
-        ax.plot(x, y, style, color=tint, marker=marker, label=label)
-        ax.fill_between(x, lo, hi, color=tint, alpha=0.2)
+        ax.plot(x, y, line.style, color=line.tint, marker=line.marker, label=line.label)
+        ax.fill_between(x, lo, hi, color=line.tint, alpha=0.2)
     else:
         err = np.vstack([np.maximum(y - lo, 0.0), np.maximum(hi - y, 0.0)])
-        ax.errorbar(x, y, yerr=err, fmt=marker, color=tint, capsize=3, label=label)
+        ax.errorbar(x, y, yerr=err, fmt=line.marker, color=line.tint, capsize=3, label=line.label)
 
 
 def _categories(table: pd.DataFrame, axis: str) -> list[Any] | None:
@@ -117,19 +124,9 @@ def sweep_figure(title: str, summary: pd.DataFrame, axis: str, others: list[str]
         for rank, cond in enumerate(conds):
             c = g[g["condition"] == cond]
             shift = 0.16 * (rank - 0.5 * (len(conds) - 1))
+            line = Line(style, "o", color(cond), cond + suffix)
             for ax, (col, _, _) in zip(axes[0], panels, strict=True):
-                _draw(
-                    ax,
-                    c,
-                    axis,
-                    categories,
-                    col,
-                    shift=shift,
-                    style=style,
-                    marker="o",
-                    tint=color(cond),
-                    label=cond + suffix,
-                )
+                _draw(ax, c, axis, categories, col, shift=shift, line=line)
     _label_axes(list(axes[0]), axis, categories)
     for ax, (_, ylabel, log) in zip(axes[0], panels, strict=True):
         ax.set_ylabel(ylabel)
@@ -160,20 +157,9 @@ def gain_figure(title: str, paired: pd.DataFrame, axis: str, others: list[str]) 
             c = g[(g["baseline"] == base) & (g["condition"] == cond)]
             shift = 0.1 * (rank - 0.5 * (len(pairs) - 1))
             marker = MARKERS[bases.index(base) % len(MARKERS)]
-            label = f"{base} − {cond}{suffix}"
+            line = Line(style, marker, color(cond), f"{base} − {cond}{suffix}")
             for ax, (col, _) in zip(axes[0], panels, strict=True):
-                _draw(
-                    ax,
-                    c,
-                    axis,
-                    categories,
-                    col,
-                    shift=shift,
-                    style=style,
-                    marker=marker,
-                    tint=color(cond),
-                    label=label,
-                )
+                _draw(ax, c, axis, categories, col, shift=shift, line=line)
     _label_axes(list(axes[0]), axis, categories)
     for ax, (_, ylabel) in zip(axes[0], panels, strict=True):
         ax.axhline(0.0, color="0.3", lw=0.8)
