@@ -21,6 +21,7 @@ from pipeline.stages.reference import (
     check_reference,
 )
 from pipeline.stages.reproduce import Job, replay_job, reproduce_all, scenario_jobs
+from pipeline.stages.simulate import STAGE as SIMULATE
 from pipeline.stages.sweep import STAGE as SWEEP
 
 from .common import (
@@ -73,7 +74,7 @@ def simulate(
     Reads the build and optimize artifacts (made if missing); writes
     results/simulate/NAME/KEY/ (runs.csv, trajectory.csv, crossings.csv)."""
     sctx = stage_context(ctx, force)
-    res = run_through(sctx, scenario_path(ctx, scenario), "simulate", seeds, seed)[-1]
+    res = run_through(sctx, scenario_path(ctx, scenario), "simulate", seeds=seeds, seed=seed)[-1]
     typer.echo(str(res.path))
 
 
@@ -101,20 +102,12 @@ def report(
     if sweeps:
         sweep_names = [load_sweep_file(ctx, name).name for name in sweeps]
     else:
-        sroot = sctx.store.root / SWEEP
-        sweep_names = (
-            sorted(
-                p.name for p in sroot.iterdir() if p.is_dir() and sctx.store.latest(SWEEP, p.name)
-            )
-            if sroot.is_dir()
-            else []
-        )
+        sweep_names = sctx.store.names(SWEEP)
     if scenarios:
         names = [load_scenario(scenario_path(ctx, s)).name for s in scenarios]
-        group = "all" if not scenarios else "+".join(sorted(names))
+        group = "+".join(sorted(names))
     else:
-        root = sctx.store.root / "simulate"
-        names = sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
+        names = sctx.store.names(SIMULATE, complete=False)  # a missing artifact is an error
         group = "all"
     res = run_report(sctx, names, group, sweep_names)
     typer.echo(str(sctx.store.root / "report.md"))
@@ -184,7 +177,7 @@ def filtering(
 
     Reads nothing but its options; writes results/filtering/sec3/KEY/ (claims, no_compass,
     compass, kalman tables and the swap-line example), which the report includes."""
-    res = run_filtering(stage_context(ctx, force), trials, seed)
+    res = run_filtering(stage_context(ctx, force), trials=trials, seed=seed)
     typer.echo(str(res.path))
 
 

@@ -11,17 +11,13 @@ import typer
 from pipeline.io.sweep_file import Sweep, find_sweep, load_sweep
 from pipeline.stages.sweep import points_table, run_sweep
 from pipeline.stages.tables import markdown
-from pipeline.sweeps.executors import ExecutorSpec
+from pipeline.sweeps.executors import EXECUTORS, ExecutorSpec
 
 from .common import DEFAULT_WORKERS, handle_errors, progress_bars, settings, stage_context
 
-
-class Executor(StrEnum):
-    """Where chunks run."""
-
-    serial = "serial"
-    processes = "processes"
-    dask = "dask"
+#: Where chunks run: one choice per executor of :data:`pipeline.sweeps.executors.EXECUTORS`.
+Executor = StrEnum("Executor", [(name, name) for name in EXECUTORS])  # type: ignore[misc]
+DEFAULT_EXECUTOR = Executor("processes")
 
 
 def load(ctx: typer.Context, name_or_file: str, chunk: int | None = None) -> Sweep:
@@ -36,7 +32,7 @@ def sweep(
     name: Annotated[str, typer.Argument(help="Sweep file, or a name in SCENARIOS/sweeps/.")],
     executor: Annotated[
         Executor, typer.Option("--executor", help="Where chunks run.", case_sensitive=False)
-    ] = Executor.processes,
+    ] = DEFAULT_EXECUTOR,
     workers: Annotated[
         int,
         typer.Option(

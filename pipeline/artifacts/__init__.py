@@ -1,8 +1,9 @@
 """Versioned, content-addressed artifacts and their manifests."""
 
 from .files import atomic_write_bytes, sha256_file
+from .keys import artifact_key, canonical_json
 from .provenance import code_version, environment, git_state
-from .store import ArtifactInfo, ArtifactStore, ArtifactWriter, artifact_key, canonical_json
+from .store import ArtifactInfo, ArtifactStore, ArtifactWriter
 
 __all__ = [
     "ArtifactInfo",

@@ -32,22 +32,11 @@ from .files import (
     atomic_write_bytes,
     fsync_dir,
     pid_alive,
-    remove_stale_temporaries,
     sha256_file,
 )
-from .keys import artifact_key, canonical_json, is_key
+from .files import remove_stale_temporaries as remove_stale_temporaries
+from .keys import is_key
 from .provenance import code_version, environment, git_state
-
-__all__ = [
-    "ArtifactInfo",
-    "ArtifactStore",
-    "ArtifactWriter",
-    "artifact_key",
-    "atomic_write_bytes",
-    "canonical_json",
-    "remove_stale_temporaries",
-    "sha256_file",
-]
 
 MANIFEST = "manifest.json"
 LATEST = "latest"

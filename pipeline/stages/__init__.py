@@ -1,4 +1,10 @@
-"""The four stages (build → optimize → simulate → report) as functions of a StageContext."""
+"""The stages as functions of a StageContext.
+
+The scenario stages build → optimize → simulate are a declared graph (:mod:`.graph`, walked by
+:func:`run_through`); the report reads the store. Each stage module reads the files it writes
+(``read_*``); no other module opens them by name. The simulate stage's engines are a table
+(:mod:`.engines`).
+"""
 
 from .build import run_build
 from .context import StageContext, StageResult

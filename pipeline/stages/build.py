@@ -18,7 +18,8 @@ from ..specs import Scenario
 from ..switching.simulate import time_grid
 from ..trajectories import SampledTrajectory
 from .context import StageContext, StageResult, claim, done
-from .tables import read_json, read_table, table_bytes
+from .graph import StageStep, StepCall
+from .tables import read_artifact_json, read_table, table_bytes
 
 STAGE = "build"
 SCENARIO_FILE = "scenario.json"
@@ -35,6 +36,14 @@ def run_build(ctx: StageContext, scenario: Scenario) -> StageResult:
     params = build_params(scenario)
     with claim(ctx, STAGE, scenario.name, {}, params) as (key, found):
         return found or _build(ctx, scenario, key, params)
+
+
+def _step(call: StepCall) -> StageResult:
+    return run_build(call.ctx, call.scenario)
+
+
+#: The build stage reads no other stage.
+STEP = StageStep(STAGE, (), _step)
 
 
 def _build(
@@ -55,14 +64,9 @@ def _build(
 
 
 def read_scenario_record(store: ArtifactStore, scenario: str, key: str) -> dict[str, Any]:
-    """The resolved scenario (``scenario.json``) of the build artifact ``key`` of ``scenario``.
-
-    Raises
-    ------
-    OSError, ValueError
-        When the file cannot be read or is not JSON.
-    """
-    return read_json(store.directory(STAGE, scenario, key) / SCENARIO_FILE)
+    """The resolved scenario (``scenario.json``) of the build artifact ``key`` of ``scenario``
+    (OSError or ValueError when it cannot be read; :func:`.tables.read_artifact_json`)."""
+    return read_artifact_json(store, STAGE, scenario, key, SCENARIO_FILE)
 
 
 def read_desired(store: ArtifactStore, scenario: str, key: str) -> pd.DataFrame:

@@ -19,7 +19,7 @@ import pandas as pd
 from ..artifacts import ArtifactStore
 from ..claims import section3 as fc
 from .context import StageContext, StageResult, claim, done
-from .tables import check_table, read_table, table_bytes, write_table
+from .tables import read_table, table_bytes, table_path, write_table
 
 STAGE = "filtering"
 GROUP = "sec3"
@@ -47,12 +47,11 @@ def read_filtering_table(store: ArtifactStore, key: str, table: str) -> pd.DataF
     ValueError
         When ``table`` is not a filtering table.
     """
-    check_table(table, FILTERING_TABLES, STAGE)
-    return read_table(store.directory(STAGE, GROUP, key) / f"{table}.csv")
+    return read_table(table_path(store, STAGE, GROUP, key, table, tables=FILTERING_TABLES))
 
 
 def run_filtering(
-    ctx: StageContext, trials: int = DEFAULT_TRIALS, seed: int = DEFAULT_SEED
+    ctx: StageContext, *, trials: int = DEFAULT_TRIALS, seed: int = DEFAULT_SEED
 ) -> StageResult:
     """Run the sec. III checks (skipped when the artifact exists)."""
     params = {"trials": trials, "seed": seed, "sources": list(fc.BEAM_SOURCES), "ks": list(fc.KS)}

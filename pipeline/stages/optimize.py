@@ -25,9 +25,11 @@ from ..jsonable import jsonable
 from ..planning import plan_schedule, simulate_plan
 from ..specs import Scenario, ScheduleSpec
 from ..trajectories import SampledTrajectory
+from .build import STAGE as BUILD
 from .build import desired_inputs, read_desired_trajectory
 from .context import StageContext, StageResult, claim, done
-from .tables import check_table, read_json, read_optional_table, read_table, table_bytes
+from .graph import StageStep, StepCall
+from .tables import read_artifact_json, read_optional_table, read_table, table_bytes, table_path
 
 STAGE = "optimize"
 SCHEDULE_FILE = "schedule.json"
@@ -53,14 +55,9 @@ def given_schedule(scenario: Scenario, source: str) -> ScheduleSpec | None:
 
 def read_schedule(store: ArtifactStore, scenario: str, key: str) -> dict[str, Any]:
     """The ``schedule.json`` of the optimize artifact ``key`` of ``scenario`` (sequence, times,
-    costs, … ; see the module docstring).
-
-    Raises
-    ------
-    OSError, ValueError
-        When the file cannot be read or is not JSON.
-    """
-    return read_json(store.directory(STAGE, scenario, key) / SCHEDULE_FILE)
+    costs, … ; see the module docstring). OSError or ValueError when it cannot be read
+    (:func:`.tables.read_artifact_json`)."""
+    return read_artifact_json(store, STAGE, scenario, key, SCHEDULE_FILE)
 
 
 def read_path_table(
@@ -74,8 +71,7 @@ def read_path_table(
     ValueError
         When ``which`` is neither ``initial`` nor ``final``.
     """
-    check_table(which, PATH_TABLES, STAGE)
-    path = store.directory(STAGE, scenario, key) / f"{which}.csv"
+    path = table_path(store, STAGE, scenario, key, which, tables=PATH_TABLES)
     return read_optional_table(path) if which == "initial" else read_table(path)
 
 
@@ -192,6 +188,14 @@ def run_optimize(ctx: StageContext, scenario: Scenario, build_key: str, source: 
             ctx.report_progress(f"optimize {scenario.name}", done_, total)
 
         return write_schedule(ctx, job, compute_job(job, on_window))
+
+
+def _step(call: StepCall) -> StageResult:
+    return run_optimize(call.ctx, call.scenario, call.upstream[BUILD].key, call.options.source)
+
+
+#: The optimize stage reads the build stage's x_d.
+STEP = StageStep(STAGE, (BUILD,), _step)
 
 
 def compute_job(

@@ -19,6 +19,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 from ..artifacts import ArtifactStore
 from ..io.scenario import load_scenario
@@ -85,7 +86,7 @@ def ordered_jobs(jobs: Sequence[Job]) -> list[Job]:
     return sorted(jobs, key=lambda j: (KINDS.index(j.kind), -j.size, j.path))
 
 
-def run_job(results: str, argv: list[str], force: bool, trials: int, job: Job) -> str:
+def run_job(job: Job, *, results: str, argv: list[str], force: bool, trials: int) -> str:
     """Worker: run one job against the store at ``results`` (messages go to stderr); returns
     its description."""
     _run_here(StageContext(ArtifactStore(Path(results), argv), force=force), job, trials)
@@ -127,7 +128,7 @@ def _run_here(ctx: StageContext, job: Job, trials: int) -> None:
     elif job.kind == "replay":
         run_replay(ctx, load_dataset(job.path))
     else:
-        run_filtering(ctx, trials)
+        run_filtering(ctx, trials=trials)
 
 
 def _run_pooled(
@@ -149,7 +150,11 @@ def _run_pooled(
     while (pending and failure is None) or running:
         while pending and failure is None and len(running) < workers:
             job = pending.pop()
-            running.add(pool.submit(run_job, results, argv, ctx.force, trials, job))
+            running.add(
+                pool.submit(
+                    run_job, job, results=results, argv=argv, force=ctx.force, trials=trials
+                )
+            )
         done, running = wait(running, return_when=FIRST_COMPLETED)
         for fut in done:
             exc = fut.exception()
@@ -163,11 +168,18 @@ def _run_pooled(
         raise failure
 
 
-def scenario_jobs(files: Sequence[Path]) -> tuple[list[Job], list[str]]:
+class ScenarioJobs(NamedTuple):
+    """The jobs of scenario files and the scenarios' names (in the files' order)."""
+
+    jobs: list[Job]
+    names: list[str]
+
+
+def scenario_jobs(files: Sequence[Path]) -> ScenarioJobs:
     """The jobs of scenario files and the scenarios' names."""
     jobs, names = [], []
     for f in files:
         sc = load_scenario(f)
         jobs.append(scenario_job(f, sc))
         names.append(sc.name)
-    return jobs, names
+    return ScenarioJobs(jobs, names)

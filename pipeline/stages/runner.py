@@ -1,41 +1,42 @@
-"""Run a scenario through the stages up to a given one, reusing stored artifacts."""
+"""Run a scenario through the stages up to a given one, reusing stored artifacts.
+
+The stages and what each reads are declared (:mod:`pipeline.stages.graph`); running a stage
+runs the stages it reads first.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from ..io.scenario import load_scenario
-from .build import run_build
+from . import build, optimize, simulate
 from .context import StageContext, StageResult
-from .optimize import run_optimize
-from .simulate import run_simulate
+from .graph import ChainOptions, StageStep, StepCall, walk
 
-ORDER = ("build", "optimize", "simulate")
+#: The scenario stages by name (each declares the stages it reads).
+STAGES: dict[str, StageStep] = {s.name: s for s in (build.STEP, optimize.STEP, simulate.STEP)}
 
 
 def run_through(
     ctx: StageContext,
     path: Path,
     upto: str,
+    *,
     seeds: int | None = None,
     seed: int | None = None,
 ) -> list[StageResult]:
-    """Load ``path`` and run build, then optimize, then simulate, stopping after ``upto``.
+    """Load ``path`` and run the stage ``upto`` after the stages it reads (build, then
+    optimize, then simulate); the results in the order the stages ran.
 
     Earlier stages whose artifacts exist are skipped; ``ctx.force`` only applies to ``upto``.
+    ``seeds`` and ``seed`` are the simulate stage's (None: the scenario's).
     """
-    if upto not in ORDER:
-        raise ValueError(f"unknown stage {upto!r}")
+    steps = walk(STAGES, upto)
     scenario = load_scenario(path)
-    stop = ORDER.index(upto)
+    options = ChainOptions(str(path), seeds, seed)
     sub = StageContext(ctx.store, force=False, echo=ctx.echo)
-    results: list[StageResult] = []
-    b = run_build(ctx if stop == 0 else sub, scenario)
-    results.append(b)
-    if stop >= 1:
-        o = run_optimize(ctx if stop == 1 else sub, scenario, b.key, str(path))
-        results.append(o)
-        if stop >= 2:
-            s = run_simulate(ctx, scenario, b.key, o.key, seeds, seed)
-            results.append(s)
-    return results
+    results: dict[str, StageResult] = {}
+    for step in steps:
+        call = StepCall(ctx if step.name == upto else sub, scenario, dict(results), options)
+        results[step.name] = step.run(call)
+    return list(results.values())

@@ -19,9 +19,10 @@ from .build import STAGE as BUILD
 from .build import read_desired_trajectory
 from .context import StageContext, StageResult, claim, done
 from .engines import ENGINES, EngineRun, engine_for
+from .graph import StageStep, StepCall
 from .optimize import STAGE as OPTIMIZE
 from .optimize import read_schedule
-from .tables import check_table, read_optional_table, read_table
+from .tables import read_optional_table, read_table, table_path
 
 STAGE = "simulate"
 
@@ -57,15 +58,8 @@ def read_simulation_table(
     StageError
         When ``runs``, which every simulate artifact holds, cannot be read.
     """
-    check_table(table, SIMULATE_TABLES, STAGE)
-    path = store.directory(STAGE, scenario, key) / f"{table}.csv"
+    path = table_path(store, STAGE, scenario, key, table, tables=SIMULATE_TABLES)
     return read_table(path) if table == "runs" else read_optional_table(path)
-
-
-def load_schedule(ctx: StageContext, scenario: str, key: str) -> dict[str, Any]:
-    """The ``schedule.json`` of an optimize artifact (kept for callers not yet on
-    :func:`pipeline.stages.optimize.read_schedule`)."""
-    return read_schedule(ctx.store, scenario, key)
 
 
 def run_simulate(
@@ -73,6 +67,7 @@ def run_simulate(
     scenario: Scenario,
     build_key: str,
     optimize_key: str,
+    *,
     seeds: int | None = None,
     seed: int | None = None,
     log_seeds: int = 3,
@@ -92,6 +87,18 @@ def run_simulate(
     inputs = {BUILD: build_key, OPTIMIZE: optimize_key}
     with claim(ctx, STAGE, scenario.name, inputs, params) as (key, found):
         return found or _simulate(ctx, scenario, inputs, key, params)
+
+
+def _step(call: StepCall) -> StageResult:
+    build_key, optimize_key = call.upstream[BUILD].key, call.upstream[OPTIMIZE].key
+    options = call.options
+    return run_simulate(
+        call.ctx, call.scenario, build_key, optimize_key, seeds=options.seeds, seed=options.seed
+    )
+
+
+#: The simulate stage reads the build stage's x_d and the optimize stage's schedule.
+STEP = StageStep(STAGE, (BUILD, OPTIMIZE), _step)
 
 
 def _simulate(

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from typing import Any
+from typing import Any, NamedTuple
 
 import matplotlib.pyplot as plt
 import pandas as pd
@@ -38,7 +38,7 @@ from ..sweeps.summary import paired_summary, point_summary
 from ..trajectories import SampledTrajectory
 from .build import read_desired_trajectory, run_build
 from .context import StageContext, StageResult, claim, done
-from .epuck import ENGINE
+from .engines import engine_for
 from .optimize import STAGE as OPTIMIZE
 from .optimize import (
     ComputedSchedule,
@@ -50,7 +50,7 @@ from .optimize import (
     read_schedule,
     write_schedule,
 )
-from .tables import check_table, read_json, read_table, table_bytes, write_table
+from .tables import read_artifact_json, read_table, table_bytes, table_path, write_table
 
 STAGE = "sweep"
 CHUNKS = "sweep-chunks"
@@ -61,14 +61,9 @@ SWEEP_TABLES = ("runs", "summary", "paired", "points")
 
 
 def read_sweep_spec(store: ArtifactStore, name: str, key: str) -> dict[str, Any]:
-    """The sweep file as run (``sweep.json``) of the sweep artifact ``key`` of sweep ``name``.
-
-    Raises
-    ------
-    OSError, ValueError
-        When the file cannot be read or is not JSON.
-    """
-    return read_json(store.directory(STAGE, name, key) / SPEC_FILE)
+    """The sweep file as run (``sweep.json``) of the sweep artifact ``key`` of sweep ``name``
+    (OSError or ValueError when it cannot be read; :func:`.tables.read_artifact_json`)."""
+    return read_artifact_json(store, STAGE, name, key, SPEC_FILE)
 
 
 def read_sweep_table(store: ArtifactStore, name: str, key: str, table: str) -> pd.DataFrame:
@@ -80,8 +75,7 @@ def read_sweep_table(store: ArtifactStore, name: str, key: str, table: str) -> p
     ValueError
         When ``table`` is not a sweep table.
     """
-    check_table(table, SWEEP_TABLES, STAGE)
-    return read_table(store.directory(STAGE, name, key) / f"{table}.csv")
+    return read_table(table_path(store, STAGE, name, key, table, tables=SWEEP_TABLES))
 
 
 def read_chunk_runs(store: ArtifactStore, name: str, key: str) -> pd.DataFrame:
@@ -106,21 +100,30 @@ def planning_scenario(base: Scenario, point: Scenario) -> Scenario:
     )
 
 
-def chunk_key(scenario: Scenario, optimize_key: str, start: int, stop: int) -> str:
-    """Key of one chunk: the point's scenario (less its seed count), its schedule, the range."""
+class PointKeys(NamedTuple):
+    """The keys of a sweep point's build and optimize artifacts."""
+
+    build: str
+    optimize: str
+
+
+def chunk_key(scenario: Scenario, optimize_key: str, *, start: int, stop: int) -> str:
+    """Key of one chunk: the point's scenario (less its seed count), its schedule, the range,
+    and the engine of its robot model."""
     params = scenario.to_dict()
     params["simulation"]["seeds"] = None  # a chunk does not depend on how many seeds follow it
+    engine = engine_for(scenario).name
     return artifact_key(
         CHUNKS,
         {"optimize": optimize_key},
-        {"engine": ENGINE, "scenario": params, "start": start, "stop": stop},
+        {"engine": engine, "scenario": params, "start": start, "stop": stop},
     )
 
 
 def _schedules(
     ctx: StageContext, sweep: Sweep, executor: ExecutorSpec, pools: Pools | None
-) -> list[tuple[str, str]]:
-    """(build key, optimize key) of every point.
+) -> list[PointKeys]:
+    """The build and optimize keys of every point.
 
     Each distinct schedule is computed once; those not stored yet are computed by the
     executor's workers, side by side (:func:`pipeline.stages.optimize.compute_job`), and
@@ -151,7 +154,7 @@ def _schedules(
                 write_schedule(sub, job, computed)
 
     run_tasks(missing, compute_job, executor, store_schedule, lambda j: j.describe(), pools)
-    return [(jobs[sig].build_key, jobs[sig].key) for sig in signature]
+    return [PointKeys(jobs[sig].build_key, jobs[sig].key) for sig in signature]
 
 
 def _where(executor: ExecutorSpec) -> str:
@@ -168,18 +171,18 @@ def run_sweep(
     processes come from ``pools`` when given (see :class:`pipeline.sweeps.executors.Pools`)."""
     keys = _schedules(ctx, sweep, executor, pools)
     params: dict[str, Any] = {
-        "engine": ENGINE,
+        "engine": engine_for(sweep.base).name,
         "sweep": sweep.to_dict(),
         "scenarios": [p.scenario.to_dict() for p in sweep.points],
     }
-    inputs = {f"optimize/point{p.index}": keys[p.index][1] for p in sweep.points}
+    inputs = {f"optimize/point{p.index}": keys[p.index].optimize for p in sweep.points}
     with claim(ctx, STAGE, sweep.name, inputs, params) as (key, found):
         return found or _sweep(ctx, sweep, executor, keys, key, inputs, params, pools)
 
 
-def _tasks(ctx: StageContext, sweep: Sweep, keys: list[tuple[str, str]]) -> list[ChunkTask]:
+def _tasks(ctx: StageContext, sweep: Sweep, keys: list[PointKeys]) -> list[ChunkTask]:
     tasks = []
-    loaded: dict[tuple[str, str], tuple[dict[str, Any], SampledTrajectory]] = {}
+    loaded: dict[PointKeys, tuple[dict[str, Any], SampledTrajectory]] = {}
     for p in sweep.points:
         build_key, opt_key = keys[p.index]
         if keys[p.index] not in loaded:  # points sharing a schedule read it once
@@ -188,7 +191,7 @@ def _tasks(ctx: StageContext, sweep: Sweep, keys: list[tuple[str, str]]) -> list
                 read_desired_trajectory(ctx.store, sweep.base.name, build_key),
             )
         schedule, desired = loaded[keys[p.index]]
-        for a, b in chunk_ranges(p.scenario.simulation.seeds, sweep.chunk):
+        for a, b in chunk_ranges(p.scenario.simulation.seeds, chunk=sweep.chunk):
             tasks.append(
                 ChunkTask(
                     p.index,
@@ -199,7 +202,7 @@ def _tasks(ctx: StageContext, sweep: Sweep, keys: list[tuple[str, str]]) -> list
                     tuple(schedule["times"]),
                     desired.t,
                     desired.x,
-                    chunk_key(p.scenario, opt_key, a, b),
+                    chunk_key(p.scenario, opt_key, start=a, stop=b),
                 )
             )
     return tasks
@@ -209,7 +212,7 @@ def _sweep(
     ctx: StageContext,
     sweep: Sweep,
     executor: ExecutorSpec,
-    keys: list[tuple[str, str]],
+    keys: list[PointKeys],
     key: str,
     inputs: dict[str, str],
     params: dict[str, Any],
@@ -235,7 +238,7 @@ def _sweep(
             store.commit(
                 w,
                 params=chunk_params,
-                inputs={"optimize": keys[task.point][1]},
+                inputs={"optimize": keys[task.point].optimize},
                 seed=task.scenario.simulation.seed,
             )
         completed += 1

@@ -9,7 +9,7 @@ from typing import Any
 
 import pandas as pd
 
-from ..artifacts import ArtifactWriter
+from ..artifacts import ArtifactStore, ArtifactWriter
 from ..errors import StageError
 
 
@@ -45,19 +45,31 @@ def read_optional_table(path: Path) -> pd.DataFrame | None:
     return read_table(path) if path.is_file() else None
 
 
-def read_json(path: Path) -> dict[str, Any]:
-    """Read a JSON file of an artifact.
+def read_artifact_json(
+    store: ArtifactStore, stage: str, name: str, key: str, file: str
+) -> dict[str, Any]:
+    """Read the JSON file ``file`` of the artifact ``key`` of ``stage`` for ``name``.
 
     Raises
     ------
     OSError, ValueError
         When the file is missing or is not JSON (the caller says which artifact it was).
     """
+    path = store.directory(stage, name, key) / file
     value: dict[str, Any] = json.loads(path.read_text())
     return value
 
 
-def check_table(table: str, tables: tuple[str, ...], stage: str) -> None:
-    """Raise ValueError unless ``table`` is one of the stems ``stage`` writes."""
+def table_path(
+    store: ArtifactStore, stage: str, name: str, key: str, table: str, *, tables: tuple[str, ...]
+) -> Path:
+    """The CSV file of table ``table`` of the artifact ``key`` of ``stage`` for ``name``.
+
+    Raises
+    ------
+    ValueError
+        Unless ``table`` is one of ``tables``, the stems the stage writes.
+    """
     if table not in tables:
         raise ValueError(f"{stage} writes no table {table!r} (one of {', '.join(tables)})")
+    return store.directory(stage, name, key) / f"{table}.csv"

@@ -58,12 +58,12 @@ class ChunkTask:
         return f"chunk {sweep} point {self.point} seeds {self.start}-{self.stop - 1}"
 
 
-def trial_seeds(root: int, start: int, stop: int) -> list[np.random.SeedSequence]:
+def trial_seeds(root: int, *, start: int, stop: int) -> list[np.random.SeedSequence]:
     """The seed sequences of trials ``start`` to ``stop - 1`` under root seed ``root``."""
     return [np.random.SeedSequence(root, spawn_key=(i,)) for i in range(start, stop)]
 
 
-def chunk_ranges(seeds: int, chunk: int) -> list[tuple[int, int]]:
+def chunk_ranges(seeds: int, *, chunk: int) -> list[tuple[int, int]]:
     """Split ``seeds`` trials into ranges of at most ``chunk``."""
     return [(a, min(a + chunk, seeds)) for a in range(0, seeds, chunk)]
 
@@ -71,9 +71,9 @@ def chunk_ranges(seeds: int, chunk: int) -> list[tuple[int, int]]:
 def run_chunk(task: ChunkTask) -> pd.DataFrame:
     """Run every condition of the point for the task's seeds: one row per condition and seed."""
     scenario = task.scenario
-    reference = SampledTrajectory(task.desired_t, task.desired_x)
-    cfg = epuck_config(scenario, list(task.sequence), list(task.times), reference)
-    seeds = trial_seeds(scenario.simulation.seed, task.start, task.stop)
+    desired = SampledTrajectory(task.desired_t, task.desired_x)
+    cfg = epuck_config(scenario, list(task.sequence), list(task.times), desired)
+    seeds = trial_seeds(scenario.simulation.seed, start=task.start, stop=task.stop)
     ids = np.arange(task.start, task.stop, dtype=np.int64)
     settle = loop_period(scenario) or 0.0
     out = run_monte_carlo(cfg, seeds, ids, scenario.name, settle=settle).runs

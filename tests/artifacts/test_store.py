@@ -158,3 +158,19 @@ def test_read_only_results_is_a_stage_error(tmp_path: Path) -> None:
         store = ArtifactStore(tmp_path / "results")
     with pytest.raises(StageError, match="cannot write"):
         write_one(store)
+
+
+def test_names_and_iter_artifacts_stay_inside_the_store(tmp_path: Path) -> None:
+    store = ArtifactStore(tmp_path)
+    write_one(store)
+    (tmp_path / "stage" / "unfinished").mkdir()  # a name without a complete artifact
+    (tmp_path / "reference" / "schedules" / "notakey").mkdir(parents=True)  # not the store's
+    (tmp_path / "bench").mkdir()
+    (tmp_path / "bench" / "sweep.csv").write_text("x\n")
+    assert store.names("stage") == ["scen"]
+    assert store.names("stage", complete=False) == ["scen", "unfinished"]
+    assert store.names("missing") == []
+    assert [(a.stage, a.scenario, a.key) for a in store.iter_artifacts()] == [
+        ("stage", "scen", "k" * 64)
+    ]
+    assert store.verify() == []

@@ -78,3 +78,27 @@ def test_four_stages_end_to_end(tmp_path: Path, small_scenario: Path) -> None:
     assert {p: p.stat().st_mtime_ns for p in results.rglob("manifest.json")} == manifests
     assert "report all: up to date" in res.stderr
     assert "Lemma 2" in report and "fails" in report
+
+
+def test_the_stage_graph_runs_what_a_stage_reads_first() -> None:
+    from pipeline.stages.graph import StageStep, walk
+    from pipeline.stages.runner import STAGES
+
+    assert [s.name for s in walk(STAGES, "simulate")] == ["build", "optimize", "simulate"]
+    assert [s.name for s in walk(STAGES, "optimize")] == ["build", "optimize"]
+    assert [s.name for s in walk(STAGES, "build")] == ["build"]
+    assert STAGES["simulate"].inputs == ("build", "optimize")
+    with pytest.raises(ValueError, match="unknown stage"):
+        walk(STAGES, "report")
+    loop = {n: StageStep(n, (m,), STAGES["build"].run) for n, m in (("a", "b"), ("b", "a"))}
+    with pytest.raises(ValueError, match="read each other"):
+        walk(loop, "a")
+
+
+def test_each_robot_model_names_a_registered_engine() -> None:
+    from pipeline.robots.registry import ROBOTS
+    from pipeline.stages.engines import ENGINES, is_monte_carlo
+
+    assert {m.engine for m in ROBOTS.values()} <= set(ENGINES)
+    assert is_monte_carlo("epuck-batched") and not is_monte_carlo("unicycle-noiseless-rk4")
+    assert not is_monte_carlo(None) and not is_monte_carlo("replay-single-run")

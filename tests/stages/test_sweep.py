@@ -23,9 +23,9 @@ TABLES = ("runs.csv", "summary.csv", "paired.csv", "points.csv")
 
 
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+def serial_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """(world directory, results) of one serial run of the tiny sweep, shared by the tests."""
-    root = tmp_path_factory.mktemp("sweep-reference")
+    root = tmp_path_factory.mktemp("sweep-serial-run")
     world = root / "world"
     world.mkdir()
     (world / "tinypuck.toml").write_text(TINYPUCK)
@@ -49,9 +49,9 @@ def run_sweep(results: Path, sweep: Path, *extra: str) -> str:
 
 @pytest.mark.slow
 def test_tables_are_identical_whatever_the_executor_and_chunking(
-    reference: tuple[Path, Path], tmp_path: Path
+    serial_run: tuple[Path, Path], tmp_path: Path
 ) -> None:
-    world, serial = reference
+    world, serial = serial_run
     sweep = world / "tiny-sweep.toml"
     variants = {
         "processes-2x3": ("--executor", "processes", "--workers", "2", "--chunk", "3"),
@@ -76,9 +76,9 @@ def test_tables_are_identical_whatever_the_executor_and_chunking(
 
 
 def test_without_markings_every_condition_agrees_and_odometry_ignores_markings(
-    reference: tuple[Path, Path],
+    serial_run: tuple[Path, Path],
 ) -> None:
-    runs = pd.read_csv(sweep_dir(reference[1]) / "runs.csv")
+    runs = pd.read_csv(sweep_dir(serial_run[1]) / "runs.csv")
     assert list(dict.fromkeys(runs["condition"])) == [
         "odometry-only",
         "beam-updates",
@@ -122,9 +122,9 @@ def test_a_point_equal_to_the_base_repeats_the_simulate_stage(
 
 
 def test_a_failing_chunk_is_named_and_a_rerun_computes_only_the_missing_ones(
-    reference: tuple[Path, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    serial_run: tuple[Path, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    sweep = reference[0] / "tiny-sweep.toml"
+    sweep = serial_run[0] / "tiny-sweep.toml"
 
     def broken(task: ChunkTask) -> pd.DataFrame:
         if task.point == 2 and task.start == 5:
@@ -152,15 +152,15 @@ def test_a_failing_chunk_is_named_and_a_rerun_computes_only_the_missing_ones(
     assert "12 chunks (7 stored), computing 5" in out
     for table in TABLES:
         assert (sweep_dir(results) / table).read_bytes() == (
-            sweep_dir(reference[1]) / table
+            sweep_dir(serial_run[1]) / table
         ).read_bytes()
 
 
 def test_more_seeds_reuse_the_stored_chunks(
-    reference: tuple[Path, Path], tiny_world: Path, tmp_path: Path
+    serial_run: tuple[Path, Path], tiny_world: Path, tmp_path: Path
 ) -> None:
     results = tmp_path / "r"
-    shutil.copytree(reference[1], results)  # 12 seeds in chunks of 5
+    shutil.copytree(serial_run[1], results)  # 12 seeds in chunks of 5
     sweep = tiny_world / "tiny-sweep.toml"
     sweep.write_text(sweep.read_text().replace("seeds = 12", "seeds = 15"))
     out = run_sweep(results, sweep, "--executor", "serial")
@@ -192,10 +192,10 @@ def test_a_bad_point_stops_everything_before_running(tiny_world: Path, tmp_path:
     assert not results.exists()
 
 
-def test_the_report_includes_the_sweep(reference: tuple[Path, Path], tmp_path: Path) -> None:
+def test_the_report_includes_the_sweep(serial_run: tuple[Path, Path], tmp_path: Path) -> None:
     results = tmp_path / "r"
-    shutil.copytree(reference[1], results)
-    tiny_world = reference[0]
+    shutil.copytree(serial_run[1], results)
+    tiny_world = serial_run[0]
     res = runner.invoke(
         app, ["--results", str(results), "simulate", str(tiny_world / "tinypuck.toml")]
     )
@@ -209,13 +209,13 @@ def test_the_report_includes_the_sweep(reference: tuple[Path, Path], tmp_path: P
 
 @pytest.mark.slow
 def test_a_running_dask_cluster_given_by_address_gives_the_same_tables(
-    reference: tuple[Path, Path], tmp_path: Path
+    serial_run: tuple[Path, Path], tmp_path: Path
 ) -> None:
     import logging
 
     from distributed import LocalCluster
 
-    world, serial = reference
+    world, serial = serial_run
     with LocalCluster(
         n_workers=2, threads_per_worker=1, dashboard_address=None, silence_logs=logging.ERROR
     ) as cluster:
@@ -230,14 +230,14 @@ def test_a_running_dask_cluster_given_by_address_gives_the_same_tables(
         ).read_bytes()
 
 
-def test_a_bad_scheduler_is_one_line_exit_1(reference: tuple[Path, Path], tmp_path: Path) -> None:
+def test_a_bad_scheduler_is_one_line_exit_1(serial_run: tuple[Path, Path], tmp_path: Path) -> None:
     res = runner.invoke(
         app,
         [
             "--results",
             str(tmp_path / "r"),
             "sweep",
-            str(reference[0] / "tiny-sweep.toml"),
+            str(serial_run[0] / "tiny-sweep.toml"),
             "--executor",
             "dask",
             "--scheduler",
@@ -249,7 +249,7 @@ def test_a_bad_scheduler_is_one_line_exit_1(reference: tuple[Path, Path], tmp_pa
     assert len(errors) == 1 and "cannot reach the dask scheduler nonsense://nowhere" in errors[0]
     assert "Traceback" not in res.output
     res = runner.invoke(
-        app, ["sweep", str(reference[0] / "tiny-sweep.toml"), "--scheduler", "tcp://h:1"]
+        app, ["sweep", str(serial_run[0] / "tiny-sweep.toml"), "--scheduler", "tcp://h:1"]
     )
     assert res.exit_code == 2 and "needs --executor dask" in res.output
 

@@ -110,3 +110,11 @@ def test_shared_pools_keep_their_workers_between_calls(tmp_path: Path) -> None:
         after: set[int] = set()
         run_tasks(list(range(4)), worker_pid, spec, lambda t, r: after.add(r), pools=pools)
         assert after and not after & first  # the broken pool's workers were replaced
+
+
+def test_the_executors_are_a_table_the_cli_offers() -> None:
+    from cli.sweep_cmd import Executor
+    from pipeline.sweeps.executors import EXECUTORS
+
+    assert list(EXECUTORS) == ["serial", "processes", "dask"]
+    assert [e.value for e in Executor] == list(EXECUTORS)
