@@ -27,14 +27,14 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import kernels
-from .adjoint import BUILTIN_FAMILIES, build_cost_kernel, switching_cost_kernel
-from .kernels import CompiledMode
+from .adjoint import build_cost_kernel, switching_cost_kernel
+from .kernels import BUILTIN_FAMILIES, CompiledMode
 from .modes import Mode
 
 DesiredFunction = Callable[[float], NDArray[np.float64]]
@@ -186,20 +186,57 @@ def evaluate_switching_cost(
     """
     if method not in ("auto", "forward", "adjoint"):
         raise ValueError(f"method must be auto, forward or adjoint, got {method!r}")
+    bounds = _segment_bounds(len(sequence), t0, tf, tau)
     if method != "forward":
         fast = _compiled_inputs(modes, cost)
         if fast is not None:
-            return _evaluate_compiled(fast, sequence, x0, t0, tf, tau, cost, order, steps)
+            return _evaluate_compiled(fast, sequence, x0, bounds, cost, order, steps)
         if method == "adjoint":
             raise ValueError("the adjoint path needs modes of one compiled family and samples")
+    return _evaluate_forward(modes, sequence, x0, bounds, cost, order, steps)
+
+
+def _segment_bounds(m: int, t0: float, tf: float, tau: ArrayLike) -> NDArray[np.float64]:
+    """``(t0, τ_1, …, τ_K, tf)`` for m segments, checked: K = m − 1 and non-decreasing."""
     tt = np.asarray(tau, dtype=float).reshape(-1)
-    m = len(sequence)
-    K = m - 1
-    if tt.size != K:
-        raise ValueError(f"need {K} switching times for {m} modes, got {tt.size}")
+    if tt.size != m - 1:
+        raise ValueError(f"need {m - 1} switching times for {m} modes, got {tt.size}")
     bounds = np.concatenate([[t0], tt, [tf]])
     if np.any(np.diff(bounds) < 0):
         raise ValueError("switching times must be non-decreasing inside [t0, tf]")
+    return bounds
+
+
+def _rk4_segment(
+    rhs: Callable[[float, State], State], y: State, a: float, h: float, steps: int
+) -> State:
+    """``steps`` classical RK4 steps of size h from ``(a, y)`` of all the integrated states."""
+    t = a
+    for _ in range(steps):
+        k1 = rhs(t, y)
+        k2 = rhs(t + h / 2, tuple(u + (h / 2) * v for u, v in zip(y, k1, strict=True)))
+        k3 = rhs(t + h / 2, tuple(u + (h / 2) * v for u, v in zip(y, k2, strict=True)))
+        k4 = rhs(t + h, tuple(u + h * v for u, v in zip(y, k3, strict=True)))
+        y = tuple(
+            u + (h / 6) * (p + 2 * q + 2 * r + s)
+            for u, p, q, r, s in zip(y, k1, k2, k3, k4, strict=True)
+        )
+        t = a + h * (_ + 1)
+    return y
+
+
+def _evaluate_forward(
+    modes: Sequence[Mode],
+    sequence: Sequence[int],
+    x0: ArrayLike,
+    bounds: NDArray[np.float64],
+    cost: QuadraticTracking,
+    order: int,
+    steps: int,
+) -> CostEvaluation:
+    """The forward-sensitivity route of :func:`evaluate_switching_cost` (see the module)."""
+    m = len(sequence)
+    K = m - 1
     W = cost.matrix()
     ref = cost.desired
     x = np.asarray(x0, dtype=float).copy()
@@ -222,22 +259,9 @@ def evaluate_switching_cost(
         npairs = ns * (ns + 1) // 2 if order >= 2 else 0
         pj, pk = pj_all[:npairs], pk_all[:npairs]
         if b > a:
-            h = (b - a) / steps
-
             rhs = _segment_rhs(mode, ns, npairs, pj, pk, W, ref)
-
-            y = (x, S[:ns], Sjk[:npairs], np.array([J]), G[:ns], H[:npairs])
-            t = a
-            for _ in range(steps):
-                k1 = rhs(t, y)
-                k2 = rhs(t + h / 2, tuple(u + (h / 2) * v for u, v in zip(y, k1, strict=True)))
-                k3 = rhs(t + h / 2, tuple(u + (h / 2) * v for u, v in zip(y, k2, strict=True)))
-                k4 = rhs(t + h, tuple(u + h * v for u, v in zip(y, k3, strict=True)))
-                y = tuple(
-                    u + (h / 6) * (p + 2 * q + 2 * r + s)
-                    for u, p, q, r, s in zip(y, k1, k2, k3, k4, strict=True)
-                )
-                t = a + h * (_ + 1)
+            y0: State = (x, S[:ns], Sjk[:npairs], np.array([J]), G[:ns], H[:npairs])
+            y = _rk4_segment(rhs, y0, a, (b - a) / steps, steps)
             x = y[0]
             S[:ns], Sjk[:npairs] = y[1], y[2]
             J = float(y[3][0])
@@ -309,20 +333,12 @@ def _evaluate_compiled(
     fast: tuple[Any, NDArray[np.float64]],
     sequence: Sequence[int],
     x0: ArrayLike,
-    t0: float,
-    tf: float,
-    tau: ArrayLike,
+    bounds: NDArray[np.float64],
     cost: QuadraticTracking,
     order: int,
     steps: int,
 ) -> CostEvaluation:
-    tt = np.asarray(tau, dtype=float).reshape(-1)
-    m = len(sequence)
-    if tt.size != m - 1:
-        raise ValueError(f"need {m - 1} switching times for {m} modes, got {tt.size}")
-    bounds = np.concatenate([[t0], tt, [tf]])
-    if np.any(np.diff(bounds) < 0):
-        raise ValueError("switching times must be non-decreasing inside [t0, tf]")
+    """The compiled costate route of :func:`evaluate_switching_cost`."""
     assert cost.samples is not None
     rt, rx = cost.samples
     J, g, H, xf, seg = fast[0](
@@ -339,6 +355,14 @@ def _evaluate_compiled(
     return CostEvaluation(float(J), g, H, xf, seg)
 
 
+class CostDerivatives(NamedTuple):
+    """J, its gradient (K,) and its Hessian (K, K) in the interior switching times."""
+
+    cost: float
+    gradient: NDArray[np.float64]
+    hessian: NDArray[np.float64]
+
+
 def switching_cost(
     modes: Sequence[Mode],
     sequence: Sequence[int],
@@ -348,10 +372,10 @@ def switching_cost(
     tau: ArrayLike,
     cost: QuadraticTracking,
     steps: int = DEFAULT_STEPS,
-) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
+) -> CostDerivatives:
     """``(J, ∂J/∂τ, ∂²J/∂τ²)`` of eq. (16) (squared) at the interior switching times ``tau``.
 
     See :func:`evaluate_switching_cost` for the parameters and the method.
     """
     ev = evaluate_switching_cost(modes, sequence, x0, t0, tf, tau, cost, order=2, steps=steps)
-    return ev.cost, ev.gradient, ev.hessian
+    return CostDerivatives(ev.cost, ev.gradient, ev.hessian)
