@@ -8,6 +8,8 @@ Then ``ḋ = −v``, ``v̇ = u^v``, ``φ̇ = −ω``, ``ω̇ = u^θ``: two doubl
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
@@ -29,9 +31,21 @@ def chase_linear_model() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return a, b
 
 
-def lqr_gain(
-    a: ArrayLike, b: ArrayLike, q: ArrayLike, r: ArrayLike
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+class LqrSolution(NamedTuple):
+    """The LQR gain K (m, n) of ``u = −K z`` and the Riccati solution P (n, n)."""
+
+    gain: NDArray[np.float64]
+    riccati: NDArray[np.float64]
+
+
+class RiccatiSolution(NamedTuple):
+    """Times-to-go ``t₂ − t`` (s) and P at each, shape (len(times), n, n)."""
+
+    times_to_go: NDArray[np.float64]
+    riccati: NDArray[np.float64]
+
+
+def lqr_gain(a: ArrayLike, b: ArrayLike, q: ArrayLike, r: ArrayLike) -> LqrSolution:
     """Infinite-horizon LQR: ``(K, P)`` with ``u = −K z``, P from the algebraic Riccati equation.
 
     This is the ``t₂ → ∞`` limit of eq. (13), ``AᵀP + PA − PBR⁻¹BᵀP + Q = 0``.
@@ -39,7 +53,7 @@ def lqr_gain(
     a_, b_, q_, r_ = (np.asarray(m, dtype=float) for m in (a, b, q, r))
     p = scipy.linalg.solve_continuous_are(a_, b_, q_, r_)
     k = np.linalg.solve(r_, b_.T @ p)
-    return k, p
+    return LqrSolution(k, p)
 
 
 def finite_horizon_riccati(
@@ -48,9 +62,10 @@ def finite_horizon_riccati(
     q: ArrayLike,
     r: ArrayLike,
     p2: ArrayLike,
+    *,
     horizon: float,
     times: ArrayLike | None = None,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+) -> RiccatiSolution:
     """Integrate the Riccati equation (13) backwards from ``P(t₂) = P₂``.
 
     The paper prints eq. (13) with ``+PBR⁻¹BᵀP``; the correct Riccati equation has a minus sign:
@@ -79,4 +94,4 @@ def finite_horizon_riccati(
         return np.asarray(0.5 * (dp + dp.T)).reshape(-1)
 
     sol = solve_ivp(rhs, (0.0, float(ts.max())), p2_.reshape(-1), t_eval=ts, rtol=1e-10, atol=1e-12)
-    return ts, sol.y.T.reshape(-1, n, n)
+    return RiccatiSolution(ts, sol.y.T.reshape(-1, n, n))

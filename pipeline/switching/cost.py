@@ -178,9 +178,9 @@ def evaluate_switching_cost(
     steps
         RK4 steps per segment (the integration tolerance: error O((segment / steps)⁴)).
     method
-        ``"forward"``: the forward sensitivities above, for any modes (the reference path);
+        ``"forward"``: the forward sensitivities above, for any modes (the check of the other);
         ``"adjoint"``: the compiled costate route of :mod:`pipeline.switching.adjoint`, linear
-        in the number of modes, for modes of one compiled family and a sampled reference;
+        in the number of modes, for modes of one compiled family and a sampled x_d;
         ``"auto"``: ``adjoint`` where it applies, else ``forward``. Both integrate x and J by
         the same RK4, so J agrees to rounding; the derivatives agree to the integration error.
     """

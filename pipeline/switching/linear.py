@@ -2,8 +2,8 @@
 
 For a segment of length h under ``ẋ = A x`` starting at y, ``∫_0^h xᵀ W x dt = yᵀ M(h) y`` with
 ``M(h) = F₂₂ᵀ F₁₂`` from ``exp([[−Aᵀ, W], [0, A]] h) = [[F₁₁, F₁₂], [0, F₂₂]]`` (Van Loan), and
-``y ↦ F₂₂ y = e^{Ah} y``. Chaining segments gives J(τ) exactly (to rounding), the reference against
-which the sensitivity derivatives are checked.
+``y ↦ F₂₂ y = e^{Ah} y``. Chaining segments gives J(τ) exactly (to rounding), the closed form
+against which the sensitivity derivatives are checked.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def linear_switching_cost(
     tau: ArrayLike,
     weight: ArrayLike,
 ) -> Any:
-    """Closed-form ``J(τ) = ∫ xᵀ W x dt`` for linear modes (reference x_d = 0).
+    """Closed-form ``J(τ) = ∫ xᵀ W x dt`` for linear modes (desired x_d = 0).
 
     Real for real ``tau``; complex ``tau`` gives the complex-step extension (J is analytic in τ).
     """

@@ -2,7 +2,7 @@
 the baselines an expert would use instead (SciPy L-BFGS-B with the exact gradient, SciPy
 trust-constr with the exact gradient and Hessian, BFGS with finite differences), one run, side
 by side, on fig3, the linear benchmark, fishing from three starts and fig6's schedule (about 190
-modes), with SwitchTimeOpt.jl's published figures as a labelled reference row; and how the cost
+modes), with SwitchTimeOpt.jl's published figures as a labelled row; and how the cost
 of a simulation grows with the number of modes on both derivative routes.
 
 Writes ``results/bench/switching_baselines.csv``, ``switching_scaling.csv`` and
@@ -66,7 +66,7 @@ def fig6_schedule() -> dict:  # type: ignore[type-arg]
     up to 0.05 s: a large problem from a start near a good local optimum."""
     sc = load_scenario(SCENARIOS / "fig6.toml")
     ref = json.loads((SCENARIOS.parent / "results/reference/schedules/fig6.json").read_text())
-    _, reference = desired_trajectory(sc)
+    _, desired = desired_trajectory(sc)
     t = time_grid(0.0, sc.simulation.duration, sc.simulation.dt, [])
     tau = np.array(ref["times"])
     gaps = np.diff(np.concatenate([[0.0], tau, [sc.simulation.duration]]))
@@ -74,11 +74,11 @@ def fig6_schedule() -> dict:  # type: ignore[type-arg]
     return {
         "modes": scenario_modes(sc),
         "seq": sequence_indices(sc, ref["sequence"]),
-        "x0": initial_state(sc, reference),
+        "x0": initial_state(sc, desired),
         "t0": 0.0,
         "tf": sc.simulation.duration,
         "tau0": tau + shift,
-        "cost": QuadraticTracking.sampled(np.array(sc.optimize.weight), t, reference.sample(t)),
+        "cost": QuadraticTracking.sampled(np.array(sc.optimize.weight), t, desired.sample(t)),
         "steps": sc.optimize.steps,
     }
 
@@ -133,7 +133,7 @@ def problems() -> list[tuple[str, dict]]:  # type: ignore[type-arg]
 
 
 #: SwitchTimeOpt.jl's own figures for its fishing example (its paper and README: 51-177 cost
-#: evaluations, 0.27-0.65 s, on its authors' machine): a reference, not a run here.
+#: evaluations, 0.27-0.65 s, on its authors' machine): quoted, not a run here.
 PUBLISHED = [
     {
         "problem": "fishing, 9 modes (published)",

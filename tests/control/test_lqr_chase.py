@@ -38,14 +38,14 @@ def test_finite_horizon_gain_tends_to_the_care_gain() -> None:
     Q, R = np.eye(4), np.eye(2)
     K_inf, _ = lqr_gain(A, B, Q, R)
     horizons = np.array([0.5, 2.0, 8.0, 30.0])
-    _, P = finite_horizon_riccati(A, B, Q, R, np.zeros((4, 4)), 30.0, horizons)
+    _, P = finite_horizon_riccati(A, B, Q, R, np.zeros((4, 4)), horizon=30.0, times=horizons)
     gaps = [np.abs(np.linalg.solve(R, B.T @ p) - K_inf).max() for p in P]
     assert all(b < a for a, b in itertools.pairwise(gaps))
     assert gaps[-1] < 1e-8
     # and each P(t) satisfies the (correctly signed) Riccati equation
     s = 3.0
     _, (P1, P2) = finite_horizon_riccati(
-        A, B, Q, R, np.zeros((4, 4)), s + 1e-4, [s - 1e-4, s + 1e-4]
+        A, B, Q, R, np.zeros((4, 4)), horizon=s + 1e-4, times=[s - 1e-4, s + 1e-4]
     )
     dP = (P2 - P1) / 2e-4
     Pm = 0.5 * (P1 + P2)
