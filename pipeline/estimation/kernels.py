@@ -52,6 +52,18 @@ def model_array(model: EstimatorModel) -> NDArray[np.float64]:
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
+def move(
+    x: NDArray[np.float64], motion: NDArray[np.float64], ds: float, dth: float, c: float, s: float
+) -> None:
+    """The pose ``x[:3]`` moved by ``Δs`` (m) along the midpoint heading of cosine ``c`` and sine
+    ``s`` and turned by ``Δθ`` (rad), in place; ``motion`` receives (Δs, Δθ)."""
+    x[0] = x[0] + ds * c
+    x[1] = x[1] + ds * s
+    x[2] = x[2] + dth
+    motion[0], motion[1] = ds, dth
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def pose_predict(
     model: NDArray[np.float64],
     x: NDArray[np.float64],
@@ -81,10 +93,7 @@ def pose_predict(
     P[0, 1] = P[1, 0] = p01
     P[0, 2] = P[2, 0] = p02
     P[1, 2] = P[2, 1] = p12
-    x[0] = x[0] + ds * c
-    x[1] = x[1] + ds * s
-    x[2] = x[2] + dth
-    motion[0], motion[1] = ds, dth
+    move(x, motion, ds, dth, c, s)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -153,11 +162,8 @@ def calibrating_predict(
     for i in range(3):
         for j in range(3):
             P[i, j] += g0[i] * g0[j] * wl + g1[i] * g1[j] * wr
-    symmetrize(P)
-    x[0] = x[0] + ds * c
-    x[1] = x[1] + ds * sn
-    x[2] = x[2] + dth
-    motion[0], motion[1] = ds, dth
+    symmetrize(P, 6)
+    move(x, motion, ds, dth, c, sn)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -212,9 +218,9 @@ def joseph_update(
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def symmetrize(P: NDArray[np.float64]) -> None:
-    """``P ← (P + Pᵀ)/2`` in place (as the self-calibrating filter symmetrizes)."""
-    n = P.shape[0]
+def symmetrize(P: NDArray[np.float64], n: int) -> None:
+    """``P ← (P + Pᵀ)/2`` in place, ``P`` (n, n) (as the self-calibrating filter symmetrizes;
+    ``n`` a constant of the caller, so that the loops unroll)."""
     for i in range(n):
         for j in range(i):
             m = 0.5 * (P[i, j] + P[j, i])
@@ -223,10 +229,9 @@ def symmetrize(P: NDArray[np.float64]) -> None:
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def copy_upper(P: NDArray[np.float64]) -> None:
-    """``P``'s lower triangle set from its upper one, in place (as the pose filters' six packed
-    entries keep the covariance)."""
-    n = P.shape[0]
+def copy_upper(P: NDArray[np.float64], n: int) -> None:
+    """``P``'s lower triangle set from its upper one, in place, ``P`` (n, n) (as the pose
+    filters' six packed entries keep the covariance; ``n`` a constant of the caller)."""
     for i in range(n):
         for j in range(i):
             P[i, j] = P[j, i]
@@ -267,9 +272,9 @@ def update(
     (m²)."""
     nu, S = joseph_update(x, P, z, h, H, R, work)
     if code == CALIBRATING:
-        symmetrize(P)
+        symmetrize(P, 6)
     else:
-        copy_upper(P)
+        copy_upper(P, 3)
     return nu, S
 
 
