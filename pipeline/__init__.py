@@ -26,6 +26,8 @@ __version__ = "0.1.0"
 COMPILED_MODULES = (
     "switching/kernels.py",
     "switching/adjoint.py",
+    "switching/forward_pass.py",
+    "switching/loops.py",
     "estimation/kernel_formulas.py",
     "estimation/kernels.py",
     "sim/epuck_formulas.py",

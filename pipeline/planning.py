@@ -77,9 +77,8 @@ def plan_schedule(
     on_window: Callable[[int, int], None] | None = None,
 ) -> PlanResult:
     """Find the schedule of ``scenario`` by its ``optimize.method``, tracking the sampled x_d
-    ``desired``; ``on_window(done, total)`` is meant to be called as the heuristic's windows
-    complete (:func:`pipeline.switching.windowed.run_windowed_heuristic` takes it but does not
-    call it yet).
+    ``desired``; ``on_window(done, total)`` is called as the heuristic's windows complete (by
+    :func:`pipeline.switching.windowed.run_windowed_heuristic`).
 
     The trust-region steps factor matrices of a few hundred rows, for which BLAS threads only
     contend (a 150 × 150 eigendecomposition took 56 ms with threads on a busy 2-core machine,

@@ -15,7 +15,7 @@ kernel, only the parameter rows change); otherwise from the fixed ratios of the 
 (:attr:`ReplanSpec.ratios`), and without those on eq. (1)'s nominal kinematics (``replanning``).
 Re-plans of one seed are at least ``min_interval`` apart. A re-plan keeps each mode at least
 ``keep`` times its offline duration (floors) and may change the window's sequence only by a
-cost-justified removal or insertion (:func:`pipeline.control.replanning.revise_window`).
+cost-justified removal or insertion (:func:`pipeline.control.revision.revise_window`).
 """
 
 from __future__ import annotations

@@ -34,13 +34,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import kernels
 from .adjoint import build_cost_kernel, switching_cost_kernel
+from .defaults import DEFAULT_STEPS
 from .kernels import BUILTIN_FAMILIES, CompiledMode
 from .modes import Mode
 
 DesiredFunction = Callable[[float], NDArray[np.float64]]
-
-#: Default number of RK4 steps per segment.
-DEFAULT_STEPS = 40
 
 
 @dataclass(frozen=True)

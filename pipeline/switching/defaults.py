@@ -21,8 +21,8 @@ scenarios share.
 
 from __future__ import annotations
 
-from .cost import DEFAULT_STEPS
-
+#: RK4 steps per mode segment of a library call that does not say.
+DEFAULT_STEPS = 40
 #: RK4 steps per mode segment of a scenario whose ``[optimize]`` table does not say.
 SCENARIO_STEPS = 30
 #: Newton iterations of a library call of the optimizer (and per heuristic round).

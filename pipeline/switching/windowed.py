@@ -81,7 +81,7 @@ def run_windowed_heuristic(
     seq: list[int] = []
     durations: list[float] = []
     results = []
-    for a, b in itertools.pairwise(edges):
+    for k, (a, b) in enumerate(itertools.pairwise(edges)):
         inside = (t > a) & (t < b)
         tw = np.concatenate([[a], t[inside], [b]])
         xw = np.stack([np.interp(tw, t, xd[:, j]) for j in range(xd.shape[1])], axis=1)
@@ -92,5 +92,7 @@ def run_windowed_heuristic(
         state = evaluate_switching_cost(
             modes, res.sequence, state, float(a), float(b), res.tau, cost, order=0, steps=opt.steps
         ).final_state
+        if on_window is not None:
+            on_window(k + 1, n)
     seq, dur = drop_collapsed(seq, np.asarray(durations), tol=COLLAPSED * (tf - t0))
     return WindowedResult(seq, t0 + np.cumsum(dur)[:-1], results, edges)
