@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..io.names import list_toml, read_name, valid_name
 from ..io.reader import TableReader, find_toml, read_toml
 from .dataset_spec import (
     ASSOCIATION_RULES,
@@ -52,9 +53,7 @@ def load_dataset(path: str | Path) -> Dataset:
 def parse_dataset(data: Any, source: str, base: Path, default_name: str = "dataset") -> Dataset:
     """Validate a parsed TOML document; relative paths are taken from ``base``."""
     top = TableReader(data, source)
-    name = top.string("name", default_name)
-    if not name or not all(ch.isalnum() or ch in "-_." for ch in name):
-        raise top.error("name", "use letters, digits, '-', '_' or '.' only")
+    name = read_name(top, default_name)
     description = top.string("description", "")
     log = _log(top.table("log", required=True), base)
     gmap = _map(top.table("map", required=True), base)
@@ -181,7 +180,7 @@ def _estimators(top: TableReader) -> tuple[EstimatorConfig, ...]:
     seen: set[str] = set()
     for i, t in enumerate(tables):
         name = t.string("name")
-        if not name or not all(ch.isalnum() or ch in "-_." for ch in name):
+        if not valid_name(name):
             raise InputError(top.source, f"estimators[{i}].name", "use letters, digits, -_.")
         if name in seen:
             raise InputError(top.source, f"estimators[{i}].name", f"duplicate name {name!r}")
@@ -277,4 +276,4 @@ def find_dataset(name_or_file: str, scenario_dir: Path) -> Path:
 
 def list_datasets(datasets_dir: Path) -> list[Path]:
     """The dataset files of a directory, sorted by name."""
-    return sorted(datasets_dir.glob("*.toml"))
+    return list_toml(datasets_dir)
