@@ -19,7 +19,6 @@ from .switching.defaults import GTOL, SCENARIO_MAX_ITER, SCENARIO_MAX_MODES, SCE
 from .switching.heuristic import HeuristicOptions
 
 TRAJECTORY_KINDS: tuple[str, ...] = ("primitives", "line", "circle", "lemniscate", "polyline")
-ROBOT_MODELS: tuple[str, ...] = ("unicycle", "epuck")
 
 
 @dataclass(frozen=True)

@@ -119,6 +119,7 @@ class FilterpyBeamEKF:
         self,
         ds: float,
         dth: float,
+        *,
         var_ds: float,
         var_dth: float,
         noise_cov: NDArray[np.float64] | None = None,
@@ -140,7 +141,7 @@ class FilterpyBeamEKF:
         self.ekf.predict_x = lambda u=0: None  # the state was advanced above
         self.ekf.predict()
 
-    def update(self, line: ArrayLike, offset: ArrayLike, r: float, z: float = 0.0) -> None:
+    def update(self, line: ArrayLike, offset: ArrayLike, *, r: float, z: float = 0.0) -> None:
         """Beam-crossing update through ``ExtendedKalmanFilter.update`` (measurement ``z``)."""
 
         def hx(x: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -161,7 +161,7 @@ class FilterpyPoseFilter:
         L = self.model.axle_length
         ds, dth = 0.5 * (dl + dr), (dr - dl) / L
         cov = wheel_noise_covariance(np.array([dl]), np.array([dr]), L, self.model.wheel_variance)
-        self.ekf.predict(ds, dth, 0.0, 0.0, noise_cov=cov[0])
+        self.ekf.predict(ds, dth, var_ds=0.0, var_dth=0.0, noise_cov=cov[0])
         self._motion = (ds, dth)
 
     @property
@@ -180,5 +180,5 @@ class FilterpyPoseFilter:
         return self._motion
 
     def update(self, line: ArrayLike, offset: ArrayLike, r: float, z: float) -> tuple[float, float]:
-        self.ekf.update(line, offset, r, z)
+        self.ekf.update(line, offset, r=r, z=z)
         return float(self.ekf.ekf.y[0, 0]), float(self.ekf.ekf.S[0, 0])

@@ -134,7 +134,7 @@ class Beam:
         s = rel @ (seg / length)
         return np.asarray((s >= -tol) & (s <= length + tol))
 
-    def drawing_points(self, extent: float) -> NDArray[np.float64]:
+    def drawing_points(self, *, extent: float) -> NDArray[np.float64]:
         """Two points (2, 2) to draw the beam; lines and rays are cut at ``extent`` metres."""
         if self.kind == "segment":
             assert self.start is not None and self.end is not None

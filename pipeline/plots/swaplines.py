@@ -22,7 +22,7 @@ def swap_lines_figure(landmarks: pd.DataFrame, path: pd.DataFrame, events: pd.Da
     lo, hi = allpts.min(axis=0), allpts.max(axis=0)
     pad = 0.15 * float(max(hi - lo))
     for ray in swap_lines(pts, list(landmarks["name"])):
-        seg = ray.drawing_points(10.0)
+        seg = ray.drawing_points(extent=10.0)
         ax.plot(seg[:, 0], seg[:, 1], color="tab:orange", lw=0.8, ls="--", alpha=0.8)
     ax.plot(xy[:, 0], xy[:, 1], color="k", lw=1.2, label="path")
     ax.plot(xy[0, 0], xy[0, 1], "ko", ms=4)

@@ -35,7 +35,7 @@ def draw_world(
 ) -> None:
     """Landmarks as labelled dots and beams as dashed lines, cut at ``extent`` metres."""
     for bm in beams:
-        pts = bm.drawing_points(extent)
+        pts = bm.drawing_points(extent=extent)
         ax.plot(pts[:, 0], pts[:, 1], ls="--", lw=1.0, color="tab:orange", alpha=0.8)
     for lm in landmarks:
         ax.plot(lm["x"], lm["y"], "o", color="tab:green", ms=7)

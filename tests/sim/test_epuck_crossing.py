@@ -62,7 +62,7 @@ def updated_batched(line, est, ds, dth, P, r):  # type: ignore[no-untyped-def]
 def updated_filterpy(line, est, ds, dth, P, r):  # type: ignore[no-untyped-def]
     z, extra, grazing = entry_edge(est, P[2, 2], line, OFFSET, width=W, ds=ds, dth=dth)
     ekf = FilterpyBeamEKF(est, P)
-    ekf.update(line, OFFSET, r + extra, z)
+    ekf.update(line, OFFSET, r=r + extra, z=z)
     return ekf.s, grazing
 
 
