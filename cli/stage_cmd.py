@@ -20,6 +20,7 @@ from pipeline.stages.reference import (
     ReferencePaths,
     check_reference,
 )
+from pipeline.stages.report import index_path
 from pipeline.stages.reproduce import Job, replay_job, reproduce_all, scenario_jobs
 from pipeline.stages.simulate import STAGE as SIMULATE
 from pipeline.stages.sweep import STAGE as SWEEP
@@ -109,8 +110,8 @@ def report(
     else:
         names = sctx.store.names(SIMULATE, complete=False)  # a missing artifact is an error
         group = "all"
-    res = run_report(sctx, names, group, sweep_names)
-    typer.echo(str(sctx.store.root / "report.md"))
+    res = run_report(sctx, names, group=group, sweeps=sweep_names)
+    typer.echo(str(index_path(sctx.store)))
     typer.echo(str(res.path), err=True)
 
 
@@ -161,7 +162,7 @@ def reproduce(
             trials=filtering_trials,
             on_job=lambda i, n: sctx.report_progress("reproduce", i, n),
         )
-    typer.echo(str(sctx.store.root / "report.md"))
+    typer.echo(str(index_path(sctx.store)))
 
 
 @handle_errors
@@ -220,7 +221,7 @@ def check_reference_cmd(
     paths = ReferencePaths(
         reference, reference_runs, sweep_reference if sweeps else None, schedules
     )
-    result = check_reference(stage_context(ctx), paths, update)
+    result = check_reference(stage_context(ctx), paths, update=update)
     if update:
         files = [p for p in result.written if p.parent != schedules]
         n = len(result.written) - len(files)

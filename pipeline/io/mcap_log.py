@@ -104,6 +104,7 @@ def world_scene(
     width: float,
     landmarks: NDArray[np.float64],
     landmark_names: list[str],
+    *,
     extent: float,
 ) -> dict[str, Any]:
     """A SceneUpdate drawing the markings (as wide lines ``extent`` m either side of the foot
@@ -174,6 +175,7 @@ def write_run_log(
     events: list[dict[str, Any]],
     scene: dict[str, Any],
     marking_names: list[str],
+    *,
     every: int = 3,
 ) -> bytes:
     """One run as MCAP bytes: poses every ``every`` steps, the world at t = 0, each detection."""

@@ -16,12 +16,6 @@ from ..estimation.batched import POSE_NAMES
 from ..estimation.registry import ordered
 from .epuck_engine import EpuckRun
 
-# The consistency tables were in this module; the simulate stage imports them from here.
-from .epuck_metrics_consistency import calibration_series as calibration_series
-from .epuck_metrics_consistency import consistency_series as consistency_series
-from .epuck_metrics_consistency import consistency_summary as consistency_summary
-from .epuck_metrics_consistency import nis_series as nis_series
-
 METRICS = (
     "estimate_rms_m",
     "estimate_max_m",

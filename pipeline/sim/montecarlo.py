@@ -9,7 +9,7 @@ numpy engine (:func:`~pipeline.sim.epuck_engine.run_epuck`, the documented model
 estimator runs on) or, when the condition has a compiled kernel
 (:data:`pipeline.estimation.kernels.KERNELS`), by default by the compiled engine
 (:func:`~pipeline.sim.epuck_compiled.run_epuck_compiled`), which gives the same runs to rounding
-(1e-9) several times faster (:func:`engine_for`).
+(1e-9) several times faster (:func:`implementation_for`).
 """
 
 from __future__ import annotations
@@ -27,20 +27,19 @@ from .epuck_config import EpuckConfig
 from .epuck_engine import EpuckRun, concat_runs, run_epuck
 from .epuck_metrics import run_table
 
-# loop_period reads the scenario, so it moved to epuck_setup; the stage and the sweeps import it
-# from here.
-from .epuck_setup import loop_period as loop_period
-
 #: Seeds per batch (bounds memory; results do not depend on it).
 CHUNK = 250
-#: The engine choices of :func:`run_monte_carlo` (see :func:`engine_for`).
-ENGINES = ("auto", "numpy", "compiled")
+#: The implementations of the e-puck engine :func:`run_monte_carlo` may use (see
+#: :func:`implementation_for`): the stage-level engines are :mod:`pipeline.stages.engines`.
+IMPLEMENTATIONS = ("auto", "numpy", "compiled")
 
-Engine = Callable[[EpuckConfig, list[np.random.SeedSequence], str, tuple[int, ...]], EpuckRun]
+Implementation = Callable[
+    [EpuckConfig, list[np.random.SeedSequence], str, tuple[int, ...]], EpuckRun
+]
 
 
-def engine_for(condition: str, engine: str = "auto") -> Engine:
-    """The engine that runs ``condition``.
+def implementation_for(condition: str, implementation: str = "auto") -> Implementation:
+    """The implementation (numpy or compiled) of the e-puck engine that runs ``condition``.
 
     ``"numpy"``: the batched numpy engine, for any registered estimator. ``"compiled"``: the
     compiled engine, for a condition with a compiled kernel (:func:`has_kernel`). ``"auto"``: the
@@ -49,17 +48,19 @@ def engine_for(condition: str, engine: str = "auto") -> Engine:
     Raises
     ------
     ValueError
-        For an unknown engine, or ``"compiled"`` for a condition without a kernel.
+        For an unknown implementation, or ``"compiled"`` for a condition without a kernel.
     """
-    if engine not in ENGINES:
-        raise ValueError(f"unknown engine {engine!r} (known: {', '.join(ENGINES)})")
-    if engine == "numpy":
+    if implementation not in IMPLEMENTATIONS:
+        raise ValueError(
+            f"unknown implementation {implementation!r} (known: {', '.join(IMPLEMENTATIONS)})"
+        )
+    if implementation == "numpy":
         return run_epuck
     if has_kernel(condition):
         return run_epuck_compiled
-    if engine == "compiled":
+    if implementation == "compiled":
         raise ValueError(
-            f"condition {condition!r} has no compiled kernel; run it with engine='numpy' "
+            f"condition {condition!r} has no compiled kernel; run it with implementation='numpy' "
             "(or 'auto')"
         )
     return run_epuck
@@ -96,7 +97,7 @@ def run_monte_carlo(
     settle: float = 0.0,
     keep_runs: bool = False,
     chunk: int = CHUNK,
-    engine: str = "auto",
+    implementation: str = "auto",
 ) -> MonteCarlo:
     """Run every condition on every seed.
 
@@ -118,21 +119,22 @@ def run_monte_carlo(
         Whether to keep each condition's run over all seeds (for time series).
     chunk
         Seeds per batch.
-    engine
-        ``"auto"``, ``"numpy"`` or ``"compiled"`` (:func:`engine_for`; the runs agree to rounding).
+    implementation
+        ``"auto"``, ``"numpy"`` or ``"compiled"`` (:func:`implementation_for`; the runs agree to
+        rounding).
 
     Raises
     ------
     ValueError
-        For an unknown engine, or ``"compiled"`` with a condition that has no compiled kernel
-        (checked for every condition before any runs).
+        For an unknown implementation, or ``"compiled"`` with a condition that has no compiled
+        kernel (checked for every condition before any runs).
     """
     names = list(cfg.conditions if conditions is None else conditions)
     ids = np.asarray(ids, dtype=np.int64)
     tables = []
     out = MonteCarlo(pd.DataFrame())
     wanted = set(int(i) for i in record)
-    engines = {cond: engine_for(cond, engine) for cond in names}
+    chosen = {cond: implementation_for(cond, implementation) for cond in names}
     for cond in names:
         parts = []
         out.recorded[cond] = {}
@@ -140,7 +142,7 @@ def run_monte_carlo(
             batch = list(seeds[start : start + chunk])
             batch_ids = ids[start : start + len(batch)]
             rec = tuple(i for i, sid in enumerate(batch_ids) if int(sid) in wanted)
-            run = engines[cond](cfg, batch, cond, rec)
+            run = chosen[cond](cfg, batch, cond, rec)
             tables.append(run_table(run, scenario, batch_ids, cfg.lost_threshold, settle=settle))
             for i, data in run.recorded.items():
                 out.recorded[cond][int(batch_ids[i])] = data

@@ -18,17 +18,15 @@ from numpy.typing import NDArray
 from ..artifacts import ArtifactWriter
 from ..io.mcap_log import world_scene, write_run_log
 from ..sim.epuck_config import EpuckConfig
-from ..sim.epuck_metrics import (
+from ..sim.epuck_metrics import error_bands, error_per_loop, summary_table
+from ..sim.epuck_metrics_consistency import (
     calibration_series,
     consistency_series,
     consistency_summary,
-    error_bands,
-    error_per_loop,
     nis_series,
-    summary_table,
 )
-from ..sim.epuck_setup import epuck_config
-from ..sim.montecarlo import loop_period, run_monte_carlo
+from ..sim.epuck_setup import epuck_config, loop_period
+from ..sim.montecarlo import run_monte_carlo
 from ..specs import Scenario
 from .tables import table_bytes, write_table
 
@@ -143,7 +141,7 @@ class _RunLogs:
             cfg.width,
             cfg.landmarks,
             [lm.name for lm in scenario.landmarks],
-            2.0,
+            extent=2.0,
         )
         self.cfg, self.writer = cfg, writer
         self.every = max(1, round(0.1 / cfg.dt))
@@ -162,7 +160,7 @@ class _RunLogs:
                 data["events"],
                 self.scene,
                 self.names,
-                every,
+                every=every,
             ),
         )
         if seed_id == 0:

@@ -118,7 +118,7 @@ def reproduce_all(
             _run_pooled(ctx, order, pools, workers, trials, on_job)
         for sw in sweeps:
             run_sweep(ctx, sw, spec, pools)
-    return run_report(ctx, sorted(names), "all", [sw.name for sw in sweeps])
+    return run_report(ctx, sorted(names), group="all", sweeps=[sw.name for sw in sweeps])
 
 
 def _run_here(ctx: StageContext, job: Job, trials: int) -> None:

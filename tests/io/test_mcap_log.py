@@ -21,7 +21,7 @@ def make_log() -> tuple[bytes, int, int]:
     rec = run.recorded[0]
     names = ["m0", "m60", "m120"]
     scene = world_scene(
-        cfg.markings.lines, names, cfg.width, cfg.landmarks, ["E", "N", "W", "S"], 2.0
+        cfg.markings.lines, names, cfg.width, cfg.landmarks, ["E", "N", "W", "S"], extent=2.0
     )
     data = write_run_log(
         run.t, rec["truth"], rec["estimate"], cfg.desired, rec["events"], scene, names, every=3

@@ -16,7 +16,7 @@ from pipeline.sim import epuck_config
 from pipeline.sim.epuck_compiled import _SeedDraws, has_kernel, run_epuck_compiled
 from pipeline.sim.epuck_config import MarkingSet
 from pipeline.sim.epuck_engine import EpuckRun, run_epuck
-from pipeline.sim.montecarlo import engine_for, run_monte_carlo
+from pipeline.sim.montecarlo import implementation_for, run_monte_carlo
 
 from .test_epuck_engine import loop_config
 
@@ -167,23 +167,25 @@ def test_results_do_not_depend_on_batching(condition: str) -> None:
 def test_dispatch_rule() -> None:
     assert all(has_kernel(c) for c in ("odometry-only", "beam-updates", "self-calibrating"))
     assert not has_kernel("replanning")
-    assert engine_for("beam-updates") is run_epuck_compiled
-    assert engine_for("beam-updates", "numpy") is run_epuck
-    assert engine_for("replanning") is run_epuck  # no kernel: the numpy engine
+    assert implementation_for("beam-updates") is run_epuck_compiled
+    assert implementation_for("beam-updates", "numpy") is run_epuck
+    assert implementation_for("replanning") is run_epuck  # no kernel: the numpy engine
     with pytest.raises(ValueError, match="no compiled kernel"):
-        engine_for("replanning", "compiled")
-    with pytest.raises(ValueError, match="unknown engine"):
-        engine_for("beam-updates", "fortran")
+        implementation_for("replanning", "compiled")
+    with pytest.raises(ValueError, match="unknown implementation"):
+        implementation_for("beam-updates", "fortran")
     with pytest.raises(ValueError, match="no compiled kernel"):
         run_epuck_compiled(loop_config(steps=10), np.random.SeedSequence(0).spawn(1), "replanning")
     cfg = loop_config(steps=120)
     seeds = np.random.SeedSequence(4).spawn(2)
     with pytest.raises(ValueError, match="no compiled kernel"):
         run_monte_carlo(
-            cfg, seeds, np.arange(2), "loops", conditions=["replanning"], engine="compiled"
+            cfg, seeds, np.arange(2), "loops", conditions=["replanning"], implementation="compiled"
         )
     tables = [
-        run_monte_carlo(cfg, seeds, np.arange(2), "loops", conditions=CONDITIONS, engine=e).runs
+        run_monte_carlo(
+            cfg, seeds, np.arange(2), "loops", conditions=CONDITIONS, implementation=e
+        ).runs
         for e in ("numpy", "auto")
     ]
     numeric = tables[0].select_dtypes("number").columns

@@ -94,7 +94,7 @@ def update_reference(ctx: StageContext, paths: ReferencePaths) -> list[Path]:
 
 
 def check_reference(
-    ctx: StageContext, paths: ReferencePaths, update: bool = False
+    ctx: StageContext, paths: ReferencePaths, *, update: bool = False
 ) -> ReferenceCheck:
     """Compare the current results with the committed references (or, with ``update``, rewrite
     them): the schedules first, then the e-puck scenarios (level and paired checks), then the

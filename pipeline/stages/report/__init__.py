@@ -22,7 +22,7 @@ from ..context import StageContext, StageResult, claim, done
 from .epuck import calibration_table, epuck_figures, epuck_section, goal_table
 from .filtering import filtering_section
 from .loading import ScenarioResults, load_results, report_inputs
-from .rendering import render, write_index, write_sections
+from .rendering import index_path, render, write_index, write_sections
 from .replay import replay_section
 from .schedules import schedule_figures, schedules_section, tracking_section
 from .section import FoundSection, Section
@@ -38,6 +38,7 @@ __all__ = [
     "epuck_section",
     "filtering_section",
     "goal_table",
+    "index_path",
     "load_results",
     "render",
     "replay_section",
@@ -55,7 +56,11 @@ matplotlib.rcParams["figure.max_open_warning"] = 0  # the report closes all its 
 
 
 def run_report(
-    ctx: StageContext, names: list[str], group: str = "all", sweeps: list[str] | None = None
+    ctx: StageContext,
+    names: list[str],
+    *,
+    group: str = "all",
+    sweeps: list[str] | None = None,
 ) -> StageResult:
     """Build the report over scenarios ``names`` and the newest artifacts of ``sweeps``, and
     write ``results/report.md``; the sections are read and drawn only when the report is not

@@ -7,11 +7,19 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 
-from ...artifacts import ArtifactWriter, atomic_write_bytes
+from ...artifacts import ArtifactStore, ArtifactWriter, atomic_write_bytes
 from ...artifacts.store import remove_stale_temporaries
 from ..context import StageContext
 from ..tables import markdown, write_table
 from .section import Section
+
+#: The report's file name, in its artifact and (as the index) at the results directory's top.
+REPORT_FILE = "report.md"
+
+
+def index_path(store: ArtifactStore) -> Path:
+    """``results/report.md``: the newest report, with links into its artifact."""
+    return store.root / REPORT_FILE
 
 
 def write_sections(writer: ArtifactWriter, sections: list[Section]) -> None:
@@ -23,7 +31,7 @@ def write_sections(writer: ArtifactWriter, sections: list[Section]) -> None:
         for fname, fig in sec.figures.items():
             writer.write_figure(f"figures/{fname}", fig)
             plt.close(fig)
-    writer.write_text("report.md", render(sections, prefix=""))
+    writer.write_text(REPORT_FILE, render(sections, prefix=""))
 
 
 def render(sections: list[Section], prefix: str) -> str:
@@ -42,11 +50,11 @@ def render(sections: list[Section], prefix: str) -> str:
 def write_index(ctx: StageContext, artifact: Path) -> None:
     """Write ``results/report.md``: the artifact's report with links into the artifact."""
     rel = artifact.relative_to(ctx.store.root).as_posix() + "/"
-    text = (artifact / "report.md").read_text()
+    text = (artifact / REPORT_FILE).read_text()
     text = text.replace("](figures/", f"]({rel}figures/")
     text = _relink_tables(text, rel)
     remove_stale_temporaries(ctx.store.root)
-    atomic_write_bytes(ctx.store.root / "report.md", text.encode("utf-8"))
+    atomic_write_bytes(index_path(ctx.store), text.encode("utf-8"))
 
 
 def _relink_tables(text: str, rel: str) -> str:
