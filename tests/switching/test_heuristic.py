@@ -62,8 +62,18 @@ def test_heuristic_improves_and_records_rounds() -> None:
     assert all(a != b for a, b in zip(res.sequence, res.sequence[1:], strict=False))
     assert np.all(np.diff(res.tau) > 0)
     assert res.iterations >= 1 and res.evaluations >= res.iterations
+    done: list[tuple[int, int]] = []
     win = run_windowed_heuristic(
-        modes, LANDMARKS, desired.t, desired.x, x0, cost, window=4.0, options=opts
+        modes,
+        LANDMARKS,
+        desired.t,
+        desired.x,
+        x0,
+        cost,
+        window=4.0,
+        options=opts,
+        on_window=lambda k, n: done.append((k, n)),
     )
     assert len(win.windows) == 2
+    assert done == [(1, 2), (2, 2)]  # the optimize stage's progress bar follows the windows
     assert np.all(np.diff(win.tau) > 0) and 0 < win.tau.min() and win.tau.max() < 8.0
