@@ -18,6 +18,7 @@ which is not inside the segment in general; we read it as the middle third.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -79,11 +80,12 @@ class HeuristicOptions:
     gtol: float = GTOL
 
 
-class Spent:
+class Spent(ABC):
     """Newton iterations and trajectory simulations summed over the parts of a result."""
 
+    @abstractmethod
     def _parts(self) -> Sequence[Any]:
-        raise NotImplementedError
+        """The parts (each with ``iterations`` and ``evaluations``) the result is made of."""
 
     @property
     def iterations(self) -> int:

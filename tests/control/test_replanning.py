@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from pipeline.control import ChaseParameters, chase_modes
 from pipeline.control.chase import BodyKinematics
-from pipeline.control.replanning import ReplanOptions, replan
+from pipeline.control.replanning import Replan, ReplanOptions, replan
 from pipeline.switching import QuadraticTracking, evaluate_switching_cost, optimize_switching_times
 
 LMS = np.array([[-1.0, 2.0], [2.0, 2.5], [1.5, -0.5]])
@@ -189,43 +189,32 @@ def detour(optimal: np.ndarray) -> tuple[list[int], np.ndarray, float, np.ndarra
     return seq, tau, t_now, x_now.final_state
 
 
-def test_without_floors_a_replan_closes_a_mode_for_good(
-    detour: tuple[list[int], np.ndarray, float, np.ndarray],
-) -> None:
+Detour = tuple[list[int], np.ndarray, float, np.ndarray]
+
+
+def replan_detour(
+    detour: Detour, *, revise: bool = True, floor: np.ndarray | None = None
+) -> Replan:
+    """:func:`replan` of the detour schedule over a 10 s window (5 iterations, 40 steps)."""
     seq, tau, t_now, x_now = detour
-    res = replan(
-        MODES,
-        seq,
-        tau,
-        t_now,
-        x_now,
-        COST,
-        T,
-        options=ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40),
-    )
+    opts = ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40, revise=revise)
+    return replan(MODES, seq, tau, t_now, x_now, COST, T, options=opts, floor=floor)
+
+
+def test_without_floors_a_replan_closes_a_mode_for_good(detour: Detour) -> None:
+    seq, tau, t_now, _x_now = detour
+    res = replan_detour(detour)
     d = durations(res.times)
     assert d[3] == 0.0  # the detour is closed: a zero-length mode
     assert d[2] == pytest.approx(t_now - tau[1])  # and so is the rest of the running mode
     assert res.sequence.tolist() == seq and res.change == ""
 
 
-def test_floors_keep_every_mode_open(
-    detour: tuple[list[int], np.ndarray, float, np.ndarray],
-) -> None:
-    seq, tau, t_now, x_now = detour
+def test_floors_keep_every_mode_open(detour: Detour) -> None:
+    seq, tau, _t_now, _x_now = detour
     floor = 0.5 * durations(tau)
-    opts = ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40, revise=False)
-    res = replan(MODES, seq, tau, t_now, x_now, COST, T, options=opts, floor=floor)
-    closed = replan(
-        MODES,
-        seq,
-        tau,
-        t_now,
-        x_now,
-        COST,
-        T,
-        options=ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40),
-    )
+    res = replan_detour(detour, revise=False, floor=floor)
+    closed = replan_detour(detour)
     d = durations(res.times)
     assert res.sequence.tolist() == seq and res.change == ""
     assert np.all(d[2:] >= floor[2:] - 1e-9)  # the running mode counts the time it has run
@@ -234,33 +223,11 @@ def test_floors_keep_every_mode_open(
     assert res.cost_after > closed.cost_after  # the floor costs what closing it would save
 
 
-def test_a_revision_removes_a_mode_where_the_cost_says_it_pays(
-    detour: tuple[list[int], np.ndarray, float, np.ndarray],
-) -> None:
-    seq, tau, t_now, x_now = detour
+def test_a_revision_removes_a_mode_where_the_cost_says_it_pays(detour: Detour) -> None:
+    _seq, tau, t_now, _x_now = detour
     floor = 0.5 * durations(tau)
-    kept = replan(
-        MODES,
-        seq,
-        tau,
-        t_now,
-        x_now,
-        COST,
-        T,
-        ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40, revise=False),
-        floor,
-    )
-    res = replan(
-        MODES,
-        seq,
-        tau,
-        t_now,
-        x_now,
-        COST,
-        T,
-        options=ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40),
-        floor=floor,
-    )
+    kept = replan_detour(detour, revise=False, floor=floor)
+    res = replan_detour(detour, floor=floor)
     assert res.change == "removed"
     assert res.sequence.tolist() == SEQ  # the detour removed, its neighbours merged
     assert res.cost_after < kept.cost_after  # measured 5.84 against 6.09
