@@ -14,7 +14,13 @@ from pipeline.estimation.odometry_filters import (
     sensor_point,
     wheel_travels,
 )
-from pipeline.replay.association import ACCEPTED, AMBIGUOUS, NO_CANDIDATE, associate
+from pipeline.replay.association import (
+    ACCEPTED,
+    AMBIGUOUS,
+    NO_CANDIDATE,
+    Association,
+    associate,
+)
 from pipeline.replay.detections import detect_all, detect_changes, hysteresis_colour
 from pipeline.replay.groundmap import grid_from_cells
 from pipeline.replay.registration import align_odometry, register_map, sensor_points
@@ -140,57 +146,34 @@ def test_association_respects_the_colour_entered_and_the_gate() -> None:
     p0, p1, nrm = g.p0, g.p1, g.normal
     cov = np.eye(2) * 0.003**2
     moving_east = np.array([0.003, 0.0])
+
+    def at(
+        x: float,
+        entered_white: bool,
+        *,
+        c: np.ndarray = cov,
+        v: np.ndarray = moving_east,
+        ambiguity: float = 0.0,
+    ) -> Association:
+        return associate(
+            np.array([x, 0.015]),
+            c,
+            v,
+            entered_white,
+            p0,
+            p1,
+            nrm,
+            gate=9.21,
+            ambiguity=ambiguity,
+            tolerance=0.1,
+        )
+
     # entering white moving east: only x = 0.03 (normal +x) fits, even nearer x = 0.06
-    a = associate(
-        np.array([0.05, 0.015]),
-        cov,
-        moving_east,
-        True,
-        p0,
-        p1,
-        nrm,
-        gate=9.21,
-        ambiguity=0.0,
-        tolerance=0.1,
-    )
+    a = at(0.05, True)
     assert a.status == NO_CANDIDATE  # 2 cm from x = 0.03: outside the gate
-    a = associate(
-        np.array([0.035, 0.015]),
-        cov,
-        moving_east,
-        True,
-        p0,
-        p1,
-        nrm,
-        gate=9.21,
-        ambiguity=0.0,
-        tolerance=0.1,
-    )
+    a = at(0.035, True)
     assert a.status == ACCEPTED and p0[a.segment][0] == pytest.approx(0.03)
-    a = associate(
-        np.array([0.058, 0.015]),
-        cov,
-        moving_east,
-        False,
-        p0,
-        p1,
-        nrm,
-        gate=9.21,
-        ambiguity=0.0,
-        tolerance=0.1,
-    )
+    a = at(0.058, False)
     assert a.status == ACCEPTED and p0[a.segment][0] == pytest.approx(0.06)
-    wide = np.eye(2) * 0.02**2
-    a = associate(
-        np.array([0.045, 0.015]),
-        wide,
-        np.zeros(2),
-        True,
-        p0,
-        p1,
-        nrm,
-        gate=9.21,
-        ambiguity=2.0,
-        tolerance=0.1,
-    )
+    a = at(0.045, True, c=np.eye(2) * 0.02**2, v=np.zeros(2), ambiguity=2.0)
     assert a.status == AMBIGUOUS
