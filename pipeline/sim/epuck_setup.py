@@ -11,29 +11,57 @@ take the :class:`EpuckConfig` alone.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 
 from ..robots import EpuckParams
 from ..scenario_numerics import chase_parameters, initial_state, landmark_array, sequence_indices
-from ..specs import Scenario, wheel_variance
+from ..specs import EstimatorSpec, NoiseSpec, Scenario, SensorSpec, wheel_variance
 from ..trajectories import SampledTrajectory
 from .epuck_config import EpuckConfig, MarkingSet
 from .epuck_replanning import ReplanSpec
 
 
 def epuck_params(scenario: Scenario) -> EpuckParams:
-    """The scenario's nominal e-puck parameters."""
+    """The scenario's nominal e-puck parameters (the :class:`EpuckParams` fields of its robot)."""
     r = scenario.robot
-    return EpuckParams(
-        wheel_radius=r.wheel_radius,
-        axle_length=r.axle_length,
-        steps_per_revolution=r.steps_per_revolution,
-        max_steps_per_second=r.max_steps_per_second,
-        sensor_forward=r.sensor_forward,
-        sensor_lateral=tuple(r.sensor_lateral),
-    )
+    return EpuckParams(**{f.name: getattr(r, f.name) for f in dataclasses.fields(EpuckParams)})
+
+
+#: The :class:`EpuckConfig` fields that hold a noise, sensor or estimator spec field under
+#: another name: ``{spec field: config field}``.
+RENAMED = {
+    "marking_width": "width",
+    "sigma": "sensor_sigma",
+    "left_wheel_scale": "left_scale",
+    "right_wheel_scale": "right_scale",
+    "initial_position_sigma": "init_position_sigma",
+    "initial_heading_sigma": "init_heading_sigma",
+}
+#: The per-step multiplicative wheel σ of the specs, which the config holds as variances per
+#: metre (:func:`pipeline.specs.wheel_variance`): ``{spec field: config field}``.
+AS_VARIANCE = {
+    "wheel_speed_sigma": "wheel_variance",
+    "wheel_sigma": "filter_wheel_variance",
+    "calibrating_wheel_sigma": "calibrating_wheel_variance",
+}
+
+
+def spec_fields(*specs: NoiseSpec | SensorSpec | EstimatorSpec) -> dict[str, Any]:
+    """Every field of ``specs`` as the :class:`EpuckConfig` keyword it becomes (:data:`RENAMED`,
+    :data:`AS_VARIANCE`; the others keep their names)."""
+    out: dict[str, Any] = {}
+    for spec in specs:
+        for f in dataclasses.fields(spec):
+            value = getattr(spec, f.name)
+            if f.name in AS_VARIANCE:
+                out[AS_VARIANCE[f.name]] = wheel_variance(value)
+            else:
+                out[RENAMED.get(f.name, f.name)] = value
+    return out
 
 
 def epuck_config(
@@ -54,7 +82,6 @@ def epuck_config(
     seq = np.array(sequence_indices(scenario, sequence), dtype=np.int64)
     mode = seq[np.searchsorted(np.asarray(times, dtype=float), t[:-1], side="right")]
     x0 = initial_state(scenario, desired)
-    noise, sensor, est = scenario.noise, scenario.sensor, scenario.estimator
     return EpuckConfig(
         params=epuck_params(scenario),
         dt=sim.dt,
@@ -69,28 +96,6 @@ def epuck_config(
         v0=float(x0[3]),
         w0=float(x0[4]),
         markings=MarkingSet.from_beams(scenario.beams),
-        width=sensor.marking_width,
-        debounce=sensor.debounce,
-        miss_probability=sensor.miss_probability,
-        false_rate=sensor.false_rate,
-        labelled=sensor.labelled,
-        sensor_sigma=sensor.sigma,
-        wheel_variance=noise.wheel_variance_per_metre,
-        left_scale=noise.left_wheel_scale,
-        right_scale=noise.right_wheel_scale,
-        axle_scale=noise.axle_scale,
-        init_position_sigma=noise.initial_position_sigma,
-        init_heading_sigma=noise.initial_heading_sigma,
-        filter_wheel_variance=wheel_variance(est.wheel_sigma),
-        gate=est.gate,
-        lost_threshold=est.lost_threshold,
-        population=noise.population,
-        wheel_scale_spread=noise.wheel_scale_spread,
-        axle_scale_spread=noise.axle_scale_spread,
-        conditions=est.conditions,
-        calibrating_wheel_variance=wheel_variance(est.calibrating_wheel_sigma),
-        wheel_scale_sigma=est.wheel_scale_sigma,
-        axle_scale_sigma=est.axle_scale_sigma,
         replan=ReplanSpec(
             sequence=seq,
             times=np.asarray(times, dtype=float),
@@ -98,6 +103,7 @@ def epuck_config(
             t=t.astype(np.float64),
             desired=desired.sample(t),
         ),
+        **spec_fields(scenario.noise, scenario.sensor, scenario.estimator),
     )
 
 
