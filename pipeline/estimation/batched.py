@@ -147,9 +147,10 @@ class BatchEstimator(ABC):
         """
 
     @property
-    @abstractmethod
     def state(self) -> Array:
-        """The full state estimates (S, n), columns named by :attr:`state_names`."""
+        """The full state estimates (S, n), columns named by :attr:`state_names` (the pose,
+        unless the estimator's state carries more than the pose)."""
+        return self.pose
 
     @property
     @abstractmethod

@@ -115,10 +115,6 @@ class _PoseFilter(BatchEstimator):
         return nu, S
 
     @property
-    def state(self) -> Array:
-        return self._pose
-
-    @property
     def state_variance(self) -> Array:
         return np.stack([self.P6[0], self.P6[3], self.P6[5]], axis=1)
 
