@@ -225,20 +225,22 @@ def check_number(
     return x
 
 
+#: How an error names the kind of a value it did not expect; ``bool`` before ``int`` (a
+#: boolean is an integer to ``isinstance``).
+_KIND_NAMES: tuple[tuple[type, str], ...] = (
+    (bool, "a boolean"),
+    (int, "an integer"),
+    (float, "a number"),
+    (str, "a string"),
+    (list, "an array"),
+    (dict, "a table"),
+)
+
+
 def _kind(value: Any) -> str:
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, int):
-        return "an integer"
-    if isinstance(value, float):
-        return "a number"
-    if isinstance(value, str):
-        return "a string"
-    if isinstance(value, list):
-        return "an array"
-    if isinstance(value, dict):
-        return "a table"
-    return type(value).__name__
+    return next(
+        (name for kind, name in _KIND_NAMES if isinstance(value, kind)), type(value).__name__
+    )
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
