@@ -9,6 +9,7 @@ e-puck's own parameters, markings, noise and estimator; the scenario is read now
 
 from __future__ import annotations
 
+import dataclasses
 from typing import NamedTuple
 
 import numpy as np
@@ -49,25 +50,24 @@ def sequence_indices(scenario: Scenario, names: tuple[str, ...] | list[str]) -> 
     return [scenario.landmark_index(n) for n in names]
 
 
+#: A closed-form x_d: a dataclass whose fields are trajectory spec fields of the same names.
+ParametricTrajectory = LineTrajectory | CircleTrajectory | LemniscateTrajectory | PolylineTrajectory
+
+#: The closed-form x_d of each parametric trajectory kind.
+PARAMETRIC_TRAJECTORIES: dict[str, type[ParametricTrajectory]] = {
+    "line": LineTrajectory,
+    "circle": CircleTrajectory,
+    "lemniscate": LemniscateTrajectory,
+    "polyline": PolylineTrajectory,
+}
+
+
 def parametric_desired(spec: TrajectorySpec) -> DesiredTrajectory:
-    """The closed-form x_d of a parametric trajectory spec."""
-    if spec.kind == "line":
-        return LineTrajectory(start=spec.start, heading=spec.heading, speed=spec.speed)
-    if spec.kind == "circle":
-        return CircleTrajectory(
-            center=spec.center,
-            radius=spec.radius,
-            speed=spec.speed,
-            start_angle=spec.start_angle,
-            direction=spec.direction,
-        )
-    if spec.kind == "lemniscate":
-        return LemniscateTrajectory(
-            center=spec.center, half_width=spec.half_width, period=spec.period
-        )
-    if spec.kind == "polyline":
-        return PolylineTrajectory(points=spec.points, speed=spec.speed, closed=spec.closed)
-    raise ValueError(f"{spec.kind!r} is not a parametric trajectory")
+    """The closed-form x_d of a parametric trajectory spec (:data:`PARAMETRIC_TRAJECTORIES`)."""
+    kind = PARAMETRIC_TRAJECTORIES.get(spec.kind)
+    if kind is None:
+        raise ValueError(f"{spec.kind!r} is not a parametric trajectory")
+    return kind(**{f.name: getattr(spec, f.name) for f in dataclasses.fields(kind)})
 
 
 def initial_state(
