@@ -52,7 +52,7 @@ from ..estimation.batched import BatchEstimator
 from ..estimation.pose_filters import wheel_noise_covariance
 from ..estimation.registry import estimator
 from ..robots import wheel_speeds
-from .epuck_config import EpuckConfig, SeedStreams
+from .epuck_config import EpuckConfig, RobotRatios, SeedStreams
 from .epuck_formulas import chase_features, chase_law, midpoint_step, wheel_travel
 from .epuck_recording import STATE_PERIOD, EpuckRun, Recorder, concat_runs
 from .epuck_replanning import Replanner
@@ -68,9 +68,11 @@ from .epuck_updates import Updates
 __all__ = [
     "GRAZING_SIGMAS",
     "STATE_PERIOD",
+    "CommandStep",
     "EpuckRun",
+    "Speeds",
+    "Travel",
     "associate",
-    "chase_accelerations",
     "command_step",
     "concat_runs",
     "edge_measurement",
@@ -83,25 +85,37 @@ __all__ = [
 ]
 
 
-class Accelerations(NamedTuple):
-    """The chase law's accelerations (S,): ``u0`` (m/s²) and ``u1`` (rad/s²)."""
+class Speeds(NamedTuple):
+    """Commanded body speeds (S,): ``v`` (m/s) and ``w`` (rad/s)."""
 
-    u0: NDArray[np.float64]
-    u1: NDArray[np.float64]
+    v: NDArray[np.float64]
+    w: NDArray[np.float64]
 
 
-def chase_accelerations(
-    cfg: EpuckConfig,
-    landmark: NDArray[np.float64],
-    est: NDArray[np.float64],
-    vc: NDArray[np.float64],
-    wc: NDArray[np.float64],
-) -> Accelerations:
-    """``u = −K z(x̂)`` (eq. 17) for estimates (S, 3) and commanded speeds (S,).
+class CommandStep(NamedTuple):
+    """One control period's commands (S,) (:func:`command_step`): the realized commanded
+    ``speeds``, the commanded left and right wheel travels ``dl``, ``dr`` (m) and the
+    ``odometry``'s increments (nominal axle)."""
 
-    Same features as :func:`pipeline.control.chase.chase_values`, with cos φ and sin φ taken
-    from the relative position directly (one arctan per seed).
+    speeds: Speeds
+    dl: NDArray[np.float64]
+    dr: NDArray[np.float64]
+    odometry: Travel
+
+
+def command_step(
+    cfg: EpuckConfig, landmark: NDArray[np.float64], est: NDArray[np.float64], speeds: Speeds
+) -> CommandStep:
+    """One control period of the controller and odometry, shared by both engines, for
+    estimates ``est`` (S, 3) and commanded speeds ``speeds``.
+
+    The chase law ``u = −K z(x̂)`` (eq. 17) on the estimate gives accelerations (the features of
+    :func:`pipeline.control.chase.chase_values`, with cos φ and sin φ taken from the relative
+    position directly: one arctan per seed), integrated into commanded body speeds, turned into
+    saturated wheel speeds; returns the realized commanded speeds, the commanded wheel travels
+    (m) and the odometry increments with the nominal axle.
     """
+    vc, wc = speeds
     rx = landmark[0] - est[:, 0]
     ry = landmark[1] - est[:, 1]
     along, _, d2, d, phi = chase_features(rx, ry, np.cos(est[:, 2]), np.sin(est[:, 2]))
@@ -114,50 +128,17 @@ def chase_accelerations(
         cos_phi = np.divide(along, d, out=np.ones_like(d), where=d > 0)
         z0 = d * np.abs(cos_phi) ** k
     z2 = d2 / (d2 + cfg.fade * cfg.fade) * phi
-    return Accelerations(*chase_law(cfg.gain, z0, vc, z2, wc))
-
-
-class CommandStep(NamedTuple):
-    """One control period's commands (S,) (:func:`command_step`)."""
-
-    vc: NDArray[np.float64]
-    """The realized commanded speed (m/s)."""
-    wc: NDArray[np.float64]
-    """The realized commanded turn rate (rad/s)."""
-    dl: NDArray[np.float64]
-    """The commanded left wheel travel (m)."""
-    dr: NDArray[np.float64]
-    """The commanded right wheel travel (m)."""
-    ds: NDArray[np.float64]
-    """The odometry's distance increment (m, nominal axle)."""
-    dth: NDArray[np.float64]
-    """The odometry's heading increment (rad, nominal axle)."""
-
-
-def command_step(
-    cfg: EpuckConfig,
-    landmark: NDArray[np.float64],
-    est: NDArray[np.float64],
-    vc: NDArray[np.float64],
-    wc: NDArray[np.float64],
-) -> CommandStep:
-    """One control period of the controller and odometry, shared by both engines.
-
-    The chase law (eq. 17) on the estimate gives accelerations, integrated into commanded body
-    speeds, turned into saturated wheel speeds; returns the realized commanded speeds
-    ``(vc, wc)``, the commanded wheel travels ``(dl, dr)`` (m) and the odometry increments
-    ``(ds, dth)`` with the nominal axle.
-    """
+    u0, u1 = chase_law(cfg.gain, z0, vc, z2, wc)
     prm = cfg.params
     L, dt = prm.axle_length, cfg.dt
-    u0, u1 = chase_accelerations(cfg, landmark, est, vc, wc)
     vl, vr = wheel_speeds(vc + u0 * dt, wc + u1 * dt, L, prm.max_wheel_speed)
     dl, dr = vl * dt, vr * dt
-    return CommandStep(0.5 * (vl + vr), (vr - vl) / L, dl, dr, 0.5 * (dl + dr), (dr - dl) / L)
+    odometry = Travel(0.5 * (dl + dr), (dr - dl) / L)
+    return CommandStep(Speeds(0.5 * (vl + vr), (vr - vl) / L), dl, dr, odometry)
 
 
 class Travel(NamedTuple):
-    """The true distance ``ds`` (m) and turn ``dth`` (rad) of a step (S,)."""
+    """The distance ``ds`` (m) and turn ``dth`` (rad) of a step (S,)."""
 
     ds: NDArray[np.float64]
     dth: NDArray[np.float64]
@@ -168,7 +149,7 @@ def true_travel(
     dl: NDArray[np.float64],
     dr: NDArray[np.float64],
     normal: NDArray[np.float64],
-    ratios: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    ratios: RobotRatios,
 ) -> Travel:
     """The true distance and turn ``(Δs, Δθ)`` (m, rad) for commanded wheel travels (m, (S,)).
 
@@ -271,7 +252,7 @@ def run_epuck(
     planner = replanner(cfg, S) if entry.batched.replans else None
     # the true pose as three contiguous arrays (the hot path reads and writes them every step)
     tx, ty, tth = (np.full(S, float(v)) for v in cfg.x0)
-    vc, wc = np.full(S, cfg.v0), np.full(S, cfg.w0)
+    speeds = Speeds(np.full(S, cfg.v0), np.full(S, cfg.w0))
     sensors = FloorSensors(cfg, streams, seeds=S)
     rec = Recorder(cfg, filt, record, seeds=S)
     updates = Updates(cfg, filt, rec, seeds=S)
@@ -282,7 +263,7 @@ def run_epuck(
             if planner is None
             else cfg.landmarks[planner.table[:, k]].T  # each seed's own plan
         )
-        vc, wc, dl, dr, _, _ = command_step(cfg, goal, filt.pose, vc, wc)
+        speeds, dl, dr, _ = command_step(cfg, goal, filt.pose, speeds)
         normal, uni = streams.step(k)
         ds_t, dth_t = true_travel(cfg, dl, dr, normal, ratios)
         tx, ty, tth = midpoint_step(tx, ty, tth, ds_t, dth_t)
@@ -290,7 +271,7 @@ def run_epuck(
         events = sensors.sense((k + 1) * cfg.dt, tx, ty, tth, uni)
         updated = updates.apply(events, k)
         if planner is not None and updated:
-            planner.after_updates(np.concatenate(updated), k, filt.state, vc, wc)
+            planner.after_updates(np.concatenate(updated), k, filt.state, *speeds)
         rec.log(k + 1, tx, ty, tth)
     rec.flush()
     return _result(condition, cfg, filt, rec, sensors, updates, planner, ratios)
@@ -304,7 +285,7 @@ def _result(
     sensors: FloorSensors,
     updates: Updates,
     planner: Replanner | None,
-    ratios: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    ratios: RobotRatios,
 ) -> EpuckRun:
     """The :class:`EpuckRun` of the phases' records."""
     S = rec.pos_err.shape[1]

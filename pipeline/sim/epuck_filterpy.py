@@ -22,6 +22,7 @@ from ..robots import midpoint_pose
 from .epuck_config import EpuckConfig, SeedStreams
 from .epuck_engine import (
     GRAZING_SIGMAS,
+    Speeds,
     command_step,
     initial_estimate,
     replanner,
@@ -210,7 +211,7 @@ def run_filterpy_engine(
     filt = entry.filterpy(cfg.estimator_model(), est0[0], p0)
     updates = entry.batched.uses_detections
     planner = replanner(cfg, 1) if entry.batched.replans else None
-    vc, wc = np.array([cfg.v0]), np.array([cfg.w0])
+    speeds = Speeds(np.array([cfg.v0]), np.array([cfg.w0]))
     crossings = Crossings(cfg, streams)
     out_truth = [truth[0].copy()]
     out_est = [filt.pose.copy()]
@@ -220,7 +221,7 @@ def run_filterpy_engine(
     for k in range(cfg.n_steps):
         est = filt.pose.reshape(1, 3)
         mode = cfg.mode_of_step[k] if planner is None else planner.table[0, k]
-        vc, wc, dl, dr, _, _ = command_step(cfg, cfg.landmarks[mode], est, vc, wc)
+        speeds, dl, dr, _ = command_step(cfg, cfg.landmarks[mode], est, speeds)
         n_updates = len(nis)
         normal, uni = streams.step(k)
         truth = midpoint_pose(truth, *true_travel(cfg, dl, dr, normal, ratios))
@@ -231,7 +232,7 @@ def run_filterpy_engine(
         if updates:
             apply_detections(filt, cfg, events, offsets, counts, nis)
         if planner is not None and len(nis) > n_updates:
-            planner.after_updates(np.zeros(1, dtype=np.intp), k, filt.state.reshape(1, -1), vc, wc)
+            planner.after_updates(np.zeros(1, dtype=np.intp), k, filt.state.reshape(1, -1), *speeds)
         out_truth.append(truth[0].copy())
         out_est.append(filt.pose.copy())
         out_cov.append(filt.pose_covariance.copy())

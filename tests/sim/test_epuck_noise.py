@@ -13,7 +13,7 @@ from pipeline.io.scenario import load_scenario
 from pipeline.robots import midpoint_pose
 from pipeline.scenario_numerics import desired_trajectory
 from pipeline.sim.epuck_config import SeedStreams
-from pipeline.sim.epuck_engine import command_step, odometry_noise, run_epuck
+from pipeline.sim.epuck_engine import Speeds, command_step, odometry_noise, run_epuck
 from pipeline.sim.epuck_filterpy import run_filterpy_engine
 from pipeline.sim.epuck_setup import epuck_config
 from pipeline.trajectories import SampledTrajectory
@@ -63,11 +63,11 @@ def test_halving_dt_leaves_the_random_error_unchanged() -> None:
     # and the size is the model's, Var θ = q (D_l + D_r) / L², with the wheels' travel D from
     # the commands (the same in every seed: dead reckoning from an exact start)
     cfg = loops_at(0.032, init_position_sigma=0.0, init_heading_sigma=0.0)
-    est, vc, wc = cfg.x0[None].copy(), np.full(1, cfg.v0), np.full(1, cfg.w0)
+    est, speeds = cfg.x0[None].copy(), Speeds(np.full(1, cfg.v0), np.full(1, cfg.w0))
     travel = 0.0
     for k in range(cfg.n_steps):
         landmark = cfg.landmarks[cfg.mode_of_step[k]]
-        vc, wc, dl, dr, ds, dth = command_step(cfg, landmark, est, vc, wc)
+        speeds, dl, dr, (ds, dth) = command_step(cfg, landmark, est, speeds)
         est = midpoint_pose(est, ds, dth)
         travel += float(np.abs(dl[0]) + np.abs(dr[0]))
     assert 0.85 < h1 / (1e-5 * travel / cfg.params.axle_length**2) < 1.15
