@@ -4,15 +4,15 @@ e-puck engine (:mod:`pipeline.sim.epuck_compiled`).
 Every batched estimator (:class:`~pipeline.estimation.batched.BatchEstimator`) stays the
 extension point; an estimator *may* in addition have an :class:`EstimatorKernel` here, the same
 equations written on one seed's arrays, which the compiled engine fuses into its step loop. A
-kernel holds the state ``x`` (n,) (the pose ``(x, y, θ)`` first: m, m, rad, world frame) and the
-full covariance ``P`` (n, n), and provides
+kernel changes one seed's :class:`KernelArrays` in place: the state ``x`` (n,) (the pose
+``(x, y, θ)`` first: m, m, rad, world frame) and the full covariance ``P`` (n, n). It provides
 
 * ``predict`` from the commanded wheel travels ``d_l, d_r`` (m), leaving the step's
   ``(Δs, Δθ)`` as estimated (m, rad) in ``motion`` (:meth:`BatchEstimator.motion`);
 * ``update`` by a scalar measurement of the pose (eq. 7 generalized, Joseph form), returning the
   innovation and its variance.
 
-The update takes a scratch array ``work`` (3, n, n) from the engine: the kernels allocate
+The update uses the scratch array ``work`` (3, n, n) the engine allocates: the kernels allocate
 nothing, so the engine's step loop runs without numba's runtime (NRT); they are inlined
 into it (``inline="always"``) and follow numpy's floating-point error model.
 
@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -51,6 +52,30 @@ def model_array(model: EstimatorModel) -> NDArray[np.float64]:
     return np.array([model.axle_length, model.wheel_variance, model.calibrating_wheel_variance])
 
 
+class KernelArrays(NamedTuple):
+    """One seed's arrays of a kernel; :func:`predict` and :func:`update` change them in place.
+
+    Attributes
+    ----------
+    model
+        The estimator model (:func:`model_array`).
+    x
+        The state (n,), the pose ``(x, y, θ)`` first (m, m, rad, world frame).
+    P
+        Its covariance (n, n).
+    motion
+        The step's estimated ``(Δs, Δθ)`` (m, rad), set by :func:`predict`.
+    work
+        Scratch (3, n, n) of :func:`update`.
+    """
+
+    model: NDArray[np.float64]
+    x: NDArray[np.float64]
+    P: NDArray[np.float64]
+    motion: NDArray[np.float64]
+    work: NDArray[np.float64]
+
+
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def move(
     x: NDArray[np.float64], motion: NDArray[np.float64], ds: float, dth: float, c: float, s: float
@@ -64,14 +89,7 @@ def move(
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def pose_predict(
-    model: NDArray[np.float64],
-    x: NDArray[np.float64],
-    P: NDArray[np.float64],
-    dl: float,
-    dr: float,
-    motion: NDArray[np.float64],
-) -> None:
+def pose_predict(arrays: KernelArrays, dl: float, dr: float) -> None:
     """The midpoint odometry prediction of the pose-only filters, in place (module docstring of
     :mod:`pipeline.estimation.pose_filters`).
 
@@ -81,6 +99,7 @@ def pose_predict(
     Σ the covariance of (Δs, Δθ) from independent wheel errors of variance ``q_f |d|``
     (m² per metre). ``x`` (3,), ``P`` (3, 3) symmetric; ``motion`` receives (Δs, Δθ).
     """
+    model, x, P = arrays.model, arrays.x, arrays.P
     L, q = model[MODEL_AXLE], model[MODEL_WHEEL_VARIANCE]
     ds, dth = 0.5 * (dl + dr), (dr - dl) / L
     th_m = x[2] + 0.5 * dth
@@ -93,18 +112,11 @@ def pose_predict(
     P[0, 1] = P[1, 0] = p01
     P[0, 2] = P[2, 0] = p02
     P[1, 2] = P[2, 1] = p12
-    move(x, motion, ds, dth, c, s)
+    move(x, arrays.motion, ds, dth, c, s)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def calibrating_predict(
-    model: NDArray[np.float64],
-    x: NDArray[np.float64],
-    P: NDArray[np.float64],
-    dl: float,
-    dr: float,
-    motion: NDArray[np.float64],
-) -> None:
+def calibrating_predict(arrays: KernelArrays, dl: float, dr: float) -> None:
     """The self-calibrating filter's prediction, in place (module docstring of
     :mod:`pipeline.estimation.self_calibrating`).
 
@@ -119,6 +131,7 @@ def calibrating_predict(
     and its columns 2-5, and the entries that read row (column) 2 come before those that change
     it, so every entry receives the batched form's terms, in its order.
     """
+    model, x, P = arrays.model, arrays.x, arrays.P
     L, q = model[MODEL_AXLE], model[MODEL_CALIBRATING_VARIANCE]
     kl, kr, kb = x[3], x[4], x[5]
     kbL = kb * L
@@ -163,27 +176,21 @@ def calibrating_predict(
         for j in range(3):
             P[i, j] += g0[i] * g0[j] * wl + g1[i] * g1[j] * wr
     symmetrize(P, 6)
-    move(x, motion, ds, dth, c, sn)
+    move(x, arrays.motion, ds, dth, c, sn)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def joseph_update(
-    x: NDArray[np.float64],
-    P: NDArray[np.float64],
-    z: float,
-    h: float,
-    H: NDArray[np.float64],
-    R: float,
-    work: NDArray[np.float64],
+    arrays: KernelArrays, z: float, h: float, H: NDArray[np.float64], R: float
 ) -> tuple[float, float]:
     """Scalar-measurement EKF update in place, Joseph form, as
     :func:`~pipeline.estimation.batched.kalman_update` sums it (eq. 7 generalized).
 
     ``K = P Hᵀ / S``, ``S = H P Hᵀ + R``, ``x⁺ = x + K ν`` with ``ν = z − h`` (m),
     ``P⁺ = (I − K H) P (I − K H)ᵀ + R K Kᵀ`` (left unsymmetrized). ``H`` (n,) is ``∂h/∂x``
-    padded with zeros beyond the pose; ``R`` in m²; ``work`` (3, n, n) scratch. Returns
-    ``(ν, S)``.
+    padded with zeros beyond the pose; ``R`` in m². Returns ``(ν, S)``.
     """
+    x, P, work = arrays.x, arrays.P, arrays.work
     n = x.size
     PH, K, IKH, A = work[0, 0], work[0, 1], work[1], work[2]
     for i in range(n):
@@ -238,43 +245,28 @@ def copy_upper(P: NDArray[np.float64], n: int) -> None:
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def predict(
-    code: int,
-    model: NDArray[np.float64],
-    x: NDArray[np.float64],
-    P: NDArray[np.float64],
-    dl: float,
-    dr: float,
-    motion: NDArray[np.float64],
-) -> None:
+def predict(code: int, arrays: KernelArrays, dl: float, dr: float) -> None:
     """The prediction of kernel ``code`` (commanded wheel travels ``dl``, ``dr``, m)."""
     if code == CALIBRATING:
-        calibrating_predict(model, x, P, dl, dr, motion)
+        calibrating_predict(arrays, dl, dr)
     else:
-        pose_predict(model, x, P, dl, dr, motion)
+        pose_predict(arrays, dl, dr)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def update(
-    code: int,
-    x: NDArray[np.float64],
-    P: NDArray[np.float64],
-    z: float,
-    h: float,
-    H: NDArray[np.float64],
-    R: float,
-    work: NDArray[np.float64],
+    code: int, arrays: KernelArrays, z: float, h: float, H: NDArray[np.float64], R: float
 ) -> tuple[float, float]:
     """The update of kernel ``code``: :func:`joseph_update`, then the covariance made symmetric
     as the batched filter keeps it: ``beam-updates`` by its upper triangle (:func:`copy_upper`),
     ``self-calibrating`` as ``(P + Pᵀ)/2`` (:func:`symmetrize`; ``H`` zero on the ratios: they
     move through their correlation with the pose). Returns the innovation (m) and its variance
     (m²)."""
-    nu, S = joseph_update(x, P, z, h, H, R, work)
+    nu, S = joseph_update(arrays, z, h, H, R)
     if code == CALIBRATING:
-        symmetrize(P, 6)
+        symmetrize(arrays.P, 6)
     else:
-        copy_upper(P, 3)
+        copy_upper(arrays.P, 3)
     return nu, S
 
 

@@ -37,7 +37,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..estimation.kernels import KERNELS, EstimatorKernel, model_array
+from ..estimation.kernels import KERNELS, EstimatorKernel, KernelArrays, model_array
 from ..estimation.registry import estimator
 from . import epuck_compiled_step as step
 from . import epuck_config
@@ -193,14 +193,29 @@ class _Outputs:
 
 
 class _Start(NamedTuple):
-    """Every seed's draws, true ratios, initial states and first entry thresholds."""
+    """Every seed's draws, true ratios, initial estimator arrays and first entry blocks and
+    thresholds."""
 
     draws: list[_SeedDraws]
     ratios: NDArray[np.float64]
-    states: NDArray[np.float64]
-    covariance: NDArray[np.float64]
+    kernels: list[KernelArrays]
     entries: NDArray[np.float64]
     thresholds: NDArray[np.float64]
+
+    def seed(self, si: int, cfg: EpuckConfig, counts: NDArray[np.int64]) -> tuple[Any, ...]:
+        """The ``seed`` tuple of :class:`~pipeline.sim.epuck_compiled_step.Loop` for seed
+        ``si``, counting into ``counts`` (6,)."""
+        M = cfg.n_markings
+        return (
+            np.array([*map(float, cfg.x0), cfg.v0, cfg.w0]),
+            np.zeros(M, dtype=np.bool_),
+            _f64(self.thresholds[si]),
+            np.full(M, -np.inf),
+            _f64(self.entries[si]),
+            np.ones(M, dtype=np.int64),
+            _f64(self.draws[si].next_entries),
+            counts,
+        )
 
 
 def _start(
@@ -212,14 +227,19 @@ def _start(
     draws = [_SeedDraws(seed, M, cfg.population, sensing) for seed in seeds]
     ratios = np.stack(cfg.robot_ratios(_rows([d.ratio_normals for d in draws], 3)), axis=1)
     est0, p0 = initial_estimate(cfg, _rows([d.initial for d in draws], 3))
-    s0, P0 = kernel.initial(cfg.estimator_model(), est0, p0)
+    model = cfg.estimator_model()
+    s0, P0 = kernel.initial(model, est0, p0)
+    model_row, n = _f64(model_array(model)), s0.shape[1]
+    kernels = [
+        KernelArrays(model_row, _f64(x), _f64(P0), np.zeros(2), np.empty((3, n, n))) for x in s0
+    ]
     first = np.array([d.first_entries for d in draws]).reshape(S, epuck_config.ENTRY_BLOCK, M)
     thr0 = cfg.entry_thresholds(first[:, 0]).reshape(S, M)
-    return _Start(draws, ratios, s0, P0, first, thr0)
+    return _Start(draws, ratios, kernels, first, thr0)
 
 
 def _world(cfg: EpuckConfig) -> tuple[NDArray[Any], ...]:
-    """The ``world`` tuple of :func:`~pipeline.sim.epuck_compiled_step.advance`."""
+    """The ``world`` tuple of :class:`~pipeline.sim.epuck_compiled_step.Loop`."""
     N, marks = cfg.n_steps, cfg.markings
     return (
         _f64(cfg.landmarks),
@@ -232,51 +252,23 @@ def _world(cfg: EpuckConfig) -> tuple[NDArray[Any], ...]:
         _f64(marks.direction),
         _f64(marks.length),
         _f64(cfg.params.sensor_offsets()),
-        _f64(model_array(cfg.estimator_model())),
     )
 
 
-def _run_seed(
-    cfg: EpuckConfig,
-    si: int,
-    start: _Start,
-    fixed: tuple[Any, ...],
-    out: tuple[Any, ...],
-    counts: NDArray[np.int64],
-    logs: list[EventLog],
-) -> None:
-    """Advance seed ``si`` over all its steps, counting into ``counts`` (6,) and appending its
-    drained event logs to ``logs``.
-
-    ``fixed``: (parameters, flags, world, normals, uniforms, event log, scratch), shared by
-    the seeds; ``out``: the seed's outputs (:meth:`_Outputs.of_seed`).
-    """
-    par, flags, world, normals, uniforms, log, scratch = fixed
-    N, M, d = cfg.n_steps, cfg.n_markings, start.draws[si]
-    seed = (
-        _f64(start.states[si]),  # x, P: advanced in place
-        _f64(start.covariance),
-        np.zeros(2),  # the step's estimated motion
-        np.array([*map(float, cfg.x0), cfg.v0, cfg.w0]),
-        np.zeros(M, dtype=np.bool_),
-        _f64(start.thresholds[si]),
-        np.full(M, -np.inf),
-        _f64(start.entries[si]),
-        np.ones(M, dtype=np.int64),
-        _f64(d.next_entries),
-        counts,
-    )
-    ev_i, ev_f, ev_n = log
+def _run_seed(loop: step.Loop, streams: _SeedDraws, si: int, N: int, logs: list[EventLog]) -> None:
+    """Advance seed ``si`` (its draws from ``streams``) over all ``N`` steps, appending its
+    drained event logs to ``logs``."""
+    normals, uniforms = loop.draws[1], loop.draws[2]
+    ev_i, ev_f, ev_n = loop.log
     chunk = normals.shape[0]
     k, end, c0 = 0, 0, 0
     while True:
         if k == end and k < N:  # the next chunk of the seed's step draws
             c0, end = k, min(k + chunk, N)
-            d.steps(normals[: end - k], uniforms[: end - k])
-        draws = (start.ratios[si], normals, uniforms)
-        k, why = step.advance(k, end, c0, par, flags, world, draws, seed, log, out, scratch)
+            streams.steps(normals[: end - k], uniforms[: end - k])
+        k, why = step.advance(k, end, c0, loop)
         if why & step.REFILL:  # the loop used the block drawn ahead: draw the next one
-            seed[9][:] = d.entry_block()
+            loop.seed[6][:] = streams.entry_block()
         if ev_n[0] and (why & step.LOG_FULL or k >= N):
             logs.append((si, ev_i[: ev_n[0]].copy(), ev_f[: ev_n[0]].copy()))
             ev_n[0] = 0
@@ -331,9 +323,9 @@ def run_epuck_compiled(
         np.empty((3, M + 1), dtype=np.int64),
         np.zeros(M, dtype=np.bool_),
         np.zeros(len(names)),
-        np.empty((3, len(names), len(names))),
     )
-    fixed = (_parameters(cfg), None, _world(cfg), np.empty((chunk, 2)), np.empty((chunk, M + 3)))
+    par, world = _parameters(cfg), _world(cfg)
+    normals, uniforms = np.empty((chunk, 2)), np.empty((chunk, M + 3))
     logs: list[EventLog] = []
     recorded: dict[int, dict[str, Any]] = {}
     wanted = set(record)
@@ -350,8 +342,10 @@ def run_epuck_compiled(
             code=kernel.code,
             record=rec,
         )
-        fixed_si = (fixed[0], flags, *fixed[2:], log, scratch)
-        _run_seed(cfg, si, start, fixed_si, res.of_seed(si, rec_arrays), res.counts[si], logs)
+        draws = (start.ratios[si], normals, uniforms)
+        seed, out = start.seed(si, cfg, res.counts[si]), res.of_seed(si, rec_arrays)
+        loop = step.Loop(par, flags, world, draws, start.kernels[si], seed, log, out, scratch)
+        _run_seed(loop, start.draws[si], si, N, logs)
         if rec:
             recorded[si] = dict(zip(("truth", "estimate", "covariance"), rec_arrays, strict=True))
     return _result(condition, cfg, res, start.ratios, names, logs, recorded, wanted)

@@ -7,7 +7,7 @@ and :mod:`pipeline.estimation.kernel_formulas`.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -19,7 +19,7 @@ from ..estimation.kernel_formulas import (
     nees_adjugate_jit,
     sensor_position_jit,
 )
-from ..estimation.kernels import predict, update
+from ..estimation.kernels import KernelArrays, predict, update
 from .epuck_formulas import chase_features_jit, chase_law_jit, midpoint_step_jit, wheel_travel_jit
 
 # entries of the parameter array (epuck_compiled._parameters)
@@ -41,20 +41,55 @@ _TWO_PI = 2.0 * math.pi
 _inline = numba.njit(cache=True, inline="always", error_model="numpy")
 
 
+class Loop(NamedTuple):
+    """Everything :func:`advance` reads and writes for one seed (the tuples' entries by
+    position, as listed).
+
+    Attributes
+    ----------
+    par
+        The model's scalars (``DT …``).
+    flags
+        The run's switches (``LABELLED …``).
+    world
+        The run's fixed arrays: (landmarks, gain, landmark chased at each step, desired path,
+        lines, marking kinds, starts, directions, lengths, sensor offsets).
+    draws
+        (ratios, normals (·, 2), uniforms (·, M + 3)): the step's random numbers at rows
+        ``k − c0``.
+    kernel
+        The estimator's arrays, advanced in place.
+    seed
+        The rest of the seed's state, advanced in place: (true pose and speeds (``TX …``),
+        prev_on, entry thresholds, last_det, entry block, its next entries, the block drawn
+        ahead, counts (``DETECTED …``)).
+    log
+        The event log: (event ints (·, 7: ``EV_STEP …``), event NIS, event count (1,)).
+    out
+        (state slot of each step, position, heading and tracking errors, NEES, state, state
+        variance, recorded truth, estimate and covariance).
+    scratch
+        (sensor positions and distances (3, n_s), the step's detections (3, M + 1: marking,
+        sensor, false), passes ended (M,), H (n,)).
+    """
+
+    par: NDArray[np.float64]
+    flags: NDArray[np.int64]
+    world: tuple[Any, ...]
+    draws: tuple[Any, ...]
+    kernel: KernelArrays
+    seed: tuple[Any, ...]
+    log: tuple[Any, ...]
+    out: tuple[Any, ...]
+    scratch: tuple[Any, ...]
+
+
 @_inline
 def _edge(
-    x: NDArray[np.float64],
-    theta_var: float,
-    line: NDArray[np.float64],
-    f: float,
-    lat: float,
-    par: NDArray[np.float64],
-    ds: float,
-    dth: float,
+    loop: Loop, line: NDArray[np.float64], sensor: int
 ) -> tuple[float, float, float, float, float, float, bool]:
-    """:func:`~pipeline.sim.epuck_sensing.edge_measurement` for one seed: the sensor at
-    ``(f, lat)`` (m, robot frame) entered the marking ``line`` = ``(a, b, c)`` of
-    ``a x + b y + c = 0`` (unit normal).
+    """:func:`~pipeline.sim.epuck_sensing.edge_measurement` for one seed: the sensor ``sensor``
+    entered the marking ``line`` = ``(a, b, c)`` of ``a x + b y + c = 0`` (unit normal).
 
     Returns ``(z, h, H₀, H₁, H₂, ΔR, grazing)``: the measurement ``∓w/2 + n·δ/2`` (m; 0 when
     grazing), ``h = a s_x + b s_y + c`` at the estimated sensor position (eqs. 5-6 at the
@@ -62,9 +97,13 @@ def _edge(
     ``w²/4`` when grazing) and whether the side of entry was ambiguous
     (``|n·δ| ≤ k σ_θ |t·δ|``).
     """
+    x, P, motion, par = loop.kernel.x, loop.kernel.P, loop.kernel.motion, loop.par
+    offsets = loop.world[9]
+    f, lat = offsets[sensor, 0], offsets[sensor, 1]
+    ds, dth = motion[0], motion[1]
     a, b = line[0], line[1]
     h, H2, across, along = edge_geometry_jit(x[0], x[1], x[2], a, b, line[2], f, lat, ds, dth)
-    grazing = grazing_test_jit(across, along, theta_var, par[GRAZING])
+    grazing = grazing_test_jit(across, along, P[2, 2], par[GRAZING])
     half = 0.5 * par[WIDTH]
     extra = across * across / 12.0
     if grazing:
@@ -74,21 +113,12 @@ def _edge(
 
 
 @_inline
-def _log(
-    k: int,
-    flags: NDArray[np.int64],
-    desired: NDArray[np.float64],
-    x: NDArray[np.float64],
-    P: NDArray[np.float64],
-    tx: float,
-    ty: float,
-    tth: float,
-    out: Any,
-) -> None:
+def _log(k: int, loop: Loop, tx: float, ty: float, tth: float) -> None:
     """Errors (m, rad; heading error wrapped to [−π, π]), tracking error (m) and NEES at step
     boundary ``k`` (:func:`~pipeline.estimation.batched.nees_of`, adjugate form), the full state
     at the sampled steps, and the recorded trajectory."""
-    slot, pos_err, head_err, track_err, nees, st_out, sv_out, rec_truth, rec_est, rec_cov = out
+    slot, pos_err, head_err, track_err, nees, st_out, sv_out, rec_truth, rec_est, rec_cov = loop.out
+    x, P, desired = loop.kernel.x, loop.kernel.P, loop.world[3]
     ex, ey, et = x[0] - tx, x[1] - ty, x[2] - tth
     et -= _TWO_PI * np.rint(et / _TWO_PI)
     pos_err[k] = np.sqrt(ex * ex + ey * ey)
@@ -103,7 +133,7 @@ def _log(
         for j in range(x.size):
             st_out[i, j] = x[j]
             sv_out[i, j] = P[j, j]
-    if flags[RECORD]:
+    if loop.flags[RECORD]:
         rec_truth[k, 0], rec_truth[k, 1], rec_truth[k, 2] = tx, ty, tth
         rec_est[k, 0], rec_est[k, 1], rec_est[k, 2] = x[0], x[1], x[2]
         rec_cov[k, 0], rec_cov[k, 1], rec_cov[k, 2] = a, b, c
@@ -111,16 +141,11 @@ def _log(
 
 
 @_inline
-def _command(
-    par: NDArray[np.float64],
-    gain: NDArray[np.float64],
-    landmark: NDArray[np.float64],
-    x: NDArray[np.float64],
-    vc: float,
-    wc: float,
-) -> tuple[float, float, float, float]:
-    """The chase law (eq. 17) on the estimate, integrated and saturated
+def _command(loop: Loop, k: int, vc: float, wc: float) -> tuple[float, float, float, float]:
+    """The chase law (eq. 17) at step ``k`` on the estimate, integrated and saturated
     (:func:`~pipeline.sim.epuck_engine.command_step`): ``(d_l, d_r, v_c, ω_c)``."""
+    par, x, world = loop.par, loop.kernel.x, loop.world
+    landmark = world[0][world[2][k]]
     dt, L, vmax, kpow, fade = par[DT], par[AXLE], par[VMAX], par[COS_POWER], par[FADE]
     rx = landmark[0] - x[0]
     ry = landmark[1] - x[1]
@@ -132,7 +157,7 @@ def _command(
     else:
         z0 = d * abs(along / d if d > 0 else 1.0) ** kpow
     z2 = d2 / (d2 + fade * fade) * phi
-    u0, u1 = chase_law_jit(gain, z0, vc, z2, wc)
+    u0, u1 = chase_law_jit(world[1], z0, vc, z2, wc)
     v, w = vc + u0 * dt, wc + u1 * dt
     vl = v - 0.5 * L * w
     vr = v + 0.5 * L * w
@@ -143,12 +168,12 @@ def _command(
 
 
 @_inline
-def _marking_distances(
-    j: int, world: Any, sx: NDArray[np.float64], sy: NDArray[np.float64], ah: NDArray[np.float64]
-) -> float:
-    """Each sensor's distance (m) to marking ``j`` into ``ah`` (∞ off a segment's or ray's
-    extent); returns the smallest."""
+def _marking_distances(j: int, loop: Loop) -> float:
+    """Each sensor's distance (m) to marking ``j`` into ``scratch[0]`` row 2 (∞ off a segment's
+    or ray's extent), from the sensor positions in rows 0-1; returns the smallest."""
+    world, sens = loop.world, loop.scratch[0]
     lines, mkind, mstart, mdir, mlen = world[4], world[5], world[6], world[7], world[8]
+    sx, sy, ah = sens[0], sens[1], sens[2]
     closest = np.inf
     for i in range(sx.shape[0]):
         hv = abs(lines[j, 0] * sx[i] + lines[j, 1] * sy[i] + lines[j, 2])
@@ -162,26 +187,20 @@ def _marking_distances(
 
 
 @_inline
-def _sense(
-    t_now: float,
-    u_row: NDArray[np.float64],
-    par: NDArray[np.float64],
-    world: Any,
-    seed: Any,
-    scratch: Any,
-) -> tuple[int, bool]:
+def _sense(loop: Loop, t_now: float, u_row: NDArray[np.float64]) -> tuple[int, bool]:
     """The ground sensors (at the true pose, ``scratch[0]`` rows 0-1) against every marking at
     time ``t_now`` (s): passes, debounce and misses (the step's uniforms ``u_row``); the
     detections go to ``scratch[1]`` (marking, sensor, false). Returns ``(detections, whether a
     pass that ended needs the next entry block)``."""
-    prev_on, thr, last_det, ebuf, enext, cnt = seed[4], seed[5], seed[6], seed[7], seed[8], seed[10]
-    sx, sy, ah = scratch[0][0], scratch[0][1], scratch[0][2]
+    seed, scratch, par = loop.seed, loop.scratch, loop.par
+    prev_on, thr, last_det, ebuf, enext, cnt = seed[1], seed[2], seed[3], seed[4], seed[5], seed[7]
+    ah = scratch[0][2]
     ev_mark, ev_sensor, ev_false = scratch[1][0], scratch[1][1], scratch[1][2]
     left = scratch[2]
     n_ev = 0
     refill = False
     for j in range(thr.shape[0]):
-        closest = _marking_distances(j, world, sx, sy, ah)
+        closest = _marking_distances(j, loop)
         on = closest <= thr[j]
         fire = on and not prev_on[j] and last_det[j] <= t_now - par[DEBOUNCE]
         passing = (prev_on[j] or on) and closest <= par[REACH]
@@ -203,13 +222,13 @@ def _sense(
 
 
 @_inline
-def _new_entries(
-    refill: bool, par: NDArray[np.float64], seed: Any, left: NDArray[np.bool_]
-) -> None:
-    """The next entry depth of every marking whose pass ended (``left``), from the entry normals
-    (:meth:`SeedStreams.entry_normals <pipeline.sim.epuck_config.SeedStreams.entry_normals>`:
-    a used-up column redraws the seed's block, ``refill``)."""
-    thr, ebuf, enext, enew = seed[5], seed[7], seed[8], seed[9]
+def _new_entries(loop: Loop, refill: bool) -> None:
+    """The next entry depth of every marking whose pass ended (``scratch[2]``), from the entry
+    normals (:meth:`SeedStreams.entry_normals
+    <pipeline.sim.epuck_config.SeedStreams.entry_normals>`: a used-up column redraws the seed's
+    block, ``refill``)."""
+    seed, par, left = loop.seed, loop.par, loop.scratch[2]
+    thr, ebuf, enext, enew = seed[2], seed[4], seed[5], seed[6]
     sigma, clip, depth_max, half = par[SIGMA], par[CLIP], par[DEPTH_MAX], 0.5 * par[WIDTH]
     M = thr.shape[0]
     if refill:
@@ -225,12 +244,11 @@ def _new_entries(
 
 
 @_inline
-def _false_detection(
-    n_ev: int, u_row: NDArray[np.float64], par: NDArray[np.float64], seed: Any, scratch: Any
-) -> int:
+def _false_detection(loop: Loop, n_ev: int, u_row: NDArray[np.float64]) -> int:
     """A false detection at the step (at the rate ``par[FALSE_RATE]``), on a random marking and
     sensor; returns the step's number of detections."""
-    cnt, evs, M, ns = seed[10], scratch[1], seed[5].shape[0], scratch[0].shape[1]
+    par, cnt, evs = loop.par, loop.seed[7], loop.scratch[1]
+    M, ns = loop.seed[2].shape[0], loop.scratch[0].shape[1]
     if par[FALSE_RATE] > 0.0 and u_row[M] < par[FALSE_RATE] * par[DT]:
         cnt[FALSE] += 1
         evs[0, n_ev] = min(int(u_row[M + 1] * M), M - 1)
@@ -241,22 +259,14 @@ def _false_detection(
 
 
 @_inline
-def _associate(
-    x: NDArray[np.float64],
-    P: NDArray[np.float64],
-    lines: NDArray[np.float64],
-    f: float,
-    lat: float,
-    par: NDArray[np.float64],
-    mds: float,
-    mdth: float,
-) -> tuple[int, float]:
-    """The marking with the smallest Mahalanobis distance of the edge innovation
+def _associate(loop: Loop, sensor: int) -> tuple[int, float]:
+    """The marking with the smallest Mahalanobis distance of the edge innovation at ``sensor``
     (:func:`~pipeline.sim.epuck_sensing.associate`) and that distance."""
+    P, lines, par = loop.kernel.P, loop.world[4], loop.par
     r_sensor = par[SIGMA] * par[SIGMA]
     used, best_d2 = 0, np.inf
     for m in range(lines.shape[0]):
-        z, h, H0, H1, H2, extra, _ = _edge(x, P[2, 2], lines[m], f, lat, par, mds, mdth)
+        z, h, H0, H1, H2, extra, _ = _edge(loop, lines[m], sensor)
         hph = (
             H0 * (P[0, 0] * H0 + P[0, 1] * H1 + P[0, 2] * H2)
             + H1 * (P[1, 0] * H0 + P[1, 1] * H1 + P[1, 2] * H2)
@@ -269,22 +279,13 @@ def _associate(
 
 
 @_inline
-def _apply_events(
-    n_ev: int,
-    step: int,
-    par: NDArray[np.float64],
-    flags: NDArray[np.int64],
-    world: Any,
-    seed: Any,
-    log: Any,
-    scratch: Any,
-) -> None:
-    """Log the step's detections and update the estimator by each (associated when the
-    markings are anonymous; rejected beyond the χ² gate)."""
-    lines, offsets, code = world[4], world[9], flags[CODE]
-    x, P, motion, cnt = seed[0], seed[1], seed[2], seed[10]
-    ev_i, ev_f, ev_n = log
-    evs, Hn, work = scratch[1], scratch[3], scratch[4]
+def _apply_events(loop: Loop, n_ev: int, step: int) -> None:
+    """Log the step's detections (at step boundary ``step``) and update the estimator by each
+    (associated when the markings are anonymous; rejected beyond the χ² gate)."""
+    par, flags, lines, cnt = loop.par, loop.flags, loop.world[4], loop.seed[7]
+    code = flags[CODE]
+    ev_i, ev_f, ev_n = loop.log
+    evs, Hn = loop.scratch[1], loop.scratch[3]
     r_sensor = par[SIGMA] * par[SIGMA]
     for e in range(n_ev):
         j, sensor, is_false = evs[0, e], evs[1, e], evs[2, e] != 0
@@ -296,49 +297,27 @@ def _apply_events(
         ev_f[r] = np.nan
         if flags[UPDATES] == 0:
             continue
-        f, lat = offsets[sensor, 0], offsets[sensor, 1]
-        mds, mdth = motion[0], motion[1]
         used = j
         if flags[LABELLED] == 0:  # associate: the smallest Mahalanobis distance, χ² gate
-            used, best_d2 = _associate(x, P, lines, f, lat, par, mds, mdth)
+            used, best_d2 = _associate(loop, sensor)
             if not best_d2 <= par[GATE]:
                 cnt[REJECTED] += 1
                 continue
             if not is_false and used != j:
                 cnt[MISASSOCIATED] += 1
-        z, h, H0, H1, H2, extra, grazing = _edge(x, P[2, 2], lines[used], f, lat, par, mds, mdth)
+        z, h, H0, H1, H2, extra, grazing = _edge(loop, lines[used], sensor)
         cnt[GRAZED] += grazing
         Hn[0], Hn[1], Hn[2] = H0, H1, H2
-        nu, var = update(code, x, P, z, h, Hn, r_sensor + extra, work)
+        nu, var = update(code, loop.kernel, z, h, Hn, r_sensor + extra)
         ev_i[r, EV_USED], ev_i[r, EV_GRAZING], ev_i[r, EV_UPDATED] = used, grazing, 1
         ev_f[r] = nu * nu / var
 
 
 # numba's type stubs do not list its `_nrt` flag
 @numba.njit(cache=True, _nrt=False, error_model="numpy")  # type: ignore[call-overload, untyped-decorator]
-def advance(
-    k0: int,
-    k1: int,
-    c0: int,
-    par: NDArray[np.float64],
-    flags: NDArray[np.int64],
-    world: Any,
-    draws: Any,
-    seed: Any,
-    log: Any,
-    out: Any,
-    scratch: Any,
-) -> tuple[int, int]:
-    """Advance one seed over steps ``k0 … k1 − 1``; step boundary 0 is logged when ``k0 == 0``.
-
-    ``world``: (landmarks, gain, mode of each step, desired path, lines, marking kinds, starts,
-    directions, lengths, sensor offsets, model array); ``draws``: (ratios, normals (·, 2),
-    uniforms (·, M + 3)), the step's random numbers at rows ``k − c0``; ``seed``: (x, P,
-    motion, true pose and speeds, prev_on, thr, last_det, entry block, its next entries, the
-    block drawn ahead, counts); ``log``: (event ints, event NIS, event count); ``out``: (state
-    slot of each step, position, heading and tracking errors, NEES, state, state variance,
-    recorded truth, estimate and covariance); ``scratch``: (sensor positions and distances,
-    the step's detections, passes ended, H, update work).
+def advance(k0: int, k1: int, c0: int, loop: Loop) -> tuple[int, int]:
+    """Advance the seed of ``loop`` over steps ``k0 … k1 − 1`` (its draws at rows ``k − c0``);
+    step boundary 0 is logged when ``k0 == 0``.
 
     Returns ``(next step, reason)``: the loop stops early, after a whole step, when it used the
     pre-drawn entry block (reason :data:`REFILL`) or when the event log may not hold another
@@ -346,41 +325,33 @@ def advance(
     allocates nothing), which would otherwise cost two atomic operations per array argument of
     every call in the step loop.
     """
-    landmarks, gain, mode_of_step, desired, offsets, model = (
-        world[0],
-        world[1],
-        world[2],
-        world[3],
-        world[9],
-        world[10],
-    )
-    ratios, normals, uniforms = draws
-    x, P, motion, dyn = seed[0], seed[1], seed[2], seed[3]
-    sens = scratch[0]
-    q, L, M = par[WHEEL_VAR], par[AXLE], seed[5].shape[0]
+    par, offsets, kernel, dyn = loop.par, loop.world[9], loop.kernel, loop.seed[0]
+    ratios, normals, uniforms = loop.draws
+    sens = loop.scratch[0]
+    q, L, M = par[WHEEL_VAR], par[AXLE], loop.seed[2].shape[0]
     tx, ty, tth, vc, wc = dyn[TX], dyn[TY], dyn[TTH], dyn[VC], dyn[WC]
     if k0 == 0:
-        _log(0, flags, desired, x, P, tx, ty, tth, out)
+        _log(0, loop, tx, ty, tth)
     for k in range(k0, k1):
         row = k - c0
-        dl, dr, vc, wc = _command(par, gain, landmarks[mode_of_step[k]], x, vc, wc)
+        dl, dr, vc, wc = _command(loop, k, vc, wc)
         ds_t, dth_t = wheel_travel_jit(
             dl, dr, normals[row, 0], normals[row, 1], q, ratios[0], ratios[1], ratios[2], L
         )
         tx, ty, tth = midpoint_step_jit(tx, ty, tth, ds_t, dth_t)
-        predict(flags[CODE], model, x, P, dl, dr, motion)
+        predict(loop.flags[CODE], kernel, dl, dr)
         ct, st = np.cos(tth), np.sin(tth)
         for i in range(offsets.shape[0]):
             sens[0, i], sens[1, i] = sensor_position_jit(
                 tx, ty, ct, st, offsets[i, 0], offsets[i, 1]
             )
-        n_ev, refill = _sense((k + 1) * par[DT], uniforms[row], par, world, seed, scratch)
-        _new_entries(refill, par, seed, scratch[2])
-        n_ev = _false_detection(n_ev, uniforms[row], par, seed, scratch)
-        _apply_events(n_ev, k + 1, par, flags, world, seed, log, scratch)
-        _log(k + 1, flags, desired, x, P, tx, ty, tth, out)
+        n_ev, refill = _sense(loop, (k + 1) * par[DT], uniforms[row])
+        _new_entries(loop, refill)
+        n_ev = _false_detection(loop, n_ev, uniforms[row])
+        _apply_events(loop, n_ev, k + 1)
+        _log(k + 1, loop, tx, ty, tth)
         status = REFILL if refill else 0
-        if log[2][0] + M + 1 > log[0].shape[0]:
+        if loop.log[2][0] + M + 1 > loop.log[0].shape[0]:
             status |= LOG_FULL
         if status:
             dyn[TX], dyn[TY], dyn[TTH], dyn[VC], dyn[WC] = tx, ty, tth, vc, wc
