@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..estimation.particle_filter import ParticleModel
 from ..io.names import list_toml, read_name, valid_name
 from ..io.reader import TableReader, find_toml, read_toml
 from .dataset_spec import (
@@ -228,7 +229,24 @@ def _estimators(top: TableReader) -> tuple[EstimatorConfig, ...]:
 
 def _recovery(t: TableReader) -> RecoveryConfig:
     d = RecoveryConfig(seed=0)
-    seed = t.integer("seed", low=0)
+    spec = RecoveryConfig(
+        seed=t.integer("seed", low=0),
+        model=_particle_model(t, d.model),
+        min_detections=t.integer("min_detections", d.min_detections, low=1),
+        converged_position_sigma=t.number(
+            "converged_position_sigma", d.converged_position_sigma, positive=True
+        ),
+        converged_heading_sigma=t.number(
+            "converged_heading_sigma", d.converged_heading_sigma, positive=True
+        ),
+        max_travel=t.number("max_travel", d.max_travel, positive=True),
+    )
+    t.done()
+    return spec
+
+
+def _particle_model(t: TableReader, d: ParticleModel) -> ParticleModel:
+    """The particle filter's fields of a recovery table (defaults ``d``)."""
     particles = t.integer("particles", d.particles, low=100)
     if particles > 2_000_000:
         raise t.error("particles", f"at most 2000000, got {particles}")
@@ -237,8 +255,7 @@ def _recovery(t: TableReader) -> RecoveryConfig:
         raise t.error(
             "min_particles", f"must be at most particles ({particles}), got {min_particles}"
         )
-    spec = RecoveryConfig(
-        seed=seed,
+    return ParticleModel(
         particles=particles,
         min_particles=min_particles,
         per_bin=t.integer("per_bin", d.per_bin, low=1),
@@ -256,17 +273,7 @@ def _recovery(t: TableReader) -> RecoveryConfig:
         direction_tolerance=t.number(
             "direction_tolerance", d.direction_tolerance, nonnegative=True, high=1.5707963
         ),
-        min_detections=t.integer("min_detections", d.min_detections, low=1),
-        converged_position_sigma=t.number(
-            "converged_position_sigma", d.converged_position_sigma, positive=True
-        ),
-        converged_heading_sigma=t.number(
-            "converged_heading_sigma", d.converged_heading_sigma, positive=True
-        ),
-        max_travel=t.number("max_travel", d.max_travel, positive=True),
     )
-    t.done()
-    return spec
 
 
 def find_dataset(name_or_file: str, scenario_dir: Path) -> Path:

@@ -11,6 +11,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..estimation.particle_filter import ParticleModel
 from ..jsonable import jsonable
 
 LOG_FORMATS: tuple[str, ...] = ("thymio-text", "ros2-mcap")
@@ -124,6 +125,19 @@ class EvaluationSpec:
     false_recovery: float = 0.05
 
 
+#: The recovery search's particle filter: more particles, wider crossing and outlier models
+#: and a milder colour check than :class:`~pipeline.estimation.particle_filter.ParticleModel`'s
+#: defaults (real detections).
+RECOVERY_PARTICLES = ParticleModel(
+    particles=100000,
+    min_particles=20000,
+    per_bin=100,
+    hit_sigma=0.006,
+    outlier=0.3,
+    colour_miss=0.5,
+)
+
+
 @dataclass(frozen=True)
 class RecoveryConfig:
     """Recovery of a lost pose by a global particle search (:mod:`pipeline.replay.recovery`,
@@ -133,27 +147,9 @@ class RecoveryConfig:
     ----------
     seed
         Entropy of the ``numpy.random.SeedSequence`` of the estimator's random generator.
-    particles
-        Particles drawn when a search starts (and the most ever kept).
-    min_particles
-        Fewest particles kept after resampling.
-    per_bin
-        Particles per occupied pose bin (2 cm, 2 cm, 10°) after resampling.
-    wheel_variance_per_metre, wheel_variance_per_second
-        Per-particle wheel travel noise (m² per m travelled, m² per s).
-    scale_sigma
-        Standard deviation around 1 of each particle's wheel scale ratios.
-    hit_sigma
-        Spread (m) of a crossing point across its beam.
-    outlier
-        Probability that a detection is not a crossing of a mapped boundary.
-    colour_miss
-        Weight of a particle whose sensor is on the other colour than it last entered.
-    colour_spacing
-        Odometry travel (m) between colour checks.
-    direction_tolerance
-        Angle (rad) past perpendicular allowed between a sensor's motion and the crossing
-        direction its colour change implies.
+    model
+        The particle filter's sizes and noise (the dataset file gives its fields in the
+        recovery table itself).
     min_detections
         Detections the search must have used before it may hand back.
     converged_position_sigma, converged_heading_sigma
@@ -164,21 +160,17 @@ class RecoveryConfig:
     """
 
     seed: int
-    particles: int = 100000
-    min_particles: int = 20000
-    per_bin: int = 100
-    wheel_variance_per_metre: float = 1e-4
-    wheel_variance_per_second: float = 1e-6
-    scale_sigma: float = 0.03
-    hit_sigma: float = 0.006
-    outlier: float = 0.3
-    colour_miss: float = 0.5
-    colour_spacing: float = 0.01
-    direction_tolerance: float = 0.1
+    model: ParticleModel = RECOVERY_PARTICLES
     min_detections: int = 10
     converged_position_sigma: float = 0.015
     converged_heading_sigma: float = 0.1
     max_travel: float = 3.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """The flat table of the dataset file: the seed, the model's fields, the rest."""
+        d = dataclasses.asdict(self)
+        model = d.pop("model")
+        return {"seed": d.pop("seed"), **model, **d}
 
 
 @dataclass(frozen=True)
@@ -261,4 +253,7 @@ class Dataset:
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dictionary of every resolved field (paths as given, absolute)."""
         out: dict[str, Any] = jsonable(dataclasses.asdict(self))
+        for d, spec in zip(out["estimators"], self.estimators, strict=True):
+            if spec.recovery is not None:
+                d["recovery"] = jsonable(spec.recovery.to_dict())
         return out

@@ -154,19 +154,7 @@ class Search:
         alarm_time: float,
     ) -> None:
         self.cfg = cfg
-        self.model = pf.ParticleModel(
-            particles=cfg.particles,
-            min_particles=cfg.min_particles,
-            per_bin=cfg.per_bin,
-            wheel_variance_per_metre=cfg.wheel_variance_per_metre,
-            wheel_variance_per_second=cfg.wheel_variance_per_second,
-            scale_sigma=cfg.scale_sigma,
-            hit_sigma=cfg.hit_sigma,
-            outlier=cfg.outlier,
-            colour_miss=cfg.colour_miss,
-            colour_spacing=cfg.colour_spacing,
-            direction_tolerance=cfg.direction_tolerance,
-        )
+        self.model = cfg.model
         self.rng = rng
         self.cmap = cmap
         self.beams = (p0, p1, normal)

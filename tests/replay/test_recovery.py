@@ -15,7 +15,7 @@ from pipeline.plots.replay import recovery_figure
 from pipeline.replay import run as replay_run
 from pipeline.replay.analysis import divergence_alarms
 from pipeline.replay.association import direction_ok, nearest_on_segments
-from pipeline.replay.dataset_spec import RecoveryConfig
+from pipeline.replay.dataset_spec import RECOVERY_PARTICLES, RecoveryConfig
 from pipeline.replay.groundmap import grid_from_cells
 from pipeline.replay.log import read_log
 from pipeline.replay.recovery import AlarmMonitor, Search
@@ -121,7 +121,8 @@ def test_a_search_is_reproducible_from_its_seed_and_restarts_after_max_travel() 
     offsets = np.array([[0.072, 0.011], [0.072, -0.011]])
 
     def run(seed: int, max_travel: float = 3.0) -> Search:
-        cfg = RecoveryConfig(seed=seed, particles=3000, min_particles=500, max_travel=max_travel)
+        model = dataclasses.replace(RECOVERY_PARTICLES, particles=3000, min_particles=500)
+        cfg = RecoveryConfig(seed=seed, model=model, max_travel=max_travel)
         colour = np.array([1, 0], dtype=np.int8)
         rng = np.random.default_rng(np.random.SeedSequence(cfg.seed))
         sr = Search(
