@@ -20,11 +20,13 @@ and its trajectory is drawn after the rigid motion that puts its first pose ther
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..estimation.particle_filter import sensor_points as sensor_points_of
+from .dataset_spec import RegistrationSpec
 from .groundmap import GroundMap
 
 
@@ -69,19 +71,33 @@ def sensor_points(
     return sensor_points_of(poses.T, (forward, lateral)).T
 
 
-def agreement(
-    gmap: GroundMap,
-    truth: NDArray[np.float64],
-    white: NDArray[np.bool_],
-    *,
-    forward: float,
-    lateral: tuple[float, ...],
-    offset: NDArray[np.float64],
-    lag: int,
-) -> float:
+class RegistrationProblem(NamedTuple):
+    """What the map is registered against.
+
+    Attributes
+    ----------
+    gmap
+        The map.
+    truth
+        (n, 3) truth poses (world frame).
+    white
+        (n, k) thresholded sensor colours.
+    forward, lateral
+        Sensor positions (m, robot frame): one forward distance, one lateral per sensor.
+    """
+
+    gmap: GroundMap
+    truth: NDArray[np.float64]
+    white: NDArray[np.bool_]
+    forward: float
+    lateral: tuple[float, ...]
+
+
+def agreement(problem: RegistrationProblem, *, offset: NDArray[np.float64], lag: int) -> float:
     """Fraction of (sample, sensor) pairs, sensor over the map, whose thresholded colour
     ``white[k, j]`` equals the map colour under sensor j at truth pose ``k − lag`` moved by
     ``offset`` into the map frame."""
+    gmap, truth, white, forward, lateral = problem
     n = truth.shape[0]
     k = np.arange(max(0, lag), min(n, n + lag))
     hits = 0
@@ -95,38 +111,14 @@ def agreement(
     return hits / total if total else 0.0
 
 
-def register_map(
-    gmap: GroundMap,
-    truth: NDArray[np.float64],
-    white: NDArray[np.bool_],
-    *,
-    forward: float,
-    lateral: tuple[float, ...],
-    max_offset: float,
-    step: float,
-    lag_min: int,
-    lag_max: int,
-) -> Registration:
-    """The offset and lag of best agreement over the search grid (see the module docstring).
-
-    Parameters
-    ----------
-    gmap
-        The map.
-    truth
-        (n, 3) truth poses (world frame).
-    white
-        (n, k) thresholded sensor colours.
-    forward, lateral
-        Sensor positions (m, robot frame).
-    max_offset, step
-        The offset grid (m).
-    lag_min, lag_max
-        The lags searched (samples).
-    """
-    m = round(max_offset / step)
-    offsets = np.arange(-m, m + 1, dtype=float) * step
-    lags = np.arange(lag_min, lag_max + 1, dtype=np.int64)
+def register_map(problem: RegistrationProblem, search: RegistrationSpec) -> Registration:
+    """The offset and lag of best agreement over the search grid (see the module docstring):
+    offsets every ``search.step`` up to ``search.max_offset`` (m), lags ``search.lag_min`` …
+    ``search.lag_max`` (samples)."""
+    gmap, truth, white, forward, lateral = problem
+    m = round(search.max_offset / search.step)
+    offsets = np.arange(-m, m + 1, dtype=float) * search.step
+    lags = np.arange(search.lag_min, search.lag_max + 1, dtype=np.int64)
     grid = np.zeros((len(lags), len(offsets), len(offsets)))
     n = truth.shape[0]
     points = [sensor_points(truth, forward, lat) for lat in lateral]
@@ -155,7 +147,7 @@ def register_map(
         np.array([offsets[ib], offsets[ic]]),
         int(lags[ia]),
         float(grid[ia, ib, ic]),
-        agreement(gmap, truth, white, forward=forward, lateral=lateral, offset=np.zeros(2), lag=0),
+        agreement(problem, offset=np.zeros(2), lag=0),
         offsets,
         lags,
         grid,

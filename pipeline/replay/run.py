@@ -35,7 +35,13 @@ from .recovery_judging import (
     judge_recoveries,
     kidnap_recoveries,
 )
-from .registration import Registration, align_odometry, initial_pose, register_map
+from .registration import (
+    Registration,
+    RegistrationProblem,
+    align_odometry,
+    initial_pose,
+    register_map,
+)
 
 Array = NDArray[np.float64]
 
@@ -144,18 +150,9 @@ def _register(ds: Dataset, log: RobotLog, gmap: GroundMap, truth: Array) -> Regi
     white = np.column_stack(
         [log.sensors[:, j] > ds.sensor.mid for j in range(log.sensors.shape[1])]
     )
-    rg = ds.registration
-    return register_map(
-        gmap,
-        truth,
-        white,
-        forward=ds.robot.sensor_forward,
-        lateral=ds.robot.sensor_lateral,
-        max_offset=rg.max_offset,
-        step=rg.step,
-        lag_min=rg.lag_min,
-        lag_max=rg.lag_max,
-    )
+    robot = ds.robot
+    problem = RegistrationProblem(gmap, truth, white, robot.sensor_forward, robot.sensor_lateral)
+    return register_map(problem, ds.registration)
 
 
 @dataclass(frozen=True)

@@ -21,9 +21,15 @@ from pipeline.replay.association import (
     Association,
     associate,
 )
+from pipeline.replay.dataset_spec import RegistrationSpec
 from pipeline.replay.detections import detect_all, detect_changes, hysteresis_colour
 from pipeline.replay.groundmap import grid_from_cells
-from pipeline.replay.registration import align_odometry, register_map, sensor_points
+from pipeline.replay.registration import (
+    RegistrationProblem,
+    align_odometry,
+    register_map,
+    sensor_points,
+)
 
 CHECKER = np.array([[True, False], [False, True]])
 
@@ -68,15 +74,8 @@ def test_registration_recovers_a_known_offset_and_lag() -> None:
         col = g.colour_at(sensor_points(truth, 0.072, lt) + offset)
         white[lag:, j] = col[: n - lag] > 0.5  # sensors see the floor `lag` samples late
     reg = register_map(
-        g,
-        truth,
-        white,
-        forward=0.072,
-        lateral=lat,
-        max_offset=0.03,
-        step=0.0025,
-        lag_min=-3,
-        lag_max=3,
+        RegistrationProblem(g, truth, white, 0.072, lat),
+        RegistrationSpec(max_offset=0.03, step=0.0025, lag_min=-3, lag_max=3),
     )
     assert reg.offset == pytest.approx(offset) and reg.lag == lag
     assert reg.agreement > 0.99 and reg.agreement_unregistered < 0.7
