@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from ..errors import InputError
@@ -27,23 +28,18 @@ from .reader import TableReader
 def read_robot(t: TableReader) -> RobotSpec:
     """``[robot]``: the ``model`` (a key of ``ROBOTS``) and the e-puck geometry (m) and limits."""
     d = RobotSpec()
-    model = t.string("model", d.model, choices=tuple(ROBOTS))
-    wheel_radius = t.number("wheel_radius", d.wheel_radius, positive=True)
-    axle_length = t.number("axle_length", d.axle_length, positive=True)
-    steps_per_revolution = t.integer("steps_per_revolution", d.steps_per_revolution, low=1)
-    max_steps_per_second = t.number("max_steps_per_second", d.max_steps_per_second, positive=True)
-    sensors = t.sensor_placement(forward=d.sensor_forward, lateral=d.sensor_lateral)
     spec = RobotSpec(
-        model=model,
-        wheel_radius=wheel_radius,
-        axle_length=axle_length,
-        steps_per_revolution=steps_per_revolution,
-        max_steps_per_second=max_steps_per_second,
-        sensor_forward=sensors.forward,
-        sensor_lateral=sensors.lateral,
+        model=t.string("model", d.model, choices=tuple(ROBOTS)),
+        wheel_radius=t.number("wheel_radius", d.wheel_radius, positive=True),
+        axle_length=t.number("axle_length", d.axle_length, positive=True),
+        steps_per_revolution=t.integer("steps_per_revolution", d.steps_per_revolution, low=1),
+        max_steps_per_second=t.number(
+            "max_steps_per_second", d.max_steps_per_second, positive=True
+        ),
     )
+    sensors = t.sensor_placement(forward=d.sensor_forward, lateral=d.sensor_lateral)
     t.done()
-    return spec
+    return dataclasses.replace(spec, sensor_forward=sensors.forward, sensor_lateral=sensors.lateral)
 
 
 def read_control(t: TableReader) -> ControlSpec:
