@@ -16,14 +16,16 @@ from .scenario_numerics import initial_state, landmark_array, scenario_modes, se
 from .sim import tracking_metrics
 from .specs import OptimizeSpec, Scenario, ScheduleSpec
 from .switching import (
+    CostEvaluation,
     QuadraticTracking,
     ScheduleTrajectory,
+    SwitchingProblem,
+    TrackingProblem,
+    evaluate_switching_cost,
     optimize_switching_times,
     simulate_schedule,
 )
-from .switching.cost import CostEvaluation, evaluate_switching_cost
 from .switching.heuristic import HeuristicOptions
-from .switching.modes import Mode
 from .switching.windowed import run_windowed_heuristic
 from .trajectories import SampledTrajectory
 
@@ -95,45 +97,38 @@ def plan_schedule(
 
 @dataclass(frozen=True)
 class _Problem:
-    """A scenario's planning problem on ``[0, tf]``: its modes, start, cost and options."""
+    """A scenario's planning problem: what its schedule tracks, on the horizon ``[0, tf]`` (s)."""
 
     scenario: Scenario
-    desired: SampledTrajectory
-    modes: list[Mode]
-    x0: NDArray[np.float64]
+    tracking: TrackingProblem
     tf: float
-    cost: QuadraticTracking
 
     @classmethod
     def of(cls, scenario: Scenario, desired: SampledTrajectory) -> _Problem:
         opt = scenario.optimize
         cost = QuadraticTracking.sampled(np.array(opt.weight), desired.t, desired.x)
-        return cls(
-            scenario,
-            desired,
+        tracking = TrackingProblem(
             scenario_modes(scenario),
+            landmark_array(scenario),
+            desired.t,
+            desired.x,
             initial_state(scenario, desired),
-            scenario.simulation.duration,
             cost,
         )
+        return cls(scenario, tracking, scenario.simulation.duration)
 
     @property
     def opt(self) -> OptimizeSpec:
         return self.scenario.optimize
 
+    def schedule(self, sequence: Sequence[int]) -> SwitchingProblem:
+        """The switching-time problem of the mode sequence ``sequence`` from x0 on [0, tf]."""
+        t = self.tracking
+        return SwitchingProblem(t.modes, sequence, t.x0, 0.0, self.tf, t.cost)
+
     def evaluate(self, sequence: Sequence[int], tau: ArrayLike) -> CostEvaluation:
         """The cost (no derivatives) of the schedule ``(sequence, tau)`` from x0 on [0, tf]."""
-        return evaluate_switching_cost(
-            self.modes,
-            sequence,
-            self.x0,
-            0.0,
-            self.tf,
-            tau,
-            self.cost,
-            order=0,
-            steps=self.opt.steps,
-        )
+        return evaluate_switching_cost(self.schedule(sequence), tau, order=0, steps=self.opt.steps)
 
 
 def _plan_given(problem: _Problem, schedule: ScheduleSpec, started: float) -> PlanResult:
@@ -158,16 +153,7 @@ def _plan_given(problem: _Problem, schedule: ScheduleSpec, started: float) -> Pl
             wall_time=time.perf_counter() - started,
         )
     res = optimize_switching_times(
-        problem.modes,
-        seq,
-        problem.x0,
-        0.0,
-        problem.tf,
-        tau0,
-        problem.cost,
-        gtol=opt.gtol,
-        max_iter=opt.max_iter,
-        steps=opt.steps,
+        problem.schedule(seq), tau0, gtol=opt.gtol, max_iter=opt.max_iter, steps=opt.steps
     )
     return PlanResult(
         method="times",
@@ -206,14 +192,9 @@ def _plan_heuristic(
     problem: _Problem, started: float, on_window: Callable[[int, int], None] | None
 ) -> PlanResult:
     """The mode sequence and times by the windowed sec. IV-C heuristic."""
-    scenario, desired = problem.scenario, problem.desired
+    scenario = problem.scenario
     wres = run_windowed_heuristic(
-        problem.modes,
-        landmark_array(scenario),
-        desired.t,
-        desired.x,
-        problem.x0,
-        problem.cost,
+        problem.tracking,
         window=problem.opt.window,
         options=heuristic_options(problem.opt),
         on_window=on_window,

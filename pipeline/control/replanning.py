@@ -37,10 +37,14 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..switching.cost import QuadraticTracking, evaluate_switching_cost
+from ..switching import (
+    Mode,
+    QuadraticTracking,
+    SwitchingProblem,
+    evaluate_switching_cost,
+    optimize_switching_times,
+)
 from ..switching.defaults import REPLAN_STEPS
-from ..switching.modes import Mode
-from ..switching.optimize import optimize_switching_times
 from .revision import Window, revise_window
 
 
@@ -201,21 +205,10 @@ def _optimize_window(
         window.sequence, durations, window.floor, free
     )
     split_tau = t_now + np.cumsum(split_dur)[:-1]
-    before = evaluate_switching_cost(
-        modes, split_seq, x, t_now, t_far, split_tau, cost, order=0, steps=opt.steps
-    ).cost
+    problem = SwitchingProblem(modes, split_seq, x, t_now, t_far, cost)
+    before = evaluate_switching_cost(problem, split_tau, order=0, steps=opt.steps).cost
     res = optimize_switching_times(
-        modes,
-        split_seq,
-        x,
-        t_now,
-        t_far,
-        split_tau,
-        cost,
-        max_iter=opt.max_iter,
-        steps=opt.steps,
-        ftol=0.0,
-        fixed=fixed,
+        problem, split_tau, max_iter=opt.max_iter, steps=opt.steps, ftol=0.0, fixed=fixed
     )
     moved = window.tau.copy()
     after = float(before)

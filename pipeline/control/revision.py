@@ -11,8 +11,13 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..switching.cost import CostEvaluation, QuadraticTracking, evaluate_switching_cost
-from ..switching.modes import Mode
+from ..switching import (
+    CostEvaluation,
+    Mode,
+    QuadraticTracking,
+    SwitchingProblem,
+    evaluate_switching_cost,
+)
 
 #: A mode this close (s) to its floor after the times' optimization is pressed against it.
 AT_FLOOR = 1e-9
@@ -82,9 +87,8 @@ def revise_window(
     """
 
     def evaluate(seq: list[int], tau: NDArray[np.float64]) -> CostEvaluation:
-        return evaluate_switching_cost(
-            modes, seq, x_now, window.t0, window.tf, tau, cost, order=0, steps=steps
-        )
+        problem = SwitchingProblem(modes, seq, x_now, window.t0, window.tf, cost)
+        return evaluate_switching_cost(problem, tau, order=0, steps=steps)
 
     def judge(seq: list[int], tau: NDArray[np.float64]) -> float:
         return float(evaluate(seq, tau).cost)

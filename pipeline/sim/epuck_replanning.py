@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from ..control.chase import NOMINAL_KINEMATICS, BodyKinematics, chase_modes_with_gain
 from ..control.replanning import ReplanOptions, replan
-from ..switching import Mode, QuadraticTracking, evaluate_switching_cost
+from ..switching import Mode, QuadraticTracking, SwitchingProblem, evaluate_switching_cost
 
 
 @dataclass(frozen=True)
@@ -118,17 +118,10 @@ class Replanner:
         self.inserted = np.zeros(seeds, dtype=np.int64)
         self.wall_times: list[float] = []
         # compile (or load) the cost kernel now rather than inside the first re-plan
-        evaluate_switching_cost(
-            self.modes,
-            [int(spec.sequence[0])] * 2,
-            spec.desired[0],
-            0.0,
-            2 * dt,
-            [dt],
-            self.cost,
-            order=2,
-            steps=2,
+        warm_up = SwitchingProblem(
+            self.modes, [int(spec.sequence[0])] * 2, spec.desired[0], 0.0, 2 * dt, self.cost
         )
+        evaluate_switching_cost(warm_up, [dt], order=2, steps=2)
 
     def chase_modes(self, kinematics: BodyKinematics) -> list[Mode]:
         """The scenario's chase modes moving with ``kinematics``."""

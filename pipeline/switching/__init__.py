@@ -1,9 +1,10 @@
 """Switched systems of landmark-chasing modes (paper sec. IV): cost, derivatives, optimizer."""
 
-from .cost import CostEvaluation, QuadraticTracking, evaluate_switching_cost, switching_cost
+from .cost import CostEvaluation, evaluate_switching_cost
 from .linear import linear_mode, linear_switching_cost
 from .modes import Mode
 from .optimize import SwitchingResult, optimize_switching_times
+from .problem import QuadraticTracking, SwitchingProblem, TrackingProblem
 from .simulate import ScheduleTrajectory, simulate_schedule
 from .trust_region import TrustRegionStep, solve_trust_region
 
@@ -12,7 +13,9 @@ __all__ = [
     "Mode",
     "QuadraticTracking",
     "ScheduleTrajectory",
+    "SwitchingProblem",
     "SwitchingResult",
+    "TrackingProblem",
     "TrustRegionStep",
     "evaluate_switching_cost",
     "linear_mode",
@@ -20,5 +23,4 @@ __all__ = [
     "optimize_switching_times",
     "simulate_schedule",
     "solve_trust_region",
-    "switching_cost",
 ]

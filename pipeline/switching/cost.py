@@ -27,7 +27,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -37,54 +37,7 @@ from .adjoint import build_cost_kernel, switching_cost_kernel
 from .defaults import DEFAULT_STEPS
 from .kernels import BUILTIN_FAMILIES, CompiledMode
 from .modes import Mode
-
-DesiredFunction = Callable[[float], NDArray[np.float64]]
-
-
-@dataclass(frozen=True)
-class QuadraticTracking:
-    """The cost ``J = ∫ (x − x_d(t))ᵀ W (x − x_d(t)) dt`` (eq. 16 with the norm squared).
-
-    Attributes
-    ----------
-    weight
-        W, shape (n, n), symmetric positive semi-definite (a 1-D array is taken as a diagonal).
-    desired
-        ``t ↦ x_d(t)``, shape (n,).
-    """
-
-    weight: NDArray[np.float64]
-    desired: DesiredFunction
-    samples: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
-
-    def matrix(self) -> NDArray[np.float64]:
-        """W as an (n, n) array."""
-        w = np.asarray(self.weight, dtype=float)
-        return np.diag(w) if w.ndim == 1 else w
-
-    @classmethod
-    def sampled(cls, weight: ArrayLike, t: ArrayLike, x: ArrayLike) -> QuadraticTracking:
-        """The cost with x_d given by samples ``t`` (N,) s and ``x`` (N, n), linearly
-        interpolated and held constant outside (as
-        :class:`pipeline.trajectories.SampledTrajectory`); such a cost takes the compiled path."""
-        ts = np.ascontiguousarray(t, dtype=float).reshape(-1)
-        xs = np.ascontiguousarray(x, dtype=float).reshape(ts.size, -1)
-
-        def at(tt: float) -> NDArray[np.float64]:
-            if tt <= ts[0]:
-                return np.asarray(xs[0].copy())
-            if tt >= ts[-1]:
-                return np.asarray(xs[-1].copy())
-            i = int(np.searchsorted(ts, tt, side="right")) - 1
-            w = (tt - ts[i]) / (ts[i + 1] - ts[i])
-            return np.asarray((1.0 - w) * xs[i] + w * xs[i + 1])
-
-        return cls(np.asarray(weight, dtype=float), at, (ts, xs))
-
-    @classmethod
-    def constant(cls, weight: ArrayLike, target: ArrayLike) -> QuadraticTracking:
-        """The cost with a constant x_d = ``target``."""
-        return cls.sampled(weight, [0.0], np.asarray(target, dtype=float).reshape(1, -1))
+from .problem import DesiredFunction, QuadraticTracking, SwitchingProblem
 
 
 @dataclass(frozen=True)
@@ -99,7 +52,11 @@ class CostEvaluation:
     segment_costs: NDArray[np.float64]
 
 
-def _pairs(k: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+#: Index pairs (j, k') of the second sensitivities S_jk.
+Pairs = tuple[NDArray[np.int64], NDArray[np.int64]]
+
+
+def _pairs(k: int) -> Pairs:
     """Index pairs (j, k') with j ≤ k' < k, ordered by k' then j."""
     js, ks = [], []
     for kk in range(k):
@@ -113,15 +70,12 @@ State = tuple[NDArray[np.float64], ...]
 
 
 def _segment_rhs(
-    mode: Mode,
-    ns: int,
-    npairs: int,
-    pj: NDArray[np.int64],
-    pk: NDArray[np.int64],
-    W: NDArray[np.float64],
-    ref: DesiredFunction,
+    mode: Mode, ns: int, pairs: Pairs, W: NDArray[np.float64], ref: DesiredFunction
 ) -> Callable[[float, State], State]:
-    """Right-hand side of (x, S, S_jk, J, ∂J, ∂²J) on one segment, ``ns`` switches behind."""
+    """Right-hand side of (x, S, S_jk, J, ∂J, ∂²J) on one segment, ``ns`` switches behind and
+    the second sensitivities of the index ``pairs`` active."""
+    pj, pk = pairs
+    npairs = pj.size
 
     def rhs(t: float, y: State) -> State:
         xs, Ss, Sjks = y[0], y[1], y[2]
@@ -143,13 +97,8 @@ def _segment_rhs(
 
 
 def evaluate_switching_cost(
-    modes: Sequence[Mode],
-    sequence: Sequence[int],
-    x0: ArrayLike,
-    t0: float,
-    tf: float,
+    problem: SwitchingProblem,
     tau: ArrayLike,
-    cost: QuadraticTracking,
     *,
     order: int = 2,
     steps: int = DEFAULT_STEPS,
@@ -159,18 +108,10 @@ def evaluate_switching_cost(
 
     Parameters
     ----------
-    modes
-        The available modes.
-    sequence
-        Mode indices, one per segment (m of them).
-    x0
-        State at ``t0``.
-    t0, tf
-        Horizon (s).
+    problem
+        The modes, the sequence of m of them, the start, the horizon and the cost.
     tau
-        The m − 1 interior switching times, non-decreasing in ``[t0, tf]``.
-    cost
-        The tracking cost.
+        The m − 1 interior switching times (s), non-decreasing in ``[t0, tf]``.
     order
         0: cost only; 1: and gradient; 2: and Hessian.
     steps
@@ -184,14 +125,14 @@ def evaluate_switching_cost(
     """
     if method not in ("auto", "forward", "adjoint"):
         raise ValueError(f"method must be auto, forward or adjoint, got {method!r}")
-    bounds = _segment_bounds(len(sequence), t0, tf, tau)
+    bounds = _segment_bounds(len(problem.sequence), problem.t0, problem.tf, tau)
     if method != "forward":
-        fast = _compiled_inputs(modes, cost)
+        fast = _compiled_inputs(problem.modes, problem.cost)
         if fast is not None:
-            return _evaluate_compiled(fast, sequence, x0, bounds, cost, order, steps)
+            return _evaluate_compiled(fast, problem, bounds, order, steps)
         if method == "adjoint":
             raise ValueError("the adjoint path needs modes of one compiled family and samples")
-    return _evaluate_forward(modes, sequence, x0, bounds, cost, order, steps)
+    return _evaluate_forward(problem, bounds, order, steps)
 
 
 def _segment_bounds(m: int, t0: float, tf: float, tau: ArrayLike) -> NDArray[np.float64]:
@@ -224,20 +165,15 @@ def _rk4_segment(
 
 
 def _evaluate_forward(
-    modes: Sequence[Mode],
-    sequence: Sequence[int],
-    x0: ArrayLike,
-    bounds: NDArray[np.float64],
-    cost: QuadraticTracking,
-    order: int,
-    steps: int,
+    problem: SwitchingProblem, bounds: NDArray[np.float64], order: int, steps: int
 ) -> CostEvaluation:
     """The forward-sensitivity route of :func:`evaluate_switching_cost` (see the module)."""
+    modes, sequence, cost = problem.modes, problem.sequence, problem.cost
     m = len(sequence)
     K = m - 1
     W = cost.matrix()
     ref = cost.desired
-    x = np.asarray(x0, dtype=float).copy()
+    x = problem.x0.copy()
     n = x.size
     Kd = K if order >= 1 else 0
     Kh = K if order >= 2 else 0
@@ -255,9 +191,9 @@ def _evaluate_forward(
         a, b = bounds[seg], bounds[seg + 1]
         ns = min(seg, Kd)  # active sensitivities: switches 0..seg-1 have happened
         npairs = ns * (ns + 1) // 2 if order >= 2 else 0
-        pj, pk = pj_all[:npairs], pk_all[:npairs]
+        pairs = (pj_all[:npairs], pk_all[:npairs])
         if b > a:
-            rhs = _segment_rhs(mode, ns, npairs, pj, pk, W, ref)
+            rhs = _segment_rhs(mode, ns, pairs, W, ref)
             y0: State = (x, S[:ns], Sjk[:npairs], np.array([J]), G[:ns], H[:npairs])
             y = _rk4_segment(rhs, y0, a, (b - a) / steps, steps)
             x = y[0]
@@ -329,51 +265,23 @@ def _user_cost_kernel(kernel: Any) -> Any:
 
 def _evaluate_compiled(
     fast: tuple[Any, NDArray[np.float64]],
-    sequence: Sequence[int],
-    x0: ArrayLike,
+    problem: SwitchingProblem,
     bounds: NDArray[np.float64],
-    cost: QuadraticTracking,
     order: int,
     steps: int,
 ) -> CostEvaluation:
     """The compiled costate route of :func:`evaluate_switching_cost`."""
-    assert cost.samples is not None
-    rt, rx = cost.samples
+    assert problem.cost.samples is not None
+    rt, rx = problem.cost.samples
     J, g, H, xf, seg = fast[0](
         fast[1],
-        np.asarray(sequence, dtype=np.int64),
-        np.ascontiguousarray(x0, dtype=float).reshape(-1),
+        np.asarray(problem.sequence, dtype=np.int64),
+        problem.x0,
         bounds,
-        np.ascontiguousarray(cost.matrix()),
+        np.ascontiguousarray(problem.cost.matrix()),
         rt,
         rx,
         int(steps),
         int(order),
     )
     return CostEvaluation(float(J), g, H, xf, seg)
-
-
-class CostDerivatives(NamedTuple):
-    """J, its gradient (K,) and its Hessian (K, K) in the interior switching times."""
-
-    cost: float
-    gradient: NDArray[np.float64]
-    hessian: NDArray[np.float64]
-
-
-def switching_cost(
-    modes: Sequence[Mode],
-    sequence: Sequence[int],
-    x0: ArrayLike,
-    t0: float,
-    tf: float,
-    tau: ArrayLike,
-    cost: QuadraticTracking,
-    steps: int = DEFAULT_STEPS,
-) -> CostDerivatives:
-    """``(J, ∂J/∂τ, ∂²J/∂τ²)`` of eq. (16) (squared) at the interior switching times ``tau``.
-
-    See :func:`evaluate_switching_cost` for the parameters and the method.
-    """
-    ev = evaluate_switching_cost(modes, sequence, x0, t0, tf, tau, cost, order=2, steps=steps)
-    return CostDerivatives(ev.cost, ev.gradient, ev.hessian)

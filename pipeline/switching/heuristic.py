@@ -26,10 +26,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .cost import CostEvaluation, QuadraticTracking, evaluate_switching_cost
+from .cost import CostEvaluation, evaluate_switching_cost
 from .defaults import DEFAULT_STEPS, GTOL, MAX_ITER, MAX_MODES
-from .modes import Mode
 from .optimize import SwitchingResult, optimize_switching_times
+from .problem import TrackingProblem
 from .sequences import COLLAPSED, ModeDurations, ModeTimes, drop_collapsed, merge_identical
 from .tangent import initial_schedule, other_landmark
 
@@ -116,38 +116,19 @@ class HeuristicResult(Spent):
 
 
 @dataclass(frozen=True)
-class _Problem:
-    """What every round of one heuristic run shares: the modes, x_d's samples, the start, the
-    cost and the options."""
+class _Run:
+    """What every round of one heuristic run shares: the problem and the options."""
 
-    modes: Sequence[Mode]
-    landmarks: NDArray[np.float64]
-    t: NDArray[np.float64]
-    xd: NDArray[np.float64]
-    x0: ArrayLike
-    cost: QuadraticTracking
+    problem: TrackingProblem
     opt: HeuristicOptions
-
-    @property
-    def t0(self) -> float:
-        return float(self.t[0])
-
-    @property
-    def tf(self) -> float:
-        return float(self.t[-1])
 
     def optimize(self, seq: list[int], dur: NDArray[np.float64]) -> SwitchingResult:
         """One round's optimization of the times, warm-started at the durations ``dur``."""
-        t0, tf, opt = self.t0, self.tf, self.opt
-        tau0 = t0 + np.cumsum(dur)[:-1]
+        opt = self.opt
+        tau0 = self.problem.t0 + np.cumsum(dur)[:-1]
         return optimize_switching_times(
-            self.modes,
-            seq,
-            self.x0,
-            t0,
-            tf,
+            self.problem.switching(seq),
             tau0,
-            self.cost,
             max_iter=opt.inner_max_iter,
             steps=opt.steps,
             gtol=opt.gtol,
@@ -157,15 +138,7 @@ class _Problem:
     def evaluate(self, seq: list[int], tau: NDArray[np.float64]) -> CostEvaluation:
         """The cost (no derivatives) of the schedule ``(seq, tau)``."""
         return evaluate_switching_cost(
-            self.modes,
-            seq,
-            self.x0,
-            self.t0,
-            self.tf,
-            tau,
-            self.cost,
-            order=0,
-            steps=self.opt.steps,
+            self.problem.switching(seq), tau, order=0, steps=self.opt.steps
         )
 
 
@@ -190,13 +163,14 @@ def _remove_short(
 
 
 def _insert_modes(
-    problem: _Problem, seq: list[int], dur: NDArray[np.float64], tau: NDArray[np.float64]
+    run: _Run, seq: list[int], dur: NDArray[np.float64], tau: NDArray[np.float64]
 ) -> tuple[ModeDurations, int] | None:
     """The schedule with the other landmark inserted in the middle third of every mode whose
     segment cost exceeds the threshold (costliest first, up to ``max_modes``), and how many
     were inserted, or None if none was."""
-    opt, lm, t, xd = problem.opt, problem.landmarks, problem.t, problem.xd
-    ev = problem.evaluate(seq, tau)
+    opt, problem = run.opt, run.problem
+    lm, t, xd = problem.landmarks, problem.desired_t, problem.desired_x
+    ev = run.evaluate(seq, tau)
     over = [
         int(i)
         for i in np.argsort(-ev.segment_costs)
@@ -224,7 +198,7 @@ def _insert_modes(
 
 
 def _next_schedule(
-    problem: _Problem,
+    run: _Run,
     seq: list[int],
     res: SwitchingResult,
     last_action: str,
@@ -232,7 +206,7 @@ def _next_schedule(
 ) -> tuple[str, ModeDurations | None]:
     """What a round does after its optimization: the action (for the round's record) and the
     next round's schedule, or None to stop."""
-    opt = problem.opt
+    opt = run.opt
     dur = res.durations.copy()
     if last_action.startswith("inserted") and not improved:
         return "insertion did not pay: stop", None
@@ -241,31 +215,31 @@ def _next_schedule(
     removed = _remove_short(seq, dur, opt.min_dwell)
     if removed is not None:
         return f"removed {removed[1]} mode(s)", removed[0]
-    inserted = _insert_modes(problem, seq, dur, res.tau)
+    inserted = _insert_modes(run, seq, dur, res.tau)
     if inserted is None:
         return "no change", None
     return f"inserted {inserted[1]} mode(s)", inserted[0]
 
 
 def _run_rounds(
-    problem: _Problem, seq: list[int], dur: NDArray[np.float64]
+    run: _Run, seq: list[int], dur: NDArray[np.float64]
 ) -> tuple[
     list[dict[str, Any]], list[SwitchingResult], tuple[float, list[int], NDArray[np.float64]]
 ]:
     """The optimize/remove/insert rounds from ``(seq, dur)``: one record and one optimization
     per round, and the best (cost, sequence, durations) seen."""
-    opt = problem.opt
+    opt = run.opt
     rounds: list[dict[str, Any]] = []
     results: list[SwitchingResult] = []
     best: tuple[float, list[int], NDArray[np.float64]] | None = None
     last_action = ""
     for rnd in range(1, opt.max_rounds + 1):
-        res = problem.optimize(seq, dur)
+        res = run.optimize(seq, dur)
         results.append(res)
         improved = best is None or res.cost < best[0] * (1.0 - opt.min_improvement)
         if best is None or res.cost < best[0]:
             best = (res.cost, list(seq), res.durations.copy())
-        action, following = _next_schedule(problem, seq, res, last_action, improved)
+        action, following = _next_schedule(run, seq, res, last_action, improved)
         rounds.append(
             {
                 "round": rnd,
@@ -286,12 +260,7 @@ def _run_rounds(
 
 
 def run_heuristic(
-    modes: Sequence[Mode],
-    landmarks: ArrayLike,
-    desired_t: ArrayLike,
-    desired_x: ArrayLike,
-    x0: ArrayLike,
-    cost: QuadraticTracking,
+    problem: TrackingProblem,
     *,
     options: HeuristicOptions | None = None,
     start: tuple[Sequence[int], ArrayLike] | None = None,
@@ -300,52 +269,35 @@ def run_heuristic(
 
     Parameters
     ----------
-    modes
-        One chase mode per landmark, in landmark order.
-    landmarks
-        Landmark positions (n, 2), m.
-    desired_t, desired_x
-        x_d sampled on its horizon: times (N,) and states (N, 5); the horizon is
-        ``[desired_t[0], desired_t[-1]]``.
-    x0
-        Initial state.
-    cost
-        The tracking cost (its x_d must agree with the samples).
+    problem
+        The modes (one per landmark), the landmarks, x_d's samples (the horizon is
+        ``[desired_t[0], desired_t[-1]]``), the start and the cost.
     options
         The heuristic's parameters (default :class:`HeuristicOptions`).
     start
-        Optional initial (sequence, durations) instead of the tangent-ray construction.
+        Optional initial (sequence, durations (s)) instead of the tangent-ray construction.
     """
     opt = options or HeuristicOptions()
-    lm = np.asarray(landmarks, dtype=float).reshape(-1, 2)
-    problem = _Problem(
-        modes,
-        lm,
-        np.asarray(desired_t, dtype=float),
-        np.asarray(desired_x, dtype=float),
-        x0,
-        cost,
-        opt,
-    )
+    run = _Run(problem, opt)
     t0, tf = problem.t0, problem.tf
     if start is None:
         seq, dur = initial_schedule(
-            lm,
-            problem.t,
-            problem.xd,
+            problem.landmarks,
+            problem.desired_t,
+            problem.desired_x,
             switches_per_segment=opt.switches_per_segment,
             min_segment=opt.min_segment,
         )
     else:
         seq, dur = list(start[0]), np.asarray(start[1], dtype=float)
     initial = ModeTimes(list(seq), t0 + np.cumsum(dur)[:-1])
-    rounds, results, best = _run_rounds(problem, seq, dur)
+    rounds, results, best = _run_rounds(run, seq, dur)
     seq, dur = drop_collapsed(best[1], best[2], tol=COLLAPSED * (tf - t0))
     tau = t0 + np.cumsum(dur)[:-1]
     return HeuristicResult(
         sequence=seq,
         tau=tau,
-        cost=problem.evaluate(seq, tau).cost,
+        cost=run.evaluate(seq, tau).cost,
         initial_cost=results[0].initial_cost,
         rounds=rounds,
         optimizations=results,

@@ -9,14 +9,13 @@ described in :mod:`pipeline.switching.optimize`.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
-from .cost import CostEvaluation, QuadraticTracking, evaluate_switching_cost
+from .cost import CostEvaluation, evaluate_switching_cost
 from .faces import (
     duration_derivatives,
     face_basis,
@@ -25,41 +24,21 @@ from .faces import (
     predicted_decrease,
     to_tau,
 )
-from .modes import Mode
+from .problem import SwitchingProblem
 from .trust_region import solve_trust_region
 
 
 class Evaluator:
     """The cost at given durations, counting the trajectory simulations."""
 
-    def __init__(
-        self,
-        modes: Sequence[Mode],
-        sequence: Sequence[int],
-        x0: ArrayLike,
-        horizon: tuple[float, float],
-        cost: QuadraticTracking,
-        steps: int,
-    ) -> None:
-        self.modes, self.sequence, self.x0 = modes, sequence, x0
-        self.t0, self.tf = horizon
-        self.cost, self.steps = cost, steps
+    def __init__(self, problem: SwitchingProblem, steps: int) -> None:
+        self.problem, self.steps = problem, steps
         self.count = 0
 
     def __call__(self, delta: NDArray[np.float64], order: int) -> CostEvaluation:
         self.count += 1
-        tau = to_tau(delta, self.t0, self.tf)
-        return evaluate_switching_cost(
-            self.modes,
-            self.sequence,
-            self.x0,
-            self.t0,
-            self.tf,
-            tau,
-            self.cost,
-            order=order,
-            steps=self.steps,
-        )
+        tau = to_tau(delta, self.problem.t0, self.problem.tf)
+        return evaluate_switching_cost(self.problem, tau, order=order, steps=self.steps)
 
 
 @dataclass(frozen=True)

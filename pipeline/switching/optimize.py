@@ -28,11 +28,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .cost import QuadraticTracking
 from .defaults import DEFAULT_STEPS, GTOL, MAX_ITER
 from .faces import to_tau
-from .modes import Mode
 from .newton import Evaluator, Search, Tolerances
+from .problem import SwitchingProblem
 
 
 @dataclass(frozen=True)
@@ -96,13 +95,8 @@ def _initial_durations(
 
 
 def optimize_switching_times(
-    modes: Sequence[Mode],
-    sequence: Sequence[int],
-    x0: ArrayLike,
-    t0: float,
-    tf: float,
+    problem: SwitchingProblem,
     tau0: ArrayLike,
-    cost: QuadraticTracking,
     *,
     gtol: float = GTOL,
     ftol: float = 1e-10,
@@ -118,10 +112,10 @@ def optimize_switching_times(
 
     Parameters
     ----------
-    modes, sequence, x0, t0, tf, cost, steps
-        As in :func:`pipeline.switching.cost.switching_cost`.
+    problem
+        The modes, their sequence, the start, the horizon ``[t0, tf]`` and the cost.
     tau0
-        Initial interior switching times, non-decreasing in ``[t0, tf]``.
+        Initial interior switching times (s), non-decreasing in ``[t0, tf]``.
     gtol
         Tolerance on the reduced gradient (units of J per second).
     ftol
@@ -141,15 +135,18 @@ def optimize_switching_times(
         bound), as a step that would make it negative does.
     max_iter
         Iteration limit.
+    steps
+        RK4 steps per segment, as in :func:`pipeline.switching.cost.evaluate_switching_cost`.
     radius
         Initial trust radius (s); default a tenth of the horizon.
     eta
         Smallest actual/predicted reduction ratio for accepting a step.
     """
     started = time.perf_counter()
+    t0, tf = problem.t0, problem.tf
     tol = Tolerances(gtol, ftol, polish, collapse, eta, horizon=float(tf - t0))
-    delta, pinned = _initial_durations(tau0, t0, tf, len(sequence), fixed)
-    evaluate = Evaluator(modes, sequence, x0, (t0, tf), cost, steps)
+    delta, pinned = _initial_durations(tau0, t0, tf, len(problem.sequence), fixed)
+    evaluate = Evaluator(problem, steps)
     search = Search(evaluate, delta, pinned, radius, tol)
     message = "iteration limit"
     it = 0

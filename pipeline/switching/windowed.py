@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
-from .cost import QuadraticTracking, evaluate_switching_cost
+from .cost import evaluate_switching_cost
 from .heuristic import HeuristicOptions, HeuristicResult, Spent, run_heuristic
-from .modes import Mode
+from .problem import TrackingProblem
 from .sequences import COLLAPSED, ModeTimes, drop_collapsed, merge_identical
 
 
@@ -53,13 +53,20 @@ class WindowedResult(Spent):
         return float(sum(w.initial_cost for w in self.windows))
 
 
+def _window(
+    problem: TrackingProblem, a: float, b: float, x0: NDArray[np.float64]
+) -> TrackingProblem:
+    """``problem`` on the window ``[a, b]`` (s) from the state ``x0``: x_d's samples inside it,
+    and x_d interpolated at its ends."""
+    t, xd = problem.desired_t, problem.desired_x
+    inside = (t > a) & (t < b)
+    tw = np.concatenate([[a], t[inside], [b]])
+    xw = np.stack([np.interp(tw, t, xd[:, j]) for j in range(xd.shape[1])], axis=1)
+    return replace(problem, desired_t=tw, desired_x=xw, x0=x0)
+
+
 def run_windowed_heuristic(
-    modes: Sequence[Mode],
-    landmarks: ArrayLike,
-    desired_t: ArrayLike,
-    desired_x: ArrayLike,
-    x0: ArrayLike,
-    cost: QuadraticTracking,
+    problem: TrackingProblem,
     *,
     window: float,
     options: HeuristicOptions | None = None,
@@ -69,29 +76,24 @@ def run_windowed_heuristic(
 
     Long horizons (a dozen loops) would need hundreds of modes at once; the dense Newton method
     scales with the cube of their number. Windows keep each problem small; the state is carried
-    from one window to the next.
+    from one window to the next. ``on_window(done, total)`` is called as each window completes.
     """
     opt = options or HeuristicOptions()
-    t = np.asarray(desired_t, dtype=float)
-    xd = np.asarray(desired_x, dtype=float)
-    t0, tf = float(t[0]), float(t[-1])
+    t0, tf = problem.t0, problem.tf
     n = max(1, round((tf - t0) / window))
     edges = np.linspace(t0, tf, n + 1)
-    state = np.asarray(x0, dtype=float)
+    state = problem.x0
     seq: list[int] = []
     durations: list[float] = []
     results = []
     for k, (a, b) in enumerate(itertools.pairwise(edges)):
-        inside = (t > a) & (t < b)
-        tw = np.concatenate([[a], t[inside], [b]])
-        xw = np.stack([np.interp(tw, t, xd[:, j]) for j in range(xd.shape[1])], axis=1)
-        res = run_heuristic(modes, landmarks, tw, xw, state, cost, options=opt)
+        part = _window(problem, a, b, state)
+        res = run_heuristic(part, options=opt)
         results.append(res)
         seq += res.sequence
         durations += list(np.diff(np.concatenate([[a], res.tau, [b]])))
-        state = evaluate_switching_cost(
-            modes, res.sequence, state, float(a), float(b), res.tau, cost, order=0, steps=opt.steps
-        ).final_state
+        schedule = part.switching(res.sequence)
+        state = evaluate_switching_cost(schedule, res.tau, order=0, steps=opt.steps).final_state
         if on_window is not None:
             on_window(k + 1, n)
     seq, dur = drop_collapsed(seq, np.asarray(durations), tol=COLLAPSED * (tf - t0))

@@ -35,6 +35,7 @@ from pipeline.scenario_numerics import (
 from pipeline.switching import (
     Mode,
     QuadraticTracking,
+    SwitchingProblem,
     evaluate_switching_cost,
     linear_mode,
     optimize_switching_times,
@@ -157,13 +158,8 @@ class Counted:
         order_idx = np.argsort(tau, kind="stable")
         srt = np.clip(tau[order_idx], p["t0"], p["tf"])
         e = evaluate_switching_cost(
-            p["modes"],
-            p["seq"],
-            p["x0"],
-            p["t0"],
-            p["tf"],
+            SwitchingProblem(p["modes"], p["seq"], p["x0"], p["t0"], p["tf"], p["cost"]),
             srt,
-            p["cost"],
             order=order,
             steps=p["steps"],
         )
@@ -228,20 +224,17 @@ def baselines(p: dict) -> list[tuple[str, object]]:  # type: ignore[type-arg]
 def test_bench_newton_vs_baselines() -> None:
     rows: list[dict[str, object]] = []
     for name, p in problems():
-        optimize_switching_times(  # compile and warm the caches once
-            p["modes"],
-            p["seq"],
-            p["x0"],
-            p["t0"],
-            p["tf"],
+        optimize_switching_times(
+            SwitchingProblem(p["modes"], p["seq"], p["x0"], p["t0"], p["tf"], p["cost"]),
             p["tau0"],
-            p["cost"],
             steps=p["steps"],
             max_iter=1,
         )
         t = time.perf_counter()
         ours = optimize_switching_times(
-            p["modes"], p["seq"], p["x0"], p["t0"], p["tf"], p["tau0"], p["cost"], steps=p["steps"]
+            SwitchingProblem(p["modes"], p["seq"], p["x0"], p["t0"], p["tf"], p["cost"]),
+            p["tau0"],
+            steps=p["steps"],
         )
         rows.append(
             {
@@ -289,13 +282,21 @@ def test_bench_scaling_with_modes() -> None:
             if method == "forward" and m > 60:
                 continue
             evaluate_switching_cost(
-                modes, seq, x0, 0.0, T, tau0, cost, order=2, steps=10, method=method
+                SwitchingProblem(modes, seq, x0, 0.0, T, cost),
+                tau0,
+                order=2,
+                steps=10,
+                method=method,
             )
             reps = 3 if method == "forward" else 20
             start = time.perf_counter()
             for _ in range(reps):
                 evaluate_switching_cost(
-                    modes, seq, x0, 0.0, T, tau0, cost, order=2, steps=10, method=method
+                    SwitchingProblem(modes, seq, x0, 0.0, T, cost),
+                    tau0,
+                    order=2,
+                    steps=10,
+                    method=method,
                 )
             rows.append(
                 {

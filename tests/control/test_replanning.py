@@ -12,7 +12,12 @@ from hypothesis import strategies as st
 from pipeline.control import ChaseParameters, chase_modes
 from pipeline.control.chase import BodyKinematics
 from pipeline.control.replanning import Replan, ReplanOptions, replan
-from pipeline.switching import QuadraticTracking, evaluate_switching_cost, optimize_switching_times
+from pipeline.switching import (
+    QuadraticTracking,
+    SwitchingProblem,
+    evaluate_switching_cost,
+    optimize_switching_times,
+)
 
 LMS = np.array([[-1.0, 2.0], [2.0, 2.5], [1.5, -0.5]])
 MODES = chase_modes(LMS, ChaseParameters(q=(0.05, 1.0, 1.0, 1.0), cos_power=2.0))
@@ -35,7 +40,9 @@ X0 = np.array([0.9, 0.8, np.pi / 2, 0.0, 0.0])
 @pytest.fixture(scope="module")
 def optimal() -> np.ndarray:
     tau0 = np.linspace(0, T, len(SEQ) + 1)[1:-1]
-    res = optimize_switching_times(MODES, SEQ, X0, 0.0, T, tau0, COST, steps=40, max_iter=200)
+    res = optimize_switching_times(
+        SwitchingProblem(MODES, SEQ, X0, 0.0, T, COST), tau0, steps=40, max_iter=200
+    )
     assert res.converged
     return res.tau
 
@@ -43,7 +50,9 @@ def optimal() -> np.ndarray:
 def state_at(tau: np.ndarray, t: float) -> np.ndarray:
     """x(t) under the schedule, by the optimizer's own integration."""
     k = int(np.searchsorted(tau, t))
-    ev = evaluate_switching_cost(MODES, SEQ[: k + 1], X0, 0.0, t, tau[:k], COST, order=0, steps=40)
+    ev = evaluate_switching_cost(
+        SwitchingProblem(MODES, SEQ[: k + 1], X0, 0.0, t, COST), tau[:k], order=0, steps=40
+    )
     return ev.final_state
 
 
@@ -83,10 +92,10 @@ def test_after_a_disturbance_the_replan_lowers_the_cost(optimal: np.ndarray) -> 
     assert res.cost_after < 0.8 * res.cost_before
     tail = SEQ[2:]
     open_loop = evaluate_switching_cost(
-        MODES, tail, x_now, t_now, T, optimal[2:], COST, order=0, steps=40
+        SwitchingProblem(MODES, tail, x_now, t_now, T, COST), optimal[2:], order=0, steps=40
     )
     closed = evaluate_switching_cost(
-        MODES, tail, x_now, t_now, T, res.times[2:], COST, order=0, steps=40
+        SwitchingProblem(MODES, tail, x_now, t_now, T, COST), res.times[2:], order=0, steps=40
     )
     assert closed.cost < 0.8 * open_loop.cost  # measured 6.93 against 9.32
     assert np.all(res.times[2:4] > optimal[2:4] + 1.0)  # the next switches wait for the robot
@@ -111,11 +120,14 @@ def test_a_myopic_window_is_what_the_tail_prevents(optimal: np.ndarray) -> None:
         assert res.cost_after < res.cost_before  # each lowers what it sees
         totals.append(
             evaluate_switching_cost(
-                MODES, tail, x_now, t_now, T, res.times[2:], COST, order=0, steps=40
+                SwitchingProblem(MODES, tail, x_now, t_now, T, COST),
+                res.times[2:],
+                order=0,
+                steps=40,
             ).cost
         )
     open_loop = evaluate_switching_cost(
-        MODES, tail, x_now, t_now, T, optimal[2:], COST, order=0, steps=40
+        SwitchingProblem(MODES, tail, x_now, t_now, T, COST), optimal[2:], order=0, steps=40
     )
     assert totals[0] > 1.2 * open_loop.cost  # without a tail the run's cost rises (10.2 vs 6.6)
     assert totals[1] <= open_loop.cost
@@ -184,7 +196,7 @@ def detour(optimal: np.ndarray) -> tuple[list[int], np.ndarray, float, np.ndarra
     tau = np.concatenate([optimal[:2], [9.0, 9.4], optimal[2:]])
     t_now = float(optimal[1] + 0.3)
     x_now = evaluate_switching_cost(
-        MODES, seq[:3], X0, 0.0, t_now, tau[:2], COST, order=0, steps=40
+        SwitchingProblem(MODES, seq[:3], X0, 0.0, t_now, COST), tau[:2], order=0, steps=40
     )
     return seq, tau, t_now, x_now.final_state
 
@@ -243,11 +255,13 @@ def test_on_a_calibrated_robots_optimal_trajectory_only_its_own_modes_change_not
     kin = BodyKinematics.from_ratios(1.0146, 0.9854, 1.0566, 0.053)
     modes = chase_modes(LMS, ChaseParameters(q=(0.05, 1.0, 1.0, 1.0), cos_power=2.0), None, kin)
     tau0 = np.linspace(0, T, len(SEQ) + 1)[1:-1]
-    res = optimize_switching_times(modes, SEQ, X0, 0.0, T, tau0, COST, steps=40, max_iter=200)
+    res = optimize_switching_times(
+        SwitchingProblem(modes, SEQ, X0, 0.0, T, COST), tau0, steps=40, max_iter=200
+    )
     assert res.converged
     t_now = float(res.tau[1] + 0.3)
     x_now = evaluate_switching_cost(
-        modes, SEQ[:3], X0, 0.0, t_now, res.tau[:2], COST, order=0, steps=40
+        SwitchingProblem(modes, SEQ[:3], X0, 0.0, t_now, COST), res.tau[:2], order=0, steps=40
     )
     opts = ReplanOptions(horizon=1e9, tail=0.0, max_iter=20, steps=40)
     own = replan(modes, SEQ, res.tau, t_now, x_now.final_state, COST, T, options=opts)

@@ -15,7 +15,7 @@ from pipeline.scenario_numerics import desired_trajectory
 from pipeline.sim.epuck_config import EpuckConfig
 from pipeline.sim.epuck_engine import replanner, run_epuck
 from pipeline.sim.epuck_setup import epuck_config
-from pipeline.switching import QuadraticTracking, optimize_switching_times
+from pipeline.switching import QuadraticTracking, SwitchingProblem, optimize_switching_times
 from pipeline.trajectories import SampledTrajectory
 
 from ..conftest import SCENARIOS
@@ -43,7 +43,9 @@ def optimal_loop() -> EpuckConfig:
     cost = QuadraticTracking.sampled(cfg.replan.weight, cfg.replan.t, cfg.replan.desired)
     x0 = np.array([*cfg.x0, cfg.v0, cfg.w0])
     res = optimize_switching_times(
-        modes, cfg.replan.sequence.tolist(), x0, 0.0, tf, cfg.replan.times, cost, steps=20
+        SwitchingProblem(modes, cfg.replan.sequence.tolist(), x0, 0.0, tf, cost),
+        cfg.replan.times,
+        steps=20,
     )
     cfg = epuck_config(sc, seq, res.tau.tolist(), desired)
     return dataclasses.replace(

@@ -12,6 +12,7 @@ from pipeline.control.chase import NOMINAL_KINEMATICS, BodyKinematics, ChaseFiel
 from pipeline.switching import (
     Mode,
     QuadraticTracking,
+    SwitchingProblem,
     evaluate_switching_cost,
     linear_mode,
     linear_switching_cost,
@@ -99,13 +100,8 @@ def test_adjoint_matches_the_closed_form_for_linear_modes(tau: list[float]) -> N
     seq = [i % 2 for i in range(len(tau) + 1)]
     cost = QuadraticTracking.constant(np.eye(2), np.zeros(2))
     ev = evaluate_switching_cost(
-        [linear_mode(A1), linear_mode(A2)],
-        seq,
-        [1, 1],
-        0.0,
-        1.0,
+        SwitchingProblem([linear_mode(A1), linear_mode(A2)], seq, [1, 1], 0.0, 1.0, cost),
         tau,
-        cost,
         order=2,
         steps=300,
         method="adjoint",
@@ -140,10 +136,18 @@ def test_adjoint_agrees_with_forward_sensitivities_to_the_integration_error(
     errors = []
     for steps in (40, 80):
         fwd = evaluate_switching_cost(
-            modes, seq, x0, 0.0, 6.0, tau, cost, order=2, steps=steps, method="forward"
+            SwitchingProblem(modes, seq, x0, 0.0, 6.0, cost),
+            tau,
+            order=2,
+            steps=steps,
+            method="forward",
         )
         adj = evaluate_switching_cost(
-            modes, seq, x0, 0.0, 6.0, tau, cost, order=2, steps=steps, method="adjoint"
+            SwitchingProblem(modes, seq, x0, 0.0, 6.0, cost),
+            tau,
+            order=2,
+            steps=steps,
+            method="adjoint",
         )
         # the same RK4 for x and J: equal to rounding
         assert adj.cost == pytest.approx(fwd.cost, rel=1e-12)
@@ -171,7 +175,11 @@ def test_adjoint_matches_finite_differences_of_the_cost(kinematics: BodyKinemati
 
     def ev(t: np.ndarray, order: int):  # type: ignore[no-untyped-def]
         return evaluate_switching_cost(
-            modes, seq, x0, 0.0, 6.0, t, cost, order=order, steps=steps, method="adjoint"
+            SwitchingProblem(modes, seq, x0, 0.0, 6.0, cost),
+            t,
+            order=order,
+            steps=steps,
+            method="adjoint",
         )
 
     e0 = ev(tau, 2)
@@ -193,7 +201,11 @@ def test_orders_share_the_cost_and_zero_length_modes() -> None:
     seq, tau = [2, 0, 1, 2], np.array([1.5, 1.5, 4.2])
     evs = [
         evaluate_switching_cost(
-            modes, seq, [0, 0, 0.1, 0, 0], 0.0, 6.0, tau, cost, order=k, steps=40, method="adjoint"
+            SwitchingProblem(modes, seq, [0, 0, 0.1, 0, 0], 0.0, 6.0, cost),
+            tau,
+            order=k,
+            steps=40,
+            method="adjoint",
         )
         for k in (0, 1, 2)
     ]
@@ -201,30 +213,36 @@ def test_orders_share_the_cost_and_zero_length_modes() -> None:
     assert evs[0].gradient.size == 0 and evs[1].hessian.size == 0
     assert np.array_equal(evs[1].gradient, evs[2].gradient)
     fwd = evaluate_switching_cost(
-        modes, seq, [0, 0, 0.1, 0, 0], 0.0, 6.0, tau, cost, order=2, steps=40, method="forward"
+        SwitchingProblem(modes, seq, [0, 0, 0.1, 0, 0], 0.0, 6.0, cost),
+        tau,
+        order=2,
+        steps=40,
+        method="forward",
     )
     assert np.abs(evs[2].gradient - fwd.gradient).max() < 1e-3 * np.abs(fwd.gradient).max()
     with pytest.raises(ValueError, match="non-decreasing"):
         evaluate_switching_cost(
-            modes, seq, [0] * 5, 0.0, 6.0, [2, 1, 3], cost, order=2, steps=40, method="adjoint"
+            SwitchingProblem(modes, seq, [0] * 5, 0.0, 6.0, cost),
+            [2, 1, 3],
+            order=2,
+            steps=40,
+            method="adjoint",
         )
 
 
 def test_auto_takes_the_forward_route_where_the_adjoint_does_not_apply() -> None:
     lam = QuadraticTracking(np.eye(2), lambda t: np.ones(2))  # no samples
     ev = evaluate_switching_cost(
-        fishing_modes(), [0, 1, 0], [0.5, 0.7], 0.0, 12.0, [2.0, 5.0], lam, order=2, steps=50
+        SwitchingProblem(fishing_modes(), [0, 1, 0], [0.5, 0.7], 0.0, 12.0, lam),
+        [2.0, 5.0],
+        order=2,
+        steps=50,
     )
     assert ev.hessian.shape == (2, 2)
     with pytest.raises(ValueError, match="adjoint path needs"):
         evaluate_switching_cost(
-            fishing_modes(),
-            [0, 1, 0],
-            [0.5, 0.7],
-            0.0,
-            12.0,
+            SwitchingProblem(fishing_modes(), [0, 1, 0], [0.5, 0.7], 0.0, 12.0, lam),
             [2.0, 5.0],
-            lam,
             order=2,
             steps=50,
             method="adjoint",
@@ -255,10 +273,18 @@ def test_a_family_written_for_the_compiler_takes_the_fast_path() -> None:
     seq = [0, 1] * 4 + [0]
     cost = QuadraticTracking.constant(np.eye(2), np.ones(2))
     adj = evaluate_switching_cost(
-        modes, seq, [0.5, 0.7], 0.0, 12.0, tau, cost, order=2, steps=400, method="adjoint"
+        SwitchingProblem(modes, seq, [0.5, 0.7], 0.0, 12.0, cost),
+        tau,
+        order=2,
+        steps=400,
+        method="adjoint",
     )
     plain = evaluate_switching_cost(
-        fishing_modes(), seq, [0.5, 0.7], 0.0, 12.0, tau, cost, order=2, steps=400, method="forward"
+        SwitchingProblem(fishing_modes(), seq, [0.5, 0.7], 0.0, 12.0, cost),
+        tau,
+        order=2,
+        steps=400,
+        method="forward",
     )
     assert adj.cost == pytest.approx(plain.cost, rel=1e-12)
     assert np.abs(adj.gradient - plain.gradient).max() < 1e-8

@@ -10,10 +10,10 @@ from pipeline.control import ChaseParameters, chase_modes
 from pipeline.switching import (
     Mode,
     QuadraticTracking,
+    SwitchingProblem,
     evaluate_switching_cost,
     linear_mode,
     linear_switching_cost,
-    switching_cost,
 )
 
 A1 = np.array([[-1.0, 0.0], [1.0, 2.0]])
@@ -38,9 +38,9 @@ def complex_step_gradient(seq, tau):  # type: ignore[no-untyped-def]
 @pytest.mark.parametrize("tau", [[0.3], [0.1, 0.3, 0.35, 0.7], [0.2, 0.2, 0.6]])
 def test_linear_modes_match_the_closed_form(tau: list[float]) -> None:
     seq = [i % 2 for i in range(len(tau) + 1)]
-    J, g, H = switching_cost(
-        [linear_mode(A1), linear_mode(A2)], seq, [1, 1], 0.0, 1.0, tau, ZERO, steps=300
-    )
+    problem = SwitchingProblem([linear_mode(A1), linear_mode(A2)], seq, [1, 1], 0.0, 1.0, ZERO)
+    ev = evaluate_switching_cost(problem, tau, steps=300)
+    J, g, H = ev.cost, ev.gradient, ev.hessian
     Jc = linear_switching_cost([A1, A2], seq, [1.0, 1.0], 0.0, 1.0, tau, np.eye(2))
     assert J == pytest.approx(Jc, rel=1e-11)
     gc = complex_step_gradient(seq, tau)
@@ -79,16 +79,15 @@ def fishing_modes() -> list[Mode]:
     return [make(0.0), make(1.0)]
 
 
-def fd_check(modes, seq, x0, t0, tf, tau, cost, steps):  # type: ignore[no-untyped-def]
-    _J, g, H = switching_cost(modes, seq, x0, t0, tf, tau, cost, steps=steps)
+def fd_check(problem, tau, steps):  # type: ignore[no-untyped-def]
+    ev = evaluate_switching_cost(problem, tau, steps=steps)
+    g, H = ev.gradient, ev.hessian
 
     def Jof(t):  # type: ignore[no-untyped-def]
-        return evaluate_switching_cost(modes, seq, x0, t0, tf, t, cost, order=0, steps=steps).cost
+        return evaluate_switching_cost(problem, t, order=0, steps=steps).cost
 
     def gof(t):  # type: ignore[no-untyped-def]
-        return evaluate_switching_cost(
-            modes, seq, x0, t0, tf, t, cost, order=1, steps=steps
-        ).gradient
+        return evaluate_switching_cost(problem, t, order=1, steps=steps).gradient
 
     eps = 1e-5
     E = np.eye(len(tau))
@@ -100,9 +99,8 @@ def fd_check(modes, seq, x0, t0, tf, tau, cost, steps):  # type: ignore[no-untyp
 def test_fishing_derivatives_match_finite_differences() -> None:
     tau = np.array([2.4, 4.2, 4.8, 5.2, 6.6, 6.8, 9.4, 9.5])
     cost = QuadraticTracking(np.eye(2), lambda t: np.ones(2))
-    g, g_fd, H, H_fd = fd_check(
-        fishing_modes(), [0, 1] * 4 + [0], [0.5, 0.7], 0.0, 12.0, tau, cost, 200
-    )
+    problem = SwitchingProblem(fishing_modes(), [0, 1] * 4 + [0], [0.5, 0.7], 0.0, 12.0, cost)
+    g, g_fd, H, H_fd = fd_check(problem, tau, 200)
     assert np.abs(g - g_fd).max() < 1e-6
     assert np.abs(H - H_fd).max() < 1e-5
 
@@ -117,7 +115,8 @@ def test_chase_derivatives_match_finite_differences(cos_power: float) -> None:
         lambda t: ref + 0.1 * np.array([np.cos(t), np.sin(t), 0, 0, 0]),
     )
     tau = np.array([1.5, 3.0, 4.2])
-    g, g_fd, H, H_fd = fd_check(modes, [2, 0, 1, 2], [0, 0, 0.1, 0, 0], 0.0, 6.0, tau, cost, 200)
+    problem = SwitchingProblem(modes, [2, 0, 1, 2], [0, 0, 0.1, 0, 0], 0.0, 6.0, cost)
+    g, g_fd, H, H_fd = fd_check(problem, tau, 200)
     scale = max(1.0, np.abs(g).max())
     assert np.abs(g - g_fd).max() < 1e-6 * scale
     assert np.abs(H - H_fd).max() < 1e-5 * max(1.0, np.abs(H).max())
@@ -125,25 +124,21 @@ def test_chase_derivatives_match_finite_differences(cos_power: float) -> None:
 
 def test_zero_length_modes_and_bad_times() -> None:
     modes = [linear_mode(A1), linear_mode(A2)]
-    J, g, H = switching_cost(modes, [0, 1, 0], [1, 1], 0.0, 1.0, [0.4, 0.4], ZERO, steps=100)
+    problem = SwitchingProblem(modes, [0, 1, 0], [1, 1], 0.0, 1.0, ZERO)
+    ev = evaluate_switching_cost(problem, [0.4, 0.4], steps=100)
     Jc = linear_switching_cost([A1, A2], [0, 1, 0], [1.0, 1.0], 0.0, 1.0, [0.4, 0.4], np.eye(2))
-    assert J == pytest.approx(Jc, rel=1e-10)
-    assert np.all(np.isfinite(g)) and np.all(np.isfinite(H))
+    assert ev.cost == pytest.approx(Jc, rel=1e-10)
+    assert np.all(np.isfinite(ev.gradient)) and np.all(np.isfinite(ev.hessian))
     with pytest.raises(ValueError, match="need 2 switching times"):
-        switching_cost(modes, [0, 1, 0], [1, 1], 0.0, 1.0, [0.4], ZERO)
+        evaluate_switching_cost(problem, [0.4])
     with pytest.raises(ValueError, match="non-decreasing"):
-        switching_cost(modes, [0, 1, 0], [1, 1], 0.0, 1.0, [0.6, 0.4], ZERO)
+        evaluate_switching_cost(problem, [0.6, 0.4])
 
 
 def test_segment_costs_add_up() -> None:
     ev = evaluate_switching_cost(
-        [linear_mode(A1), linear_mode(A2)],
-        [0, 1, 0],
-        [1, 1],
-        0.0,
-        1.0,
+        SwitchingProblem([linear_mode(A1), linear_mode(A2)], [0, 1, 0], [1, 1], 0.0, 1.0, ZERO),
         [0.3, 0.6],
-        ZERO,
         order=0,
         steps=100,
     )

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pipeline.control import ChaseParameters, chase_modes
-from pipeline.switching import QuadraticTracking
+from pipeline.switching import QuadraticTracking, TrackingProblem
 from pipeline.switching.heuristic import HeuristicOptions, run_heuristic
 from pipeline.switching.sequences import merge_identical
 from pipeline.switching.tangent import initial_schedule, pair_segments, tangent_pair
@@ -56,7 +56,9 @@ def test_heuristic_improves_and_records_rounds() -> None:
     cost = QuadraticTracking(np.array([1.0, 1, 0, 0, 0]), desired_function(desired))
     x0 = np.array([0.0, 0.0, np.pi / 2, 0.1, 0.0])
     opts = HeuristicOptions(steps=15, inner_max_iter=10, max_rounds=4, insert_threshold=1e-4)
-    res = run_heuristic(modes, LANDMARKS, desired.t, desired.x, x0, cost, options=opts)
+    res = run_heuristic(
+        TrackingProblem(modes, LANDMARKS, desired.t, desired.x, x0, cost), options=opts
+    )
     assert res.cost < res.initial_cost
     assert res.rounds and all("action" in r for r in res.rounds)
     assert all(a != b for a, b in zip(res.sequence, res.sequence[1:], strict=False))
@@ -64,12 +66,7 @@ def test_heuristic_improves_and_records_rounds() -> None:
     assert res.iterations >= 1 and res.evaluations >= res.iterations
     done: list[tuple[int, int]] = []
     win = run_windowed_heuristic(
-        modes,
-        LANDMARKS,
-        desired.t,
-        desired.x,
-        x0,
-        cost,
+        TrackingProblem(modes, LANDMARKS, desired.t, desired.x, x0, cost),
         window=4.0,
         options=opts,
         on_window=lambda k, n: done.append((k, n)),

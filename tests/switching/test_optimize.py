@@ -15,7 +15,12 @@ from pipeline.scenario_numerics import (
     scenario_modes,
     sequence_indices,
 )
-from pipeline.switching import QuadraticTracking, linear_mode, optimize_switching_times
+from pipeline.switching import (
+    QuadraticTracking,
+    SwitchingProblem,
+    linear_mode,
+    optimize_switching_times,
+)
 from pipeline.trajectories import desired_function
 
 from ..conftest import SCENARIOS
@@ -41,7 +46,9 @@ FISH_RELAXED = 1.34408
 
 def test_linear_benchmark_reproduces_switchtimeopt() -> None:
     r = optimize_switching_times(
-        [linear_mode(A1), linear_mode(A2)], [0, 1], [1, 1], 0.0, 1.0, [0.5], ZERO, steps=200
+        SwitchingProblem([linear_mode(A1), linear_mode(A2)], [0, 1], [1, 1], 0.0, 1.0, ZERO),
+        [0.5],
+        steps=200,
     )
     assert r.converged
     assert r.tau[0] == pytest.approx(LINSYS_TAU, abs=1e-6)
@@ -51,13 +58,8 @@ def test_linear_benchmark_reproduces_switchtimeopt() -> None:
 
 def test_quadratic_convergence_near_the_optimum() -> None:
     r = optimize_switching_times(
-        [linear_mode(A1), linear_mode(A2)],
-        [0, 1, 0, 1],
-        [1, 1],
-        0.0,
-        1.0,
+        SwitchingProblem([linear_mode(A1), linear_mode(A2)], [0, 1, 0, 1], [1, 1], 0.0, 1.0, ZERO),
         [0.2, 0.5, 0.8],
-        ZERO,
         steps=200,
         gtol=1e-11,
     )
@@ -73,7 +75,9 @@ def test_fishing_problem_from_the_published_switching_times() -> None:
     modes = fishing_modes()
     seq = [0, 1] * 4 + [0]
     cost = QuadraticTracking(np.eye(2), lambda t: np.ones(2))
-    r = optimize_switching_times(modes, seq, [0.5, 0.7], 0.0, 12.0, FISH_TAU, cost, steps=120)
+    r = optimize_switching_times(
+        SwitchingProblem(modes, seq, [0.5, 0.7], 0.0, 12.0, cost), FISH_TAU, steps=120
+    )
     assert r.converged
     # we find a KKT point at least as good as the published one, above the relaxed optimum
     assert r.cost <= r.initial_cost
@@ -84,7 +88,7 @@ def test_fishing_problem_from_the_published_switching_times() -> None:
 def test_a_useless_mode_collapses_to_an_exact_active_bound() -> None:
     decay, grow = linear_mode(-np.eye(2)), linear_mode(np.eye(2))
     r = optimize_switching_times(
-        [decay, grow], [0, 1, 0], [1, 0.5], 0.0, 2.0, [0.5, 1.0], ZERO, steps=100
+        SwitchingProblem([decay, grow], [0, 1, 0], [1, 0.5], 0.0, 2.0, ZERO), [0.5, 1.0], steps=100
     )
     assert r.converged
     assert r.durations[1] == 0.0  # exactly, not clipped to a small number
@@ -95,10 +99,12 @@ def test_a_useless_mode_collapses_to_an_exact_active_bound() -> None:
 def test_a_collapsed_mode_is_released_when_it_pays() -> None:
     decay, grow = linear_mode(-np.eye(2)), linear_mode(np.eye(2))
     # start with the decaying mode collapsed: reopening it lowers the cost
-    r = optimize_switching_times([grow, decay], [0, 1], [1, 0.5], 0.0, 2.0, [0.0], ZERO, steps=100)
+    r = optimize_switching_times(
+        SwitchingProblem([grow, decay], [0, 1], [1, 0.5], 0.0, 2.0, ZERO), [0.0], steps=100
+    )
     assert r.converged and r.durations[0] == 0.0  # grow is useless: stays at zero length
     r = optimize_switching_times(
-        [decay, grow], [1, 0, 1], [1, 0.5], 0.0, 2.0, [0.0, 0.0], ZERO, steps=100
+        SwitchingProblem([decay, grow], [1, 0, 1], [1, 0.5], 0.0, 2.0, ZERO), [0.0, 0.0], steps=100
     )
     assert r.converged
     assert r.durations[1] > 1.9  # the decaying mode was reopened and takes the horizon
@@ -110,13 +116,15 @@ def test_fig3_switching_times_are_recovered_in_few_iterations() -> None:
     cost = QuadraticTracking(np.array(sc.optimize.weight), desired_function(desired))
     assert sc.schedule is not None
     r = optimize_switching_times(
-        scenario_modes(sc),
-        sequence_indices(sc, sc.schedule.sequence),
-        initial_state(sc),
-        0.0,
-        sc.simulation.duration,
+        SwitchingProblem(
+            scenario_modes(sc),
+            sequence_indices(sc, sc.schedule.sequence),
+            initial_state(sc),
+            0.0,
+            sc.simulation.duration,
+            cost,
+        ),
         sc.schedule.times,
-        cost,
         steps=30,
     )
     assert r.converged and r.iterations <= 15
