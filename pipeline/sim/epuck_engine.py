@@ -145,13 +145,10 @@ class Travel(NamedTuple):
 
 
 def true_travel(
-    cfg: EpuckConfig,
-    dl: NDArray[np.float64],
-    dr: NDArray[np.float64],
-    normal: NDArray[np.float64],
-    ratios: RobotRatios,
+    cfg: EpuckConfig, command: CommandStep, normal: NDArray[np.float64], ratios: RobotRatios
 ) -> Travel:
-    """The true distance and turn ``(Δs, Δθ)`` (m, rad) for commanded wheel travels (m, (S,)).
+    """The true distance and turn ``(Δs, Δθ)`` (m, rad) of a step whose commanded wheel travels
+    are ``command.dl``, ``command.dr`` (m, (S,); :func:`command_step`).
 
     Each wheel's travel gets a random error of variance ``q·|d|`` (``q = cfg.wheel_variance``,
     m² per metre travelled; ``normal`` (S, 2) the step's standard normals) and the seed's
@@ -165,6 +162,7 @@ def true_travel(
     """
     kl, kr, kb = ratios
     q, L = cfg.wheel_variance, cfg.params.axle_length
+    dl, dr = command.dl, command.dr
     return Travel(*wheel_travel(dl, dr, normal[:, 0], normal[:, 1], q, kl, kr, kb, L))
 
 
@@ -263,11 +261,12 @@ def run_epuck(
             if planner is None
             else cfg.landmarks[planner.table[:, k]].T  # each seed's own plan
         )
-        speeds, dl, dr, _ = command_step(cfg, goal, filt.pose, speeds)
+        command = command_step(cfg, goal, filt.pose, speeds)
+        speeds = command.speeds
         normal, uni = streams.step(k)
-        ds_t, dth_t = true_travel(cfg, dl, dr, normal, ratios)
+        ds_t, dth_t = true_travel(cfg, command, normal, ratios)
         tx, ty, tth = midpoint_step(tx, ty, tth, ds_t, dth_t)
-        filt.predict(dl, dr)
+        filt.predict(command.dl, command.dr)
         events = sensors.sense((k + 1) * cfg.dt, tx, ty, tth, uni)
         updated = updates.apply(events, k)
         if planner is not None and updated:

@@ -221,11 +221,12 @@ def run_filterpy_engine(
     for k in range(cfg.n_steps):
         est = filt.pose.reshape(1, 3)
         mode = cfg.mode_of_step[k] if planner is None else planner.table[0, k]
-        speeds, dl, dr, _ = command_step(cfg, cfg.landmarks[mode], est, speeds)
+        command = command_step(cfg, cfg.landmarks[mode], est, speeds)
+        speeds = command.speeds
         n_updates = len(nis)
         normal, uni = streams.step(k)
-        truth = midpoint_pose(truth, *true_travel(cfg, dl, dr, normal, ratios))
-        filt.predict(float(dl[0]), float(dr[0]))
+        truth = midpoint_pose(truth, *true_travel(cfg, command, normal, ratios))
+        filt.predict(float(command.dl[0]), float(command.dr[0]))
         events = crossings.detect(
             sensor_positions(truth, offsets)[0], (k + 1) * cfg.dt, uni, counts
         )
