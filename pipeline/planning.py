@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -131,6 +131,10 @@ class _Problem:
         return evaluate_switching_cost(self.schedule(sequence), tau, order=0, steps=self.opt.steps)
 
 
+#: The fields of a ``times`` plan's :class:`PlanResult` that are its optimization's, by name.
+_FROM_OPTIMIZATION = ("cost", "initial_cost", "iterations", "evaluations", "converged", "history")
+
+
 def _plan_given(problem: _Problem, schedule: ScheduleSpec, started: float) -> PlanResult:
     """The ``given`` schedule evaluated, or its switching times optimized (``times``)."""
     opt = problem.opt
@@ -161,13 +165,8 @@ def _plan_given(problem: _Problem, schedule: ScheduleSpec, started: float) -> Pl
         times=[float(v) for v in res.tau],
         initial_sequence=list(schedule.sequence),
         initial_times=list(schedule.times),
-        cost=res.cost,
-        initial_cost=res.initial_cost,
-        iterations=res.iterations,
-        evaluations=res.evaluations,
-        converged=res.converged,
-        history=res.history,
         wall_time=time.perf_counter() - started,
+        **{name: getattr(res, name) for name in _FROM_OPTIMIZATION},
     )
 
 
@@ -175,16 +174,9 @@ def heuristic_options(opt: OptimizeSpec) -> HeuristicOptions:
     """The heuristic's options of a scenario's ``[optimize]`` table (``gtol`` and ``max_iter``
     are the ``times`` method's; the heuristic's own ``gtol`` and ``min_improvement`` keep their
     defaults)."""
+    shared = {f.name for f in fields(OptimizeSpec)} - {"gtol"}
     return HeuristicOptions(
-        switches_per_segment=opt.switches_per_segment,
-        min_dwell=opt.min_dwell,
-        insert_threshold=opt.insert_threshold,
-        epsilon=opt.epsilon,
-        max_rounds=opt.max_rounds,
-        max_modes=opt.max_modes,
-        min_segment=opt.min_segment,
-        inner_max_iter=opt.inner_max_iter,
-        steps=opt.steps,
+        **{f.name: getattr(opt, f.name) for f in fields(HeuristicOptions) if f.name in shared}
     )
 
 
