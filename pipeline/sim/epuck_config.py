@@ -164,14 +164,14 @@ class EpuckConfig:
     filter_wheel_variance: float
     gate: float
     lost_threshold: float
-    population: bool = False
-    wheel_scale_spread: float = 0.0
-    axle_scale_spread: float = 0.0
-    conditions: tuple[str, ...] = DEFAULT_CONDITIONS
-    calibrating_wheel_variance: float = 0.0
-    wheel_scale_sigma: float = 0.0
-    axle_scale_sigma: float = 0.0
-    replan: ReplanSpec | None = None
+    population: bool
+    wheel_scale_spread: float
+    axle_scale_spread: float
+    conditions: tuple[str, ...]
+    calibrating_wheel_variance: float
+    wheel_scale_sigma: float
+    axle_scale_sigma: float
+    replan: ReplanSpec | None
 
     def entry_thresholds(self, normals: NDArray[np.float64]) -> NDArray[np.float64]:
         """Half widths (m) at which entries with entry normals ``normals`` are detected.
