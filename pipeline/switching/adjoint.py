@@ -35,14 +35,21 @@ from __future__ import annotations
 
 import sys
 import types
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from . import forward_pass as _forward_module
-from .forward_pass import forward_pass, mode_coefficients, mode_field
+from .forward_pass import (
+    ForwardPass,
+    KernelProblem,
+    forward_pass,
+    mode_coefficients,
+    mode_field,
+    segment,
+)
 from .loops import desired_at, dot, matvec
 
 Array = NDArray[np.float64]
@@ -77,24 +84,29 @@ def _costate_rhs(
                 dlam[i, j] = acc
 
 
+class SwitchCostates(NamedTuple):
+    """The costates at the switches, after the backward pass.
+
+    Attributes
+    ----------
+    rho
+        ρ(τ_k) (m − 1, n).
+    lam
+        Λ(τ_k) (m − 1, n, n) (zero unless asked for).
+    """
+
+    rho: Array
+    lam: Array
+
+
 @numba.njit(cache=True, inline="always")
-def _backward_segment(
-    p: Array,
-    a: float,
-    b: float,
-    nodes: Array,
-    fields: Array,
-    order: int,
-    W: Array,
-    rt: Array,
-    rx: Array,
-    rho: Array,
-    lam: Array,
-    work: Any,
-) -> None:
-    """RK4 of ρ (and Λ) in reversed time over one segment ``[a, b]`` (b > a) of mode p, in
-    place, the state between its nodes by cubic Hermite interpolation."""
-    kr, kl, r, lm, xm, fbuf, A1, H1, e1, Am, Hm, em, A0, H0, e0 = work
+def _backward_segment(prob: KernelProblem, s: int, fwd: ForwardPass, order: int, work: Any) -> None:
+    """RK4 of ρ (and Λ for ``order`` 2) in reversed time over segment s, ``[a, b]`` (b > a) of
+    mode p, ρ and Λ (the first two buffers of ``work``) in place, the state between its nodes
+    by cubic Hermite interpolation."""
+    rho, lam, kr, kl, r, lm, xm, fbuf, A1, H1, e1, Am, Hm, em, A0, H0, e0 = work
+    p, a, b, nodes, fields = segment(prob, fwd, s)
+    W, rt, rx = prob.W, prob.rt, prob.rx
     n = rho.size
     steps = nodes.shape[0] - 1
     half = (0.0, 0.5, 0.5, 1.0)
@@ -143,60 +155,38 @@ def _backward_segment(
 
 
 @numba.njit(cache=True)
-def _backward(
-    P: Array,
-    seq: NDArray[np.int64],
-    bounds: Array,
-    nodes: Array,
-    fields: Array,
-    W: Array,
-    rt: Array,
-    rx: Array,
-    order: int,
-) -> Any:
+def _backward(prob: KernelProblem, fwd: ForwardPass, order: int) -> SwitchCostates:
     """ρ and (for order 2) Λ at every switch, by RK4 backward from ``t_f``."""
-    m, n = seq.size, nodes.shape[2]
+    m, n = prob.seq.size, fwd.nodes.shape[2]
     rho = np.zeros(n)
     lam = np.zeros((n, n))
     rho_sw = np.zeros((m - 1, n))
     lam_sw = np.zeros((m - 1, n, n))
-    # stage slopes and arguments, the midpoint, a field buffer, and the coefficients at a step's
-    # later node (1), its middle (m) and its earlier node (0)
+    # the costates (integrated in place), stage slopes and arguments, the midpoint, a field
+    # buffer, and the coefficients at a step's later node (1), its middle (m) and its earlier
+    # node (0)
     work = (
-        np.zeros((4, n)), np.zeros((4, n, n)), np.zeros(n), np.zeros((n, n)), np.zeros(n),
-        np.zeros(n), np.zeros((n, n)), np.zeros((n, n, n)), np.zeros(n),
+        rho, lam, np.zeros((4, n)), np.zeros((4, n, n)), np.zeros(n), np.zeros((n, n)),
+        np.zeros(n), np.zeros(n), np.zeros((n, n)), np.zeros((n, n, n)), np.zeros(n),
         np.zeros((n, n)), np.zeros((n, n, n)), np.zeros(n),
         np.zeros((n, n)), np.zeros((n, n, n)), np.zeros(n),
     )  # fmt: skip
     for s in range(m - 1, -1, -1):
-        p = P[seq[s]]
-        a, b = bounds[s], bounds[s + 1]
-        if b > a:
-            _backward_segment(p, a, b, nodes[s], fields[s], order, W, rt, rx, rho, lam, work)
+        if prob.bounds[s + 1] > prob.bounds[s]:
+            _backward_segment(prob, s, fwd, order, work)
         if s >= 1:
             rho_sw[s - 1] = rho
             lam_sw[s - 1] = lam
-    return rho_sw, lam_sw
+    return SwitchCostates(rho_sw, lam_sw)
 
 
 @numba.njit(cache=True)
 def _switch_derivatives(
-    P: Array,
-    seq: NDArray[np.int64],
-    bounds: Array,
-    nodes: Array,
-    phis: Array,
-    rho_sw: Array,
-    lam_sw: Array,
-    W: Array,
-    rt: Array,
-    rx: Array,
-    order: int,
-    grad: Array,
-    hess: Array,
+    prob: KernelProblem, fwd: ForwardPass, sw: SwitchCostates, order: int, grad: Array, hess: Array
 ) -> None:
     """∂J/∂τ_k and (for order 2) ∂²J/∂τ_j∂τ_k from the costates at the switches, into ``grad``
     and ``hess``; see the module docstring."""
+    P, seq, nodes, phis = prob.P, prob.seq, fwd.nodes, fwd.phis
     n, steps = nodes.shape[2], nodes.shape[1] - 1
     fb = np.zeros(n)
     fa = np.zeros(n)
@@ -210,20 +200,20 @@ def _switch_derivatives(
         mode_field(P[seq[k]], x, order, fb, Ab, Hb)
         mode_field(P[seq[k + 1]], x, order, fa, Aa, Hb)
         df = fb - fa
-        rk = rho_sw[k]
+        rk = sw.rho[k]
         grad[k] = dot(rk, df)
         if order < 2:
             continue
-        lk = lam_sw[k]
+        lk = sw.lam[k]
         v = matvec(lk, df) + matvec((Ab - Aa).T, rk)
         for j in range(k):
             hjk = dot(S[j], v)
             hess[j, k] = hjk
             hess[k, j] = hjk
-        desired_at(rt, rx, bounds[k + 1], xd)
+        desired_at(prob.rt, prob.rx, prob.bounds[k + 1], xd)
         e = x - xd
         second = matvec(Ab, fb) - 2.0 * matvec(Aa, fb) + matvec(Aa, fa)
-        hess[k, k] = dot(df, matvec(lk, df)) + dot(rk, second) - 2.0 * dot(e, matvec(W, df))
+        hess[k, k] = dot(df, matvec(lk, df)) + dot(rk, second) - 2.0 * dot(e, matvec(prob.W, df))
         S[k] = df
         ph = phis[k + 1]
         for j in range(k + 1):
@@ -244,18 +234,15 @@ def switching_cost_kernel(
 ) -> Any:
     """``(J, ∂J/∂τ, ∂²J/∂τ², x(t_f), segment costs)``; see the module docstring."""
     K = seq.size - 1
-    nodes, fields, seg_cost, phis, xf = forward_pass(
-        P, seq, x0, bounds, W, rt, rx, steps, order >= 2
-    )
-    J = seg_cost.sum()
+    prob = KernelProblem(P, seq, x0, bounds, W, rt, rx, steps)
+    fwd = forward_pass(prob, order >= 2)
+    J = fwd.seg_cost.sum()
     grad = np.zeros(K if order >= 1 else 0)
     hess = np.zeros((K, K) if order >= 2 else (0, 0))
     if order >= 1 and K > 0:
-        rho_sw, lam_sw = _backward(P, seq, bounds, nodes, fields, W, rt, rx, order)
-        _switch_derivatives(
-            P, seq, bounds, nodes, phis, rho_sw, lam_sw, W, rt, rx, order, grad, hess
-        )
-    return J, grad, hess, xf, seg_cost
+        sw = _backward(prob, fwd, order)
+        _switch_derivatives(prob, fwd, sw, order, grad, hess)
+    return J, grad, hess, fwd.xf, fwd.seg_cost
 
 
 #: The functions that call the mode kernel, directly or not: compiled anew for another family.

@@ -10,7 +10,7 @@ switch an exact end point) of the state x, the cost ``J = ∫ (x − x_d)ᵀ W (
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -20,6 +20,61 @@ from .kernels import builtin_field
 from .loops import desired_at, matmul_into, quadratic_form
 
 Array = NDArray[np.float64]
+
+
+class KernelProblem(NamedTuple):
+    """One evaluation as the compiled kernels pass it along (built by
+    :func:`pipeline.switching.adjoint.switching_cost_kernel`).
+
+    Attributes
+    ----------
+    P
+        The modes' parameter rows (one per mode) of the family kernel.
+    seq
+        The mode of each segment, rows of ``P`` (m,).
+    x0
+        The initial state (n,).
+    bounds
+        The segment bounds ``(t_0, τ_1, …, τ_{m−1}, t_f)`` (m + 1,) (s).
+    W
+        The weight of the tracking error (n, n).
+    rt, rx
+        The desired trajectory's sample times (N,) (s) and states (N, n).
+    steps
+        RK4 steps per segment.
+    """
+
+    P: Array
+    seq: NDArray[np.int64]
+    x0: Array
+    bounds: Array
+    W: Array
+    rt: Array
+    rx: Array
+    steps: int
+
+
+class ForwardPass(NamedTuple):
+    """What :func:`forward_pass` stores for the backward pass.
+
+    Attributes
+    ----------
+    nodes, fields
+        Per segment, the state at its ``steps + 1`` nodes and the field of its own mode there
+        (m, steps + 1, n).
+    seg_cost
+        Each segment's cost (m,).
+    phis
+        Each segment's state-transition matrix ``Φ_s`` (m, n, n) (the identity unless asked for).
+    xf
+        x(t_f) (n,).
+    """
+
+    nodes: Array
+    fields: Array
+    seg_cost: Array
+    phis: Array
+    xf: Array
 
 
 @numba.njit(cache=True, inline="always")
@@ -64,27 +119,24 @@ def mode_coefficients(
 
 
 @numba.njit(cache=True, inline="always")
-def _forward_segment(
-    p: Array,
-    a: float,
-    b: float,
-    x: Array,
-    phi: Array,
-    nodes: Array,
-    fields: Array,
-    W: Array,
-    rt: Array,
-    rx: Array,
-    want_phi: bool,
-    work: Any,
-) -> float:
-    """RK4 of (x, J[, Φ]) over one segment ``[a, b]`` (b > a) of mode p, x and Φ in place: the
-    segment's nodes after the first and the field at them into ``nodes`` and ``fields``
-    (steps + 1, n); returns the segment's cost."""
-    f, A, H, xd, ks, kj, kp, ys, ps = work
+def segment(prob: KernelProblem, fwd: ForwardPass, s: int) -> Any:
+    """Segment s: its mode's parameter row, its bounds a and b (s), and its nodes and the field
+    at them (steps + 1, n) in ``fwd``."""
+    return prob.P[prob.seq[s]], prob.bounds[s], prob.bounds[s + 1], fwd.nodes[s], fwd.fields[s]
+
+
+@numba.njit(cache=True, inline="always")
+def _forward_segment(prob: KernelProblem, s: int, fwd: ForwardPass, order: int, work: Any) -> float:
+    """RK4 of (x, J[, Φ]) over segment s, ``[a, b]`` (b > a) of mode p, x and Φ (the first two
+    buffers of ``work``; Φ for ``order`` 1) in place: the segment's nodes after the first and
+    the field at them into ``fwd.nodes[s]`` and ``fwd.fields[s]`` (steps + 1, n); returns the
+    segment's cost."""
+    x, phi, f, A, H, xd, ks, kj, kp, ys, ps = work
+    p, a, b, nodes, fields = segment(prob, fwd, s)
+    W, rt, rx = prob.W, prob.rt, prob.rx
     n = x.size
     steps = nodes.shape[0] - 1
-    order = 1 if want_phi else 0
+    want_phi = order >= 1
     half = (0.0, 0.5, 0.5, 1.0)
     J = 0.0
     h = (b - a) / steps
@@ -132,45 +184,37 @@ def _forward_segment(
 
 
 @numba.njit(cache=True)
-def forward_pass(
-    P: Array,
-    seq: NDArray[np.int64],
-    x0: Array,
-    bounds: Array,
-    W: Array,
-    rt: Array,
-    rx: Array,
-    steps: int,
-    want_phi: bool,
-) -> Any:
+def forward_pass(prob: KernelProblem, want_phi: bool) -> ForwardPass:
     """RK4 of (x, J[, Φ]) segment by segment: the nodes and the field at them (of the segment's
     own mode), the segment costs, each segment's Φ and x(t_f)."""
-    m = seq.size
-    n = x0.size
+    m = prob.seq.size
+    n = prob.x0.size
+    steps = prob.steps
     nodes = np.zeros((m, steps + 1, n))
     fields = np.zeros((m, steps + 1, n))
     seg_cost = np.zeros(m)
     phis = np.zeros((m, n, n))
-    x = x0.copy()
-    # field, Jacobian, Hessian, tracking error, stage slopes of x, J and Φ, stage arguments
+    x = prob.x0.copy()
+    fwd = ForwardPass(nodes, fields, seg_cost, phis, x)
+    phi = np.zeros((n, n))
+    # the state and Φ (integrated in place), field, Jacobian, Hessian, tracking error, stage
+    # slopes of x, J and Φ, stage arguments
     work = (
-        np.zeros(n), np.zeros((n, n)), np.zeros((n, n, n)), np.zeros(n),
+        x, phi, np.zeros(n), np.zeros((n, n)), np.zeros((n, n, n)), np.zeros(n),
         np.zeros((4, n)), np.zeros(4), np.zeros((4, n, n)), np.zeros(n), np.zeros((n, n)),
     )  # fmt: skip
-    phi = np.zeros((n, n))
+    order = 1 if want_phi else 0
     for s in range(m):
-        p = P[seq[s]]
-        a, b = bounds[s], bounds[s + 1]
         phi[:, :] = 0.0
         for i in range(n):
             phi[i, i] = 1.0
         nodes[s, 0] = x
         J = 0.0
-        if b > a:
-            J = _forward_segment(p, a, b, x, phi, nodes[s], fields[s], W, rt, rx, want_phi, work)
+        if prob.bounds[s + 1] > prob.bounds[s]:
+            J = _forward_segment(prob, s, fwd, order, work)
         else:
             for it in range(steps):
                 nodes[s, it + 1] = x
         seg_cost[s] = J
         phis[s] = phi
-    return nodes, fields, seg_cost, phis, x
+    return fwd
