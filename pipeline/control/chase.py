@@ -36,7 +36,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..switching.kernels import CompiledMode, chase_kernel, chase_parameters_row
+from ..switching.kernels import (
+    CompiledMode,
+    chase_kernel,
+    chase_parameters_row,
+    cos_power_terms,
+    fade_terms,
+)
 from ..switching.modes import Mode
 from .lqr import chase_linear_model, lqr_gain
 
@@ -171,23 +177,8 @@ def chase_features(
         Hp[0, 0], Hp[0, 1], Hp[1, 1] = 2 * rx * ry / d4, (ry * ry - rx * rx) / d4, -2 * rx * ry / d4
         Hp[1, 0] = Hp[0, 1]
 
-    k = float(cos_power)
-    if k == 0.0:
-        h, h1, h2 = 1.0, 0.0, 0.0
-    else:
-        c, s = math.cos(phi), math.sin(phi)
-        ac = abs(c)
-        h = ac**k
-        if ac > 0:
-            h1 = -k * ac ** (k - 2) * c * s
-            h2 = k * (k - 1) * ac ** (k - 2) * s * s - k * ac**k
-        else:
-            h1 = h2 = 0.0
-    e2 = fade * fade
-    den = d2 + e2
-    g = d2 / den if den > 0 else 1.0
-    g1 = 2 * d * e2 / den**2 if den > 0 else 0.0
-    g2 = 2 * e2 * (e2 - 3 * d2) / den**3 if den > 0 else 0.0
+    h, h1, h2 = cos_power_terms(float(cos_power), phi)
+    g, g1, g2 = fade_terms(fade, d, d2)
 
     z = np.array([d * h, float(x[3]), g * phi, float(x[4])])
     grads = np.zeros((4, 5))

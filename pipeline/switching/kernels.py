@@ -13,7 +13,10 @@ Two families ship here:
 
 * :func:`chase_kernel`, the chase-landmark primitive of eqs. (10)-(14) and (17) closed around
   eq. (1) or its calibrated form (the same law as :class:`pipeline.control.chase.ChaseField`,
-  written with loops);
+  written with loops). The scalar terms both need, :func:`cos_power_terms` and
+  :func:`fade_terms`, are written once here: plain Python functions that
+  :func:`pipeline.control.chase.chase_features` calls, and compiled copies (``*_jit``, the same
+  function under ``numba.njit(inline="always")``) that the kernel inlines;
 * :func:`affine_kernel`, ``ẋ = A x + b``.
 """
 
@@ -39,16 +42,16 @@ class CompiledMode:
     params: NDArray[np.float64]
 
 
-@numba.njit(cache=True, inline="always")
-def _cos_power_terms(kpow: float, phi: float) -> tuple[float, float, float]:
-    """``h = |cos φ|^k`` of eq. (17) and its first and second derivatives in φ."""
-    if kpow != 0.0:
+def cos_power_terms(k: float, phi: float) -> tuple[float, float, float]:
+    """``h = |cos φ|^k`` of eq. (17) and its first and second derivatives in the bearing φ
+    (rad), for the exponent k."""
+    if k != 0.0:
         c, s = math.cos(phi), math.sin(phi)
         ac = abs(c)
-        h = ac**kpow
+        h = ac**k
         if ac > 0:
-            h1 = -kpow * ac ** (kpow - 2) * c * s
-            h2 = kpow * (kpow - 1) * ac ** (kpow - 2) * s * s - kpow * ac**kpow
+            h1 = -k * ac ** (k - 2) * c * s
+            h2 = k * (k - 1) * ac ** (k - 2) * s * s - k * ac**k
         else:
             h1 = 0.0
             h2 = 0.0
@@ -57,9 +60,9 @@ def _cos_power_terms(kpow: float, phi: float) -> tuple[float, float, float]:
     return h, h1, h2
 
 
-@numba.njit(cache=True, inline="always")
-def _fade_terms(fade: float, d: float, d2: float) -> tuple[float, float, float]:
-    """``g(d) = d²/(d² + ε²)`` and its first and second derivatives in d (m⁻¹, m⁻²)."""
+def fade_terms(fade: float, d: float, d2: float) -> tuple[float, float, float]:
+    """``g(d) = d²/(d² + ε²)`` and its first and second derivatives in d (m⁻¹, m⁻²), for the
+    fade radius ``fade`` ε (m), the distance d (m) and ``d2`` = d²."""
     e2 = fade * fade
     den = d2 + e2
     if den > 0:
@@ -69,6 +72,10 @@ def _fade_terms(fade: float, d: float, d2: float) -> tuple[float, float, float]:
     else:
         g, g1, g2 = 1.0, 0.0, 0.0
     return g, g1, g2
+
+
+cos_power_terms_jit = numba.njit(cache=True, inline="always")(cos_power_terms)
+fade_terms_jit = numba.njit(cache=True, inline="always")(fade_terms)
 
 
 @numba.njit(cache=True, inline="always")
@@ -179,8 +186,8 @@ def chase_kernel(p: Array, x: Array, order: int, f: Array, A: Array, H: Array) -
     d = math.sqrt(d2)
     a = math.atan2(ry, rx) - th
     phi = math.atan2(math.sin(a), math.cos(a))
-    h, h1, h2 = _cos_power_terms(p[10], phi)
-    g, g1, g2 = _fade_terms(p[11], d, d2)
+    h, h1, h2 = cos_power_terms_jit(p[10], phi)
+    g, g1, g2 = fade_terms_jit(p[11], d, d2)
     z0, z1, z2, z3 = d * h, v, g * phi, w
     cth, sth = math.cos(th), math.sin(th)
     kin = (p[12], p[13], p[14], p[15])

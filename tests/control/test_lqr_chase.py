@@ -15,6 +15,12 @@ from pipeline.control import (
     lqr_gain,
 )
 from pipeline.switching import simulate_schedule
+from pipeline.switching.kernels import (
+    cos_power_terms,
+    cos_power_terms_jit,
+    fade_terms,
+    fade_terms_jit,
+)
 
 
 def test_linear_model_is_two_double_integrators() -> None:
@@ -121,3 +127,31 @@ def test_chase_mode_is_eq1_under_the_lqr_law() -> None:
             ]
         ).T
         assert field.jac(x) == pytest.approx(A + B @ du, abs=1e-7)
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+@pytest.mark.parametrize("k", [0.0, 1.0, 2.0, 3.5])
+def test_cos_power_terms_are_the_derivatives_of_the_term(k: float, compiled: bool) -> None:
+    """``(h, h', h'')`` of ``h = |cos φ|^k`` (eq. 17), the Python form and its compiled copy."""
+    terms = cos_power_terms_jit if compiled else cos_power_terms
+    eps = 1e-6
+    for phi in np.linspace(-3.0, 3.0, 25):
+        h, h1, h2 = terms(k, phi)
+        assert h == pytest.approx(abs(np.cos(phi)) ** k, rel=1e-14)
+        up, down = terms(k, phi + eps), terms(k, phi - eps)
+        assert h1 == pytest.approx((up[0] - down[0]) / (2 * eps), rel=1e-6, abs=1e-8)
+        assert h2 == pytest.approx((up[1] - down[1]) / (2 * eps), rel=1e-6, abs=1e-8)
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+@pytest.mark.parametrize("fade", [1e-3, 0.5])
+def test_fade_terms_are_the_derivatives_of_the_fade(fade: float, compiled: bool) -> None:
+    """``(g, g', g'')`` of ``g(d) = d²/(d² + ε²)``, the Python form and its compiled copy."""
+    terms = fade_terms_jit if compiled else fade_terms
+    for d in np.geomspace(0.05, 5.0, 12) * fade:
+        eps = 1e-5 * d
+        g, g1, g2 = terms(fade, d, d * d)
+        assert g == pytest.approx(d * d / (d * d + fade * fade), rel=1e-14)
+        up, down = terms(fade, d + eps, (d + eps) ** 2), terms(fade, d - eps, (d - eps) ** 2)
+        assert g1 == pytest.approx((up[0] - down[0]) / (2 * eps), rel=1e-6, abs=1e-9 / fade)
+        assert g2 == pytest.approx((up[1] - down[1]) / (2 * eps), rel=1e-6, abs=1e-9 / fade**2)
