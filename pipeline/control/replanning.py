@@ -1,25 +1,25 @@
 """Re-planning the switching schedule at run time from the current estimate (the paper's sec. VI
 future work: "computing switching times as a function of combinatorial information").
 
-At time ``t_now`` the robot is (by its estimate) at ``x_now`` and runs the schedule
-``(sequence, times)``. The re-planner optimizes the switching times that fall in the receding
-window ``(t_now, t_now + horizon]`` for the cost of eq. (16) (squared) from ``t_now`` to
-``tail`` seconds past the window, the later switches held where they are, from ``x_now``,
-warm-started at the running times, with a bounded number of Newton iterations
+At time ``t_now`` the robot is (by its estimate) at ``x_now`` and runs a :class:`Schedule`
+(sequence, switching times, floors). The re-planner optimizes the switching times that fall in
+the receding window ``(t_now, t_now + horizon]`` for the cost of eq. (16) (squared) from
+``t_now`` to ``tail`` seconds past the window, the later switches held where they are, from
+``x_now``, warm-started at the running times, with a bounded number of Newton iterations
 (:func:`pipeline.switching.optimize_switching_times` with the later modes' durations fixed).
 Times before ``t_now`` are the past and stay; times after the window stay. The optimizer works on
 the durations of the window's modes, so the new times are ordered and inside the window by
-construction: never in the past, never out of order. The mode running at ``t_now`` keeps
-running until its (possibly moved) switch.
+construction: never in the past, never out of order. The mode running at ``t_now`` keeps running
+until its (possibly moved) switch.
 
-*Floors.* Without a bound, a re-plan may drive a mode's duration to zero, and a closed mode
-never reopens. With ``floor`` (per mode, s), each of the window's modes keeps at least its floor,
-enforced exactly by splitting it into a fixed part of that length and a free remainder
-(:func:`_split_window`). *Revision.* After the times, one change to the window's sequence, as in
-the sec. IV-C heuristic, is tried: remove a mode pressed against its floor, or insert a mode in
-the middle third of the costliest one. It is kept only if the window's cost says it pays
-(:func:`pipeline.control.revision.revise_window`). So the sequence changes only by explicit,
-cost-justified removals and insertions.
+*Floors.* Without a bound, a re-plan may drive a mode's duration to zero, and a closed mode never
+reopens. With floors (per mode, s, :attr:`Schedule.floor`), each of the window's modes keeps at
+least its floor, enforced exactly by splitting it into a fixed part of that length and a free
+remainder (:func:`_split_window`). *Revision.* After the times, one change to the window's
+sequence, as in the sec. IV-C heuristic, is tried: remove a mode pressed against its floor, or
+insert a mode in the middle third of the costliest one. It is kept only if the window's cost says
+it pays (:func:`pipeline.control.revision.revise_window`). So the sequence changes only by
+explicit, cost-justified removals and insertions.
 
 With the window reaching the end of the horizon and ``x_now`` on the optimal trajectory, the
 tail of the optimal schedule is optimal for the tail problem (Bellman's principle), so a
@@ -69,7 +69,7 @@ class ReplanOptions:
         (within 0.3 %, 20 seeds) at half the compute.
     revise
         After the times, try one change of the window's sequence (sec. IV-C's remove and
-        insert, judged by the cost alone; :func:`revise_window`). Only with a ``floor``.
+        insert, judged by the cost alone; :func:`revise_window`). Only with floors.
     """
 
     horizon: float = 10.0
@@ -80,17 +80,61 @@ class ReplanOptions:
 
 
 @dataclass(frozen=True)
+class Schedule:
+    """A running schedule on ``[0, t_final]``: what a re-plan starts from and returns.
+
+    Attributes
+    ----------
+    sequence
+        The mode of each of the m segments, shape (m,).
+    times
+        The m − 1 interior switching times (s), non-decreasing.
+    t_final
+        End of the schedule's horizon (s).
+    floor
+        Optional shortest duration (s) of each of the m modes, shape (m,): a re-plan's times keep
+        every mode of its window at least this long (the running mode counts the time it has
+        already run), or as long as it is if shorter; only a revision removes a mode. Without it
+        a mode may close (duration 0) for good, whatever that costs later. The bound is exact
+        (:func:`_split_window`).
+
+    Raises
+    ------
+    ValueError
+        For a sequence that is not one longer than the times, or a floor of other than m
+        durations.
+    """
+
+    sequence: NDArray[np.int64]
+    times: NDArray[np.float64]
+    t_final: float
+    floor: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        sequence = np.asarray(self.sequence, dtype=np.int64).reshape(-1)
+        times = np.asarray(self.times, dtype=float).reshape(-1)
+        floor = None if self.floor is None else np.asarray(self.floor, dtype=float).reshape(-1)
+        if sequence.size != times.size + 1:
+            raise ValueError(f"{times.size} switching times need {times.size + 1} modes")
+        if floor is not None and floor.size != sequence.size:
+            raise ValueError(
+                f"floor needs one duration per mode ({sequence.size}), got {floor.size}"
+            )
+        object.__setattr__(self, "sequence", sequence)
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "t_final", float(self.t_final))
+        object.__setattr__(self, "floor", floor)
+
+
+@dataclass(frozen=True)
 class Replan:
     """A re-planned schedule.
 
     Attributes
     ----------
-    times
-        All interior switching times (s) after the re-plan (one fewer than the new sequence).
-    sequence
-        The mode of each segment after the re-plan (changed only by a revision).
-    floor
-        The modes' floors (s) after the re-plan (None without floors).
+    schedule
+        The schedule after the re-plan: all its interior switching times, its sequence (changed
+        only by a revision) and its floors (None without floors).
     change
         The revision made: ``""``, ``"removed"`` or ``"inserted"``.
     cost_before, cost_after
@@ -104,9 +148,7 @@ class Replan:
         Seconds spent.
     """
 
-    times: NDArray[np.float64]
-    sequence: NDArray[np.int64]
-    floor: NDArray[np.float64] | None
+    schedule: Schedule
     change: str
     cost_before: float
     cost_after: float
@@ -233,57 +275,40 @@ def _joined_floor(
 
 def replan(
     modes: Sequence[Mode],
-    sequence: Sequence[int],
-    times: ArrayLike,
+    schedule: Schedule,
     t_now: float,
     x_now: ArrayLike,
     cost: QuadraticTracking,
-    t_final: float,
     options: ReplanOptions | None = None,
-    floor: ArrayLike | None = None,
 ) -> Replan:
-    """Re-optimize the switching times inside ``(t_now, t_now + horizon]``, and with ``floor``
-    and ``options.revise`` try one change of the window's sequence (:func:`revise_window`).
+    """Re-optimize the switching times inside ``(t_now, t_now + horizon]``, and with floors and
+    ``options.revise`` try one change of the window's sequence (:func:`revise_window`).
 
     Parameters
     ----------
-    modes, sequence
-        The modes and the schedule's mode of each segment (m of them).
-    times
-        The running schedule's m − 1 interior switching times (s), non-decreasing.
+    modes
+        The modes the schedule's sequence indexes.
+    schedule
+        The running schedule (its floors, if any, bound the times' optimization).
     t_now
         The current time (s).
     x_now
         The state (estimate) at ``t_now``, the modes' state vector.
     cost
         The tracking cost (eq. 16, squared) with the desired trajectory.
-    t_final
-        End of the schedule's horizon (s).
     options
         Window, tail, iterations, RK4 steps, revision (default :class:`ReplanOptions`).
-    floor
-        Optional shortest duration (s) of each of the m modes: the times' optimization keeps
-        every mode of the window at least this long (the running mode counts the time it has
-        already run), or as long as it is if shorter; only a revision removes a mode. Without
-        it a mode may close (duration 0) for good, whatever that costs later. The bound is exact
-        (:func:`_split_window`).
     """
     opt = options or ReplanOptions()
     started = time.perf_counter()
-    tau = np.asarray(times, dtype=float).reshape(-1)
-    seq_all = np.asarray(sequence, dtype=np.int64).reshape(-1)
-    fl_all = None if floor is None else np.asarray(floor, dtype=float).reshape(-1).copy()
-    if fl_all is not None and fl_all.size != tau.size + 1:
-        raise ValueError(f"floor needs one duration per mode ({tau.size + 1}), got {fl_all.size}")
+    tau, seq_all, fl_all = schedule.times, schedule.sequence, schedule.floor
     x = np.asarray(x_now, dtype=float)
-    span = _span(tau, t_now, t_final, opt)
+    span = _span(tau, t_now, schedule.t_final, opt)
     first, far, t_far = span.first, span.far, span.t_far
     free = span.last - first
     if free <= 0 or t_far <= t_now:
         nan = float("nan")
-        return Replan(
-            tau.copy(), seq_all.copy(), fl_all, "", nan, nan, 0, 0, time.perf_counter() - started
-        )
+        return Replan(schedule, "", nan, nan, 0, 0, time.perf_counter() - started)
     window_seq = [int(v) for v in seq_all[first : far + 1]]
     window_tau = tau[first:far]
     durations = np.diff(np.concatenate([[t_now], window_tau, [t_far]]))
@@ -301,9 +326,7 @@ def replan(
     new_seq = np.concatenate([seq_all[:first], window.sequence, seq_all[far + 1 :]])
     new_fl = None if fl_all is None else _joined_floor(fl_all, span, lower, window)
     return Replan(
-        times=new_tau,
-        sequence=new_seq.astype(np.int64),
-        floor=new_fl,
+        schedule=Schedule(new_seq, new_tau, schedule.t_final, new_fl),
         change=change,
         cost_before=before,
         cost_after=after,

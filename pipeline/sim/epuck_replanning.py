@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control.chase import NOMINAL_KINEMATICS, BodyKinematics, chase_modes_with_gain
-from ..control.replanning import ReplanOptions, replan
+from ..control.replanning import ReplanOptions, Schedule, replan
 from ..switching import Mode, QuadraticTracking, SwitchingProblem, evaluate_switching_cost
 
 
@@ -50,7 +50,7 @@ class ReplanSpec:
         Shortest time between two re-plans of one seed (s).
     keep
         Each mode's floor as a fraction of its offline duration: a re-plan shortens a mode to no
-        less than ``keep × δ_i`` (the ``floor`` of :func:`pipeline.control.replanning.replan`);
+        less than ``keep × δ_i`` (:attr:`pipeline.control.replanning.Schedule.floor`);
         0 lets re-plans close modes for good.
     ratios
         Fixed wheel and axle ratios ``(k_l, k_r, k_b)`` (1) the modes predict with when the
@@ -71,8 +71,9 @@ class ReplanSpec:
 class Replanner:
     """Per-seed schedules and their re-plans for one batch of seeds.
 
-    Each seed keeps its own sequence, switching times and floors (``keep`` × the offline
-    durations, split with a mode when a revision inserts into it). ``count`` (seeds,) counts the
+    Each seed keeps its own :class:`~pipeline.control.replanning.Schedule` in ``schedules``:
+    sequence, switching times and floors (``keep`` × the offline durations, split with a mode
+    when a revision inserts into it). ``count`` (seeds,) counts the
     re-plans, ``removed`` and ``inserted`` (seeds,) the revisions of the sequence, and
     ``wall_times`` the seconds of every re-plan (all seeds'). The compiled cost kernel is
     compiled (or loaded from its cache) when the planner is built, so that a re-plan's time is
@@ -107,10 +108,9 @@ class Replanner:
         self.step_times = np.arange(n_steps) * dt  # start of each control step
         offline = np.diff(np.concatenate([[0.0], spec.times, [self.t_final]]))
         floor = spec.keep * np.maximum(offline, 0.0)
-        self.sequences = [spec.sequence.astype(np.int64) for _ in range(seeds)]
-        self.times = [spec.times.copy() for _ in range(seeds)]
-        self.floors = [floor.copy() for _ in range(seeds)]
-        first = self.mode_table(spec.sequence, spec.times, start=0)
+        offline_schedule = Schedule(spec.sequence, spec.times, self.t_final, floor)
+        self.schedules = [offline_schedule] * seeds  # replaced, never changed, by a re-plan
+        first = self.mode_table(offline_schedule, start=0)
         self.table = np.tile(first, (seeds, 1))  # (seeds, n_steps): landmark of each step
         self.last = np.full(seeds, -np.inf)
         self.count = np.zeros(seeds, dtype=np.int64)
@@ -137,13 +137,10 @@ class Replanner:
         kl, kr, kb = (float(r) for r in state[3:6])
         return self.chase_modes(BodyKinematics.from_ratios(kl, kr, kb, self.axle))
 
-    def mode_table(
-        self, sequence: NDArray[np.int64], times: NDArray[np.float64], *, start: int
-    ) -> NDArray[np.int64]:
-        """Landmark of each control step from ``start`` on under ``sequence`` switched at
-        ``times``."""
-        idx = np.searchsorted(times, self.step_times[start:], side="right")
-        return np.asarray(sequence[idx], dtype=np.int64)
+    def mode_table(self, schedule: Schedule, *, start: int) -> NDArray[np.int64]:
+        """Landmark of each control step from ``start`` on under ``schedule``."""
+        idx = np.searchsorted(schedule.times, self.step_times[start:], side="right")
+        return np.asarray(schedule.sequence[idx], dtype=np.int64)
 
     def after_updates(
         self,
@@ -184,14 +181,11 @@ class Replanner:
             x_now = np.array([state[s, 0], state[s, 1], state[s, 2], v[s], w[s]])
             res = replan(
                 self.modes_for(state[s]),
-                self.sequences[s],
-                self.times[s],
+                self.schedules[s],
                 t_now,
                 x_now,
                 self.cost,
-                self.t_final,
                 self.spec.options,
-                self.floors[s],
             )
             self.last[s] = t_now
             if res.free == 0:
@@ -200,7 +194,5 @@ class Replanner:
             self.removed[s] += res.change == "removed"
             self.inserted[s] += res.change == "inserted"
             self.wall_times.append(res.wall_time)
-            self.sequences[s], self.times[s] = res.sequence, res.times
-            if res.floor is not None:
-                self.floors[s] = res.floor
-            self.table[s, k + 1 :] = self.mode_table(res.sequence, res.times, start=k + 1)
+            self.schedules[s] = res.schedule
+            self.table[s, k + 1 :] = self.mode_table(res.schedule, start=k + 1)

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from pipeline.control import ChaseParameters, chase_modes
 from pipeline.control.chase import BodyKinematics
-from pipeline.control.replanning import Replan, ReplanOptions, replan
+from pipeline.control.replanning import Replan, ReplanOptions, Schedule, replan
 from pipeline.switching import (
     QuadraticTracking,
     SwitchingProblem,
@@ -66,13 +66,13 @@ def test_on_the_optimal_trajectory_nothing_changes(optimal: np.ndarray, floored:
     x_now = state_at(optimal, t_now)
     floor = 0.5 * durations(optimal) if floored else None
     opts = ReplanOptions(horizon=1e9, tail=0.0, max_iter=20, steps=40)
-    res = replan(MODES, SEQ, optimal, t_now, x_now, COST, T, options=opts, floor=floor)
+    res = replan(MODES, Schedule(SEQ, optimal, T, floor), t_now, x_now, COST, options=opts)
     assert res.free == len(SEQ) - 3
-    assert res.change == "" and res.sequence.tolist() == SEQ  # no revision pays either
+    assert res.change == "" and res.schedule.sequence.tolist() == SEQ  # no revision pays either
     # the tail of the optimal schedule is optimal for the tail problem (Bellman)
-    assert np.abs(res.times - optimal).max() < 2e-3
+    assert np.abs(res.schedule.times - optimal).max() < 2e-3
     assert res.cost_after == pytest.approx(res.cost_before, rel=1e-6)
-    assert np.array_equal(res.times[:2], optimal[:2])
+    assert np.array_equal(res.schedule.times[:2], optimal[:2])
 
 
 def test_after_a_disturbance_the_replan_lowers_the_cost(optimal: np.ndarray) -> None:
@@ -81,62 +81,46 @@ def test_after_a_disturbance_the_replan_lowers_the_cost(optimal: np.ndarray) -> 
     x_now = state_at(optimal, t_now - 1.5)
     res = replan(
         MODES,
-        SEQ,
-        optimal,
+        Schedule(SEQ, optimal, T),
         t_now,
         x_now,
         COST,
-        T,
         options=ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40),
     )
     assert res.cost_after < 0.8 * res.cost_before
-    tail = SEQ[2:]
-    open_loop = evaluate_switching_cost(
-        SwitchingProblem(MODES, tail, x_now, t_now, T, COST), optimal[2:], order=0, steps=40
-    )
-    closed = evaluate_switching_cost(
-        SwitchingProblem(MODES, tail, x_now, t_now, T, COST), res.times[2:], order=0, steps=40
-    )
+    tail = SwitchingProblem(MODES, SEQ[2:], x_now, t_now, T, COST)
+    times = res.schedule.times
+    open_loop = evaluate_switching_cost(tail, optimal[2:], order=0, steps=40)
+    closed = evaluate_switching_cost(tail, times[2:], order=0, steps=40)
     assert closed.cost < 0.8 * open_loop.cost  # measured 6.93 against 9.32
-    assert np.all(res.times[2:4] > optimal[2:4] + 1.0)  # the next switches wait for the robot
+    assert np.all(times[2:4] > optimal[2:4] + 1.0)  # the next switches wait for the robot
 
 
 def test_a_myopic_window_is_what_the_tail_prevents(optimal: np.ndarray) -> None:
     t_now = float(optimal[1] + 0.3)
     x_now = state_at(optimal, t_now) + np.array([0.15, -0.1, 0.3, 0.0, 0.0])
-    tail = SEQ[2:]
+    tail = SwitchingProblem(MODES, SEQ[2:], x_now, t_now, T, COST)
     totals = []
     for extra in (0.0, 10.0):
         res = replan(
             MODES,
-            SEQ,
-            optimal,
+            Schedule(SEQ, optimal, T),
             t_now,
             x_now,
             COST,
-            T,
             options=ReplanOptions(horizon=15.0, tail=extra, max_iter=5, steps=40),
         )
         assert res.cost_after < res.cost_before  # each lowers what it sees
-        totals.append(
-            evaluate_switching_cost(
-                SwitchingProblem(MODES, tail, x_now, t_now, T, COST),
-                res.times[2:],
-                order=0,
-                steps=40,
-            ).cost
-        )
-    open_loop = evaluate_switching_cost(
-        SwitchingProblem(MODES, tail, x_now, t_now, T, COST), optimal[2:], order=0, steps=40
-    )
+        totals.append(evaluate_switching_cost(tail, res.schedule.times[2:], order=0, steps=40).cost)
+    open_loop = evaluate_switching_cost(tail, optimal[2:], order=0, steps=40)
     assert totals[0] > 1.2 * open_loop.cost  # without a tail the run's cost rises (10.2 vs 6.6)
     assert totals[1] <= open_loop.cost
 
 
 def test_no_switch_in_the_window_means_no_replan(optimal: np.ndarray) -> None:
     t_now = float(optimal[-1] + 0.1)
-    res = replan(MODES, SEQ, optimal, t_now, X0, COST, T)
-    assert res.free == 0 and np.array_equal(res.times, optimal)
+    res = replan(MODES, Schedule(SEQ, optimal, T), t_now, X0, COST)
+    assert res.free == 0 and np.array_equal(res.schedule.times, optimal)
 
 
 @given(
@@ -153,22 +137,22 @@ def test_replanned_times_are_ordered_and_never_in_the_past(
     x_now = X0 + np.array([*dx, 0.0, 0.0])
     floor = 0.5 * durations(tau) if floored else None
     opts = ReplanOptions(horizon=horizon, tail=5.0, max_iter=3, steps=10)
-    res = replan(MODES, SEQ, tau, t_now, x_now, COST, T, options=opts, floor=floor)
-    new = res.times
-    assert new.size == res.sequence.size - 1
+    res = replan(MODES, Schedule(SEQ, tau, T, floor), t_now, x_now, COST, options=opts)
+    new = res.schedule.times
+    assert new.size == res.schedule.sequence.size - 1
     assert np.all(np.diff(new) >= 0.0)
     past = tau <= t_now
     n_past = int(past.sum())
     assert np.array_equal(new[:n_past], tau[past])  # the past is not rewritten
-    assert np.array_equal(res.sequence[: n_past + 1], SEQ[: n_past + 1])
+    assert np.array_equal(res.schedule.sequence[: n_past + 1], SEQ[: n_past + 1])
     assert np.all(new[n_past:] >= t_now)
     later = tau > t_now + horizon
     assert np.array_equal(new[new.size - later.sum() :], tau[later])
     assert not res.free or res.cost_after <= res.cost_before
     if floored and res.change == "":  # no mode gets shorter than its floor (or than it was)
-        assert res.floor is not None
+        assert res.schedule.floor is not None
         d_new, d_old = durations(new), durations(tau)
-        short = np.minimum(res.floor, d_old)[n_past + 1 :]
+        short = np.minimum(res.schedule.floor, d_old)[n_past + 1 :]
         assert np.all(d_new[n_past + 1 :] >= short - 1e-9)
 
 
@@ -177,15 +161,13 @@ def test_switches_at_the_end_of_the_horizon_stay(optimal: np.ndarray) -> None:
     t_now = float(tau[-2] - 1.0)
     res = replan(
         MODES,
-        SEQ,
-        tau,
+        Schedule(SEQ, tau, T),
         t_now,
         X0,
         COST,
-        T,
         options=ReplanOptions(horizon=10.0, tail=10.0, max_iter=3, steps=10),
     )
-    assert res.times[-1] == T and res.free == 1
+    assert res.schedule.times[-1] == T and res.free == 1
 
 
 @pytest.fixture(scope="module")
@@ -210,16 +192,16 @@ def replan_detour(
     """:func:`replan` of the detour schedule over a 10 s window (5 iterations, 40 steps)."""
     seq, tau, t_now, x_now = detour
     opts = ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40, revise=revise)
-    return replan(MODES, seq, tau, t_now, x_now, COST, T, options=opts, floor=floor)
+    return replan(MODES, Schedule(seq, tau, T, floor), t_now, x_now, COST, options=opts)
 
 
 def test_without_floors_a_replan_closes_a_mode_for_good(detour: Detour) -> None:
     seq, tau, t_now, _x_now = detour
     res = replan_detour(detour)
-    d = durations(res.times)
+    d = durations(res.schedule.times)
     assert d[3] == 0.0  # the detour is closed: a zero-length mode
     assert d[2] == pytest.approx(t_now - tau[1])  # and so is the rest of the running mode
-    assert res.sequence.tolist() == seq and res.change == ""
+    assert res.schedule.sequence.tolist() == seq and res.change == ""
 
 
 def test_floors_keep_every_mode_open(detour: Detour) -> None:
@@ -227,8 +209,8 @@ def test_floors_keep_every_mode_open(detour: Detour) -> None:
     floor = 0.5 * durations(tau)
     res = replan_detour(detour, revise=False, floor=floor)
     closed = replan_detour(detour)
-    d = durations(res.times)
-    assert res.sequence.tolist() == seq and res.change == ""
+    d = durations(res.schedule.times)
+    assert res.schedule.sequence.tolist() == seq and res.change == ""
     assert np.all(d[2:] >= floor[2:] - 1e-9)  # the running mode counts the time it has run
     assert d[3] == pytest.approx(floor[3], abs=1e-9)  # the detour is pressed against its floor
     assert res.cost_after < res.cost_before
@@ -241,11 +223,12 @@ def test_a_revision_removes_a_mode_where_the_cost_says_it_pays(detour: Detour) -
     kept = replan_detour(detour, revise=False, floor=floor)
     res = replan_detour(detour, floor=floor)
     assert res.change == "removed"
-    assert res.sequence.tolist() == SEQ  # the detour removed, its neighbours merged
+    assert res.schedule.sequence.tolist() == SEQ  # the detour removed, its neighbours merged
     assert res.cost_after < kept.cost_after  # measured 5.84 against 6.09
-    assert res.floor is not None and res.floor.size == len(SEQ)
-    assert res.floor[2] == pytest.approx(floor[2] + floor[4])  # the merged mode's floors add
-    assert np.all(np.diff(res.times) >= 0.0) and np.all(res.times[2:] >= t_now)
+    new = res.schedule
+    assert new.floor is not None and new.floor.size == len(SEQ)
+    assert new.floor[2] == pytest.approx(floor[2] + floor[4])  # the merged mode's floors add
+    assert np.all(np.diff(new.times) >= 0.0) and np.all(new.times[2:] >= t_now)
 
 
 def test_on_a_calibrated_robots_optimal_trajectory_only_its_own_modes_change_nothing() -> None:
@@ -264,8 +247,15 @@ def test_on_a_calibrated_robots_optimal_trajectory_only_its_own_modes_change_not
         SwitchingProblem(modes, SEQ[:3], X0, 0.0, t_now, COST), res.tau[:2], order=0, steps=40
     )
     opts = ReplanOptions(horizon=1e9, tail=0.0, max_iter=20, steps=40)
-    own = replan(modes, SEQ, res.tau, t_now, x_now.final_state, COST, T, options=opts)
-    nominal = replan(MODES, SEQ, res.tau, t_now, x_now.final_state, COST, T, options=opts)
-    assert np.abs(own.times - res.tau).max() < 2e-3
+    own = replan(modes, Schedule(SEQ, res.tau, T), t_now, x_now.final_state, COST, options=opts)
+    nominal = replan(MODES, Schedule(SEQ, res.tau, T), t_now, x_now.final_state, COST, options=opts)
+    assert np.abs(own.schedule.times - res.tau).max() < 2e-3
     assert own.cost_after == pytest.approx(own.cost_before, rel=1e-6)
-    assert np.abs(nominal.times - res.tau).max() > 0.1
+    assert np.abs(nominal.schedule.times - res.tau).max() > 0.1
+
+
+def test_a_schedule_checks_its_lengths() -> None:
+    with pytest.raises(ValueError, match="need 3 modes"):
+        Schedule([0, 1], [1.0, 2.0], T)
+    with pytest.raises(ValueError, match="floor needs one duration per mode"):
+        Schedule([0, 1, 2], [1.0, 2.0], T, floor=[0.1, 0.1])

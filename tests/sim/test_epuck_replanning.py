@@ -95,9 +95,10 @@ def test_replanned_schedules_stay_ordered_and_keep_the_past(optimal_loop: EpuckC
         planner.after_updates(np.arange(3), k, jolt, v, w)
         assert np.array_equal(planner.table[:, : k + 1], before[:, : k + 1])
         for s in range(3):
-            times, seq = planner.times[s], planner.sequences[s]
-            assert times.size == seq.size - 1 == planner.floors[s].size - 1
-            assert np.all(np.diff(times) >= 0.0)
+            schedule = planner.schedules[s]
+            assert schedule.floor is not None
+            assert schedule.times.size == schedule.sequence.size - 1 == schedule.floor.size - 1
+            assert np.all(np.diff(schedule.times) >= 0.0)
     assert np.all(planner.count > 0)
     assert len(planner.wall_times) == planner.count.sum()
 
@@ -117,7 +118,7 @@ def test_a_state_with_unit_ratios_replans_as_the_pose_alone(optimal_loop: EpuckC
         state = pose if ratios is None else np.hstack([pose, np.tile(ratios, (2, 1))])
         planner.after_updates(np.arange(2), 100, state, v, w)
         assert np.all(planner.count == 1)
-        plans.append(np.concatenate(planner.times))
+        plans.append(np.concatenate([schedule.times for schedule in planner.schedules]))
     assert np.array_equal(plans[1], plans[0])
     assert not np.allclose(plans[2], plans[0])
     with pytest.raises(ValueError, match=r"3 \(pose\) or 6"):
