@@ -31,7 +31,7 @@ array entry, so no scenario or estimator recompiles it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -56,6 +56,9 @@ from .epuck_sensing import GRAZING_SIGMAS
 CHUNK_STEPS = 2048
 #: Rows of a seed's event log between two drains.
 EVENT_LOG = 1024
+#: The :class:`EpuckRun` fields of the seeds' counters, by column (``DETECTED …`` of
+#: :mod:`~pipeline.sim.epuck_compiled_step`).
+COUNTERS = ("detected", "missed", "false_detections", "misassociated", "rejected", "grazing")
 
 
 class _SeedDraws:
@@ -153,14 +156,15 @@ def _i64(a: Any) -> NDArray[np.int64]:
 
 @dataclass
 class _Outputs:
-    """The run's arrays over all seeds, filled seed by seed."""
+    """The run's arrays over all seeds, filled seed by seed: the :class:`EpuckRun` fields of
+    their names, the counters (S, 6) (:data:`COUNTERS`) and the state slot of each step."""
 
-    pos_err: NDArray[np.float64]
-    head_err: NDArray[np.float64]
-    track_err: NDArray[np.float64]
+    position_error: NDArray[np.float64]
+    heading_error: NDArray[np.float64]
+    tracking_error: NDArray[np.float64]
     nees: NDArray[np.float64]
     state: NDArray[np.float64]
-    state_var: NDArray[np.float64]
+    state_variance: NDArray[np.float64]
     counts: NDArray[np.int64]
     state_steps: NDArray[np.int64]
     slot: NDArray[np.int64]
@@ -188,8 +192,16 @@ class _Outputs:
     def of_seed(self, si: int, rec: tuple[NDArray[np.float64], ...]) -> tuple[Any, ...]:
         """The ``out`` tuple of :func:`~pipeline.sim.epuck_compiled_step.advance` for seed
         ``si`` with its recorded arrays ``rec``."""
-        rows = (self.pos_err, self.head_err, self.track_err, self.nees, self.state, self.state_var)
-        return (self.slot, *(a[si] for a in rows), *rec)
+        errors = (self.position_error, self.heading_error, self.tracking_error, self.nees)
+        return (self.slot, *(a[si] for a in errors), self.state[si], self.state_variance[si], *rec)
+
+    def run_fields(self) -> dict[str, Any]:
+        """The arrays as the :class:`EpuckRun` fields of their names, the counters by
+        :data:`COUNTERS`."""
+        own = ("counts", "slot")
+        arrays = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in own}
+        counters = {name: self.counts[:, i].copy() for i, name in enumerate(COUNTERS)}
+        return arrays | counters
 
 
 class _Start(NamedTuple):
@@ -362,31 +374,18 @@ def _result(
     wanted: set[int],
 ) -> EpuckRun:
     """The :class:`EpuckRun` of the seeds' outputs and event logs."""
-    nis_seed, nis_step, nis = nis_of(logs, cfg.n_markings)
+    updates = nis_of(logs, cfg.n_markings)
     events = events_of(logs, wanted, cfg.dt)
-    counts = res.counts
     run = EpuckRun(
         condition,
         np.arange(cfg.n_steps + 1, dtype=np.float64) * cfg.dt,
-        res.pos_err,
-        res.head_err,
-        res.track_err,
-        counts[:, step.DETECTED].copy(),
-        counts[:, step.MISSED].copy(),
-        counts[:, step.FALSE].copy(),
-        counts[:, step.MISASSOCIATED].copy(),
-        counts[:, step.REJECTED].copy(),
-        grazing=counts[:, step.GRAZED].copy(),
-        replans=np.zeros(counts.shape[0], dtype=np.int64),
+        **res.run_fields(),
+        replans=np.zeros(res.counts.shape[0], dtype=np.int64),
         ratios=ratios,
-        nees=res.nees,
-        nis=nis,
-        nis_seed=nis_seed,
-        nis_step=nis_step,
+        nis=updates.nis,
+        nis_seed=updates.seed,
+        nis_step=updates.step,
         state_names=names,
-        state_steps=res.state_steps,
-        state=res.state,
-        state_variance=res.state_var,
     )
     for i, data in recorded.items():
         run.recorded[i] = {**data, "events": events.get(i, [])}
