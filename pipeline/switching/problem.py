@@ -106,7 +106,7 @@ class SwitchingProblem:
     cost: QuadraticTracking
 
     def __post_init__(self) -> None:
-        sequence = tuple(int(i) for i in self.sequence)
+        sequence = tuple(map(int, self.sequence))
         if not sequence:
             raise ValueError("a schedule needs at least one mode")
         if min(sequence) < 0 or max(sequence) >= len(self.modes):
