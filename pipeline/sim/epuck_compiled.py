@@ -241,10 +241,9 @@ def _start(
     est0, p0 = initial_estimate(cfg, _rows([d.initial for d in draws], 3))
     model = cfg.estimator_model()
     s0, P0 = kernel.initial(model, est0, p0)
-    model_row, n = _f64(model_array(model)), s0.shape[1]
-    kernels = [
-        KernelArrays(model_row, _f64(x), _f64(P0), np.zeros(2), np.empty((3, n, n))) for x in s0
-    ]
+    n, model_row = s0.shape[1], _f64(model_array(model))
+    work = np.empty((3, n, n))  # the update's scratch, shared by the seeds
+    kernels = [KernelArrays(model_row, _f64(x), _f64(P0), np.zeros(2), work) for x in s0]
     first = np.array([d.first_entries for d in draws]).reshape(S, epuck_config.ENTRY_BLOCK, M)
     thr0 = cfg.entry_thresholds(first[:, 0]).reshape(S, M)
     return _Start(draws, ratios, kernels, first, thr0)
