@@ -19,7 +19,8 @@ from pipeline.estimation.self_calibrating import (
 from pipeline.io.reader import read_toml
 from pipeline.io.scenario import parse_scenario
 from pipeline.robots import midpoint_pose
-from pipeline.sim.epuck_engine import true_travel
+from pipeline.sim.epuck_config import RobotRatios
+from pipeline.sim.epuck_engine import CommandStep, Speeds, Travel, true_travel
 from pipeline.specs import EstimatorSpec, Scenario
 
 from ..conftest import SCENARIOS
@@ -34,14 +35,16 @@ def test_with_the_true_ratios_the_prediction_is_the_worlds_motion() -> None:
     cfg = loop_config(steps=10, wheel_variance=0.0)
     rng = np.random.default_rng(2)
     S = 4
-    ratios = (np.full(S, 1.0146), np.full(S, 0.9854), np.full(S, 1.0566))
+    ratios = RobotRatios(np.full(S, 1.0146), np.full(S, 0.9854), np.full(S, 1.0566))
     filt = SelfCalibratingEKF(MODEL, np.zeros((S, 3)), np.eye(3) * 1e-6)
     filt.s[:, 3], filt.s[:, 4], filt.s[:, 5] = ratios
     truth = np.zeros((S, 3))
+    zero = np.zeros(S)
     for _ in range(500):
         dl = rng.normal(0.0015, 0.002, S)
         dr = dl + rng.normal(0.0, 0.001, S)
-        truth = midpoint_pose(truth, *true_travel(cfg, dl, dr, np.zeros((S, 2)), ratios))
+        command = CommandStep(Speeds(zero, zero), dl, dr, Travel(zero, zero))  # travels only
+        truth = midpoint_pose(truth, *true_travel(cfg, command, np.zeros((S, 2)), ratios))
         filt.predict(dl, dr)
     assert np.abs(filt.pose - truth).max() < 1e-12
     assert np.array_equal(filt.state[:, 3:], np.stack(ratios, axis=1))  # constants
