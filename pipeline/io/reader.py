@@ -6,11 +6,12 @@ import math
 import tomllib
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, TypeVar
 
 from ..errors import InputError
 
 _MISSING: Any = object()
+T = TypeVar("T")
 
 
 class SensorPlacement(NamedTuple):
@@ -72,6 +73,11 @@ class TableReader:
         for key in self.data:
             if key not in self.used:
                 raise self.error(key, "unknown field")
+
+    def finish(self, value: T) -> T:
+        """``value``, once :meth:`done` found no unknown key: the last step of a table's reader."""
+        self.done()
+        return value
 
     # ------------------------------------------------------------------ typed fields
     def number(

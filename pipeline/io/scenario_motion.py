@@ -21,8 +21,7 @@ def read_simulation(t: TableReader) -> SimulationSpec:
     if duration / dt > 5e6:
         raise t.error("dt", "more than 5,000,000 steps: use a larger dt")
     spec = SimulationSpec(dt, duration, t.integer("seeds", 1, low=1), t.integer("seed", 0, low=0))
-    t.done()
-    return spec
+    return t.finish(spec)
 
 
 def _sequence(t: TableReader, names: set[str]) -> tuple[str, ...]:
@@ -81,8 +80,7 @@ def read_trajectory(t: TableReader, names: set[str], sim: SimulationSpec) -> Tra
             speed=t.number("speed", positive=True),
             closed=t.boolean("closed", False),
         )
-    t.done()
-    return spec
+    return t.finish(spec)
 
 
 def _times_required(t: TableReader, key: str, n: int, sim: SimulationSpec) -> tuple[float, ...]:

@@ -53,8 +53,7 @@ def read_control(t: TableReader) -> ControlSpec:
         cos_power=t.number("cos_power", d.cos_power, low=0.0, high=16.0),
         fade=t.number("fade", d.fade, positive=True),
     )
-    t.done()
-    return spec
+    return t.finish(spec)
 
 
 def read_noise(t: TableReader, model: str) -> NoiseSpec:
@@ -101,8 +100,7 @@ def read_noise(t: TableReader, model: str) -> NoiseSpec:
         **scales,
         **spreads,
     )
-    t.done()
-    return spec
+    return t.finish(spec)
 
 
 def read_optimize(t: TableReader, *, has_schedule: bool, sim: SimulationSpec) -> OptimizeSpec:
@@ -134,8 +132,7 @@ def read_optimize(t: TableReader, *, has_schedule: bool, sim: SimulationSpec) ->
         min_segment=t.number("min_segment", d.min_segment, nonnegative=True),
         inner_max_iter=t.integer("inner_max_iter", d.inner_max_iter, low=1),
     )
-    t.done()
-    return spec
+    return t.finish(spec)
 
 
 def read_sensor(t: TableReader) -> SensorSpec:
@@ -151,8 +148,7 @@ def read_sensor(t: TableReader) -> SensorSpec:
         labelled=t.boolean("labelled", d.labelled),
         sigma=t.number("sigma", d.sigma, positive=True),
     )
-    t.done()
-    return spec
+    return t.finish(spec)
 
 
 def read_estimator(t: TableReader) -> EstimatorSpec:
@@ -181,5 +177,4 @@ def read_estimator(t: TableReader) -> EstimatorSpec:
         ),
         axle_scale_sigma=t.number("axle_scale_sigma", d.axle_scale_sigma, positive=True, high=0.5),
     )
-    t.done()
-    return spec
+    return t.finish(spec)

@@ -101,8 +101,7 @@ def _log(t: TableReader, base: Path) -> LogSpec:
             sensor_topics=topics,
             sensor_field=t.string("sensor_field", d.sensor_field),
         )
-    t.done()
-    return spec
+    return t.finish(spec)
 
 
 def _map(t: TableReader, base: Path) -> MapSpec:
@@ -114,8 +113,7 @@ def _map(t: TableReader, base: Path) -> MapSpec:
     if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
         raise t.error("cell", f"must be a whole number of pixels ({resolution:g} m), got {cell:g}")
     spec = MapSpec(path, resolution, cell, t.number("white_above", d.white_above, low=0, high=1))
-    t.done()
-    return spec
+    return t.finish(spec)
 
 
 def _robot(t: TableReader) -> RobotGeometry:
@@ -155,8 +153,7 @@ def _registration(t: TableReader) -> RegistrationSpec:
         lag_max,
         t.integer("initial_samples", d.initial_samples, low=1),
     )
-    t.done()
-    return spec
+    return t.finish(spec)
 
 
 def _evaluation(t: TableReader) -> EvaluationSpec:
@@ -169,8 +166,7 @@ def _evaluation(t: TableReader) -> EvaluationSpec:
         nis_alarm=t.number("nis_alarm", d.nis_alarm, positive=True, high=1.0),
         false_recovery=t.number("false_recovery", d.false_recovery, positive=True),
     )
-    t.done()
-    return spec
+    return t.finish(spec)
 
 
 def _estimators(top: TableReader) -> tuple[EstimatorConfig, ...]:
@@ -241,8 +237,7 @@ def _recovery(t: TableReader) -> RecoveryConfig:
         ),
         max_travel=t.number("max_travel", d.max_travel, positive=True),
     )
-    t.done()
-    return spec
+    return t.finish(spec)
 
 
 def _particle_model(t: TableReader, d: ParticleModel) -> ParticleModel:
