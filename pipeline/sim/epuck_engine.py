@@ -202,19 +202,7 @@ def initial_estimate(cfg: EpuckConfig, initial: NDArray[np.float64]) -> InitialE
 
 def replanner(cfg: EpuckConfig, seeds: int) -> Replanner:
     """The re-planning controller of ``seeds`` seeds (the ``replanning`` condition)."""
-    if cfg.replan is None:
-        raise ValueError("the replanning condition needs the offline schedule (cfg.replan)")
-    return Replanner(
-        cfg.replan,
-        cfg.landmarks,
-        cfg.gain,
-        cfg.cos_power,
-        cfg.fade,
-        seeds,
-        cfg.dt,
-        cfg.n_steps,
-        cfg.params.axle_length,
-    )
+    return Replanner(cfg, seeds)
 
 
 def run_epuck(

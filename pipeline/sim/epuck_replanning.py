@@ -21,6 +21,7 @@ cost-justified removal or insertion (:func:`pipeline.control.revision.revise_win
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,6 +29,9 @@ from numpy.typing import NDArray
 from ..control.chase import NOMINAL_KINEMATICS, BodyKinematics, chase_modes_with_gain
 from ..control.replanning import ReplanOptions, Schedule, replan
 from ..switching import Mode, QuadraticTracking, SwitchingProblem, evaluate_switching_cost
+
+if TYPE_CHECKING:  # epuck_config imports ReplanSpec from here
+    from .epuck_config import EpuckConfig
 
 
 @dataclass(frozen=True)
@@ -81,21 +85,14 @@ class Replanner:
     ratios become the modes' kinematics (see the module docstring).
     """
 
-    def __init__(
-        self,
-        spec: ReplanSpec,
-        landmarks: NDArray[np.float64],
-        gain: NDArray[np.float64],
-        cos_power: float,
-        fade: float,
-        seeds: int,
-        dt: float,
-        n_steps: int,
-        axle: float,
-    ) -> None:
+    def __init__(self, cfg: EpuckConfig, seeds: int) -> None:
+        spec = cfg.replan
+        if spec is None:
+            raise ValueError("the replanning condition needs the offline schedule (cfg.replan)")
+        dt, n_steps, axle = cfg.dt, cfg.n_steps, cfg.params.axle_length
         self.spec = spec
-        self.landmarks, self.gain = landmarks, gain
-        self.cos_power, self.fade, self.axle = cos_power, fade, axle
+        self.landmarks, self.gain = cfg.landmarks, cfg.gain
+        self.cos_power, self.fade, self.axle = cfg.cos_power, cfg.fade, axle
         fixed = (
             NOMINAL_KINEMATICS
             if spec.ratios is None
