@@ -84,17 +84,17 @@ def true_segments(
     distance
         (m,) distance (m) from the true sensor point to the nearest such segment.
     """
-    t, det_time, offsets, normal = inp.t, inp.det_time, inp.offsets, inp.normal
+    t, det, offsets, normal = inp.t, inp.detections, inp.offsets, inp.normal
     heading = np.unwrap(truth[:, 2])
-    seg = np.full(len(det_time), -1, dtype=np.int64)
-    dist = np.full(len(det_time), np.inf)
+    seg = np.full(len(det), -1, dtype=np.int64)
+    dist = np.full(len(det), np.inf)
 
     def pose_at(x: float) -> Array:
         return np.array(
             [[np.interp(x, t, truth[:, 0]), np.interp(x, t, truth[:, 1]), np.interp(x, t, heading)]]
         )
 
-    for i, (tc, j, w) in enumerate(zip(det_time, inp.det_sensor, inp.det_white, strict=True)):
+    for i, (tc, j, w) in enumerate(zip(det.time, det.sensor, det.white, strict=True)):
         f, lat = offsets[int(j)]
         p = sensor_points(pose_at(tc), f, lat)[0]
         vel = (

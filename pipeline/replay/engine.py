@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from ..estimation.odometry_filters import (
     OdometryNoise,
+    WheelTravels,
     extent_update,
     initial_covariance,
     line_update,
@@ -38,6 +39,7 @@ from ..estimation.particle_filter import CellMap, body_velocity
 from .analysis import CHI2_1_99
 from .association import ACCEPTED, NO_CANDIDATE, associate, segment_runs
 from .dataset_spec import EstimatorConfig
+from .detections import Detections
 from .recovery import AlarmMonitor, RecoveryEvent, Search
 
 Array = NDArray[np.float64]
@@ -56,10 +58,10 @@ class ReplayInputs:
     ----------
     t
         (n,) sample times (s).
-    d_l, d_r
-        (n − 1,) odometry wheel travels of each step (m).
-    det_time, det_sensor, det_white
-        (m,) detection times on the odometry's time line (s), sensor index, colour entered.
+    travels
+        The odometry's wheel travels of each step, from sample ``k`` to ``k + 1``.
+    detections
+        The detections, their times on the odometry's time line (s).
     offsets
         (k, 2) sensor positions ``(f, l)`` in the robot frame (m).
     p0, p1, normal
@@ -75,11 +77,8 @@ class ReplayInputs:
     """
 
     t: Array
-    d_l: Array
-    d_r: Array
-    det_time: Array
-    det_sensor: NDArray[np.int64]
-    det_white: NDArray[np.bool_]
+    travels: WheelTravels
+    detections: Detections
     offsets: Array
     p0: Array
     p1: Array
@@ -89,6 +88,45 @@ class ReplayInputs:
     cells: CellMap | None = None
     alarm_window: int = 10
     alarm_fraction: float = 0.7
+
+
+@dataclass(frozen=True)
+class DetectionOutcomes:
+    """What an estimator made of each of the run's detections.
+
+    Attributes
+    ----------
+    status
+        (m,) :data:`STATUS_CODES` per detection.
+    segment
+        (m,) associated segment or −1.
+    d2
+        (m,) χ² (2 dof) of the best candidate (inf when none).
+    innovation, innovation_var
+        (m,) innovation (m) and its variance (m²) of each accepted detection (NaN otherwise).
+    """
+
+    status: NDArray[np.int64]
+    segment: NDArray[np.int64]
+    d2: Array
+    innovation: Array
+    innovation_var: Array
+
+    @classmethod
+    def unused(cls, m: int) -> DetectionOutcomes:
+        """The outcomes of ``m`` detections not used yet (to be filled in as they come)."""
+        return cls(
+            np.zeros(m, dtype=np.int64),
+            np.full(m, -1, dtype=np.int64),
+            np.full(m, np.inf),
+            np.full(m, np.nan),
+            np.full(m, np.nan),
+        )
+
+    @property
+    def nis(self) -> Array:
+        """(m,) normalized innovation squared of each accepted detection (NaN otherwise)."""
+        return np.asarray(self.innovation**2 / self.innovation_var)
 
 
 @dataclass(frozen=True)
@@ -103,14 +141,8 @@ class EstimatorRun:
         (n, d) state after each sample (d = 3, or 6 with the scale ratios).
     variances
         (n, d) diagonal of the covariance after each sample.
-    status
-        (m,) :data:`STATUS_CODES` per detection.
-    segment
-        (m,) associated segment or −1.
-    d2
-        (m,) χ² (2 dof) of the best candidate (inf when none).
-    innovation, innovation_var
-        (m,) innovation (m) and its variance (m²) of each accepted detection (NaN otherwise).
+    outcomes
+        What it made of each detection.
     alarms
         Times (s) of the divergence alarms (online; none for odometry-only).
     recoveries
@@ -123,19 +155,10 @@ class EstimatorRun:
     kind: str
     states: Array
     variances: Array
-    status: NDArray[np.int64]
-    segment: NDArray[np.int64]
-    d2: Array
-    innovation: Array
-    innovation_var: Array
+    outcomes: DetectionOutcomes
     alarms: tuple[float, ...] = ()
     recoveries: tuple[RecoveryEvent, ...] = ()
     searching: NDArray[np.bool_] | None = None
-
-    @property
-    def nis(self) -> Array:
-        """(m,) normalized innovation squared of each accepted detection (NaN otherwise)."""
-        return np.asarray(self.innovation**2 / self.innovation_var)
 
 
 def _hand_back(s: Array, P: Array, pose: Array, cov: Array) -> tuple[Array, Array]:
@@ -190,12 +213,7 @@ class _Estimator:
             cfg.scale_variance_per_metre,
         )
         self.r = cfg.sensor_sigma**2
-        m = len(inp.det_time)
-        self.status = np.zeros(m, dtype=np.int64)
-        self.segment = np.full(m, -1, dtype=np.int64)
-        self.d2 = np.full(m, np.inf)
-        self.innov = np.full(m, np.nan)
-        self.innov_var = np.full(m, np.nan)
+        self.out = DetectionOutcomes.unused(len(inp.detections))
         self.runs = segment_runs(inp.p0, inp.p1, inp.normal) if cfg.extent_update else None
         self.monitor = AlarmMonitor(inp.alarm_window, inp.alarm_fraction)
         self.alarms: list[float] = []
@@ -219,8 +237,9 @@ class _Estimator:
     def detect(self, i: int, dl: float, dr: float) -> None:
         """Detection ``i``, inside a step of wheel travels ``dl``, ``dr`` (m)."""
         inp = self.inp
-        j = int(inp.det_sensor[i])
-        white = bool(inp.det_white[i])
+        det = inp.detections
+        j = int(det.sensor[i])
+        white = bool(det.white[i])
         self.colour[j] = 1 if white else 0
         if self.cfg.kind == "odometry":
             return
@@ -232,11 +251,11 @@ class _Estimator:
         if self.search is not None:
             # lost: the EKF only predicts (updates from a wrong pose would be wrong, and a
             # self-calibrating filter's scales would absorb them); the search takes it
-            self.status[i] = STATUS_CODES["searching"]
+            self.out.status[i] = STATUS_CODES["searching"]
             self._search_report(i, j, white, off, ds, dth)
             return
         if self._update(i, white, off, ds, dth):
-            self.alarms.append(float(inp.det_time[i]))
+            self.alarms.append(float(det.time[i]))
             if self.cfg.recovery is not None and self.rng is not None and inp.cells is not None:
                 self._start_search(i, j, white, off, ds, dth)
 
@@ -264,15 +283,16 @@ class _Estimator:
             rule=cfg.association,
             heading_var=float(P[2, 2]),
         )
-        self.status[i] = STATUS_CODES[a.status]
-        self.d2[i] = a.d2
+        out = self.out
+        out.status[i] = STATUS_CODES[a.status]
+        out.d2[i] = a.d2
         nis = float("nan")
         if a.status == ACCEPTED:
-            self.segment[i] = a.segment
+            out.segment[i] = a.segment
             nrm = inp.normal[a.segment]
             upd = line_update(s, P, nrm, float(nrm @ inp.p0[a.segment]), off, r)
             s, P = upd.s, upd.P
-            self.innov[i], self.innov_var[i] = upd.innovation, upd.variance
+            out.innovation[i], out.innovation_var[i] = upd.innovation, upd.variance
             nis = upd.nis
             if self.runs is not None:
                 tang, lo, hi = self.runs
@@ -299,7 +319,7 @@ class _Estimator:
             inp.offsets,
             axle=inp.axle,
             colour=self.colour,
-            alarm_time=float(inp.det_time[i]),
+            alarm_time=float(inp.detections.time[i]),
         )
         self.search.report(j, white, body_velocity((float(off[0]), float(off[1])), ds, dth))
 
@@ -313,7 +333,7 @@ class _Estimator:
         est = search.converged()
         if est is not None:
             self.s, self.P = _hand_back(self.s, self.P, est.mean, search.handback_covariance(est))
-            self.events.append(search.event(float(self.inp.det_time[i]), est))
+            self.events.append(search.event(float(self.inp.detections.time[i]), est))
             self.search = None
             self.monitor.clear()
 
@@ -326,11 +346,7 @@ class _Estimator:
             self.cfg.kind,
             states,
             variances,
-            self.status,
-            self.segment,
-            self.d2,
-            self.innov,
-            self.innov_var,
+            self.out,
             tuple(self.alarms),
             tuple(self.events),
             searching,
@@ -347,26 +363,28 @@ def run_estimator(cfg: EstimatorConfig, inp: ReplayInputs) -> EstimatorRun:
         When ``cfg`` recovers but ``inp`` has no cell map.
     """
     est = _Estimator(cfg, inp)
-    n, m = len(inp.t), len(inp.det_time)
+    t, d_l, d_r = inp.t, inp.travels.d_l, inp.travels.d_r
+    det_time = inp.detections.time
+    n, m = len(t), len(det_time)
     states = np.zeros((n, est.dim))
     variances = np.zeros((n, est.dim))
     states[0], variances[0] = est.s, np.diag(est.P)
     searching = np.zeros(n, dtype=bool)
     # detections per step: those with t_k < time <= t_{k+1}
-    step_of = np.searchsorted(inp.t, inp.det_time, side="left") - 1
-    order = np.argsort(inp.det_time, kind="stable")
+    step_of = np.searchsorted(t, det_time, side="left") - 1
+    order = np.argsort(det_time, kind="stable")
     pos = 0
     for k in range(n - 1):
-        t0, t1 = inp.t[k], inp.t[k + 1]
+        t0, t1 = t[k], t[k + 1]
         dt = t1 - t0
-        dl, dr = inp.d_l[k], inp.d_r[k]
+        dl, dr = d_l[k], d_r[k]
         done = 0.0  # fraction of the step already predicted
         while pos < m and step_of[order[pos]] < k:
             pos += 1  # before the first sample
         while pos < m and step_of[order[pos]] == k:
             i = int(order[pos])
             pos += 1
-            frac = float(np.clip((inp.det_time[i] - t0) / dt, done, 1.0))
+            frac = float(np.clip((det_time[i] - t0) / dt, done, 1.0))
             part = frac - done
             if part > 0.0:
                 est.advance(part, dl, dr, dt)

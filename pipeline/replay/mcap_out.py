@@ -191,9 +191,9 @@ def detection_texts(r: ReplayResult) -> list[tuple[int, str]]:
             f"; truth: segment {seg}" if seg >= 0 else "; truth: no segment within 1 cm"
         )
         for e in r.beam_estimators:
-            text += f"; {e.run.name}: {STATUS_NAMES[int(e.run.status[i])]}"
-            if e.run.segment[i] >= 0:
-                text += f" {int(e.run.segment[i])}"
+            text += f"; {e.run.name}: {STATUS_NAMES[int(e.run.outcomes.status[i])]}"
+            if e.run.outcomes.segment[i] >= 0:
+                text += f" {int(e.run.outcomes.segment[i])}"
         texts.append((_ns(float(r.det_time[i])), text))
     for e in r.estimators:
         for o in e.recoveries:
@@ -219,10 +219,10 @@ def replay_log(r: ReplayResult) -> bytes:
         e.run.name: [
             (
                 _ns(float(r.det_time[i])),
-                float(e.run.innovation[i]),
-                float(e.run.innovation_var[i]),
+                float(e.run.outcomes.innovation[i]),
+                float(e.run.outcomes.innovation_var[i]),
             )
-            for i in np.nonzero(np.isfinite(e.run.innovation))[0]
+            for i in np.nonzero(np.isfinite(e.run.outcomes.innovation))[0]
         ]
         for e in r.beam_estimators
     }

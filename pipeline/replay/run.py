@@ -3,6 +3,7 @@ truth. Pure: a log, a map and a dataset in; frozen results out (the stage writes
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -176,8 +177,9 @@ class _Judge:
         t, truth, ev, tseg = self.t, self.truth, self.ds.evaluation, self.true_segment
         pos = np.hypot(*(r.states[:, :2] - truth[:, :2]).T)
         head = wrap(r.states[:, 2] - truth[:, 2])
-        acc = r.status == STATUS_CODES["accepted"]
-        nis = r.nis[acc]
+        out = r.outcomes
+        acc = out.status == STATUS_CODES["accepted"]
+        nis = out.nis[acc]
         explained = tseg >= 0
         outcomes = judge_recoveries(
             t,
@@ -197,7 +199,7 @@ class _Judge:
             if cfg.recovery is not None
             else []
         )
-        misassociated = acc & explained & ~same_line(r.segment, tseg, self.gmap, self.p0)
+        misassociated = acc & explained & ~same_line(out.segment, tseg, self.gmap, self.p0)
         return EstimatorResult(
             r,
             pos,
@@ -205,8 +207,8 @@ class _Judge:
             error_summary(pos, head, self.judged, goal=ev.goal),
             error_summary(pos, head, np.ones(len(t), dtype=bool), goal=ev.goal),
             int(np.count_nonzero(acc)),
-            int(np.count_nonzero(r.status == STATUS_CODES["no-candidate"])),
-            int(np.count_nonzero(r.status == STATUS_CODES["ambiguous"])),
+            int(np.count_nonzero(out.status == STATUS_CODES["no-candidate"])),
+            int(np.count_nonzero(out.status == STATUS_CODES["ambiguous"])),
             int(np.count_nonzero(misassociated)),
             int(np.count_nonzero(acc & ~explained)),
             float(np.mean(nis)) if len(nis) else float("nan"),
@@ -233,16 +235,13 @@ def replay(ds: Dataset, log: RobotLog, gmap: GroundMap) -> ReplayResult:
     det = detect_all(t, log.sensors, low=sens.low, high=sens.high)
     dt = float(np.median(np.diff(t)))
     det_time = det.time - reg.lag * dt  # sensor time → odometry / truth time
-    d_l, d_r, _ = wheel_travels(log.odometry, ds.robot.axle_length)
+    travels = wheel_travels(log.odometry, ds.robot.axle_length)
     p0, p1 = gmap.shifted(reg.offset)
     offsets = np.array([[ds.robot.sensor_forward, lat] for lat in ds.robot.sensor_lateral])
     inputs = ReplayInputs(
         t,
-        d_l,
-        d_r,
-        det_time,
-        det.sensor,
-        det.white,
+        travels,
+        dataclasses.replace(det, time=det_time),
         offsets,
         p0,
         p1,
@@ -266,7 +265,7 @@ def replay(ds: Dataset, log: RobotLog, gmap: GroundMap) -> ReplayResult:
         with threadpool_limits(limits=1, user_api="blas"):  # small matrices: threads only cost
             run = run_estimator(cfg, inputs)
         results.append(judge(cfg, run))
-    ratios = fit_ratios(truth, d_l, d_r, axle=ds.robot.axle_length, exclude=kid)
+    ratios = fit_ratios(truth, travels.d_l, travels.d_r, axle=ds.robot.axle_length, exclude=kid)
     return ReplayResult(
         ds,
         log,

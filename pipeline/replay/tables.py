@@ -200,13 +200,13 @@ def associations_table(r: ReplayResult) -> pd.DataFrame:
                     "kind": e.run.kind,
                     "detection": np.arange(len(r.det_time)),
                     "time": r.det_time,
-                    "status": [STATUS_NAMES[int(c)] for c in e.run.status],
-                    "segment": e.run.segment,
+                    "status": [STATUS_NAMES[int(c)] for c in e.run.outcomes.status],
+                    "segment": e.run.outcomes.segment,
                     "true_segment": r.true_segment,
-                    "d2": np.where(np.isfinite(e.run.d2), e.run.d2, np.nan),
-                    "innovation": e.run.innovation,
-                    "innovation_var": e.run.innovation_var,
-                    "nis": e.run.nis,
+                    "d2": np.where(np.isfinite(e.run.outcomes.d2), e.run.outcomes.d2, np.nan),
+                    "innovation": e.run.outcomes.innovation,
+                    "innovation_var": e.run.outcomes.innovation_var,
+                    "nis": e.run.outcomes.nis,
                 }
             )
         )

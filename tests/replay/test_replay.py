@@ -60,8 +60,8 @@ def test_a_ros2_bag_of_a_run_gives_the_same_replay(tmp_path: Path) -> None:
     a, b = replay(ds, text, gmap), replay(ds, from_bag, gmap)
     assert a.registration.offset.tolist() == b.registration.offset.tolist()
     for ea, eb in zip(a.estimators, b.estimators, strict=True):
-        assert np.array_equal(ea.run.status, eb.run.status)
-        assert np.array_equal(ea.run.segment, eb.run.segment)
+        assert np.array_equal(ea.run.outcomes.status, eb.run.outcomes.status)
+        assert np.array_equal(ea.run.outcomes.segment, eb.run.outcomes.segment)
         assert np.allclose(ea.run.states, eb.run.states, atol=1e-9, rtol=0)
     with pytest.raises(InputError, match="no messages on /nope"):
         read_ros2_bag(bag, "/odom", ["/nope"], None)
