@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .kernel_formulas import nees_adjugate
+from .odometry_filters import Travel
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
@@ -121,8 +122,9 @@ class BatchEstimator(ABC):
         rows of a (6, S) array (the engine logs them every step)."""
 
     @abstractmethod
-    def motion(self, idx: Index) -> tuple[Array, Array]:
-        """``(Δs, Δθ)`` (m, rad; (k,)) of the last prediction of seeds ``idx``, as estimated."""
+    def motion(self, idx: Index) -> Travel:
+        """The distance and turn ``(Δs, Δθ)`` (m, rad; (k,)) of the last prediction of seeds
+        ``idx``, as estimated."""
 
     @abstractmethod
     def update(self, idx: Index, z: Array, h: Array, H: Array, R: Array) -> tuple[Array, Array]:

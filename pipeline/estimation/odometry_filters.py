@@ -66,6 +66,13 @@ class OdometryNoise:
     scale_per_metre: float = 0.0
 
 
+class Travel(NamedTuple):
+    """A step's distance ``ds`` (m) and turn ``dth`` (rad) in the body frame, one per seed (S,)."""
+
+    ds: Array
+    dth: Array
+
+
 class WheelTravels(NamedTuple):
     """Per step (n − 1,): the wheel travels ``d_l``, ``d_r`` (m) and heading increments ``dth``
     (rad) (:func:`wheel_travels`)."""

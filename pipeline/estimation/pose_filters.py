@@ -42,6 +42,7 @@ from .batched import (
 )
 from .ekf import FilterpyBeamEKF
 from .kernel_formulas import midpoint_covariance, wheel_noise_entries
+from .odometry_filters import Travel
 
 
 def wheel_noise_covariance(dl: Array, dr: Array, axle: float, q: float) -> Array:
@@ -105,8 +106,8 @@ class _PoseFilter(BatchEstimator):
     def packed_pose_covariance(self) -> Array:
         return self.P6
 
-    def motion(self, idx: Index) -> tuple[Array, Array]:
-        return self._ds[idx], self._dth[idx]
+    def motion(self, idx: Index) -> Travel:
+        return Travel(self._ds[idx], self._dth[idx])
 
     def update(self, idx: Index, z: Array, h: Array, H: Array, R: Array) -> tuple[Array, Array]:
         new, P, nu, S = kalman_update(self._pose[idx], full_covariance(self.P6[:, idx]), z, h, H, R)

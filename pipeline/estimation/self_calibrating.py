@@ -51,6 +51,7 @@ from numpy.typing import ArrayLike
 
 from .batched import POSE_NAMES, Array, BatchEstimator, EstimatorModel, Index, kalman_update
 from .ekf import beam_measurement
+from .odometry_filters import Travel
 
 RATIO_NAMES = ("k_l", "k_r", "k_b")
 
@@ -155,8 +156,8 @@ class SelfCalibratingEKF(BatchEstimator):
         P = self.P
         return np.stack([P[:, 0, 0], P[:, 0, 1], P[:, 0, 2], P[:, 1, 1], P[:, 1, 2], P[:, 2, 2]])
 
-    def motion(self, idx: Index) -> tuple[Array, Array]:
-        return self._ds[idx], self._dth[idx]
+    def motion(self, idx: Index) -> Travel:
+        return Travel(self._ds[idx], self._dth[idx])
 
     def update(self, idx: Index, z: Array, h: Array, H: Array, R: Array) -> tuple[Array, Array]:
         H6 = np.zeros((idx.size, 6))

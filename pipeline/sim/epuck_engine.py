@@ -49,6 +49,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..estimation.batched import BatchEstimator
+from ..estimation.odometry_filters import Travel
 from ..estimation.pose_filters import wheel_noise_covariance
 from ..estimation.registry import estimator
 from ..robots import wheel_speeds
@@ -135,13 +136,6 @@ def command_step(
     dl, dr = vl * dt, vr * dt
     odometry = Travel(0.5 * (dl + dr), (dr - dl) / L)
     return CommandStep(Speeds(0.5 * (vl + vr), (vr - vl) / L), dl, dr, odometry)
-
-
-class Travel(NamedTuple):
-    """The distance ``ds`` (m) and turn ``dth`` (rad) of a step (S,)."""
-
-    ds: NDArray[np.float64]
-    dth: NDArray[np.float64]
 
 
 def true_travel(

@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from ..estimation.batched import BatchEstimator, nees_of
 from .epuck_config import EpuckConfig
+from .epuck_sensing import Detection
 
 #: The estimator's full state is sampled every this many seconds (at least every step), and at
 #: the last step.
@@ -216,36 +217,33 @@ class Recorder:
             for i in self.record
         }
 
+    def log_detection(self, det: Detection, t_now: float) -> None:
+        """Log a detection (at ``t_now``, s) in the event log of each recorded seed among its
+        seeds."""
+        for i in self.record:
+            if det.seeds[i]:
+                self.events[i].append(
+                    {
+                        "time": t_now,
+                        "marking": det.marking,
+                        "false": det.false,
+                        "sensor": int(det.sensor[i]),
+                    }
+                )
 
-def log_detection(
-    rec: Recorder,
-    seeds: NDArray[np.bool_],
-    t_now: float,
-    marking: int,
-    sensor: NDArray[np.int64],
-    false: bool,
-) -> None:
-    """Log a detection (at ``t_now``, s) in the event log of each recorded seed among ``seeds``."""
-    for i in rec.record:
-        if seeds[i]:
-            rec.events[i].append(
-                {"time": t_now, "marking": marking, "false": false, "sensor": int(sensor[i])}
-            )
-
-
-def log_update(
-    rec: Recorder,
-    sel: NDArray[np.intp],
-    used: NDArray[np.int64],
-    grazing: NDArray[np.bool_],
-    nu: NDArray[np.float64],
-    var: NDArray[np.float64],
-) -> None:
-    """Complete the last logged detection of each recorded seed among ``sel`` (updated) with
-    the marking used, whether it was grazing and the update's NIS."""
-    for i in rec.record:
-        if i in sel:
-            at = np.flatnonzero(sel == i)[0]
-            rec.events[i][-1].update(
-                used=int(used[at]), grazing=bool(grazing[at]), nis=float(nu[at] ** 2 / var[at])
-            )
+    def log_update(
+        self,
+        sel: NDArray[np.intp],
+        used: NDArray[np.int64],
+        grazing: NDArray[np.bool_],
+        nu: NDArray[np.float64],
+        var: NDArray[np.float64],
+    ) -> None:
+        """Complete the last logged detection of each recorded seed among ``sel`` (updated) with
+        the marking used, whether it was grazing and the update's NIS."""
+        for i in self.record:
+            if i in sel:
+                at = np.flatnonzero(sel == i)[0]
+                self.events[i][-1].update(
+                    used=int(used[at]), grazing=bool(grazing[at]), nis=float(nu[at] ** 2 / var[at])
+                )

@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..estimation.kernel_formulas import edge_geometry, grazing_test, sensor_position
+from ..estimation.odometry_filters import Travel
 from .epuck_config import EpuckConfig, SeedStreams
 
 #: A crossing is *grazing* when the filter cannot tell at this many standard deviations of its
@@ -129,8 +130,7 @@ def associate(
     P: NDArray[np.float64],
     offset: NDArray[np.float64],
     R: NDArray[np.float64],
-    ds: NDArray[np.float64],
-    dth: NDArray[np.float64],
+    motion: Travel,
 ) -> Association:
     """Most likely marking for anonymous detections: the smallest Mahalanobis distance of the
     edge innovation (each candidate's edge and noise from :func:`edge_measurement`), accepted
@@ -139,7 +139,7 @@ def associate(
     d2 = np.full((n, M), np.inf)
     for m in range(M):
         line = np.tile(cfg.markings.lines[m], (n, 1))
-        z, h, H, extra, _ = edge_measurement(est, P[:, 2, 2], line, offset, cfg.width, ds, dth)
+        z, h, H, extra, _ = edge_measurement(est, P[:, 2, 2], line, offset, cfg.width, *motion)
         S = np.einsum("ni,nij,nj->n", H, P, H) + R + extra
         d2[:, m] = (z - h) ** 2 / S
     best = np.argmin(d2, axis=1)

@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from ..estimation.batched import BatchEstimator
 from .epuck_config import EpuckConfig
-from .epuck_recording import Recorder, UpdateRecords, log_detection, log_update
+from .epuck_recording import Recorder, UpdateRecords
 from .epuck_sensing import Detection, associate, edge_measurement
 
 
@@ -34,7 +34,7 @@ class Updates:
         updated = []
         t_now = (k + 1) * self.cfg.dt
         for det in events:
-            log_detection(self.rec, det.seeds, t_now, det.marking, det.sensor, det.false)
+            self.rec.log_detection(det, t_now)
             if not self.filt.uses_detections:
                 continue
             sel = self.update(det, k)
@@ -50,12 +50,12 @@ class Updates:
         est = filt.pose
         off = self.offsets[det.sensor[idx]]
         R = np.full(idx.size, cfg.sensor_sigma**2)
-        mds, mdth = filt.motion(idx)
+        motion = filt.motion(idx)
         if cfg.labelled:
             used = np.full(idx.size, det.marking)
             ok = np.ones(idx.size, dtype=bool)
         else:
-            used, ok = associate(cfg, est[idx], filt.pose_covariance(idx), off, R, mds, mdth)
+            used, ok = associate(cfg, est[idx], filt.pose_covariance(idx), off, R, motion)
             if not det.false:
                 self.misassociated[idx] += ok & (used != det.marking)
             self.rejected[idx] += ~ok
@@ -68,13 +68,13 @@ class Updates:
             cfg.markings.lines[used[ok]],
             off[ok],
             cfg.width,
-            mds[ok],
-            mdth[ok],
+            motion.ds[ok],
+            motion.dth[ok],
         )
         self.grazing[sel] += edge.grazing
         nu, var = filt.update(sel, edge.z, edge.h, edge.H, R[ok] + edge.extra)
         self.nis_parts.append((sel, k + 1, nu * nu / var))
-        log_update(self.rec, sel, used[ok], edge.grazing, nu, var)
+        self.rec.log_update(sel, used[ok], edge.grazing, nu, var)
         return sel
 
     def records(self) -> UpdateRecords:
