@@ -281,23 +281,12 @@ def test_bench_scaling_with_modes() -> None:
         for method in ("forward", "adjoint"):
             if method == "forward" and m > 60:
                 continue
-            evaluate_switching_cost(
-                SwitchingProblem(modes, seq, x0, 0.0, T, cost),
-                tau0,
-                order=2,
-                steps=10,
-                method=method,
-            )
+            problem = SwitchingProblem(modes, seq, x0, 0.0, T, cost)
+            evaluate_switching_cost(problem, tau0, order=2, steps=10, method=method)  # compiles
             reps = 3 if method == "forward" else 20
             start = time.perf_counter()
             for _ in range(reps):
-                evaluate_switching_cost(
-                    SwitchingProblem(modes, seq, x0, 0.0, T, cost),
-                    tau0,
-                    order=2,
-                    steps=10,
-                    method=method,
-                )
+                evaluate_switching_cost(problem, tau0, order=2, steps=10, method=method)
             rows.append(
                 {
                     "modes": m,

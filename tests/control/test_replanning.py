@@ -75,18 +75,19 @@ def test_on_the_optimal_trajectory_nothing_changes(optimal: np.ndarray, floored:
     assert np.array_equal(res.schedule.times[:2], optimal[:2])
 
 
+def replan_optimal(
+    optimal: np.ndarray, t_now: float, x_now: np.ndarray, *, horizon: float, tail: float
+) -> Replan:
+    """A re-plan of the optimal schedule from ``x_now`` at ``t_now`` (5 iterations, 40 steps)."""
+    opts = ReplanOptions(horizon=horizon, tail=tail, max_iter=5, steps=40)
+    return replan(MODES, Schedule(SEQ, optimal, T), t_now, x_now, COST, options=opts)
+
+
 def test_after_a_disturbance_the_replan_lowers_the_cost(optimal: np.ndarray) -> None:
     # the robot runs 1.5 s late: its state is where the plan had it 1.5 s ago
     t_now = float(optimal[1] + 0.3)
     x_now = state_at(optimal, t_now - 1.5)
-    res = replan(
-        MODES,
-        Schedule(SEQ, optimal, T),
-        t_now,
-        x_now,
-        COST,
-        options=ReplanOptions(horizon=10.0, tail=10.0, max_iter=5, steps=40),
-    )
+    res = replan_optimal(optimal, t_now, x_now, horizon=10.0, tail=10.0)
     assert res.cost_after < 0.8 * res.cost_before
     tail = SwitchingProblem(MODES, SEQ[2:], x_now, t_now, T, COST)
     times = res.schedule.times
@@ -102,14 +103,7 @@ def test_a_myopic_window_is_what_the_tail_prevents(optimal: np.ndarray) -> None:
     tail = SwitchingProblem(MODES, SEQ[2:], x_now, t_now, T, COST)
     totals = []
     for extra in (0.0, 10.0):
-        res = replan(
-            MODES,
-            Schedule(SEQ, optimal, T),
-            t_now,
-            x_now,
-            COST,
-            options=ReplanOptions(horizon=15.0, tail=extra, max_iter=5, steps=40),
-        )
+        res = replan_optimal(optimal, t_now, x_now, horizon=15.0, tail=extra)
         assert res.cost_after < res.cost_before  # each lowers what it sees
         totals.append(evaluate_switching_cost(tail, res.schedule.times[2:], order=0, steps=40).cost)
     open_loop = evaluate_switching_cost(tail, optimal[2:], order=0, steps=40)

@@ -133,22 +133,11 @@ def test_adjoint_agrees_with_forward_sensitivities_to_the_integration_error(
     modes = chase_modes(LMS, ChaseParameters(cos_power=cos_power), kinematics=kinematics)
     cost = sampled_circle_cost()
     seq, tau, x0 = [2, 0, 1, 2, 0], np.array([1.5, 3.0, 4.2, 5.1]), [0, 0, 0.1, 0, 0]
+    problem = SwitchingProblem(modes, seq, x0, 0.0, 6.0, cost)
     errors = []
     for steps in (40, 80):
-        fwd = evaluate_switching_cost(
-            SwitchingProblem(modes, seq, x0, 0.0, 6.0, cost),
-            tau,
-            order=2,
-            steps=steps,
-            method="forward",
-        )
-        adj = evaluate_switching_cost(
-            SwitchingProblem(modes, seq, x0, 0.0, 6.0, cost),
-            tau,
-            order=2,
-            steps=steps,
-            method="adjoint",
-        )
+        fwd = evaluate_switching_cost(problem, tau, order=2, steps=steps, method="forward")
+        adj = evaluate_switching_cost(problem, tau, order=2, steps=steps, method="adjoint")
         # the same RK4 for x and J: equal to rounding
         assert adj.cost == pytest.approx(fwd.cost, rel=1e-12)
         assert np.allclose(adj.final_state, fwd.final_state, rtol=1e-12, atol=1e-14)
