@@ -7,7 +7,8 @@ infinite-horizon LQR gain ``K`` of the linear model (eq. 14 with P from the CARE
     z(x) = (d·|cos φ|^k, v, g(d)·φ, ω)
 
 so ``u = −K z(x)`` and ``ẋ = (v cos θ, v sin θ, ω, u^v, u^θ)``. ``k = 0`` is eq. (14); ``k ≥ 1``
-is eq. (17), which makes the robot turn in place when it does not face the landmark.
+is eq. (17), which makes the robot turn in place when it does not face the landmark
+(eqs. (P.6)-(P.7) of docs/method/chase.md).
 
 **Calibrated kinematics.** The controller commands the body speeds ``(v, ω)``; a robot whose
 wheel radii are ``k_l, k_r`` times nominal and whose axle is ``k_b`` times the nominal ``L``
@@ -18,9 +19,10 @@ i.e. the pose moves with the true body speeds
     v_t = a v + b ω,   ω_t = c v + e ω,
     a = (k_l + k_r)/2,  b = (k_r − k_l) L/4,  c = (k_r − k_l)/(k_b L),  e = (k_l + k_r)/(2 k_b)
 
-(:class:`BodyKinematics`) and ``ẋ = (v_t cos θ, v_t sin θ, ω_t, u^v, u^θ)``; the chase law (the
-accelerations from ``z(x)``, built on the commanded ``v, ω``) is unchanged. Unit ratios give
-``(a, b, c, e) = (1, 0, 0, 1)``, eq. (1), evaluated with exactly the nominal operations.
+(:class:`BodyKinematics`; eq. (S.9) of docs/method/self-calibrating.md) and
+``ẋ = (v_t cos θ, v_t sin θ, ω_t, u^v, u^θ)`` (eq. (P.8) of docs/method/chase.md); the chase
+law (the accelerations from ``z(x)``, built on the commanded ``v, ω``) is unchanged. Unit ratios
+give ``(a, b, c, e) = (1, 0, 0, 1)``, eq. (1), evaluated with exactly the nominal operations.
 
 Near the landmark the bearing is undefined. ``g(d) = d²/(d² + ε²)`` fades the bearing channel
 within ``ε`` metres (default 1 mm) so the field is smooth and finite there; exactly at ``d = 0``
@@ -153,7 +155,8 @@ def chase_features(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The features ``z(x)`` (4,), their gradients (4, 5) and Hessians (4, 5, 5) at one state.
 
-    Only ``(q^x, q^y, θ)`` enter d and φ, so the non-trivial blocks are 3×3.
+    Only ``(q^x, q^y, θ)`` enter d and φ, so the non-trivial blocks are 3×3 (eqs. (P.9)-(P.12) of
+    docs/method/chase.md).
     """
     px, py = (float(v) for v in np.asarray(landmark, dtype=float).reshape(2))
     rx, ry = px - float(x[0]), py - float(x[1])

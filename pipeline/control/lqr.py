@@ -3,7 +3,8 @@
 Linearized about "heading at the landmark" with the landmark at the origin and the robot on the
 positive x axis, the state ``z = (d, v, φ, ω)`` is distance to the landmark (m), forward speed
 (m/s), bearing of the landmark relative to the heading ``φ = β − θ`` (rad) and turn rate (rad/s).
-Then ``ḋ = −v``, ``v̇ = u^v``, ``φ̇ = −ω``, ``ω̇ = u^θ``: two double integrators.
+Then ``ḋ = −v``, ``v̇ = u^v``, ``φ̇ = −ω``, ``ω̇ = u^θ``: two double integrators (eqs. (P.1)-(P.5)
+of docs/method/chase.md).
 """
 
 from __future__ import annotations
@@ -48,7 +49,8 @@ class RiccatiSolution(NamedTuple):
 def lqr_gain(a: ArrayLike, b: ArrayLike, q: ArrayLike, r: ArrayLike) -> LqrSolution:
     """Infinite-horizon LQR: ``(K, P)`` with ``u = −K z``, P from the algebraic Riccati equation.
 
-    This is the ``t₂ → ∞`` limit of eq. (13), ``AᵀP + PA − PBR⁻¹BᵀP + Q = 0``.
+    This is the ``t₂ → ∞`` limit of eq. (13), ``AᵀP + PA − PBR⁻¹BᵀP + Q = 0`` (eq. (P.4) of
+    docs/method/chase.md).
     """
     a_, b_, q_, r_ = (np.asarray(m, dtype=float) for m in (a, b, q, r))
     p = scipy.linalg.solve_continuous_are(a_, b_, q_, r_)
@@ -69,7 +71,7 @@ def finite_horizon_riccati(
     """Integrate the Riccati equation (13) backwards from ``P(t₂) = P₂``.
 
     The paper prints eq. (13) with ``+PBR⁻¹BᵀP``; the correct Riccati equation has a minus sign:
-    ``−Ṗ = AᵀP + PA − PBR⁻¹BᵀP + Q``.
+    ``−Ṗ = AᵀP + PA − PBR⁻¹BᵀP + Q`` (eq. (P.3) of docs/method/chase.md).
 
     Parameters
     ----------

@@ -24,7 +24,8 @@ explicit, cost-justified removals and insertions.
 With the window reaching the end of the horizon and ``x_now`` on the optimal trajectory, the
 tail of the optimal schedule is optimal for the tail problem (Bellman's principle), so a
 re-plan changes nothing. A window without a tail is myopic: it lowers its own cost by leaving a
-state at its end that costs more later (tested); the tail pays for that state.
+state at its end that costs more later (tested); the tail pays for that state (eq. (H.6) of
+docs/method/heuristic.md).
 """
 
 from __future__ import annotations

@@ -216,7 +216,8 @@ class KalmanUpdate(NamedTuple):
 
 
 def kalman_update(est: Array, P: Array, z: Array, h: Array, H: Array, R: Array) -> KalmanUpdate:
-    """Scalar-measurement EKF update of a batch, Joseph form (as filterpy computes it).
+    """Scalar-measurement EKF update of a batch, Joseph form (as filterpy computes it; eq. (C.12) of
+    docs/method/crossings.md).
 
     Parameters
     ----------
@@ -267,7 +268,8 @@ def pose_nees(error: Array, P6: Array) -> Array:
     """Normalized estimation error squared ``eᵀ P⁻¹ e`` of pose errors (..., 3) under packed
     covariances (6, ...) (m, rad; the heading error wrapped to (−π, π] by the caller).
 
-    For a consistent filter it is χ² with 3 degrees of freedom (:func:`nees_of`).
+    For a consistent filter it is χ² with 3 degrees of freedom (:func:`nees_of`; eq. (E.1) of
+    docs/method/consistency.md).
     """
     return nees_of(error[..., 0], error[..., 1], error[..., 2], P6)
 

@@ -3,7 +3,8 @@
 With a compass the odometry displacement is known in the world frame. If the robot crossed the
 line ``a_i·x + b_i·y + c_i = 0`` and has since moved by ``(Δx_i, Δy_i)``, its current position lies
 on ``a_i·x + b_i·y + c_i + d_i = 0`` with ``d_i = −a_i·Δx_i − b_i·Δy_i`` (eq. 2). Two non-parallel
-crossings fix the position (eq. 3); more give a least-squares point.
+crossings fix the position (eq. 3); more give a least-squares point (eqs. (L.1)-(L.3) of
+docs/method/localization.md).
 
 Conditioning. Stack the k normalized normals into N (k × 2) with condition number κ. An error
 δΔ_i of the odometry changes d_i by δd_i = −n_iᵀδΔ_i, and the fix by N⁺δd. Since
@@ -12,7 +13,8 @@ Conditioning. Stack the k normalized normals into N (k × 2) with condition numb
     ‖δp‖ ≤ √(1 + κ²) · max_i |δd_i|:
 
 the fix is at most √(1 + κ²) ≈ κ times worse than the worst odometry error along a normal
-(perpendicular beams: κ = 1; two beams at an angle α: κ = cot(α/2)).
+(perpendicular beams: κ = 1; two beams at an angle α: κ = cot(α/2); eqs. (L.4)-(L.5) of
+docs/method/localization.md).
 """
 
 from __future__ import annotations
@@ -48,14 +50,16 @@ def condition_number(lines: ArrayLike) -> float:
 
 
 def intercept_offsets(lines: ArrayLike, displacements: ArrayLike) -> NDArray[np.float64]:
-    """Eq. (2): ``d_i = −a_i·Δx_i − b_i·Δy_i`` for each crossing (units of the line's c)."""
+    """Eq. (2): ``d_i = −a_i·Δx_i − b_i·Δy_i`` for each crossing (units of the line's c); eq. (L.1)
+    of docs/method/localization.md."""
     arr = np.asarray(lines, dtype=float).reshape(-1, 3)
     disp = np.asarray(displacements, dtype=float).reshape(-1, 2)
     return np.asarray(-(arr[:, 0] * disp[:, 0] + arr[:, 1] * disp[:, 1]))
 
 
 def eq3_fix(line1: ArrayLike, line2: ArrayLike, d1: float) -> NDArray[np.float64]:
-    """Eq. (3) as printed: the position at the moment of the second crossing.
+    """Eq. (3) as printed: the position at the moment of the second crossing (eq. (L.2) of
+    docs/method/localization.md).
 
     ``q^x = (b1·c2 − b2·(c1 + d1)) / (a1·b2 − a2·b1)``,
     ``q^y = (a2·(c1 + d1) − a1·c2) / (a1·b2 − a2·b1)``.

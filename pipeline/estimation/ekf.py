@@ -10,7 +10,8 @@ with process noise from the variances of ``Δs`` and ``Δθ`` propagated through
 crossing of the beam ``a·x + b·y + c = 0`` seen by a sensor at ``(f, l)`` in the robot frame (f
 forward, l to the left; the e-puck's ground sensors sit ~30 mm ahead of the axle) is the
 measurement ``h(s) = a·(x + f cos θ − l sin θ) + b·(y + f sin θ + l cos θ) + c = 0`` (eqs. 5-6
-moved to the sensor), processed by the extended Kalman update (eq. 7 generalized).
+moved to the sensor), processed by the extended Kalman update (eq. 7 generalized). Eqs. (C.5)-(C.10)
+and (C.12) of docs/method/crossings.md derive all three.
 
 The functions here are the numpy implementation; :class:`FilterpyBeamEKF` is the same estimator
 built on filterpy's ``ExtendedKalmanFilter``, and the tests check that the two agree.

@@ -2,7 +2,8 @@
 
 Crossing the beam ``a·x + b·y + c = 0`` is the linear measurement ``z = H q = −c`` with
 ``H = [a b]`` (eqs. 5-6), whatever the crossing point. (The paper's text says ``z_i = c_i`` in one
-place; eq. (5) and the update of eq. (7) need ``z_i = −c_i``.)
+place; eq. (5) and the update of eq. (7) need ``z_i = −c_i``.) Eqs. (C.1)-(C.3) of
+docs/method/crossings.md.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ from numpy.typing import ArrayLike, NDArray
 
 
 def project_onto_line(q: ArrayLike, line: ArrayLike) -> NDArray[np.float64]:
-    """Eq. (4): the closest point of the line ``(a, b, c)`` to ``q`` (m).
+    """Eq. (4): the closest point of the line ``(a, b, c)`` to ``q`` (m); eq. (C.2) of
+    docs/method/crossings.md.
 
     ``q⁺ = (1/(a² + b²)) ([[b², −ab], [−ab, a²]] q − [ac, bc])``.
     """
@@ -26,7 +28,8 @@ def project_onto_line(q: ArrayLike, line: ArrayLike) -> NDArray[np.float64]:
 
 
 def eq7_update(q: ArrayLike, line: ArrayLike, sigma_r2: float) -> NDArray[np.float64]:
-    """Eq. (7): the update with ``P = σ_P² I`` and ``R = σ_P² σ_R²``, for any σ_P.
+    """Eq. (7): the update with ``P = σ_P² I`` and ``R = σ_P² σ_R²``, for any σ_P (eq. (C.3) of
+    docs/method/crossings.md).
 
     ``q⁺ = q + [a, b] (−c − a qx − b qy) / (a² + b² + σ_R²)``.
     """
@@ -65,7 +68,7 @@ def beam_update(x: ArrayLike, P: ArrayLike, line: ArrayLike, *, r: float) -> Pos
     -------
     PositionEstimate
         Posterior estimate ``x`` (2,) and covariance ``P`` (2, 2) (Joseph form, as filterpy
-        computes it).
+        computes it; eq. (C.12) of docs/method/crossings.md).
     """
     a, b, c = (float(v) for v in np.asarray(line, dtype=float))
     kf = KalmanFilter(dim_x=2, dim_z=1)

@@ -48,7 +48,8 @@ def edge_geometry(
     x: T, y: T, th: T, a: T, b: T, cc: T, f: T, lat: T, ds: T, dth: T
 ) -> tuple[T, T, T, T]:
     """``(h, ∂h/∂θ, n·δ, t·δ)`` of the edge measurement (eqs. 5-7 at the sensor;
-    :func:`pipeline.sim.epuck_sensing.edge_measurement` explains it).
+    :func:`pipeline.sim.epuck_sensing.edge_measurement` explains it; eqs. (C.10)-(C.11a) of
+    docs/method/crossings.md).
 
     ``h = a s_x + b s_y + c`` at the sensor position ``s`` of the pose ``(x, y, th)`` (m, m,
     rad) for the line ``a x + b y + cc = 0`` (unit normal ``n = (a, b)``), its derivative in
@@ -72,14 +73,16 @@ def edge_geometry(
 
 @formula
 def grazing_test(across: T, along: T, theta_var: T, k: float) -> T:
-    """Whether a crossing is grazing: ``|n·δ| ≤ k σ_θ |t·δ|`` (σ_θ² = ``theta_var``, rad²)."""
+    """Whether a crossing is grazing: ``|n·δ| ≤ k σ_θ |t·δ|`` (σ_θ² = ``theta_var``, rad²;
+    eq. (C.11c) of docs/method/crossings.md)."""
     return abs(across) <= k * np.sqrt(theta_var) * abs(along)
 
 
 @formula
 def nees_adjugate(ex: T, ey: T, et: T, a: T, b: T, c: T, d: T, e: T, f: T) -> T:
     """``eᵀ P⁻¹ e`` of the pose error ``(ex, ey, et)`` (m, m, rad) under the symmetric
-    ``P = [[a b c] [b d e] [c e f]]``, written out with its adjugate (no inverse)."""
+    ``P = [[a b c] [b d e] [c e f]]``, written out with its adjugate (no inverse; eq. (E.2) of
+    docs/method/consistency.md)."""
     A = d * f - e * e
     B = c * e - b * f
     C = b * e - c * d
@@ -94,7 +97,8 @@ def nees_adjugate(ex: T, ey: T, et: T, a: T, b: T, c: T, d: T, e: T, f: T) -> T:
 @formula
 def wheel_noise_entries(dl: T, dr: T, axle: float, q: float) -> tuple[T, T, T]:
     """``(Var Δs, Cov(Δs, Δθ), Var Δθ)`` (m², m·rad, rad²) for wheel travels ``dl``, ``dr`` (m)
-    with independent wheel errors of variance ``q |d|`` (``q`` in m² per metre, ``axle`` in m)."""
+    with independent wheel errors of variance ``q |d|`` (``q`` in m² per metre, ``axle`` in m);
+    eq. (C.7) of docs/method/crossings.md."""
     ql, qr = q * abs(dl), q * abs(dr)
     return 0.25 * (ql + qr), 0.5 * (qr - ql) / axle, (ql + qr) / (axle * axle)
 
@@ -104,7 +108,8 @@ def midpoint_covariance(
     p00: T, p01: T, p02: T, p11: T, p12: T, p22: T, c: T, s: T, ds: T, sss: T, sst: T, stt: T
 ) -> tuple[T, T, T, T, T, T]:
     """The six distinct entries (00, 01, 02, 11, 12, 22) of ``F P Fᵀ + G Σ Gᵀ`` of the midpoint
-    odometry model (:func:`pipeline.estimation.pose_filters.predict_covariance6`)."""
+    odometry model (:func:`pipeline.estimation.pose_filters.predict_covariance6`; eq. (C.8) of
+    docs/method/crossings.md)."""
     al, be = -ds * s, ds * c
     hal, hbe = 0.5 * al, 0.5 * be
     # G Σ Gᵀ through the products of G's rows with Σ

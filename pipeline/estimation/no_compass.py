@@ -7,9 +7,10 @@ crossing ``i``, the crossing point ``q_i = p − R(ψ)Δ_i`` lies on beam ``i``:
     n_iᵀ p − cos ψ (a_i Δx_i + b_i Δy_i) − sin ψ (b_i Δx_i − a_i Δy_i) = −c_i,
 
 k equations linear in ``(p_x, p_y, cos ψ, sin ψ)`` with ``cos²ψ + sin²ψ = 1`` (eq. 2 of Lemma 1
-with the displacement rotated by ψ). Eliminating ``p`` by least squares leaves the residual
+with the displacement rotated by ψ; eqs. (L.6)-(L.7) of docs/method/localization.md). Eliminating
+``p`` by least squares leaves the residual
 ``e(ψ) = ‖g − cos ψ h₁ − sin ψ h₂‖²`` (a trigonometric polynomial of degree 2), whose minima are
-found exactly from the roots of a quartic.
+found exactly from the roots of a quartic (eqs. (L.9)-(L.12) of docs/method/localization.md).
 
 The equations only say that ``q_i`` lies on the beam's supporting *line*. A segment or a ray (a
 swap line, fig. 2) says more: ``q_i`` lies on its extent. Given the beams themselves, candidates
@@ -85,7 +86,8 @@ def position_for_rotation(
 
     With ψ known the problem is the compass fix (eqs. 2-3) on the rotated displacements
     ``R(ψ)Δ_i``: the least-squares point of the lines ``n_iᵀ p + c_i − n_iᵀ R(ψ)Δ_i = 0``. For two
-    non-parallel crossings every ψ has one, which is why Lemma 2 fails.
+    non-parallel crossings every ψ has one, which is why Lemma 2 fails (eq. (L.8) of
+    docs/method/localization.md).
 
     Raises
     ------
@@ -110,7 +112,8 @@ def directions_agree(
     """Whether the rotation ψ makes every crossing go the observed way.
 
     Crossing i goes from negative to positive ``a·x + b·y + c`` (sign +1) when the world-frame
-    velocity ``R(ψ)v_i`` has a positive component along the normal ``(a_i, b_i)``.
+    velocity ``R(ψ)v_i`` has a positive component along the normal ``(a_i, b_i)`` (eq. (L.13) of
+    docs/method/localization.md).
     """
     arr, _ = _lines_and_beams(lines)
     vel = np.asarray(velocities, dtype=float).reshape(-1, 2)
@@ -187,7 +190,8 @@ def residual_polynomial(lines: ArrayLike, displacements: ArrayLike) -> ResidualP
 def _trig_coefficients(
     g: NDArray[np.float64], h1: NDArray[np.float64], h2: NDArray[np.float64]
 ) -> tuple[float, float, float, float]:
-    """``(α1, β1, α2, β2)`` with e(ψ) = α0 + α1 cos ψ + β1 sin ψ + α2 cos 2ψ + β2 sin 2ψ."""
+    """``(α1, β1, α2, β2)`` with e(ψ) = α0 + α1 cos ψ + β1 sin ψ + α2 cos 2ψ + β2 sin 2ψ (eq. (L.10)
+    of docs/method/localization.md)."""
     return (
         float(-2 * g @ h1),
         float(-2 * g @ h2),
@@ -202,7 +206,7 @@ def _local_minima(
     """The local minima of e(ψ) = ‖g − cos ψ h1 − sin ψ h2‖² in (−π, π].
 
     ``e'(ψ)·2z²`` with ``z = exp(iψ)`` is a quartic in z; its unit-modulus roots are the
-    stationary points, kept when ``e'' ≥ 0``.
+    stationary points, kept when ``e'' ≥ 0`` (eqs. (L.11)-(L.12) of docs/method/localization.md).
     """
     a1, b1, a2, b2 = _trig_coefficients(g, h1, h2)
     coeffs = np.array([2 * b2 + 2j * a2, b1 + 1j * a1, 0.0, b1 - 1j * a1, 2 * b2 - 2j * a2])

@@ -8,7 +8,7 @@ estimators, written so that a batched engine can later be checked against them:
 - **EKF** on ``s = (x, y, θ)`` (m, m, rad, world frame) with a beam update at each crossing;
 - **self-calibrating EKF** on ``s = (x, y, θ, k_l, k_r, k_b)``: the ratios of the true to the
   nominal left and right wheel travel and axle length (Martinelli et al., "Simultaneous
-  localization and odometry self calibration"; the formulas of DESIGN.md sec. 4).
+  localization and odometry self calibration"; eqs. (S.3)-(S.7) of docs/method/self-calibrating.md).
 
 **Prediction.** The odometry gives per step the wheel travels ``d_l, d_r`` (m, from the
 driver's pose increments and the nominal axle ``L``). The true motion is
@@ -29,8 +29,9 @@ lies on the line ``n · p = c`` (unit normal ``n``, m). A crossing detected by t
 
 lies on that line: the measurement ``h(s) = n · p_s − c`` with value ``z = 0`` and variance
 ``r`` (m²). For a sensor at the centre, ``f = l = 0``, this is eq. (5)-(6) with ``H = [a b]``
-(z = −c, see the README's errata) and the update below is eq. (7); elsewhere ``H`` gains the
-heading column ``∂h/∂θ``. The extended Kalman update uses the Joseph form.
+(z = −c, see docs/differences.md) and the update below is eq. (7); elsewhere ``H`` gains the
+heading column ``∂h/∂θ``. The extended Kalman update uses the Joseph form. Eqs. (C.9)-(C.10) and
+(C.12) of docs/method/crossings.md, with ``c`` of the opposite sign.
 """
 
 from __future__ import annotations
@@ -299,7 +300,7 @@ def extent_update(
     r: float,
 ) -> tuple[Array, Array]:
     """Use that a crossing point lies on its beam's extent: a truncated-Gaussian update
-    along the beam.
+    along the beam (eq. (C.13) of docs/method/crossings.md).
 
     The sensor point's coordinate along the beam, ``u = t · p_s`` (``t`` the unit tangent),
     has the predicted distribution ``N(û, σ²)`` with ``σ² = H P Hᵀ``, ``H = t · ∂p_s/∂s``.

@@ -10,11 +10,13 @@ The filter's wheel model (:attr:`EstimatorModel.wheel_variance`, ``q_f``, m² pe
 each wheel's travel an independent error of variance ``q_l = q_f |d_l|``, ``q_r = q_f |d_r|``,
 so ``Var Δs = (q_l + q_r)/4``, ``Var Δθ = (q_l + q_r)/L²``, ``Cov(Δs, Δθ) = (q_r − q_l)/(2L)``,
 propagated as ``P⁺ = F P Fᵀ + G Σ Gᵀ`` with ``F = ∂(x⁺, y⁺, θ⁺)/∂(x, y, θ)`` and
-``G = ∂(x⁺, y⁺, θ⁺)/∂(Δs, Δθ)`` (:func:`predict_covariance6`). Dead reckoning propagates the
+``G = ∂(x⁺, y⁺, θ⁺)/∂(Δs, Δθ)`` (:func:`predict_covariance6`; eqs. (C.4)-(C.8) of
+docs/method/crossings.md). Dead reckoning propagates the
 covariance too (it is what its NEES is measured against) and never updates.
 
 **Update** (``beam-updates``): the scalar extended Kalman update of eq. (7) generalized
-(:func:`pipeline.estimation.batched.kalman_update`, Joseph form) by the measurement the engine
+(:func:`pipeline.estimation.batched.kalman_update`, Joseph form, eq. (C.12) of
+docs/method/crossings.md) by the measurement the engine
 gives: that the detecting sensor is on the edge of the marking it entered (eqs. 5-6 moved to the
 sensor, :func:`pipeline.sim.epuck_engine.edge_measurement`).
 

@@ -1,19 +1,19 @@
 """``self-calibrating``: the extended Kalman filter whose state adds the wheel and axle ratios to
 the pose (Martinelli, Tomatis and Siegwart, "Simultaneous localization and odometry self
-calibration for mobile robot", Autonomous Robots 22, 2007; DESIGN.md sec. 4), batched and
-single-run.
+calibration for mobile robot", Autonomous Robots 22, 2007; eqs. (S.2)-(S.8) of
+docs/method/self-calibrating.md), batched and single-run.
 
 **State** ``s = (x, y, θ, k_l, k_r, k_b)``: the pose (m, m, rad; world frame) and the ratios of
 the true to the nominal left and right wheel travel and axle length (dimensionless), which the
 step counter cannot see. The ratios are constants of the robot (no process noise).
 
 **Prior.** The pose's as for the other filters; the ratios start at their nominal value 1 with
-standard deviations from the cited calibration's spread (:class:`EstimatorModel`): the e-puck
-calibration quoted in DESIGN.md sec. 4 found wheel diameters of 41.6 and 40.4 mm against 41 mm
-nominal (±1.46 %) and an effective axle 3 mm wider than the nominal 53 mm (5.66 %), so
-``σ(k_l) = σ(k_r) = 0.0146`` and ``σ(k_b) = 0.0566`` by default (``estimator.wheel_scale_sigma``,
-``estimator.axle_scale_sigma``). That robot is then one standard deviation from nominal in every
-ratio.
+standard deviations from the cited calibration's spread (:class:`EstimatorModel`; eq. (S.8) of
+docs/method/self-calibrating.md): the e-puck calibration the scenarios cite found wheel
+diameters of 41.6 and 40.4 mm against 41 mm nominal (±1.46 %) and an effective axle 3 mm wider
+than the nominal 53 mm (5.66 %), so ``σ(k_l) = σ(k_r) = 0.0146`` and ``σ(k_b) = 0.0566`` by
+default (``estimator.wheel_scale_sigma``, ``estimator.axle_scale_sigma``). That robot is then one
+standard deviation from nominal in every ratio.
 
 **Prediction** from the commanded wheel travels ``d_l, d_r`` (m) and the nominal axle ``L``:
 
@@ -23,9 +23,10 @@ ratio.
 With ``M = ∂(x⁺, y⁺, θ⁺)/∂(Δs, Δθ) = [[cos θ_m, −Δs sin θ_m / 2], [sin θ_m, Δs cos θ_m / 2],
 [0, 1]]``, the Jacobian is ``F = [[F_pp, M D_k], [0, I]]`` with ``F_pp = I + Δs(−sin θ_m e₀ +
 cos θ_m e₁)e₂ᵀ`` and ``D_k = ∂(Δs, Δθ)/∂(k_l, k_r, k_b) = [[d_l/2, d_r/2, 0], [−d_l, d_r,
-−Δθ L]/(k_b L)]``. Each wheel's travel has an independent error of variance ``q |d|``
-(``q`` = :attr:`EstimatorModel.calibrating_wheel_variance`, m² per metre: the cited random error
-only, since the systematic part is in the state), entering through
+−Δθ L]/(k_b L)]`` (eqs. (S.4)-(S.6) of docs/method/self-calibrating.md). Each wheel's travel
+has an independent error of variance ``q |d|`` (``q`` =
+:attr:`EstimatorModel.calibrating_wheel_variance`, m² per metre: the cited random error only,
+since the systematic part is in the state), entering through
 ``D_w = ∂(Δs, Δθ)/∂(d_l, d_r) = [[k_l/2, k_r/2], [−k_l, k_r]/(k_b L)]``:
 ``P⁺ = F P Fᵀ + (M D_w) diag(q|d_l|, q|d_r|) (M D_w)ᵀ`` on the pose block.
 
@@ -38,7 +39,8 @@ correlation with the pose.
 and the overall scale only through distances between fixes; the axle ratio enters through
 ``∂Δθ/∂k_b = −Δθ/k_b``, so it needs turning; and a fix constrains one direction (the marking's
 normal), so fixes in two directions are needed. On a path of constant curvature only two
-combinations of the three ratios affect the motion at all.
+combinations of the three ratios affect the motion at all (docs/method/self-calibrating.md,
+"What is observable").
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Binary detection beams: straight lines, segments and rays in the world frame (paper sec. II).
+"""Binary detection beams: straight lines, segments and rays in the world frame (paper sec. II;
+eqs. (B.1)-(B.4) of docs/method/beams.md).
 
 A beam is supported by the line ``a·x + b·y + c = 0`` (metres), stored normalized so that
 ``a² + b² = 1``; then ``a·x + b·y + c`` is the signed distance of ``(x, y)`` to the line, positive

@@ -1,4 +1,5 @@
-"""Exact detection of beam crossings along a sampled path (paper sec. II, "proper crossings")."""
+"""Exact detection of beam crossings along a sampled path (paper sec. II, "proper crossings";
+eqs. (B.5)-(B.6) of docs/method/beams.md)."""
 
 from __future__ import annotations
 
@@ -41,7 +42,8 @@ def detect_crossings(
     The path is linear between samples. A crossing is a change of the sign of
     ``s = a·x + b·y + c`` between two samples with ``s != 0``:
 
-    * strictly opposite signs at consecutive samples: one crossing, time and point interpolated;
+    * strictly opposite signs at consecutive samples: one crossing, time and point interpolated
+      (eq. (B.5) of docs/method/beams.md, exact for the piecewise-linear path);
     * a single sample exactly on the line between opposite signs: one crossing at that sample;
     * same sign on both sides of zero samples (the path touches the line): no crossing;
     * two or more consecutive samples on the line (the path runs along it for a whole step): not a

@@ -1,4 +1,5 @@
-"""Swap lines and the cyclic order of landmarks (paper fig. 2, after Tovar et al. [21]).
+"""Swap lines and the cyclic order of landmarks (paper fig. 2, after Tovar et al. [21];
+eqs. (B.7)-(B.8) of docs/method/beams.md).
 
 Seen from a point, the landmarks have a counter-clockwise cyclic order. It changes only when two
 landmarks line up *in the same direction*, i.e. when the point crosses the line through two

@@ -114,7 +114,7 @@ def command_step(
     :func:`pipeline.control.chase.chase_values`, with cos φ and sin φ taken from the relative
     position directly: one arctan per seed), integrated into commanded body speeds, turned into
     saturated wheel speeds; returns the realized commanded speeds, the commanded wheel travels
-    (m) and the odometry increments with the nominal axle.
+    (m) and the odometry increments with the nominal axle (eq. (P.13) of docs/method/chase.md).
     """
     vc, wc = speeds
     rx = landmark[0] - est[:, 0]
@@ -152,7 +152,8 @@ def true_travel(
         Δs = (d_l' + d_r') / 2,               Δθ = (d_r' − d_l') / (k_b L).
 
     Summed over the steps of a path, the random part has variance ``q`` times the distance
-    travelled, whatever the step length: halving dt leaves it unchanged.
+    travelled, whatever the step length: halving dt leaves it unchanged (eq. (S.1) of
+    docs/method/self-calibrating.md).
     """
     kl, kr, kb = ratios
     q, L = cfg.wheel_variance, cfg.params.axle_length

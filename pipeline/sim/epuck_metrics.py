@@ -127,7 +127,8 @@ def bootstrap_ci(
     x: NDArray[np.float64], rng: np.random.Generator, *, n: int = 2000, level: float = 0.95
 ) -> Interval:
     """Percentile bootstrap interval of the median of ``x`` from ``n`` resamples drawn with
-    ``rng``, of coverage ``level``; NaN bounds for an empty ``x``."""
+    ``rng``, of coverage ``level``; NaN bounds for an empty ``x`` (eq. (R.2) of
+    docs/method/reference-check.md)."""
     if x.size == 0:
         return Interval(float("nan"), float("nan"))
     idx = rng.integers(0, x.size, size=(n, x.size))

@@ -1,6 +1,6 @@
 """The e-puck filters' consistency tables: the pose NEES and the NIS of the updates against
 their χ² bands (over time and in one row per condition), and the self-calibrating filter's
-wheel and axle ratios over time (sec. V)."""
+wheel and axle ratios over time (sec. V; eqs. (E.1)-(E.4) of docs/method/consistency.md)."""
 
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ class ChiSquareBand(NamedTuple):
 def chi2_band(*, dof: float, samples: NDArray[np.float64] | float) -> ChiSquareBand:
     """The two-sided :data:`BAND` interval of the mean of ``samples`` independent χ² variables
     with ``dof`` degrees of freedom: ``[χ²_lo(dof·n), χ²_hi(dof·n)] / n`` (Bar-Shalom's test of
-    the average NEES or NIS); NaN where ``n = 0``."""
+    the average NEES or NIS; eq. (E.3) of docs/method/consistency.md); NaN where ``n = 0``."""
     n = np.asarray(samples, dtype=float)
     tail = 0.5 * (1.0 - BAND)
     with np.errstate(invalid="ignore", divide="ignore"):

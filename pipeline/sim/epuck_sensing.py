@@ -95,13 +95,14 @@ def edge_measurement(
     edge alone, ``z = ∓w/2``, is half a step off on average: at fig6's pace 0.8 mm, against a
     sampling σ of 0.5 mm, enough to make the filter overconfident).
 
-    Only the heading enters δ, and ``∂(n·δ)/∂θ = t·δ`` with t = (−b, a), so a heading error of
+    Only the heading enters δ, and ``∂(n·δ)/∂θ = −t·δ`` with t = (−b, a), so a heading error of
     σ_θ = √P_θθ shifts ``n·δ`` by about ``σ_θ |t·δ|``. When ``|n·δ| ≤ k σ_θ |t·δ|``
     (k = :data:`GRAZING_SIGMAS`; also when the sensor did not move) the crossing is grazing and
     the side unknown: the sensor is then on either edge, ±w/2 with about equal chances, a
     distribution of mean 0 and variance w²/4. The update then measures ``z = 0`` with
     ``R + w²/4``: the Gaussian of the same two moments (the Kalman update is the best linear one
-    for it), so a grazing crossing still says that the sensor is on the marking.
+    for it), so a grazing crossing still says that the sensor is on the marking. Eqs.
+    (C.11a)-(C.11c) of docs/method/crossings.md.
     """
     a, b, cc = line[:, 0], line[:, 1], line[:, 2]
     h, H2, across, along = edge_geometry(
@@ -134,7 +135,7 @@ def associate(
 ) -> Association:
     """Most likely marking for anonymous detections: the smallest Mahalanobis distance of the
     edge innovation (each candidate's edge and noise from :func:`edge_measurement`), accepted
-    when below the χ² gate."""
+    when below the χ² gate (eq. (E.5) of docs/method/consistency.md)."""
     n, M = est.shape[0], cfg.n_markings
     d2 = np.full((n, M), np.inf)
     for m in range(M):

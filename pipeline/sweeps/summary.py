@@ -25,7 +25,8 @@ PAIRED_METRICS = (
 
 
 def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion ``k / n`` (95 % by default)."""
+    """Wilson score interval of a binomial proportion ``k / n`` (95 % by default; eq. (R.3) of
+    docs/method/reference-check.md)."""
     if n == 0:
         return (float("nan"), float("nan"))
     p = k / n

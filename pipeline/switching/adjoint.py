@@ -5,7 +5,7 @@ switched system of eq. (9) (mode ``σ_s`` on segment s). The forward route of
 :mod:`pipeline.switching.cost` integrates one second sensitivity per pair of switches, O(m²)
 states and O(m³) work per evaluation; here the same derivatives come from one backward pass of
 a first and a second costate (the adjoint identity applied to the forward formulas; Johnson &
-Murphey's second-order switching-time derivatives):
+Murphey's second-order switching-time derivatives; eqs. (T.10)-(T.16) of docs/method/switching.md):
 
 * forward, per segment (:mod:`pipeline.switching.forward_pass`): the state x by classical RK4
   with ``steps`` equal steps (every switch an exact end point; the same scheme and the same J

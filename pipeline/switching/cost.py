@@ -5,7 +5,8 @@ times ``τ_1 ≤ … ≤ τ_K`` and the squared tracking cost
 
     J(τ) = ∫_{t0}^{tf} (x − x_d(t))ᵀ W (x − x_d(t)) dt                                  (eq. 16²)
 
-the derivatives follow from forward sensitivities. Switch k goes from mode "bef" to mode "aft";
+the derivatives follow from forward sensitivities (eqs. (T.3)-(T.9) of docs/method/switching.md).
+Switch k goes from mode "bef" to mode "aft";
 ``Δf_k = f_bef(x(τ_k)) − f_aft(x(τ_k))``, ``A = ∂f/∂x`` and ``∇²f`` of the active mode,
 ``e = x − x_d``:
 

@@ -4,7 +4,7 @@ The switching-time optimizer (:mod:`pipeline.switching.optimize`) works on the d
 ``δ_i = τ_i − τ_{i−1}`` (i = 1..m) with ``Σ δ_i = tf − t0``. A mode at duration zero is an active
 bound; the free durations span a *face*. Here: times from durations and back, the face's basis,
 the derivatives in durations, the Newton decrement and the fraction of a step that keeps every
-duration non-negative.
+duration non-negative (eqs. (N.1)-(N.3) and (N.9)-(N.11) of docs/method/trust-region.md).
 """
 
 from __future__ import annotations

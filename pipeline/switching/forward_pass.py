@@ -3,7 +3,7 @@
 Per segment of the switched system (eq. 9), classical RK4 with ``steps`` equal steps (every
 switch an exact end point) of the state x, the cost ``J = ∫ (x − x_d)ᵀ W (x − x_d) dt``
 (eq. 16 squared) and, for the Hessian, the segment's state-transition matrix ``Φ_s``
-(``Φ̇ = A Φ``); and the mode field through the family kernel
+(``Φ̇ = A Φ``, eq. (T.15) of docs/method/switching.md); and the mode field through the family kernel
 (:func:`pipeline.switching.kernels.builtin_field`, replaced by
 :func:`pipeline.switching.adjoint.build_cost_kernel` for another family).
 """

@@ -13,7 +13,8 @@ optimize → remove collapsed modes → insert modes where the robot is far from
    changes, the cost is below ε (the optimum chatters, [3]), or the round limit is reached.
 
 The paper writes the inserted interval as from ``(1/3)(τ_i + τ_{i+1})`` to ``(2/3)(τ_i + τ_{i+1})``,
-which is not inside the segment in general; we read it as the middle third.
+which is not inside the segment in general; we read it as the middle third. Eqs. (H.1)-(H.5) of
+docs/method/heuristic.md.
 """
 
 from __future__ import annotations

@@ -44,7 +44,7 @@ class CompiledMode:
 
 def cos_power_terms(k: float, phi: float) -> tuple[float, float, float]:
     """``h = |cos φ|^k`` of eq. (17) and its first and second derivatives in the bearing φ
-    (rad), for the exponent k."""
+    (rad), for the exponent k (eq. (P.11) of docs/method/chase.md)."""
     if k != 0.0:
         c, s = math.cos(phi), math.sin(phi)
         ac = abs(c)
@@ -62,7 +62,8 @@ def cos_power_terms(k: float, phi: float) -> tuple[float, float, float]:
 
 def fade_terms(fade: float, d: float, d2: float) -> tuple[float, float, float]:
     """``g(d) = d²/(d² + ε²)`` and its first and second derivatives in d (m⁻¹, m⁻²), for the
-    fade radius ``fade`` ε (m), the distance d (m) and ``d2`` = d²."""
+    fade radius ``fade`` ε (m), the distance d (m) and ``d2`` = d² (eq. (P.11) of
+    docs/method/chase.md)."""
     e2 = fade * fade
     den = d2 + e2
     if den > 0:

@@ -4,7 +4,8 @@
 last cost evaluation, the history) and takes one iteration at a time: the derivatives on the
 face of the active bounds, a release of a bound (by its multiplier, or by the second-order test
 at a first-order point), or a trust-region step, ratio-tested or polished. The method is
-described in :mod:`pipeline.switching.optimize`.
+described in :mod:`pipeline.switching.optimize` and derived in docs/method/trust-region.md
+(multipliers eq. (N.4), step rules eqs. (N.9)-(N.10)).
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ predicted decrease falls below that error and the ratio says nothing, so an inte
 step on a positive-definite face whose predicted decrease is below ``polish`` × J is taken without
 the ratio test (unless it raises the cost by more than that). Such steps converge quadratically to
 the stationary point of the derivatives, a point fixed by the problem rather than by where the
-ratio test happened to stop.
+ratio test happened to stop. Eqs. (N.1)-(N.11) of docs/method/trust-region.md.
 """
 
 from __future__ import annotations

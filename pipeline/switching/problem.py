@@ -17,7 +17,8 @@ DesiredFunction = Callable[[float], NDArray[np.float64]]
 
 @dataclass(frozen=True)
 class QuadraticTracking:
-    """The cost ``J = ∫ (x − x_d(t))ᵀ W (x − x_d(t)) dt`` (eq. 16 with the norm squared).
+    """The cost ``J = ∫ (x − x_d(t))ᵀ W (x − x_d(t)) dt`` (eq. 16 with the norm squared;
+    eq. (T.2) of docs/method/switching.md).
 
     Attributes
     ----------

@@ -4,7 +4,7 @@ The ray from ``q_d(t)`` along ``θ_d(t)`` falls between two landmarks: the first
 counter-clockwise and the first one clockwise of it, seen from ``q_d(t)``. As t sweeps the
 horizon, the pair changes; each stretch with one pair is a segment of x_d. Each segment gets
 equally spaced switches alternating between its pair (the paper's "four equidistant time switches
-per segment"), the landmark nearer the tangent first.
+per segment"), the landmark nearer the tangent first (eqs. (H.1)-(H.2) of docs/method/heuristic.md).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 H may be indefinite. With ``H = Q Λ Qᵀ`` the solution is ``p(λ) = −(H + λI)⁻¹ g`` for the
 ``λ ≥ max(0, −λ_min)`` with ``‖p(λ)‖ = Δ`` (or λ = 0 if the Newton step is interior); in the
 "hard case" (g orthogonal to the eigenvectors of λ_min) a multiple of such an eigenvector is added
-to reach the boundary.
+to reach the boundary. Eqs. (N.5)-(N.8) of docs/method/trust-region.md.
 """
 
 from __future__ import annotations

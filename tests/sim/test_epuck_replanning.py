@@ -103,7 +103,8 @@ def test_replanned_schedules_stay_ordered_and_keep_the_past(optimal_loop: EpuckC
     assert len(planner.wall_times) == planner.count.sum()
 
 
-#: The cited robot's wheel and axle ratios (k_l, k_r, k_b) (DESIGN.md sec. 4).
+#: The cited robot's wheel and axle ratios (k_l, k_r, k_b): the e-puck calibration the scenarios'
+#: [noise] tables cite (docs/method/self-calibrating.md, eq. (S.1)).
 CITED_RATIOS = (1.0146, 0.9854, 1.0566)
 
 

@@ -14,11 +14,12 @@ them.
     :class:`numpy.random.SeedSequence`, so the files are deterministic); the fraction of runs
     lost with its Wilson 95 % interval (:func:`pipeline.sweeps.summary.wilson_interval`).
 ``epuck_runs.csv``
-    The per-seed values of those metrics for the e-puck scenarios (800 rows; the sweeps'
-    8400 are left out: the point of each sweep equal to its base scenario repeats that
+    The per-seed values of those metrics for the e-puck scenarios (1200 rows; the sweeps'
+    13992 are left out: the point of each sweep equal to its base scenario repeats that
     scenario's runs seed for seed, and the other points differ from it by large effects).
 
-How a rerun is judged (:func:`check_reference`):
+How a rerun is judged (:func:`check_reference`; the statistics are derived in
+docs/method/reference-check.md, eqs. (R.1)-(R.8)):
 
 1. **Planning, first.** Every reference schedule must be found again: the same sequence, every
    switching time within :data:`TIME_TOL` (1e-6 s), the cost within the relative
@@ -41,10 +42,11 @@ How a rerun is judged (:func:`check_reference`):
 
 The numbers:
 
-- ``Z = 4``. About 520 comparisons are made at once (8 e-puck rows × 13, 84 sweep rows × 5).
-  For independent samples of one distribution each difference over its standard error is
-  about standard normal, and ``P(|N(0, 1)| > 4) = 6.3e-5``: by Bonferroni the chance that any
-  of them fails by chance alone is at most 3.3 % (5 % would need z = 3.9). A rerun on the same
+- ``Z = 4``. About 970 comparisons are made at once (12 e-puck rows × 13, 162 sweep rows × 5,
+  with the reference files committed now). For independent samples of one distribution each
+  difference over its standard error is about standard normal, and
+  ``P(|N(0, 1)| > 4) = 6.3e-5``: by Bonferroni the chance that any of them fails by chance
+  alone is at most 6.1 % (5 % would need z = 4.05; eq. (R.8)). A rerun on the same
   seeds is strongly correlated with the reference, so the level check's independent-sample SE
   overstates the spread of its difference (it is exact only when every run diverges or the
   schedule changes) and its false alarms are far rarer than that; the paired checks estimate

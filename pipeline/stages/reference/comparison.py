@@ -31,7 +31,8 @@ def level_problem(
     new: tuple[float, float, float],
     ref: tuple[float, float, float],
 ) -> str | None:
-    """The level rule for one value: ``None`` when the rerun matches, else the mismatch line.
+    """The level rule for one value (eq. (R.5) of docs/method/reference-check.md): ``None`` when
+    the rerun matches, else the mismatch line.
 
     Parameters
     ----------
@@ -112,7 +113,8 @@ def paired_problems(
     new: NDArray[np.float64],
     ref: NDArray[np.float64],
 ) -> list[str]:
-    """The paired checks of one metric on the same seeds: per-seed change and spread change.
+    """The paired checks of one metric on the same seeds: per-seed change and spread change
+    (eqs. (R.6)-(R.7) of docs/method/reference-check.md).
 
     Parameters
     ----------

@@ -1,5 +1,6 @@
 """The reference schedules: what they keep of an optimize artifact's schedule, the planning
-check of a rerun's schedules against them, and their files (``schedules/SCENARIO.json``)."""
+check of a rerun's schedules against them (eq. (R.1) of docs/method/reference-check.md), and their
+files (``schedules/SCENARIO.json``)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,7 @@
 """The statistics of the reference files: per-group medians with their bootstrap 95 %
 intervals and the fraction lost with its Wilson interval, from generators fixed by each
-statistic's labels, rounded as the files store them."""
+statistic's labels, rounded as the files store them (eqs. (R.2)-(R.4) of
+docs/method/reference-check.md)."""
 
 from __future__ import annotations
 
@@ -40,7 +41,8 @@ def generator(*labels: object) -> np.random.Generator:
 
 
 def interval_se(low: float, high: float) -> float:
-    """Standard error read from a 95 % interval: its width over ``2 × 1.96``."""
+    """Standard error read from a 95 % interval: its width over ``2 × 1.96`` (eq. (R.4) of
+    docs/method/reference-check.md)."""
     return (high - low) / (2.0 * Z95)
 
 
