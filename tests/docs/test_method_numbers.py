@@ -1,0 +1,153 @@
+"""The numbers and closed forms that docs/differences.md and docs/method/ state in prose, checked
+against the committed reference files and the code, so the prose cannot go stale unnoticed."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.stats import norm
+
+from pipeline.control.chase import DEFAULT_FADE
+from pipeline.control.lqr import chase_linear_model, lqr_gain
+from pipeline.estimation.compass import MAX_CONDITION, condition_number
+from pipeline.estimation.kernel_formulas import edge_geometry
+from pipeline.specs import EstimatorSpec
+from pipeline.stages.reference.statistics import METRICS, Z
+from pipeline.switching.heuristic import HeuristicOptions
+
+REPO = Path(__file__).resolve().parents[2]
+REFERENCE = REPO / "results" / "reference"
+DIFFERENCES = (REPO / "docs" / "differences.md").read_text()
+REFERENCE_CHECK = (REPO / "docs" / "method" / "reference-check.md").read_text()
+
+
+def flat(text: str) -> str:
+    """``text`` with its line breaks and runs of spaces as single spaces."""
+    return " ".join(text.split())
+
+
+@pytest.fixture(scope="module")
+def summary() -> pd.DataFrame:
+    return pd.read_csv(REFERENCE / "epuck_summary.csv").set_index(["scenario", "condition"])
+
+
+@pytest.fixture(scope="module")
+def sweeps() -> pd.DataFrame:
+    return pd.read_csv(REFERENCE / "sweep_summary.csv").set_index(["sweep", "point", "condition"])
+
+
+# --------------------------------------------------------------------- docs/differences.md
+
+
+def test_fig6_schedule_modes() -> None:
+    modes = json.loads((REFERENCE / "schedules" / "fig6.json").read_text())["modes"]
+    assert f"fig6's reference schedule has {modes}" in flat(DIFFERENCES)
+    assert modes == 187
+
+
+def test_pose_only_filter_loses_every_seed_of_fig6_and_fig7(summary: pd.DataFrame) -> None:
+    assert "fraction lost 1 in the reference summary" in flat(DIFFERENCES)
+    for scenario in ("fig6", "fig7"):
+        assert summary.loc[(scenario, "beam-updates"), "fraction_lost"] == 1.0
+        # "most seeds never do" with the self-calibrating filter
+        assert summary.loc[(scenario, "self-calibrating"), "fraction_lost"] < 0.5
+
+
+def test_fig6_noise_sweep(sweeps: pd.DataFrame) -> None:
+    """Points 0-6 of fig6-noise are 0, 0.25, 0.5, 0.75, 1, 1.5, 2 times the cited noise."""
+    text = flat(DIFFERENCES)
+    assert "loses no seed of fig6 up to half the cited odometry noise" in text
+    lost = [sweeps.loc[("fig6-noise", p, "beam-updates"), "fraction_lost"] for p in range(7)]
+    assert lost == [0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0]
+    assert "at twice the cited noise its estimate is no better than dead reckoning" in text
+    ekf = sweeps.loc[("fig6-noise", 6, "beam-updates"), "estimate_rms_m_median"]
+    dead = sweeps.loc[("fig6-noise", 6, "odometry-only"), "estimate_rms_m_median"]
+    assert ekf >= dead
+
+
+def test_fig7_vertical_marking_alone(sweeps: pd.DataFrame) -> None:
+    """fig7-markings point 0 is the vertical marking v_mid alone."""
+    assert "With fig7's vertical marking alone its tracking is worse than with no marking" in flat(
+        DIFFERENCES
+    )
+    row = ("fig7-markings", 0)
+    dead = sweeps.loc[(*row, "odometry-only")]
+    assert (
+        sweeps.loc[(*row, "beam-updates"), "tracking_rms_m_median"] > dead["tracking_rms_m_median"]
+    )
+    calibrating = sweeps.loc[(*row, "self-calibrating"), "estimate_rms_m_median"]
+    assert calibrating > 2.0 * dead["estimate_rms_m_median"]
+
+
+def test_replanning_at_the_cited_noise(sweeps: pd.DataFrame) -> None:
+    """Point 1 of the re-planning sweeps is the cited noise."""
+    track = "tracking_rms_m_median"
+    for sweep in ("fig6-replanning", "fig7-replanning"):
+        assert (
+            sweeps.loc[(sweep, 1, "replanning-calibrating"), track]
+            < sweeps.loc[(sweep, 1, "self-calibrating"), track]
+        )
+    assert (
+        sweeps.loc[("fig6-replanning", 1, "replanning"), track]
+        > sweeps.loc[("fig6-replanning", 1, "beam-updates"), track]
+    )
+
+
+def test_code_constants_the_prose_names() -> None:
+    text = flat(DIFFERENCES)
+    assert "1 mm by default" in text and DEFAULT_FADE == 1e-3
+    assert "condition number exceeds 100" in text and MAX_CONDITION == 100.0
+    assert "four switches" in text and HeuristicOptions().switches_per_segment == 4
+    assert "at 5 cm" in text and EstimatorSpec().lost_threshold == 0.05
+
+
+# --------------------------------------------------------------------- docs/method
+
+
+def test_bonferroni_count_of_the_reference_check(summary: pd.DataFrame) -> None:
+    """(R.8): per e-puck row 5 level values and len(METRICS) × 2 paired statistics, per sweep
+    row 5 level values."""
+    sweep_rows = len(pd.read_csv(REFERENCE / "sweep_summary.csv"))
+    level = 1 + len(METRICS)
+    m = len(summary) * (level + 2 * len(METRICS)) + sweep_rows * level
+    text = flat(REFERENCE_CHECK)
+    stated = f"{len(summary)} e-puck summary rows and {sweep_rows} sweep rows"
+    assert stated in text
+    assert f"$M = {len(summary)} \\cdot 13 + {sweep_rows} \\cdot 5 = {m}$" in text
+    per = 2.0 * norm.sf(Z)
+    assert f"the bound is {100 * m * per:.1f} %" in text
+    assert f"would need $Z = {norm.isf(0.05 / m / 2):.2f}$" in text
+
+
+def test_lqr_gain_closed_form() -> None:
+    """(P.5) against the algebraic Riccati solution."""
+    qd, qv, qp, qw, rv, rt = 0.02, 0.7, 1.3, 0.4, 0.9, 1.7
+    a, b = chase_linear_model()
+    K, _ = lqr_gain(a, b, np.diag([qd, qv, qp, qw]), np.diag([rv, rt]))
+    kv = math.sqrt((qv + 2 * math.sqrt(qd * rv)) / rv)
+    kw = math.sqrt((qw + 2 * math.sqrt(qp * rt)) / rt)
+    expected = [[-math.sqrt(qd / rv), kv, 0, 0], [0, 0, -math.sqrt(qp / rt), kw]]
+    np.testing.assert_allclose(K, expected, atol=1e-9)
+
+
+@pytest.mark.parametrize("alpha_deg", [1.2, 10.0, 45.0, 89.0, 90.0])
+def test_condition_number_of_two_beams(alpha_deg: float) -> None:
+    """(L.5): κ = cot(α/2) for normals at an angle α ≤ 90°."""
+    alpha = math.radians(alpha_deg)
+    lines = [[1.0, 0.0, 0.3], [math.cos(alpha), math.sin(alpha), -0.2]]
+    assert condition_number(lines) == pytest.approx(1.0 / math.tan(alpha / 2), rel=1e-9)
+
+
+def test_heading_derivative_of_the_sensor_travel_across() -> None:
+    """(C.11c): ∂(n·δ)/∂θ = −t·δ, t = (−b, a)."""
+    args = dict(x=0.1, y=-0.2, a=0.6, b=0.8, cc=0.05, f=0.03, lat=0.009, ds=0.0016, dth=0.02)
+    th, h = 0.7, 1e-6
+    _, _, across_p, _ = edge_geometry(th=th + h, **args)
+    _, _, across_m, _ = edge_geometry(th=th - h, **args)
+    _, _, _, along = edge_geometry(th=th, **args)
+    assert (across_p - across_m) / (2 * h) == pytest.approx(-along, rel=1e-6)
