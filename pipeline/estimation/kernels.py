@@ -9,8 +9,8 @@ kernel changes one seed's :class:`KernelArrays` in place: the state ``x`` (n,) (
 
 * ``predict`` from the commanded wheel travels ``d_l, d_r`` (m), leaving the step's
   ``(Δs, Δθ)`` as estimated (m, rad) in ``motion`` (:meth:`BatchEstimator.motion`);
-* ``update`` by a scalar measurement of the pose (eq. 7 generalized, Joseph form), returning the
-  innovation and its variance.
+* ``update`` by a scalar measurement of the pose (eq. 7 generalized, Joseph form: eq. (C.12) of
+  docs/method/crossings.md), returning the innovation and its variance.
 
 The update uses the scratch array ``work`` (3, n, n) the engine allocates: the kernels allocate
 nothing, so the engine's step loop runs without numba's runtime (NRT); they are inlined
