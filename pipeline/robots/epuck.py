@@ -60,7 +60,7 @@ def wheel_speeds(
     """Left/right wheel speeds (m/s) for body speeds ``(v, ω)``, saturated at ``vmax``.
 
     When a wheel would exceed the limit both are scaled by the same factor, which keeps the
-    turning radius (the usual practice on the e-puck).
+    turning radius (the usual practice on the e-puck; eq. (P.13) of docs/method/chase.md).
     """
     vl = v - 0.5 * axle * omega
     vr = v + 0.5 * axle * omega
