@@ -41,7 +41,7 @@ weights, which would need far more particles.
 **Resampling** (systematic) happens when the effective sample size falls below half the
 particle count; the new count is a fixed number per occupied cell of a coarse pose grid,
 between a floor and the initial count (a simplified KLD-sampling, Fox 2003), so the filter
-slims down once it has converged.
+slims down once it has converged. Eqs. (D.6)-(D.7) of docs/method/replay.md.
 """
 
 from __future__ import annotations

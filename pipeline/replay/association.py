@@ -20,7 +20,8 @@ segments are one line and give the same measurement. Among the candidates in the
   runs along, millimetres away, near a cell corner.
 
 Optionally the detection is dropped as ambiguous when a candidate on another line comes within
-``ambiguity`` of the chosen one's score (``d²``, or ``d² − 2 ln ρ``).
+``ambiguity`` of the chosen one's score (``d²``, or ``d² − 2 ln ρ``). Eqs. (D.1)-(D.5) of
+docs/method/replay.md.
 """
 
 from __future__ import annotations

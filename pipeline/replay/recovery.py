@@ -29,7 +29,7 @@ the cloud's weighted mean pose and its covariance plus ``(hit_sigma)²`` on each
 converged on one cell corner), uncorrelated with the rest of the state. A self-calibrating EKF
 goes back at the alarm to the scale ratios and their covariance it had before the ``window``
 detections that raised it (between the loss and the alarm the ratios absorb wrong updates) and
-keeps them through the search and the hand-back.
+keeps them through the search and the hand-back (eq. (D.8) of docs/method/replay.md).
 """
 
 from __future__ import annotations
