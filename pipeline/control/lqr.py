@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 
 
 def chase_linear_model() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``(A, B)`` of eqs. (10)-(11), with the row of ``A`` the converted text lost restored.
+    """``(A, B)`` of eqs. (10)-(11), with the row of ``A`` that the printed equation lacks restored.
 
     ``A`` is 4×4 with rows ``(0,−1,0,0)`` (ḋ = −v), ``(0,0,0,0)`` (v̇ = u^v),
     ``(0,0,0,−1)`` (φ̇ = −ω) and ``(0,0,0,0)`` (ω̇ = u^θ); ``B`` is 4×2.
