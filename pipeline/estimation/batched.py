@@ -159,6 +159,18 @@ class BatchEstimator(ABC):
     def state_variance(self) -> Array:
         """The diagonal of every seed's full covariance (S, n)."""
 
+    @property
+    @abstractmethod
+    def covariance(self) -> Array:
+        """Every seed's full covariance (S, n, n), rows and columns named by
+        :attr:`state_names` (a copy)."""
+
+    @abstractmethod
+    def set_covariance(self, P: Array) -> None:
+        """Replace every seed's full covariance by ``P`` (S, n, n), symmetric. The layout design
+        (:mod:`pipeline.design.objective`) sets covariances to read the prediction's affine map
+        and to apply updates along a planned path."""
+
 
 class SingleEstimator(Protocol):
     """The single-run form of a :class:`BatchEstimator` (one seed, scalars and small

@@ -119,6 +119,13 @@ class _PoseFilter(BatchEstimator):
     def state_variance(self) -> Array:
         return np.stack([self.P6[0], self.P6[3], self.P6[5]], axis=1)
 
+    @property
+    def covariance(self) -> Array:
+        return full_covariance(self.P6)
+
+    def set_covariance(self, P: Array) -> None:
+        self.P6 = packed_covariance(np.asarray(P, dtype=float))
+
 
 class DeadReckoning(_PoseFilter):
     """``odometry-only``: the midpoint odometry of every seed, its covariance propagated by the

@@ -175,6 +175,13 @@ class SelfCalibratingEKF(BatchEstimator):
     def state_variance(self) -> Array:
         return np.asarray(np.diagonal(self.P, axis1=1, axis2=2))
 
+    @property
+    def covariance(self) -> Array:
+        return np.array(self.P)
+
+    def set_covariance(self, P: Array) -> None:
+        self.P = np.array(P, dtype=float)
+
 
 class FilterpySelfCalibrating:
     """Single-run form on filterpy's ``ExtendedKalmanFilter`` (dim_x = 6): the Jacobians of
