@@ -22,6 +22,7 @@ CORE = (
     "sim",
     "sweeps",
     "claims",
+    "design",
     "trajectories.py",
     "specs.py",
     "scenario_numerics.py",
