@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from . import artifacts_cmd, replay_cmd, scenario_cmd, stage_cmd, sweep_cmd
+from . import artifacts_cmd, design_cmd, replay_cmd, scenario_cmd, stage_cmd, sweep_cmd
 from .common import Settings
 
 app = typer.Typer(
@@ -53,6 +53,7 @@ app.add_typer(artifacts_cmd.app, name="artifacts")
 stage_cmd.register(app)
 sweep_cmd.register(app)
 replay_cmd.register(app)
+design_cmd.register(app)
 
 
 def main() -> None:

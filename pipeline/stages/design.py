@@ -1,0 +1,342 @@
+"""The ``design`` stage: where to put K markings for a scenario's planned path (beyond the
+paper; :mod:`pipeline.design`).
+
+It reads the scenario's build (x_d) and optimize (schedule) artifacts, searches the layout
+that minimizes the filter's expected position error along the planned path, validates it by
+Monte Carlo against the scenario's own layout and random layouts on robots drawn from the
+prior, and writes ``layout.toml`` (the layout as ``[[beams]]``, ready to paste into a scenario
+file), ``design.json`` (the numbers), ``history.csv`` (the search), ``layouts.csv`` (per layout
+and filter: objective, Monte Carlo RMS, largest error, fraction within the lost threshold),
+``paired.csv`` (designed against each other layout, robot by robot), ``ranking.csv``
+(Spearman's rank correlation of objective and Monte Carlo), ``runs.csv`` (every run),
+``series.csv`` (expected σ along the path) and figures.
+
+A design over several K (``--markings 1-6``) runs one design artifact per K on the sweep
+executors, then writes a ``design-sweep`` artifact: ``markings.csv`` (per K and filter, the
+designed layout's Monte Carlo RMS), the K needed for each goal, and ``figures/markings.png``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..artifacts import ArtifactStore
+from ..design.layouts import Box, Layout, LayoutSpace
+from ..design.plan import Design, run_design
+from ..design.request import DesignRequest
+from ..errors import InputError
+from ..geometry import Beam
+from ..io.scenario import load_scenario
+from ..sim.epuck_config import EpuckConfig
+from ..sim.epuck_setup import epuck_config
+from ..specs import Scenario
+from .build import STAGE as BUILD
+from .build import read_desired_trajectory
+from .context import StageContext, StageResult, claim, done
+from .optimize import STAGE as OPTIMIZE
+from .optimize import read_schedule
+from .runner import run_through
+from .tables import table_bytes
+
+STAGE = "design"
+SWEEP_STAGE = "design-sweep"
+#: Margin (m) of the default floor around the planned path and the landmarks.
+FLOOR_MARGIN = 0.1
+
+
+def default_floor(cfg: EpuckConfig, path_xy: np.ndarray) -> Box:
+    """The bounding box of the planned path and the landmarks, ``FLOOR_MARGIN`` wider."""
+    pts = np.vstack([path_xy, cfg.landmarks])
+    lo, hi = pts.min(axis=0) - FLOOR_MARGIN, pts.max(axis=0) + FLOOR_MARGIN
+    return Box(float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
+
+
+def _space(req: DesignRequest, k: int, floor: Box) -> LayoutSpace:
+    return LayoutSpace(
+        k,
+        req.kind,
+        floor,
+        max_length=req.max_length,
+        keep_out=req.keep_out,
+        min_angle=math.radians(req.min_angle_deg),
+        directions=tuple(math.radians(d) for d in req.directions_deg),
+    )
+
+
+def layout_toml(beams: Sequence[Beam], comment: str) -> str:
+    """``beams`` as ``[[beams]]`` tables of a scenario file."""
+    out = [f"# {comment}", ""]
+    for b in beams:
+        out.append("[[beams]]")
+        out.append(f'name = "{b.name}"')
+        if b.kind == "line":
+            out += [f"a = {b.a:.12g}", f"b = {b.b:.12g}", f"c = {b.c:.12g}"]
+        else:
+            assert b.start is not None and b.end is not None
+            out.append(f'kind = "{b.kind}"')
+            out.append(
+                f"points = [[{b.start[0]:.12g}, {b.start[1]:.12g}], "
+                f"[{b.end[0]:.12g}, {b.end[1]:.12g}]]"
+            )
+        out.append("")
+    return "\n".join(out)
+
+
+def _config(
+    ctx: StageContext, scenario: Scenario, build_key: str, optimize_key: str
+) -> EpuckConfig:
+    sched = read_schedule(ctx.store, scenario.name, optimize_key)
+    desired = read_desired_trajectory(ctx.store, scenario.name, build_key)
+    return epuck_config(scenario, list(sched["sequence"]), list(sched["times"]), desired)
+
+
+def run_design_stage(
+    ctx: StageContext,
+    scenario: Scenario,
+    build_key: str,
+    optimize_key: str,
+    req: DesignRequest,
+    source: str,
+) -> StageResult:
+    """Design ``req.markings[0]`` markings for ``scenario`` (skipped when stored)."""
+    if scenario.robot.model != "epuck":
+        raise InputError(source, "robot.model", "the layout design needs an e-puck scenario")
+    inputs = {BUILD: build_key, OPTIMIZE: optimize_key}
+    params = req.params()
+    with claim(ctx, STAGE, scenario.name, inputs, params) as (key, found):
+        if found is not None:
+            return found
+        cfg = _config(ctx, scenario, build_key, optimize_key)
+        return _design(ctx, scenario, cfg, req, inputs, params, key)
+
+
+def _design(
+    ctx: StageContext,
+    scenario: Scenario,
+    cfg: EpuckConfig,
+    req: DesignRequest,
+    inputs: dict[str, str],
+    params: dict[str, Any],
+    key: str,
+) -> StageResult:
+    from ..design.nominal import nominal_path
+    from ..plots.design import covariance_figure, history_figure, layout_figure
+
+    k = req.markings[0]
+    floor = req.floor or default_floor(cfg, nominal_path(cfg).pose[:, :2])
+    space = _space(req, k, floor)
+    ms = cfg.markings
+    own = Layout("line", ms.lines, ms.start, ms.direction, ms.length) if ms.kind.size else None
+    if own is not None and np.any(ms.kind != 0):
+        own = None  # only an all-line layout of the scenario starts the search
+    design = run_design(
+        cfg,
+        space,
+        req.condition,
+        req.search,
+        req.validation,
+        scenario=scenario.name,
+        scenario_layout=own if own is not None else None,
+        progress=ctx.report_progress,
+        echo=ctx.echo,
+    )
+    summary = design_summary(design, req, floor)
+    beams = design.search.layout.beams(prefix="design")
+    comment = (
+        f"{k} {req.kind} marking(s) designed for {scenario.name} with {req.condition}: "
+        f"expected RMS {design.search.score * 1000:.3f} mm (beamtrack design)"
+    )
+    with ctx.store.open(STAGE, scenario.name, key) as w:
+        w.write_text("layout.toml", layout_toml(beams, comment))
+        w.write_json("design.json", summary)
+        for name, df in (
+            ("history", design.search.history),
+            ("layouts", design.layouts),
+            ("paired", design.paired),
+            ("ranking", design.ranking),
+            ("runs", design.runs),
+            ("series", design.series),
+        ):
+            w.write_bytes(f"{name}.csv", table_bytes(df))
+        scen_beams = tuple(scenario.beams)
+        scores = {c.label: c.score for c in design.candidates}
+        w.write_figure(
+            "figures/layout.png",
+            layout_figure(
+                beams,
+                scen_beams,
+                design.path.pose,
+                cfg.landmarks,
+                (scores["designed"] * 1000, scores.get("scenario", math.nan) * 1000),
+            ),
+        )
+        w.write_figure("figures/covariance.png", covariance_figure(design.series))
+        w.write_figure("figures/history.png", history_figure(design.search.history))
+        path = ctx.store.commit(w, params=params, inputs=inputs, seed=req.validation.seed)
+    return done(ctx, STAGE, scenario.name, key, path)
+
+
+def design_summary(design: Design, req: DesignRequest, floor: Box) -> dict[str, Any]:
+    """The numbers of ``design.json``."""
+    scores = {c.label: c.score for c in design.candidates}
+    paired = design.paired
+    scen = paired[paired["against"] == "scenario"] if not paired.empty else paired
+    return {
+        "markings": req.markings[0],
+        "kind": req.kind,
+        "condition": req.condition,
+        "floor": dataclasses.asdict(floor),
+        "path_length_m": design.path.length,
+        "objective_m": {"designed": scores.get("designed"), "scenario": scores.get("scenario")},
+        "evaluations": design.search.evaluations,
+        "spearman": {
+            str(r["condition"]): {
+                "rho": float(r["spearman"]),
+                "p": float(r["p_value"]),
+                "layouts": int(r["layouts"]),
+            }
+            for r in design.ranking.to_dict("records")
+        },
+        "designed_vs_scenario": [
+            {
+                "condition": str(r["condition"]),
+                "robots": int(r["robots"]),
+                "rms_gain_mean_m": float(r["rms_gain_mean_m"]),
+                "rms_gain_low_m": float(r["rms_gain_low_m"]),
+                "rms_gain_high_m": float(r["rms_gain_high_m"]),
+                "excludes_zero": bool(r["excludes_zero"]),
+            }
+            for r in scen.to_dict("records")
+        ],
+    }
+
+
+def design_scenario(ctx: StageContext, path: Path, req: DesignRequest) -> list[StageResult]:
+    """Build and optimize the scenario at ``path`` (reusing stored artifacts), then design
+    each K of ``req`` in this process; the design artifacts in K order."""
+    scenario = load_scenario(path)
+    if scenario.robot.model != "epuck":
+        raise InputError(str(path), "robot.model", "the layout design needs an e-puck scenario")
+    up = run_through(ctx, path, OPTIMIZE)
+    keys = {r.stage: r.key for r in up}
+    return [
+        run_design_stage(ctx, scenario, keys[BUILD], keys[OPTIMIZE], req.one(k), str(path))
+        for k in req.markings
+    ]
+
+
+def markings_table(store: ArtifactStore, results: Sequence[StageResult]) -> pd.DataFrame:
+    """Per design artifact and validation filter: K and the designed layout's Monte Carlo
+    RMS, largest error and fraction within the lost threshold (with intervals)."""
+    rows = []
+    for res in results:
+        layouts = pd.read_csv(res.path / "layouts.csv")
+        summary = pd.read_json(res.path / "design.json", typ="series")
+        d = layouts[layouts["layout"] == "designed"].copy()
+        d.insert(0, "scenario", res.scenario)
+        d.insert(1, "markings", int(summary["markings"]))
+        rows.append(d)
+    return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame()
+
+
+def needed_markings(table: pd.DataFrame, goals: Sequence[float]) -> pd.DataFrame:
+    """Per scenario, filter and goal, the smallest K whose designed layout's Monte Carlo mean
+    RMS (its interval's upper end, so the goal holds at 95 %) is within the goal (NaN: no K
+    of the sweep reaches it)."""
+    rows = []
+    for (scen, cond), g in table.groupby(["scenario", "condition"], sort=False):
+        g = g.sort_values("markings")
+        for goal in goals:
+            ok = g[g["estimate_rms_high_m"] <= goal]
+            rows.append(
+                {
+                    "scenario": scen,
+                    "condition": cond,
+                    "goal_m": goal,
+                    "markings_needed": int(ok["markings"].iloc[0]) if len(ok) else math.nan,
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def write_sweep(
+    ctx: StageContext, scenario: str, results: Sequence[StageResult], req: DesignRequest
+) -> StageResult:
+    """The ``design-sweep`` artifact over ``results`` (one design artifact per K)."""
+    from ..plots.design import markings_figure
+
+    inputs = {f"{STAGE}-{i}": r.key for i, r in enumerate(results)}
+    params = {"goals_m": list(req.goals_m), "markings": list(req.markings)}
+    with claim(ctx, SWEEP_STAGE, scenario, inputs, params) as (key, found):
+        if found is not None:
+            return found
+        table = markings_table(ctx.store, results)
+        needed = needed_markings(table, req.goals_m)
+        with ctx.store.open(SWEEP_STAGE, scenario, key) as w:
+            w.write_bytes("markings.csv", table_bytes(table))
+            w.write_bytes("needed.csv", table_bytes(needed))
+            w.write_figure("figures/markings.png", markings_figure(table, req.goals_m))
+            path = ctx.store.commit(w, params=params, inputs=inputs, seed=req.validation.seed)
+        return done(ctx, SWEEP_STAGE, scenario, key, path)
+
+
+@dataclass(frozen=True)
+class DesignTask:
+    """One K of a design, runnable in another process: the results directory, the scenario
+    file, the request for that K, and the command line recorded in its manifest."""
+
+    results: Path
+    scenario_file: Path
+    request: DesignRequest
+    argv: tuple[str, ...] = ()
+
+    def describe(self) -> str:
+        """How the executors name the task in messages."""
+        return f"design {self.scenario_file.stem} K={self.request.markings[0]}"
+
+
+def run_design_task(task: DesignTask) -> StageResult:
+    """Run one :class:`DesignTask` (the function the executors call)."""
+    ctx = StageContext(ArtifactStore(task.results, list(task.argv)))
+    return design_scenario(ctx, task.scenario_file, task.request)[0]
+
+
+def design_over_markings(
+    ctx: StageContext, path: Path, req: DesignRequest, executor: Any = None
+) -> tuple[list[StageResult], StageResult | None]:
+    """Design every K of ``req`` for the scenario at ``path``: the build and optimize stages
+    here, then one task per K on ``executor`` (an
+    :class:`~pipeline.sweeps.executors.ExecutorSpec`; None: in this process with progress
+    bars). With more than one K, also the ``design-sweep`` artifact."""
+    from ..sweeps.executors import run_tasks
+
+    scenario = load_scenario(path)
+    if scenario.robot.model != "epuck":
+        raise InputError(str(path), "robot.model", "the layout design needs an e-puck scenario")
+    run_through(ctx, path, OPTIMIZE)
+    results: dict[int, StageResult] = {}
+    if executor is None or len(req.markings) == 1:
+        for k in req.markings:
+            results[k] = design_scenario(ctx, path, req.one(k))[0]
+    else:
+        tasks = [
+            DesignTask(ctx.store.root, path, req.one(k), tuple(ctx.store.argv))
+            for k in req.markings
+        ]
+
+        def deliver(task: DesignTask, result: StageResult) -> None:
+            results[task.request.markings[0]] = result
+            ctx.echo(f"{task.describe()}: {result.path}")
+
+        run_tasks(tasks, run_design_task, executor, deliver, describe=DesignTask.describe)
+    ordered = [results[k] for k in req.markings]
+    sweep = write_sweep(ctx, scenario.name, ordered, req) if len(ordered) > 1 else None
+    return ordered, sweep
