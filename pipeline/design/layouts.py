@@ -225,7 +225,8 @@ def _room(centre: Array, d: Array, floor: Box) -> Array:
     for axis, (lo, hi) in enumerate(((floor.x_min, floor.x_max), (floor.y_min, floor.y_max))):
         dc = np.abs(d[:, axis])
         room = np.minimum(centre[:, axis] - lo, hi - centre[:, axis])
-        t = np.minimum(t, np.divide(room, dc, out=np.full_like(room, math.inf), where=dc > 0))
+        with np.errstate(over="ignore"):  # a nearly axis-parallel direction: room to spare
+            t = np.minimum(t, np.divide(room, dc, out=np.full_like(room, math.inf), where=dc > 0))
     return np.asarray(np.maximum(t, 0.0))
 
 

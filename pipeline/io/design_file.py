@@ -111,7 +111,7 @@ def _read(t: TableReader) -> DesignFile:
         kind=t.string("kind", "line", choices=KINDS),
         condition=t.string("filter", "self-calibrating"),
         floor=None if floor is None else box(floor, t, "floor"),
-        max_length=t.number("max_length", math.inf, positive=True),
+        max_length=t.number("max_length", positive=True) if t.has("max_length") else math.inf,
         keep_out=keep_out,
         min_angle_deg=t.number("min_angle", 0.0, low=0.0, high=90.0),
         directions_deg=t.numbers("directions", []),
