@@ -1,0 +1,68 @@
+"""Layout-design objective cost (``make bench``): milliseconds per layout of the closed form
+(:class:`~pipeline.design.objective.LayoutObjective`, batches of 1 and of a CMA-ES generation)
+against the stepwise recursion through the engines' sensing, on fig6's whole planned path, for
+both filters; and the one-off cost of reading the prediction's affine map. Writes
+results/bench/design_objective.csv."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pipeline.design.layouts import Box, Layout, LayoutSpace
+from pipeline.design.nominal import nominal_path
+from pipeline.design.objective import LayoutObjective, expected_covariance_stepwise
+from pipeline.io.scenario import load_scenario
+from pipeline.scenario_numerics import desired_trajectory
+from pipeline.sim.epuck_setup import epuck_config
+
+from ..conftest import REPO, SCENARIOS
+
+OUT = Path(os.environ.get("BEAMTRACK_RESULTS", "results")) / "bench"
+GENERATION = 9  # CMA-ES's default population for 3 lines (6 coordinates)
+
+
+def test_bench_design_objective() -> None:
+    sc = load_scenario(SCENARIOS / "fig6.toml")
+    sched = json.loads((REPO / "results" / "reference" / "schedules" / "fig6.json").read_text())
+    _, desired = desired_trajectory(sc)
+    cfg = epuck_config(sc, list(sched["sequence"]), list(sched["times"]), desired)
+    path = nominal_path(cfg)
+    space = LayoutSpace(3, "line", Box(-0.4, 0.4, -0.4, 0.4))
+    rng = np.random.default_rng(0)
+    layouts: list[Layout] = [space.decode(rng.random(space.dimension)) for _ in range(GENERATION)]
+    rows = []
+    for cond in ("beam-updates", "self-calibrating"):
+        t0 = time.perf_counter()
+        obj = LayoutObjective(cfg, path, cond)
+        setup = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        for lay in layouts:
+            obj.evaluate(lay)
+        one = (time.perf_counter() - t0) / len(layouts)
+        t0 = time.perf_counter()
+        obj.evaluate_many(layouts)
+        batch = (time.perf_counter() - t0) / len(layouts)
+        t0 = time.perf_counter()
+        expected_covariance_stepwise(cfg, path, layouts[:3], cond)
+        stepwise = (time.perf_counter() - t0) / 3
+        rows.append(
+            {
+                "condition": cond,
+                "steps": cfg.n_steps,
+                "affine_map_s": setup,
+                "closed_form_ms": 1000 * one,
+                "closed_form_batched_ms": 1000 * batch,
+                "stepwise_ms": 1000 * stepwise,
+            }
+        )
+    table = pd.DataFrame(rows)
+    OUT.mkdir(parents=True, exist_ok=True)
+    table.to_csv(OUT / "design_objective.csv", index=False)
+    print()
+    print(table.to_string(index=False))
