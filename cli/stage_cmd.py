@@ -137,14 +137,23 @@ def reproduce(
     """Run every stage for every scenario, every shipped sweep, every real-data replay, then the
     report.
 
-    Reads scenarios/*.toml, scenarios/sweeps/*.toml and scenarios/datasets/*.toml; writes every
-    stage's artifacts under the results directory and results/report.md. Stages whose artifacts
-    exist are skipped, so a second run takes seconds."""
+    Reads scenarios/*.toml, scenarios/sweeps/*.toml, scenarios/designs/*.toml and
+    scenarios/datasets/*.toml; writes every stage's artifacts under the results directory and
+    results/report.md. Stages whose artifacts exist are skipped, so a second run takes
+    seconds."""
+    from pipeline.io.design_file import load_design
+    from pipeline.io.names import list_toml
+    from pipeline.io.scenario import find_scenario
+
     s = settings(ctx)
     files = list_scenarios(s.scenarios)
     for f in files:  # validate everything before running anything
         load_scenario(f)
     sweeps = [load_sweep(f, s.scenarios) for f in list_sweeps(s.scenarios)]
+    designs = [
+        (find_scenario(d.scenario, s.scenarios), d.request)
+        for d in (load_design(f) for f in list_toml(s.scenarios / "designs"))
+    ]
     datasets_dir = s.scenarios / DATASET_DIR
     for f in list_datasets(datasets_dir):  # the replay datasets too
         load_dataset(f)
@@ -161,6 +170,7 @@ def reproduce(
             workers=workers,
             trials=filtering_trials,
             on_job=lambda i, n: sctx.report_progress("reproduce", i, n),
+            designs=designs,
         )
     typer.echo(str(index_path(sctx.store)))
 

@@ -6,7 +6,8 @@ The work falls in three phases, each waiting for the one before:
    (:func:`pipeline.stages.runner.run_through`), every real-data replay and the sec. III
    checks; the longest start first (:func:`ordered_jobs`), so that the workers end together;
 2. the sweeps, chunk by chunk, on the same worker processes (they need the base scenarios'
-   schedules of phase 1);
+   schedules of phase 1), then the layout designs of the design files, one K per task
+   (:func:`pipeline.stages.design.design_over_markings`);
 3. the report over everything.
 
 Every job writes its own artifacts through the store (which the workers share), so the
@@ -22,12 +23,14 @@ from pathlib import Path
 from typing import NamedTuple
 
 from ..artifacts import ArtifactStore
+from ..design.request import DesignRequest
 from ..io.scenario import load_scenario
 from ..io.sweep_file import Sweep
 from ..replay.dataset import load_dataset
 from ..specs import Scenario
 from ..sweeps.executors import ExecutorSpec, Pools
 from .context import StageContext, StageResult
+from .design import design_over_markings
 from .filtering import run_filtering
 from .replay import run_replay
 from .report import run_report
@@ -102,10 +105,11 @@ def reproduce_all(
     workers: int,
     trials: int,
     on_job: Callable[[int, int], None] | None = None,
+    designs: Sequence[tuple[Path, DesignRequest]] = (),
 ) -> StageResult:
     """Run the three phases (module docstring) on ``workers`` processes (1: in this process)
     and return the report; ``names`` are the scenarios the report covers, ``on_job(done,
-    total)`` follows phase 1."""
+    total)`` follows phase 1, ``designs`` are the design files' scenario files and requests."""
     order = ordered_jobs(jobs)
     spec = ExecutorSpec("processes" if workers > 1 else "serial", workers)
     with Pools() as pools:
@@ -118,6 +122,8 @@ def reproduce_all(
             _run_pooled(ctx, order, pools, workers, trials, on_job)
         for sw in sweeps:
             run_sweep(ctx, sw, spec, pools)
+        for scenario_file, request in designs:
+            design_over_markings(ctx, scenario_file, request, spec if workers > 1 else None)
     return run_report(ctx, sorted(names), group="all", sweeps=[sw.name for sw in sweeps])
 
 
