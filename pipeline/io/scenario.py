@@ -2,10 +2,12 @@
 :mod:`pipeline.specs` and validated completely.
 
 Units everywhere: metres, seconds, radians. Every problem raises :class:`InputError` naming the
-file and the field (``error: FILE: FIELD: what is wrong`` on the command line). The README
-documents every field. The tables are read by :mod:`pipeline.io.scenario_world` (landmarks,
-beams), :mod:`pipeline.io.scenario_motion` (simulation, trajectory, schedule, initial state) and
-:mod:`pipeline.io.scenario_settings` (robot, control, noise, optimize, sensor, estimator).
+file and the field (``error: FILE: FIELD: what is wrong`` on the command line). Each key's
+unit and meaning sit beside its default (:mod:`pipeline.fields`), and the documentation's
+reference is generated from them (:mod:`pipeline.io.field_reference`). The tables are read
+by :mod:`pipeline.io.scenario_world` (landmarks, beams), :mod:`pipeline.io.scenario_motion`
+(simulation, trajectory, schedule, initial state) and :mod:`pipeline.io.scenario_settings`
+(robot, control, noise, optimize, sensor, estimator).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from ..fields import FieldDoc
 from ..specs import Scenario
 from .names import list_toml, read_name
 from .reader import TableReader, find_toml, read_toml
@@ -26,6 +29,13 @@ from .scenario_settings import (
     read_sensor,
 )
 from .scenario_world import read_beams, read_landmarks
+
+#: The top-level keys of a scenario file that are no table.
+SCENARIO_TOP_FIELDS: tuple[FieldDoc, ...] = (
+    FieldDoc("name", "string", "", "the file name", "scenario name (letters, digits, `-_.`)"),
+    FieldDoc("description", "string", "", '`""`', "free text"),
+    FieldDoc("figure", "string", "", '`""`', "the paper figure the scenario reproduces"),
+)
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -8,8 +8,27 @@ import itertools
 import math
 
 from ..errors import InputError
+from ..fields import FieldDoc
 from ..specs import TRAJECTORY_KINDS, ScheduleSpec, SimulationSpec, TrajectorySpec
 from .reader import TableReader
+
+#: The keys of the ``[initial]`` table: the initial state (x, y, θ, v, ω).
+INITIAL_FIELDS: tuple[FieldDoc, ...] = (
+    FieldDoc("x", "number", "m", "required", "initial x (without the table: x_d(0))"),
+    FieldDoc("y", "number", "m", "required", "initial y"),
+    FieldDoc("theta", "number", "rad", "0", "initial heading, counter-clockwise from x"),
+    FieldDoc("v", "number", "m/s", "0", "initial speed"),
+    FieldDoc("omega", "number", "rad/s", "0", "initial turn rate"),
+)
+
+#: The ``[schedule]`` key that is no field of :class:`~pipeline.specs.ScheduleSpec`.
+SCHEDULE_DWELL = FieldDoc(
+    "dwell",
+    "number",
+    "s",
+    "",
+    "instead of `times`: the sequence repeated, switching every `dwell` seconds to the end",
+)
 
 
 def read_simulation(t: TableReader) -> SimulationSpec:

@@ -10,6 +10,7 @@ import math
 
 from ..errors import InputError
 from ..estimation.registry import ESTIMATORS
+from ..fields import FieldDoc
 from ..robots.registry import ROBOTS
 from ..specs import (
     OPTIMIZE_METHODS,
@@ -23,6 +24,15 @@ from ..specs import (
     wheel_variance,
 )
 from .reader import TableReader
+
+#: The ``[noise]`` key that is the other form of ``wheel_speed_sigma``.
+NOISE_VARIANCE = FieldDoc(
+    "wheel_variance_per_metre",
+    "number",
+    "m²/m",
+    "from `wheel_speed_sigma`",
+    "instead of `wheel_speed_sigma`: the variance per metre each wheel travels, at most 0.01",
+)
 
 
 def read_robot(t: TableReader) -> RobotSpec:

@@ -7,11 +7,33 @@ from collections.abc import Callable
 from typing import TypeVar
 
 from ..errors import InputError
+from ..fields import FieldDoc
 from ..geometry import BEAM_KINDS, Beam
 from ..specs import Landmark
 from .reader import TableReader
 
 T = TypeVar("T")
+
+#: The keys of a ``[[beams]]`` table (a :class:`~pipeline.geometry.Beam` once read).
+BEAM_FIELDS: tuple[FieldDoc, ...] = (
+    FieldDoc("name", "string", "", "required", "beam label (the robot knows which beam it hit)"),
+    FieldDoc("kind", "string", "", "`line`", "extent of the beam: `line`, `segment` or `ray`"),
+    FieldDoc(
+        "a", "number", "", "", "`line` only: a line a·x + b·y + c = 0 (normalized on reading)"
+    ),
+    FieldDoc("b", "number", "", "", "see `a`; a and b not both zero"),
+    FieldDoc("c", "number", "m", "", "see `a`"),
+    FieldDoc(
+        "points",
+        "array of 2 points",
+        "m",
+        "",
+        "a line through two points, a segment between them, or a ray from the first through"
+        " the second",
+    ),
+    FieldDoc("origin", "point", "m", "", "`ray`: the ray's origin `[x, y]`"),
+    FieldDoc("direction", "point", "", "", "`ray`: its direction `[dx, dy]`, non-zero"),
+)
 
 
 def named_tables(

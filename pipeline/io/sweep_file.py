@@ -1,6 +1,6 @@
 """Sweep files: a base scenario plus a grid or a list of overrides of its fields.
 
-A sweep file is TOML (see the README's "Sweeps" section for every field)::
+A sweep file is TOML (:data:`SWEEP_FIELDS` and its neighbours document every key)::
 
     name = "fig6-noise"
     base = "fig6"                 # a scenario name, or a path relative to this file
@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..fields import FieldDoc
 from ..jsonable import jsonable
 from ..robots.registry import ROBOTS
 from ..specs import Scenario
@@ -72,6 +73,84 @@ __all__ = [
 ]
 
 DEFAULT_CHUNK = 50
+
+#: The top-level keys of a sweep file.
+SWEEP_FIELDS: tuple[FieldDoc, ...] = (
+    FieldDoc("name", "string", "", "the file name", "sweep name (letters, digits, `-_.`)"),
+    FieldDoc("description", "string", "", '`""`', "free text"),
+    FieldDoc(
+        "base",
+        "string",
+        "",
+        "required",
+        "the base scenario: a name in the scenario directory or a path relative to this file;"
+        " its `robot.model` must be one that sweeps may use (`epuck`)",
+    ),
+    FieldDoc("seeds", "integer", "", "the base's", "shorthand for the override `simulation.seeds`"),
+    FieldDoc("seed", "integer", "", "the base's", "shorthand for the override `simulation.seed`"),
+    FieldDoc(
+        "conditions",
+        "array of strings",
+        "",
+        "the base's",
+        "shorthand for the override `estimator.conditions`",
+    ),
+    FieldDoc(
+        "chunk",
+        "integer",
+        "",
+        str(DEFAULT_CHUNK),
+        "seeds per unit of work (`--chunk` overrides it; never changes the tables)",
+    ),
+    FieldDoc(
+        "set",
+        "table",
+        "",
+        "",
+        'fixed overrides, dotted path → value; `noise.x = 1` and `"noise.x" = 1` both work',
+    ),
+    FieldDoc("axes", "array of tables", "", "", "a grid: every combination of the axes' values"),
+    FieldDoc(
+        "points",
+        "array of tables",
+        "",
+        "",
+        "instead of `[[axes]]`: an explicit list of points, each with its own overrides",
+    ),
+    FieldDoc(
+        "extra_beams",
+        "array of tables",
+        "",
+        "",
+        "beams (scenario syntax) that a `beams` override may pick by name",
+    ),
+)
+
+#: The keys of an ``[[axes]]`` table.
+AXIS_FIELDS: tuple[FieldDoc, ...] = (
+    FieldDoc("values", "array", "", "required", "the axis values (numbers, strings or booleans)"),
+    FieldDoc("path", "string", "", "", "an axis over one field: its dotted path"),
+    FieldDoc(
+        "name",
+        "string",
+        "",
+        "the path",
+        "the axis name: a column of the tables and the x axis of the plots",
+    ),
+    FieldDoc(
+        "set",
+        "table",
+        "",
+        "",
+        "instead of `path`: dotted path → one value per axis value, fields set together",
+    ),
+)
+
+#: The keys of a ``[[points]]`` table.
+POINT_FIELDS: tuple[FieldDoc, ...] = (
+    FieldDoc("label", "string", "", "`point I`", "the point's label, unique"),
+    FieldDoc("set", "table", "", "", "the point's overrides, dotted path → value"),
+)
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ how the result is judged (``[evaluation]``) and which estimators run with which 
 (``[[estimators]]``); the objects are in :mod:`pipeline.replay.dataset_spec`. Paths are
 relative to the dataset file. Units: metres, seconds, radians; raw sensor values in the
 robot's own units. Every problem raises :class:`~pipeline.errors.InputError` naming the file
-and the field. The README documents every field.
+and the field. Each key's default, unit and meaning sit in :mod:`pipeline.replay.dataset_spec`.
 """
 
 from __future__ import annotations

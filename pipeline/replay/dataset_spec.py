@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..estimation.particle_filter import ParticleModel
+from ..fields import FieldDoc, documented, required
 from ..jsonable import jsonable
 
 LOG_FORMATS: tuple[str, ...] = ("thymio-text", "ros2-mcap")
@@ -42,13 +43,30 @@ class LogSpec:
         ``std_msgs/msg/Float32``, ``range`` of ``sensor_msgs/msg/Range``, ...).
     """
 
-    format: str
-    path: str
-    rate: float = 10.0
-    odometry_topic: str = "/odom"
-    truth_topic: str = "/ground_truth"
-    sensor_topics: tuple[str, ...] = ("/ground/left", "/ground/right")
-    sensor_field: str = "data"
+    format: str = required(
+        "", "`thymio-text` (the Thymio dataset's five text files) or `ros2-mcap` (a ROS 2 bag)"
+    )
+    path: str = required("", "the run's directory (`thymio-text`) or `.mcap` file")
+    rate: float = documented(
+        10.0, "1/s", "`thymio-text`: samples per second (its files carry no time stamps)"
+    )
+    odometry_topic: str = documented("/odom", "", "`ros2-mcap`: the `nav_msgs/msg/Odometry` topic")
+    truth_topic: str = documented(
+        "/ground_truth",
+        "",
+        "`ros2-mcap`: the truth pose (`PoseStamped`, `PoseWithCovarianceStamped` or `Pose2D`)",
+    )
+    sensor_topics: tuple[str, ...] = documented(
+        ("/ground/left", "/ground/right"),
+        "",
+        "`ros2-mcap`: one topic per ground sensor (left, right), each a numeric message",
+    )
+    sensor_field: str = documented(
+        "data",
+        "",
+        "`ros2-mcap`: the numeric field of the sensor messages (`data` of `std_msgs/msg/Float32`,"
+        " `range` of `sensor_msgs/msg/Range`)",
+    )
 
 
 @dataclass(frozen=True)
@@ -61,10 +79,10 @@ class MapSpec:
     map frame (the dataset's own convention: row index from x).
     """
 
-    path: str
-    resolution: float = 0.01
-    cell: float = 0.03
-    white_above: float = 0.5
+    path: str = required("", "the map image (PNG); pixel `[i, j]` is at x = i, y = j")
+    resolution: float = documented(0.01, "m", "size of one pixel")
+    cell: float = documented(0.03, "m", "cell size, a whole number of pixels; one colour per cell")
+    white_above: float = documented(0.5, "", "image values (0-1) above it are white")
 
 
 @dataclass(frozen=True)
@@ -73,9 +91,17 @@ class RobotGeometry:
     wheel travels; ``sensor_forward`` (m) and ``sensor_lateral`` (m, one per sensor, left
     positive): ground-sensor positions in the robot frame."""
 
-    axle_length: float = 0.095
-    sensor_forward: float = 0.072
-    sensor_lateral: tuple[float, ...] = (0.011, -0.011)
+    axle_length: float = documented(
+        0.095,
+        "m",
+        "nominal wheel distance (ROS Thymio driver); splits odometry increments into wheel travels",
+    )
+    sensor_forward: float = documented(
+        0.072, "m", "ground sensors' distance ahead of the axle (the dataset authors' model)"
+    )
+    sensor_lateral: tuple[float, ...] = documented(
+        (0.011, -0.011), "m", "ground sensors' lateral offsets, one per sensor, left positive"
+    )
 
 
 @dataclass(frozen=True)
@@ -84,8 +110,8 @@ class DetectionSpec:
     ``low`` black, in between it keeps the last colour (hysteresis). The crossing time is
     interpolated where the trace passes the midpoint ``(low + high) / 2``."""
 
-    low: float = 250.0
-    high: float = 450.0
+    low: float = documented(250.0, "raw", "a reading below it is black (hysteresis)")
+    high: float = documented(450.0, "raw", "a reading above it is white; must exceed `low`")
 
     @property
     def mid(self) -> float:
@@ -100,11 +126,13 @@ class RegistrationSpec:
     ``lag_min`` to ``lag_max`` samples; ``initial_samples``: the initial pose is the median
     of the first truth samples (the robot stands still at the start)."""
 
-    max_offset: float = 0.05
-    step: float = 0.0025
-    lag_min: int = -3
-    lag_max: int = 3
-    initial_samples: int = 5
+    max_offset: float = documented(0.05, "m", "the offset grid's half-width in x and y")
+    step: float = documented(0.0025, "m", "the offset grid's spacing")
+    lag_min: int = documented(-3, "samples", "least lag of the sensor samples against the truth")
+    lag_max: int = documented(3, "samples", "largest lag searched")
+    initial_samples: int = documented(
+        5, "", "the initial pose is the median of this many first truth samples"
+    )
 
 
 @dataclass(frozen=True)
@@ -117,12 +145,16 @@ class EvaluationSpec:
     the 99 % point of χ²(1); ``false_recovery`` (m): a recovered pose farther than this from
     the truth when the EKF takes it is a false recovery."""
 
-    skip_distance: float = 0.2
-    goal: float = 0.03
-    kidnap_speed: float = 0.4
-    nis_window: int = 10
-    nis_alarm: float = 0.7
-    false_recovery: float = 0.05
+    skip_distance: float = documented(0.2, "m", "errors are judged after this much travel")
+    goal: float = documented(0.03, "m", "the position error the run should stay within")
+    kidnap_speed: float = documented(0.4, "m/s", "truth faster than this: the robot was carried")
+    nis_window: int = documented(10, "detections", "divergence alarm: window of detections")
+    nis_alarm: float = documented(
+        0.7, "", "divergence alarm: this fraction of the window's detections were bad"
+    )
+    false_recovery: float = documented(
+        0.05, "m", "a recovered pose farther than this from the truth is a false recovery"
+    )
 
 
 #: The recovery search's particle filter: more particles, wider crossing and outlier models
@@ -135,6 +167,30 @@ RECOVERY_PARTICLES = ParticleModel(
     hit_sigma=0.006,
     outlier=0.3,
     colour_miss=0.5,
+)
+
+
+#: The particle-filter keys of an ``[estimators.recovery]`` table (the fields of
+#: :class:`~pipeline.estimation.particle_filter.ParticleModel`, with the defaults of
+#: :data:`RECOVERY_PARTICLES`): key → (unit, meaning).
+RECOVERY_MODEL_DOCS: dict[str, tuple[str, str]] = {
+    "particles": ("", "particles drawn when a search (re)starts (at most 2000000)"),
+    "min_particles": ("", "fewest particles kept after resampling"),
+    "per_bin": ("", "particles per occupied (2 cm, 2 cm, 10°) bin after resampling"),
+    "wheel_variance_per_metre": ("m²/m", "per-particle wheel noise per metre of travel"),
+    "wheel_variance_per_second": ("m²/s", "per-particle wheel noise per second"),
+    "scale_sigma": ("", "σ of each particle's wheel scale ratios around 1"),
+    "hit_sigma": ("m", "spread of a crossing across its beam"),
+    "outlier": ("", "probability that a detection crossed no mapped boundary"),
+    "colour_miss": ("", "weight of a particle whose sensor is on the wrong colour"),
+    "colour_spacing": ("m", "odometry travel between colour checks"),
+    "direction_tolerance": ("rad", "as for the EKFs"),
+}
+
+#: The top-level keys of a dataset file (the tables are the dataclasses below).
+DATASET_TOP_FIELDS: tuple[FieldDoc, ...] = (
+    FieldDoc("name", "string", "", "the file name", "dataset name (letters, digits, `-_.`)"),
+    FieldDoc("description", "string", "", '`""`', "free text"),
 )
 
 
@@ -159,12 +215,20 @@ class RecoveryConfig:
         A search not handed back after this much odometry travel (m) starts over.
     """
 
-    seed: int
-    model: ParticleModel = RECOVERY_PARTICLES
-    min_detections: int = 10
-    converged_position_sigma: float = 0.015
-    converged_heading_sigma: float = 0.1
-    max_travel: float = 3.0
+    seed: int = required("", "entropy of the `SeedSequence` of the estimator's generator")
+    model: ParticleModel = documented(
+        RECOVERY_PARTICLES, "", "the particle filter: its fields are keys of this table"
+    )
+    min_detections: int = documented(10, "", "detections used before a hand-back")
+    converged_position_sigma: float = documented(
+        0.015, "m", "hand-back once the cloud's largest position σ is below it"
+    )
+    converged_heading_sigma: float = documented(
+        0.1, "rad", "hand-back once the cloud's heading σ is below it"
+    )
+    max_travel: float = documented(
+        3.0, "m", "a search not converged after this much odometry travel starts over"
+    )
 
     def to_dict(self) -> dict[str, Any]:
         """The flat table of the dataset file: the seed, the model's fields, the rest."""
@@ -217,22 +281,42 @@ class EstimatorConfig:
         search (None: no recovery).
     """
 
-    name: str
-    kind: str
-    wheel_variance_per_metre: float = 1e-4
-    wheel_variance_per_second: float = 1e-6
-    initial_position_sigma: float = 0.003
-    initial_heading_sigma: float = 0.03
-    sensor_sigma: float = 0.004
-    gate: float = 9.21
-    ambiguity: float = 0.0
-    direction_tolerance: float = 0.3
-    scale_sigma: float = 0.03
-    axle_sigma: float = 0.05
-    scale_variance_per_metre: float = 1e-6
-    association: str = "nearest"
-    extent_update: bool = False
-    recovery: RecoveryConfig | None = None
+    name: str = required("", "label in tables and logs (letters, digits, `-_.`)")
+    kind: str = required(
+        "", "`odometry`, `ekf` (x, y, θ) or `calibrating-ekf` (adds k_l, k_r, k_b)"
+    )
+    wheel_variance_per_metre: float = documented(
+        1e-4, "m²/m", "variance of each wheel's travel error per metre it travels"
+    )
+    wheel_variance_per_second: float = documented(
+        1e-6, "m²/s", "the same per second whatever the motion (drift of a standing robot)"
+    )
+    initial_position_sigma: float = documented(0.003, "m", "σ of the initial position")
+    initial_heading_sigma: float = documented(0.03, "rad", "σ of the initial heading")
+    sensor_sigma: float = documented(0.004, "m", "σ of the crossing point across the boundary")
+    gate: float = documented(9.21, "χ², 2 dof", "association gate (99 %)")
+    ambiguity: float = documented(
+        0.0, "χ²", "drop a detection when a candidate on another line is within this much χ²"
+    )
+    direction_tolerance: float = documented(
+        0.3, "rad", "how far past perpendicular the sensor motion may point against the crossing"
+    )
+    scale_sigma: float = documented(
+        0.03, "", "`calibrating-ekf`: initial σ of the wheel scale ratios"
+    )
+    axle_sigma: float = documented(0.05, "", "`calibrating-ekf`: initial σ of the axle ratio")
+    scale_variance_per_metre: float = documented(
+        1e-6, "1/m", "`calibrating-ekf`: random-walk variance of each ratio per metre"
+    )
+    association: str = documented(
+        "nearest", "", "`nearest` (least χ²) or `crossing-rate` (χ² likelihood × crossing rate)"
+    )
+    extent_update: bool = documented(
+        False, "", "after each beam update, also use that the crossing lies on the segment's run"
+    )
+    recovery: RecoveryConfig | None = documented(
+        None, "", "the `[estimators.recovery]` table: a global search on divergence alarms"
+    )
 
 
 @dataclass(frozen=True)
