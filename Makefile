@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 RESULTS ?= results
 
-.PHONY: setup reproduce test bench lint clean lock
+.PHONY: setup reproduce test bench lint docs clean lock
 
 setup: $(STAMP)
 
@@ -28,6 +28,14 @@ bench: setup
 	$(BIN)/python -m pytest -q -s tests/bench -o python_files='bench_*.py' \
 		--benchmark-json=$(RESULTS)/bench.json
 
+# The documentation site (mkdocs, Material theme) in site/: the results pages from the newest
+# results first, the README's figure from the newest report, then a strict build (a broken
+# link, a missing page or a bad reference fails it).
+docs: setup
+	$(BIN)/beamtrack --results $(RESULTS) report --docs docs/results
+	$(BIN)/python tools/readme_figure.py $(RESULTS)
+	$(BIN)/mkdocs build --strict
+
 lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
@@ -35,8 +43,8 @@ lint: setup
 
 # Regenerate the lock file (needs uv: `pip install uv`).
 lock:
-	uv pip compile pyproject.toml --extra dev --extra dask --python-version 3.11 --generate-hashes -o requirements.lock
+	uv pip compile pyproject.toml --extra dev --extra dask --extra docs --python-version 3.11 --generate-hashes -o requirements.lock
 
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .hypothesis build *.egg-info
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .hypothesis build *.egg-info site docs/results
 	find $(RESULTS) -mindepth 1 -maxdepth 1 ! -name README.md ! -name reference -exec rm -rf {} +

@@ -1,0 +1,83 @@
+# The documentation site: `make docs` builds it into site/ (mkdocs, Material theme).
+site_name: beamtrack
+site_description: >-
+  Reproduce, check and extend "Trajectory Tracking among Landmarks and Binary Sensor-Beams"
+  (Tovar & Murphey)
+docs_dir: docs
+site_dir: site
+strict: true
+
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.top
+    - content.code.copy
+    - search.suggest
+
+hooks:
+  - tools/mkdocs_hooks.py
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.highlight
+  - pymdownx.superfences
+  - pymdownx.arithmatex:
+      generic: true
+
+extra_javascript:
+  - https://unpkg.com/mathjax@3/es5/tex-mml-chtml.js
+
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: numpy
+            show_source: false
+            show_root_heading: true
+            show_signature_annotations: true
+            separate_signature: true
+            members_order: source
+            filters: ["!^_"]
+            show_if_no_docstring: false
+            heading_level: 2
+
+nav:
+  - Home: index.md
+  - User guide:
+      - guide/index.md
+      - The stages: guide/stages.md
+      - Scenario files: guide/scenarios.md
+      - Sweeps: guide/sweeps.md
+      - The e-puck experiments: guide/epuck.md
+      - Real robot data: guide/replay.md
+      - Dataset files: guide/datasets.md
+      - Artifacts: guide/artifacts.md
+      - The reference check: guide/reference-check.md
+      - Filtering from beam crossings: guide/filtering.md
+      - Switching-time optimization: guide/switching.md
+  - Tutorials:
+      - A new scenario from scratch: tutorials/new-scenario.md
+      - Your own robot's ROS 2 bag: tutorials/ros2-bag.md
+  - Method: method/index.md
+  - Results: results/index.md
+  - Where we differ from the paper: differences.md
+  - API reference:
+      - api/index.md
+      - Geometry: api/geometry.md
+      - Estimation: api/estimation.md
+      - Control: api/control.md
+      - Switching: api/switching.md
+      - Trajectories and robots: api/models.md
+      - Simulation and sweeps: api/sim.md
+      - Scenario model and input files: api/io.md
+      - Replay: api/replay.md
+      - Stages and artifacts: api/stages.md
+  - Development: development.md
