@@ -34,7 +34,7 @@ bench: setup
 docs: setup
 	$(BIN)/beamtrack --results $(RESULTS) report --docs docs/results
 	$(BIN)/python tools/readme_figure.py $(RESULTS)
-	$(BIN)/mkdocs build --strict
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 lint: setup
 	$(BIN)/ruff check .
