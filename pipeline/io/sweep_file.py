@@ -99,7 +99,7 @@ SWEEP_FIELDS: tuple[FieldDoc, ...] = (
         "chunk",
         "integer",
         "",
-        str(DEFAULT_CHUNK),
+        f"`{DEFAULT_CHUNK}`",
         "seeds per unit of work (`--chunk` overrides it; never changes the tables)",
     ),
     FieldDoc(

@@ -315,7 +315,10 @@ class EstimatorConfig:
         False, "", "after each beam update, also use that the crossing lies on the segment's run"
     )
     recovery: RecoveryConfig | None = documented(
-        None, "", "the `[estimators.recovery]` table: a global search on divergence alarms"
+        None,
+        "",
+        "the `[estimators.recovery]` table: a global search on divergence alarms",
+        shown="none (no recovery)",
     )
 
 
