@@ -1,4 +1,4 @@
-"""Replays of the shipped Thymio runs: the readers agree, the estimators do what the README
+"""Replays of the shipped Thymio runs: the readers agree, the estimators do what the guide
 says on random_1, the stage writes a deterministic artifact with a log Foxglove opens."""
 
 from __future__ import annotations
