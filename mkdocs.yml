@@ -78,6 +78,7 @@ nav:
       - Switching: api/switching.md
       - Trajectories and robots: api/models.md
       - Simulation and sweeps: api/sim.md
+      - Claims and plots: api/claims.md
       - Scenario model and input files: api/io.md
       - Replay: api/replay.md
       - Stages and artifacts: api/stages.md
