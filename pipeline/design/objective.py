@@ -20,8 +20,9 @@ zero-mean error of the world, not of the plan, so the nominal entry is at the ed
 misses, no false detections, and anonymous markings associated correctly (the objective scores
 what the layout can tell the filter, not the association's failures).
 
-**The score** is ``√(mean_t tr P_xy(t))`` (m): the root of the time-average of the trace of the
-position covariance over the run. For a consistent filter, ``tr P_xy(t)`` is the expected
+**The score** is ``√(mean_t tr P_xy(t))`` (m; eq. (G.1) of docs/method/layout-design.md): the
+root of the time-average of the trace of the position covariance over the run. For a consistent
+filter, ``tr P_xy(t)`` is the expected
 squared position error at ``t``, so the score is the expected RMS position error over the whole
 run, the quantity the Monte Carlo validation measures (``estimate_rms_m``); it weighs every
 instant alike (a layout that is good late but poor early scores by its whole run).
@@ -177,7 +178,8 @@ class LayoutObjective:
     """The score of :class:`ExpectedCovariance` for any layout in milliseconds.
 
     Along the nominal path the filter's prediction is an affine map of its covariance,
-    ``v_k = A_k v_{k−1} + q_k`` on ``v = vech P`` (the Jacobians are evaluated on the known
+    ``v_k = A_k v_{k−1} + q_k`` on ``v = vech P`` (eqs. (G.2)-(G.5) of
+    docs/method/layout-design.md) (the Jacobians are evaluated on the known
     path, so they do not depend on the layout). It is read off the registered filter itself
     once, by predicting ``n_v + 1`` covariances at once (zero, and each symmetric basis
     matrix). With ``Ψ_k = A_k ⋯ A_1`` and ``D_k = Σ_{i ≤ k} Ψ_i⁻¹ q_i``, the covariance ``k``
