@@ -28,13 +28,13 @@ bench: setup
 	$(BIN)/python -m pytest -q -s tests/bench -o python_files='bench_*.py' \
 		--benchmark-json=$(RESULTS)/bench.json
 
-# The documentation site (mkdocs, Material theme) in site/: the results pages from the newest
+# The documentation site (mkdocs, Material theme; configured in docs/config/) in build/site/: the results pages from the newest
 # results first, the README's figure from the newest report, then a strict build (a broken
 # link, a missing page or a bad reference fails it).
 docs: setup
 	$(BIN)/beamtrack --results $(RESULTS) report --docs docs/results
-	$(BIN)/python tools/readme_figure.py $(RESULTS)
-	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+	$(BIN)/python docs/config/readme_figure.py $(RESULTS)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict -f docs/config/mkdocs.yml
 
 lint: setup
 	$(BIN)/ruff check .

@@ -223,3 +223,21 @@ def render(kind: str) -> str:
             parts.append("| " + " | ".join(_cell(c) for c in cells) + " |")
         parts.append("")
     return "\n".join(parts)
+
+
+#: A page line that the documentation build replaces by a reference (``KIND``: scenario, sweep,
+#: dataset).
+MARKER = re.compile(r"^<!-- reference: ([a-z]+) -->$", re.MULTILINE)
+
+
+def expand_references(markdown: str) -> str:
+    """``markdown`` with every reference marker replaced by its tables (the documentation's
+    mkdocs hook, docs/config/mkdocs_hooks.py, calls it on every page)."""
+
+    def one(match: re.Match[str]) -> str:
+        kind = match.group(1)
+        if kind not in REFERENCES:
+            raise ValueError(f"unknown reference {kind!r} (known: {', '.join(REFERENCES)})")
+        return render(kind)
+
+    return MARKER.sub(one, markdown)

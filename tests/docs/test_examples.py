@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from tools.mkdocs_hooks import MARKER, expand_references
+from pipeline.io.field_reference import MARKER, expand_references
 
 from .pages import DOCS, ROOT, Block, blocks, run_page
 

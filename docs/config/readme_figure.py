@@ -5,7 +5,7 @@ the README without the results directory, so the figure is committed under ``doc
 and this script refreshes it from the newest report artifact: that of the whole report
 (group ``all``, as ``make reproduce`` writes it), else of a report that names fig6.
 
-Usage: ``python tools/readme_figure.py [RESULTS]`` (default ``results``). Exit 1, with one
+Usage: ``python docs/config/readme_figure.py [RESULTS]`` (default ``results``). Exit 1, with one
 line, when no report holds the figure.
 """
 
@@ -18,7 +18,7 @@ from pathlib import Path
 from pipeline.artifacts.store import ArtifactStore
 
 FIGURE = "fig6_epuck_paths.png"
-TARGET = Path(__file__).resolve().parents[1] / "docs" / "assets" / FIGURE
+TARGET = Path(__file__).resolve().parents[1] / "assets" / FIGURE
 
 
 def newest_figure(results: Path) -> Path | None:

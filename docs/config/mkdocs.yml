@@ -1,10 +1,14 @@
-# The documentation site: `make docs` builds it into site/ (mkdocs, Material theme).
+# The documentation site: `make docs` builds it into build/site/ (mkdocs, Material theme).
+# The configuration lives in docs/config/ (the project's top level holds no other files);
+# paths are relative to this directory.
 site_name: beamtrack
 site_description: >-
   Reproduce, check and extend "Trajectory Tracking among Landmarks and Binary Sensor-Beams"
   (Tovar & Murphey)
-docs_dir: docs
-site_dir: site
+docs_dir: ..
+site_dir: ../../build/site
+exclude_docs: |
+  config/
 strict: true
 
 theme:
@@ -17,7 +21,7 @@ theme:
     - search.suggest
 
 hooks:
-  - tools/mkdocs_hooks.py
+  - mkdocs_hooks.py
 
 markdown_extensions:
   - admonition
@@ -38,7 +42,7 @@ plugins:
   - mkdocstrings:
       handlers:
         python:
-          paths: [.]
+          paths: [../..]
           options:
             docstring_style: numpy
             show_source: false
@@ -64,6 +68,7 @@ nav:
       - The reference check: guide/reference-check.md
       - Filtering from beam crossings: guide/filtering.md
       - Switching-time optimization: guide/switching.md
+      - Where to put the markings: guide/design.md
   - Tutorials:
       - A new scenario from scratch: tutorials/new-scenario.md
       - Your own robot's ROS 2 bag: tutorials/ros2-bag.md
