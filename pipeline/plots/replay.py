@@ -113,14 +113,22 @@ def paths_figure(
 
 
 def registration_figure(
-    title: str, offsets: NDArray[np.float64], grid: NDArray[np.float64], best: tuple[float, float]
+    title: str,
+    offsets: NDArray[np.float64],
+    grid: NDArray[np.float64],
+    best: tuple[float, float],
+    scored: tuple[float, float] | None = None,
 ) -> Figure:
     """Agreement of the thresholded sensors with the map over the offset grid (at the best
-    lag), the optimum marked."""
+    lag), the optimum marked (red +) and, when given, the offset the run is scored with
+    (white ×)."""
     fig, ax = plt.subplots(figsize=(4.8, 4.0))
     cm = offsets * 100
     im = ax.pcolormesh(cm, cm, grid.T, shading="nearest", cmap="viridis")
-    ax.plot(best[0] * 100, best[1] * 100, "r+", ms=12)
+    ax.plot(best[0] * 100, best[1] * 100, "r+", ms=12, label="per-run fit")
+    if scored is not None:
+        ax.plot(scored[0] * 100, scored[1] * 100, "wx", ms=9, label="scored (calibration)")
+        ax.legend(fontsize=7, loc="lower right")
     fig.colorbar(im, ax=ax, label="agreement")
     ax.set_xlabel("map offset dx (cm)")
     ax.set_ylabel("map offset dy (cm)")

@@ -22,8 +22,11 @@ from ..io.names import list_toml, read_name, valid_name
 from ..io.reader import TableReader, find_toml, read_toml
 from .dataset_spec import (
     ASSOCIATION_RULES,
+    CALIBRATION_METHODS,
     ESTIMATOR_KINDS,
     LOG_FORMATS,
+    SPLITS,
+    CalibrationSpec,
     Dataset,
     DetectionSpec,
     EstimatorConfig,
@@ -56,16 +59,29 @@ def parse_dataset(data: Any, source: str, base: Path, default_name: str = "datas
     top = TableReader(data, source)
     name = read_name(top, default_name)
     description = top.string("description", "")
+    split = top.string("split", choices=SPLITS)
     log = _log(top.table("log", required=True), base)
     gmap = _map(top.table("map", required=True), base)
     robot = _robot(top.table("robot"))
     sensor = _sensor(top.table("sensor"))
     registration = _registration(top.table("registration"))
+    calibration = _calibration(top.table("calibration", required=True), base, source)
     evaluation = _evaluation(top.table("evaluation"))
     estimators = _estimators(top)
     top.done()
     return Dataset(
-        name, description, source, log, gmap, robot, sensor, registration, evaluation, estimators
+        name,
+        description,
+        source,
+        split,
+        log,
+        gmap,
+        robot,
+        sensor,
+        registration,
+        calibration,
+        evaluation,
+        estimators,
     )
 
 
@@ -154,6 +170,40 @@ def _registration(t: TableReader) -> RegistrationSpec:
         t.integer("initial_samples", d.initial_samples, low=1),
     )
     return t.finish(spec)
+
+
+def _calibration(t: TableReader, base: Path, source: str) -> CalibrationSpec:
+    d = CalibrationSpec()
+    method = t.string("method", choices=CALIBRATION_METHODS)
+    if method == "fixed":
+        x, y = t.point("offset")
+        return t.finish(CalibrationSpec(method, offset=(x, y), lag=t.integer("lag")))
+    names = t.strings("runs", min_length=1)
+    me = Path(source).resolve()
+    runs: list[str] = []
+    for i, raw in enumerate(names):
+        p = Path(raw if raw.endswith(".toml") else f"{raw}.toml")
+        full = (p if p.is_absolute() else base / p).resolve()
+        if not full.is_file():
+            raise InputError(t.source, f"{t.field('runs')}[{i}]", f"no such dataset file: {full}")
+        if str(full) in runs:
+            raise InputError(t.source, f"{t.field('runs')}[{i}]", f"{raw!r} is listed twice")
+        if method == "runs" and full == me:
+            raise InputError(
+                t.source,
+                f"{t.field('runs')}[{i}]",
+                "the run scored cannot be one of its calibration runs (use leave-one-out)",
+            )
+        runs.append(str(full))
+    if method == "leave-one-out" and not [r for r in runs if Path(r) != me]:
+        raise t.error("runs", "leave-one-out needs at least one run other than this one")
+    lag_min = t.integer("lag_min", d.lag_min)
+    lag_max = t.integer("lag_max", d.lag_max)
+    if lag_max < lag_min:
+        raise t.error("lag_max", f"must be at least lag_min ({lag_min}), got {lag_max}")
+    if max(abs(lag_min), abs(lag_max)) > 50:
+        raise t.error("lag_max" if abs(lag_max) > 50 else "lag_min", "at most 50 samples")
+    return t.finish(CalibrationSpec(method, tuple(runs), lag_min, lag_max))
 
 
 def _evaluation(t: TableReader) -> EvaluationSpec:

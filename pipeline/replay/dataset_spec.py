@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from ..estimation.particle_filter import ParticleModel
@@ -17,6 +18,8 @@ from ..jsonable import jsonable
 LOG_FORMATS: tuple[str, ...] = ("thymio-text", "ros2-mcap")
 ESTIMATOR_KINDS: tuple[str, ...] = ("odometry", "ekf", "calibrating-ekf")
 ASSOCIATION_RULES: tuple[str, ...] = ("nearest", "crossing-rate")
+SPLITS: tuple[str, ...] = ("development", "held-out")
+CALIBRATION_METHODS: tuple[str, ...] = ("leave-one-out", "runs", "fixed")
 
 
 @dataclass(frozen=True)
@@ -105,6 +108,37 @@ class RegistrationSpec:
     lag_min: int = -3
     lag_max: int = 3
     initial_samples: int = 5
+
+
+@dataclass(frozen=True)
+class CalibrationSpec:
+    """The map-to-truth offset and sensor lag the run is *scored* with: one calibration of the
+    set-up (floor, motion capture, sensors), never fitted on the samples scored.
+
+    Attributes
+    ----------
+    method
+        ``leave-one-out``: fitted on the set-up's other runs (``runs`` without this one);
+        ``runs``: fitted on the declared calibration runs ``runs`` (this run must not be among
+        them); ``fixed``: the declared ``offset`` and ``lag``.
+    runs
+        The set-up's runs (``leave-one-out``) or the calibration runs (``runs``): dataset files,
+        absolute after parsing (given by name, ``NAME`` for ``NAME.toml`` beside this file, or
+        by a path relative to it).
+    lag_min, lag_max
+        Sensor lags (samples) searched by the pooled fit; the offsets searched are those of
+        :class:`RegistrationSpec` (``max_offset``, ``step``).
+    offset, lag
+        ``fixed``: the map frame is the world frame moved by ``offset`` (m), the sensor samples
+        lag the truth by ``lag`` samples.
+    """
+
+    method: str = "leave-one-out"
+    runs: tuple[str, ...] = ()
+    lag_min: int = -3
+    lag_max: int = 3
+    offset: tuple[float, float] = (0.0, 0.0)
+    lag: int = 0
 
 
 @dataclass(frozen=True)
@@ -237,18 +271,35 @@ class EstimatorConfig:
 
 @dataclass(frozen=True)
 class Dataset:
-    """A fully validated dataset file."""
+    """A fully validated dataset file.
+
+    ``split``: ``development`` (design and tuning allowed on it) or ``held-out`` (scored only);
+    ``registration``: the per-run fit, a diagnostic; ``calibration``: the registration the run is
+    scored with."""
 
     name: str
     description: str
     source: str
+    split: str
     log: LogSpec
     map: MapSpec
     robot: RobotGeometry
     sensor: DetectionSpec
     registration: RegistrationSpec
+    calibration: CalibrationSpec
     evaluation: EvaluationSpec
     estimators: tuple[EstimatorConfig, ...] = field(default_factory=tuple)
+
+    def calibration_runs(self) -> tuple[str, ...]:
+        """The dataset files the calibration is fitted on (``leave-one-out``: the set-up's runs
+        but this one; ``runs``: the declared ones; ``fixed``: none)."""
+        cal = self.calibration
+        if cal.method == "fixed":
+            return ()
+        if cal.method == "leave-one-out":
+            me = str(Path(self.source).resolve())
+            return tuple(r for r in cal.runs if r != me)
+        return cal.runs
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dictionary of every resolved field (paths as given, absolute)."""

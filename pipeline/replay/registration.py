@@ -111,29 +111,54 @@ def agreement(problem: RegistrationProblem, *, offset: NDArray[np.float64], lag:
     return hits / total if total else 0.0
 
 
-def register_map(problem: RegistrationProblem, search: RegistrationSpec) -> Registration:
-    """The offset and lag of best agreement over the search grid (see the module docstring):
-    offsets every ``search.step`` up to ``search.max_offset`` (m), lags ``search.lag_min`` …
-    ``search.lag_max`` (samples)."""
-    gmap, truth, white, forward, lateral = problem
+def search_grid(
+    search: RegistrationSpec, lag_min: int | None = None, lag_max: int | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The offsets (m, along each axis) and lags (samples) of a search: offsets every
+    ``search.step`` up to ``search.max_offset``, lags ``lag_min`` … ``lag_max`` (default the
+    search's own)."""
     m = round(search.max_offset / search.step)
-    offsets = np.arange(-m, m + 1, dtype=float) * search.step
-    lags = np.arange(search.lag_min, search.lag_max + 1, dtype=np.int64)
+    lo = search.lag_min if lag_min is None else lag_min
+    hi = search.lag_max if lag_max is None else lag_max
+    return (
+        np.arange(-m, m + 1, dtype=float) * search.step,
+        np.arange(lo, hi + 1, dtype=np.int64),
+    )
+
+
+def agreement_grid(
+    problem: RegistrationProblem, offsets: NDArray[np.float64], lags: NDArray[np.int64]
+) -> NDArray[np.float64]:
+    """(l, k, k) :func:`agreement` at every lag of ``lags`` (samples) and offset ``(dx, dy)``
+    of ``offsets × offsets`` (m); 0 where no sensor sample lies over the map."""
+    gmap, truth, white, forward, lateral = problem
     grid = np.zeros((len(lags), len(offsets), len(offsets)))
     n = truth.shape[0]
+    nx, ny = gmap.white.shape
     points = [sensor_points(truth, forward, lat) for lat in lateral]
     for a, lag in enumerate(lags):
         k = np.arange(max(0, int(lag)), min(n, n + int(lag)))
         pts = np.concatenate([p[k - lag] for p in points])
         obs = np.concatenate([white[k, j] for j in range(len(lateral))])
-        for b, dx in enumerate(offsets):
-            for c, dy in enumerate(offsets):
-                col = gmap.colour_at(pts + np.array([dx, dy]))
-                ok = ~np.isnan(col)
-                total = int(np.count_nonzero(ok))
-                hits = int(np.count_nonzero((col[ok] > 0.5) == obs[ok]))
-                grid[a, b, c] = hits / total if total else 0.0
-    # best agreement; ties to the smallest offset norm, then the smallest |lag|
+        # cell indices of every point under every offset, as GroundMap.colour_at computes them
+        ix = np.floor((pts[None, :, 0] + offsets[:, None]) / gmap.cell).astype(np.int64)
+        iy = np.floor((pts[None, :, 1] + offsets[:, None]) / gmap.cell).astype(np.int64)
+        in_x, in_y = (ix >= 0) & (ix < nx), (iy >= 0) & (iy < ny)
+        ix, iy = np.clip(ix, 0, nx - 1), np.clip(iy, 0, ny - 1)
+        for b in range(len(offsets)):
+            ok = in_x[b][None, :] & in_y
+            same = gmap.white[ix[b][None, :], iy] == obs[None, :]
+            total = np.count_nonzero(ok, axis=1)
+            hits = np.count_nonzero(ok & same, axis=1)
+            grid[a, b] = np.where(total > 0, hits / np.maximum(total, 1), 0.0)
+    return grid
+
+
+def best_offset(
+    grid: NDArray[np.float64], offsets: NDArray[np.float64], lags: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], int, float]:
+    """The offset (m), lag (samples) and agreement of the best cell of an agreement ``grid``
+    (l, k, k); ties go to the smallest offset norm, then the smallest ``|lag|``."""
     norm = np.hypot(offsets[:, None], offsets[None, :])
     key = np.lexsort(
         (
@@ -143,15 +168,37 @@ def register_map(problem: RegistrationProblem, search: RegistrationSpec) -> Regi
         )
     )
     ia, ib, ic = (int(v) for v in np.unravel_index(int(key[0]), grid.shape))
+    return np.array([offsets[ib], offsets[ic]]), int(lags[ia]), float(grid[ia, ib, ic])
+
+
+def register_map(problem: RegistrationProblem, search: RegistrationSpec) -> Registration:
+    """The offset and lag of best agreement over the search grid (see the module docstring):
+    offsets every ``search.step`` up to ``search.max_offset`` (m), lags ``search.lag_min`` …
+    ``search.lag_max`` (samples)."""
+    offsets, lags = search_grid(search)
+    grid = agreement_grid(problem, offsets, lags)
+    offset, lag, best = best_offset(grid, offsets, lags)
     return Registration(
-        np.array([offsets[ib], offsets[ic]]),
-        int(lags[ia]),
-        float(grid[ia, ib, ic]),
+        offset,
+        lag,
+        best,
         agreement(problem, offset=np.zeros(2), lag=0),
         offsets,
         lags,
         grid,
     )
+
+
+def pooled_registration(
+    grids: list[NDArray[np.float64]], offsets: NDArray[np.float64], lags: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], int, float]:
+    """One offset (m) and lag (samples) for several runs of one set-up: the best cell of the
+    mean of their agreement grids (each (l, k, k) over ``lags`` and ``offsets × offsets``), so
+    each run counts once whatever its length; ties as :func:`best_offset`. Returns the offset,
+    the lag and the mean agreement there. ``ValueError`` for no runs."""
+    if not grids:
+        raise ValueError("no calibration runs")
+    return best_offset(np.mean(grids, axis=0), offsets, lags)
 
 
 def initial_pose(truth: NDArray[np.float64], *, samples: int) -> NDArray[np.float64]:

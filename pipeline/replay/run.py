@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,6 +40,7 @@ from .recovery_judging import (
 from .registration import (
     Registration,
     RegistrationProblem,
+    agreement,
     align_odometry,
     initial_pose,
     register_map,
@@ -56,12 +58,12 @@ class EstimatorResult:
     """One estimator on one run, judged against the truth.
 
     ``position_error`` (n,) m and ``heading_error`` (n,) rad (signed) per sample; ``after``
-    and ``whole`` the error statistics after the skip distance (up to the first kidnapping)
-    and over the whole run; the counts of detections by status and of misassociations
-    (accepted, truth-explained, different segment) and of accepted detections the truth does
-    not explain; the NIS statistics of the accepted updates; divergence alarm times (s); for
-    an estimator that recovers, each search judged against the truth and, per kidnapping, how
-    it came back.
+    and ``whole`` the error statistics after the skip distance and from the first sample
+    (both up to the first kidnapping, the whole run when there is none); the counts of
+    detections by status and of misassociations (accepted, truth-explained, different
+    segment) and of accepted detections the truth does not explain; the NIS statistics of
+    the accepted updates; divergence alarm times (s); for an estimator that recovers, each
+    search judged against the truth and, per kidnapping, how it came back.
     """
 
     run: EstimatorRun
@@ -82,13 +84,46 @@ class EstimatorResult:
 
 
 @dataclass(frozen=True)
+class Calibration:
+    """The map-to-truth registration a run is scored with (one calibration of the set-up).
+
+    Attributes
+    ----------
+    method
+        ``leave-one-out``, ``runs`` or ``fixed`` (:class:`~.dataset_spec.CalibrationSpec`).
+    offset
+        (2,) the map frame is the world frame moved by this (m).
+    lag
+        Sensor samples lag the truth by this many samples.
+    runs
+        Names of the runs it was fitted on (none for ``fixed``).
+    agreement
+        Mean agreement over those runs at ``offset`` and ``lag`` (NaN for ``fixed``).
+    """
+
+    method: str
+    offset: Array
+    lag: int
+    runs: tuple[str, ...] = ()
+    agreement: float = float("nan")
+
+
+@dataclass(frozen=True)
 class ReplayResult:
-    """Everything a replay found (see :func:`replay`)."""
+    """Everything a replay found (see :func:`replay`).
+
+    ``calibration`` is the registration the run is scored with and ``agreement`` this run's
+    agreement under it; ``per_run`` is the registration fitted on this run's own samples, and
+    ``per_run_estimators`` the estimators scored under it: a diagnostic of how much the
+    results depend on fitting the registration on the samples scored."""
 
     dataset: Dataset
     log: RobotLog
     gmap: GroundMap
-    registration: Registration
+    calibration: Calibration
+    agreement: float
+    per_run: Registration
+    per_run_estimators: tuple[EstimatorResult, ...]
     start: Array
     odometry_world: Array
     distance: Array
@@ -106,6 +141,13 @@ class ReplayResult:
     def beam_estimators(self) -> tuple[EstimatorResult, ...]:
         """The estimators with beam updates (all but the odometry-only ones)."""
         return tuple(e for e in self.estimators if e.run.kind != "odometry")
+
+    @property
+    def whole(self) -> NDArray[np.bool_]:
+        """(n,) the samples judged from the first one: up to the first kidnapping (all when
+        there is none)."""
+        n = len(self.log.t)
+        return np.arange(n) < (self.kidnaps[0][0] if self.kidnaps else n)
 
     @property
     def kidnap_times(self) -> list[tuple[float, float]]:
@@ -146,27 +188,30 @@ def _checked_truth(ds: Dataset, log: RobotLog) -> Array:
     return log.truth
 
 
-def _register(ds: Dataset, log: RobotLog, gmap: GroundMap, truth: Array) -> Registration:
-    """The map registered to the truth from the thresholded sensor traces."""
+def registration_problem(ds: Dataset, log: RobotLog, gmap: GroundMap) -> RegistrationProblem:
+    """What the map of ``ds`` is registered against: the log's truth and its thresholded
+    sensor traces (:class:`InputError` for a log without truth or with the wrong sensors)."""
+    truth = _checked_truth(ds, log)
     white = np.column_stack(
         [log.sensors[:, j] > ds.sensor.mid for j in range(log.sensors.shape[1])]
     )
     robot = ds.robot
-    problem = RegistrationProblem(gmap, truth, white, robot.sensor_forward, robot.sensor_lateral)
-    return register_map(problem, ds.registration)
+    return RegistrationProblem(gmap, truth, white, robot.sensor_forward, robot.sensor_lateral)
 
 
 @dataclass(frozen=True)
 class _Judge:
     """What an estimator run is judged against: sample times (s), truth poses, distance
-    travelled (m), the samples judged, the kidnappings' times (s), the segment the truth
-    crossed at each detection, the map and its segments' start points (world frame)."""
+    travelled (m), the samples judged after the skip distance and from the first sample (both
+    up to the first kidnapping), the kidnappings' times (s), the segment the truth crossed at
+    each detection, the map and its segments' start points (world frame)."""
 
     ds: Dataset
     t: Array
     truth: Array
     distance: Array
     judged: NDArray[np.bool_]
+    whole: NDArray[np.bool_]
     kid_times: list[tuple[float, float]]
     true_segment: NDArray[np.int64]
     gmap: GroundMap
@@ -205,7 +250,7 @@ class _Judge:
             pos,
             head,
             error_summary(pos, head, self.judged, goal=ev.goal),
-            error_summary(pos, head, np.ones(len(t), dtype=bool), goal=ev.goal),
+            error_summary(pos, head, self.whole, goal=ev.goal),
             int(np.count_nonzero(acc)),
             int(np.count_nonzero(out.status == STATUS_CODES["no-candidate"])),
             int(np.count_nonzero(out.status == STATUS_CODES["ambiguous"])),
@@ -219,24 +264,33 @@ class _Judge:
         )
 
 
-def replay(ds: Dataset, log: RobotLog, gmap: GroundMap) -> ReplayResult:
-    """Register the map, extract detections, run every estimator of ``ds`` and judge them.
+class _Scored(NamedTuple):
+    """The estimators of a run under one registration, with what judged them."""
 
-    Raises
-    ------
-    InputError
-        When the log has no truth, or its sensor columns do not match the dataset's sensors.
-    """
+    inputs: ReplayInputs
+    det_time: Array
+    true_segment: NDArray[np.int64]
+    true_distance: Array
+    estimators: tuple[EstimatorResult, ...]
+
+
+def _score(
+    ds: Dataset,
+    log: RobotLog,
+    gmap: GroundMap,
+    det: Detections,
+    start: Array,
+    offset: Array,
+    lag: int,
+) -> _Scored:
+    """Every estimator of ``ds`` run and judged with the map moved by ``offset`` (m) and the
+    detections moved back by ``lag`` samples."""
     truth = _checked_truth(ds, log)
     t = log.t
-    sens = ds.sensor
-    reg = _register(ds, log, gmap, truth)
-    start = initial_pose(truth, samples=ds.registration.initial_samples)
-    det = detect_all(t, log.sensors, low=sens.low, high=sens.high)
     dt = float(np.median(np.diff(t)))
-    det_time = det.time - reg.lag * dt  # sensor time → odometry / truth time
+    det_time = det.time - lag * dt  # sensor time → odometry / truth time
     travels = wheel_travels(log.odometry, ds.robot.axle_length)
-    p0, p1 = gmap.shifted(reg.offset)
+    p0, p1 = gmap.shifted(offset)
     offsets = np.array([[ds.robot.sensor_forward, lat] for lat in ds.robot.sensor_lateral])
     inputs = ReplayInputs(
         t,
@@ -248,42 +302,100 @@ def replay(ds: Dataset, log: RobotLog, gmap: GroundMap) -> ReplayResult:
         gmap.normal,
         ds.robot.axle_length,
         start,
-        CellMap(gmap.white, gmap.cell, reg.offset),
+        CellMap(gmap.white, gmap.cell, offset),
         ds.evaluation.nis_window,
         ds.evaluation.nis_alarm,
     )
     tol = max(c.direction_tolerance for c in ds.estimators)
     tseg, tdist = true_segments(truth, inputs, tolerance=TRUTH_TOLERANCE, direction_tolerance=tol)
-    distance = distance_travelled(truth)
-    ev = ds.evaluation
-    kid = kidnappings(t, truth, speed=ev.kidnap_speed)
-    first_kidnap = kid[0][0] if kid else len(t)
-    judged = (distance >= ev.skip_distance) & (np.arange(len(t)) < first_kidnap)
-    judge = _Judge(ds, t, truth, distance, judged, kidnap_times(t, kid), tseg, gmap, p0)
+    judge = _Judge(ds, t, truth, *_judged(ds, t, truth), tseg, gmap, p0)
     results = []
     for cfg in ds.estimators:
         with threadpool_limits(limits=1, user_api="blas"):  # small matrices: threads only cost
             run = run_estimator(cfg, inputs)
         results.append(judge(cfg, run))
+    return _Scored(inputs, det_time, tseg, tdist, tuple(results))
+
+
+def _judged(
+    ds: Dataset, t: Array, truth: Array
+) -> tuple[Array, NDArray[np.bool_], NDArray[np.bool_], list[tuple[float, float]]]:
+    """Distance travelled (m), the samples judged after the skip distance and those judged
+    from the first sample (both up to the first kidnapping), and the kidnappings' times."""
+    distance = distance_travelled(truth)
+    ev = ds.evaluation
+    kid = kidnappings(t, truth, speed=ev.kidnap_speed)
+    first_kidnap = kid[0][0] if kid else len(t)
+    whole = np.arange(len(t)) < first_kidnap
+    return distance, (distance >= ev.skip_distance) & whole, whole, kidnap_times(t, kid)
+
+
+def replay(
+    ds: Dataset,
+    log: RobotLog,
+    gmap: GroundMap,
+    calibration: Calibration,
+    *,
+    per_run_diagnostic: bool = True,
+) -> ReplayResult:
+    """Extract detections, run every estimator of ``ds`` with the map registered by
+    ``calibration``, and judge them; also fit the registration on this run alone and, with
+    ``per_run_diagnostic``, score the estimators under it too (otherwise
+    ``per_run_estimators`` is empty).
+
+    Raises
+    ------
+    InputError
+        When the log has no truth, or its sensor columns do not match the dataset's sensors.
+    """
+    problem = registration_problem(ds, log, gmap)
+    truth = problem.truth
+    t = log.t
+    sens = ds.sensor
+    per_run = register_map(problem, ds.registration)
+    start = initial_pose(truth, samples=ds.registration.initial_samples)
+    det = detect_all(t, log.sensors, low=sens.low, high=sens.high)
+    scored = _score(ds, log, gmap, det, start, calibration.offset, calibration.lag)
+    diagnostic: tuple[EstimatorResult, ...] = ()
+    if per_run_diagnostic:
+        same = calibration.lag == per_run.lag and np.array_equal(calibration.offset, per_run.offset)
+        diagnostic = (
+            scored.estimators
+            if same
+            else _score(ds, log, gmap, det, start, per_run.offset, per_run.lag).estimators
+        )
+    travels = scored.inputs.travels
+    kid = kidnappings(t, truth, speed=ds.evaluation.kidnap_speed)
     ratios = fit_ratios(truth, travels.d_l, travels.d_r, axle=ds.robot.axle_length, exclude=kid)
+    distance, judged, _, _ = _judged(ds, t, truth)
     return ReplayResult(
         ds,
         log,
         gmap,
-        reg,
+        calibration,
+        agreement(problem, offset=calibration.offset, lag=calibration.lag),
+        per_run,
+        diagnostic,
         start,
         align_odometry(log.odometry, start),
         distance,
         det,
-        det_time,
-        tseg,
-        tdist,
-        (p0, p1),
+        scored.det_time,
+        scored.true_segment,
+        scored.true_distance,
+        (scored.inputs.p0, scored.inputs.p1),
         tuple(kid),
         judged,
-        tuple(results),
+        scored.estimators,
         ratios,
     )
 
 
-__all__ = ["EstimatorResult", "ReplayResult", "hysteresis_colour", "replay"]
+__all__ = [
+    "Calibration",
+    "EstimatorResult",
+    "ReplayResult",
+    "hysteresis_colour",
+    "registration_problem",
+    "replay",
+]

@@ -12,7 +12,8 @@ import pandas as pd
 
 from .engine import STATUS_NAMES
 from .recovery_judging import follows_kidnap
-from .run import ReplayResult
+from .run import EstimatorResult, ReplayResult
+from .tum import evo_errors, tum_text
 
 
 def summary_table(r: ReplayResult) -> pd.DataFrame:
@@ -21,14 +22,20 @@ def summary_table(r: ReplayResult) -> pd.DataFrame:
     judged_distance = (
         float(r.distance[r.judged].max() - r.distance[r.judged].min()) if r.judged.any() else 0.0
     )
+    assert r.log.truth is not None
+    whole = r.whole
+    t, truth = r.log.t[whole], r.log.truth[whole]
     rows = []
     for e in r.estimators:
         a, wh = e.after, e.whole
         used = e.run.kind != "odometry"
         final = e.run.states[-1]
+        evo = evo_errors(t, truth, e.run.states[whole])
         rows.append(
             {
                 "dataset": r.dataset.name,
+                "split": r.dataset.split,
+                "registration": r.calibration.method,
                 "estimator": e.run.name,
                 "kind": e.run.kind,
                 "judged_m": judged_distance,
@@ -41,6 +48,13 @@ def summary_table(r: ReplayResult) -> pd.DataFrame:
                 "goal_reached": bool(a.position_max <= r.dataset.evaluation.goal),
                 "whole_position_rms_m": wh.position_rms,
                 "whole_position_max_m": wh.position_max,
+                "whole_heading_rms_deg": float(np.degrees(wh.heading_rms)),
+                "whole_within_goal": wh.fraction_within_goal,
+                "evo_ape_translation_rms_m": evo.ape_translation_rms,
+                "evo_ape_translation_max_m": evo.ape_translation_max,
+                "evo_ape_rotation_rms_deg": evo.ape_rotation_rms,
+                "evo_rpe_translation_rms_m": evo.rpe_translation_rms,
+                "evo_rpe_rotation_rms_deg": evo.rpe_rotation_rms,
                 "detections": n_det,
                 "associated": e.accepted if used else 0,
                 "fraction_associated": e.accepted / n_det if used and n_det else float("nan"),
@@ -59,6 +73,125 @@ def summary_table(r: ReplayResult) -> pd.DataFrame:
             }
         )
     return pd.DataFrame(rows)
+
+
+def _scores(e: EstimatorResult, goal: float) -> dict[str, Any]:
+    """The errors of one estimator compared across registrations (m, degrees)."""
+    return {
+        "position_rms_m": e.after.position_rms,
+        "position_max_m": e.after.position_max,
+        "heading_rms_deg": float(np.degrees(e.after.heading_rms)),
+        "goal_reached": bool(e.after.position_max <= goal),
+        "whole_position_rms_m": e.whole.position_rms,
+        "whole_position_max_m": e.whole.position_max,
+        "misassociated": e.misassociated,
+    }
+
+
+PER_RUN_FIT_COLUMNS = [
+    "dataset",
+    "split",
+    "estimator",
+    "registration",
+    "offset_x_m",
+    "offset_y_m",
+    "lag_samples",
+    "per_run_offset_x_m",
+    "per_run_offset_y_m",
+    "per_run_lag_samples",
+    *(
+        f"{prefix}{c}"
+        for c in (
+            "position_rms_m",
+            "position_max_m",
+            "heading_rms_deg",
+            "goal_reached",
+            "whole_position_rms_m",
+            "whole_position_max_m",
+            "misassociated",
+        )
+        for prefix in ("", "per_run_")
+    ),
+    "position_rms_change_m",
+    "position_max_change_m",
+    "whole_position_rms_change_m",
+]
+
+
+def per_run_fit_table(r: ReplayResult) -> pd.DataFrame:
+    """The diagnostic of the per-run registration: per estimator, the scored errors (with the
+    set-up's calibration) beside those with the offset and lag fitted on this run's own
+    samples, and how much the scored ones moved (scored − per-run, m)."""
+    goal = r.dataset.evaluation.goal
+    cal, own = r.calibration, r.per_run
+    rows = []
+    for e, d in zip(r.estimators, r.per_run_estimators, strict=True):
+        s, p = _scores(e, goal), _scores(d, goal)
+        row: dict[str, Any] = {
+            "dataset": r.dataset.name,
+            "split": r.dataset.split,
+            "estimator": e.run.name,
+            "registration": cal.method,
+            "offset_x_m": float(cal.offset[0]),
+            "offset_y_m": float(cal.offset[1]),
+            "lag_samples": cal.lag,
+            "per_run_offset_x_m": float(own.offset[0]),
+            "per_run_offset_y_m": float(own.offset[1]),
+            "per_run_lag_samples": own.lag,
+        }
+        for k in s:
+            row[k], row[f"per_run_{k}"] = s[k], p[k]
+        row["position_rms_change_m"] = s["position_rms_m"] - p["position_rms_m"]
+        row["position_max_change_m"] = s["position_max_m"] - p["position_max_m"]
+        row["whole_position_rms_change_m"] = s["whole_position_rms_m"] - p["whole_position_rms_m"]
+        rows.append(row)
+    return pd.DataFrame(rows, columns=PER_RUN_FIT_COLUMNS)
+
+
+SPLIT_SUMMARY_COLUMNS = [
+    "split",
+    "estimator",
+    "runs",
+    "goal_reached",
+    "position_rms_mean_m",
+    "position_max_max_m",
+    "whole_position_rms_mean_m",
+    "whole_position_max_max_m",
+    "heading_rms_mean_deg",
+]
+
+
+def split_summary(summary: pd.DataFrame) -> pd.DataFrame:
+    """Per split (development, held-out) and estimator, over the runs of ``summary`` (rows of
+    :func:`summary_table`): how many runs, on how many the goal was reached, the mean RMS and
+    the largest maximum position error after the skip distance and from the first sample (m),
+    the mean heading RMS (deg)."""
+    rows = []
+    for (split, name), g in summary.groupby(["split", "estimator"], sort=True):
+        rows.append(
+            {
+                "split": split,
+                "estimator": name,
+                "runs": len(g),
+                "goal_reached": int(g["goal_reached"].astype(bool).sum()),
+                "position_rms_mean_m": float(g["position_rms_m"].mean()),
+                "position_max_max_m": float(g["position_max_m"].max()),
+                "whole_position_rms_mean_m": float(g["whole_position_rms_m"].mean()),
+                "whole_position_max_max_m": float(g["whole_position_max_m"].max()),
+                "heading_rms_mean_deg": float(g["heading_rms_deg"].mean()),
+            }
+        )
+    return pd.DataFrame(rows, columns=SPLIT_SUMMARY_COLUMNS)
+
+
+def tum_files(r: ReplayResult) -> dict[str, bytes]:
+    """The TUM trajectory files of a replay by file name: ``truth.txt`` and one
+    ``ESTIMATOR.txt`` per estimator, every sample (:func:`~.tum.tum_text`)."""
+    assert r.log.truth is not None
+    out = {"truth.txt": tum_text(r.log.t, r.log.truth)}
+    for e in r.estimators:
+        out[f"{e.run.name}.txt"] = tum_text(r.log.t, e.run.states)
+    return out
 
 
 def ratios_table(r: ReplayResult) -> pd.DataFrame:
@@ -355,12 +488,13 @@ def kidnap_recoveries_table(r: ReplayResult) -> pd.DataFrame:
 def black_cells(r: ReplayResult) -> np.ndarray:
     """Lower-left corners (world frame, m) of the map's black cells."""
     ii, jj = np.nonzero(~r.gmap.white)
-    return np.column_stack([ii, jj]) * r.gmap.cell - r.registration.offset
+    return np.column_stack([ii, jj]) * r.gmap.cell - r.calibration.offset
 
 
 def registration_grid(r: ReplayResult) -> pd.DataFrame:
-    """The registration's search grid: agreement per lag (samples) and offset (m)."""
-    reg = r.registration
+    """The per-run registration's search grid (this run's own samples): agreement per lag
+    (samples) and offset (m)."""
+    reg = r.per_run
     return pd.DataFrame(
         [
             {
@@ -377,20 +511,32 @@ def registration_grid(r: ReplayResult) -> pd.DataFrame:
 
 
 def registration_record(r: ReplayResult) -> dict[str, Any]:
-    """The registration found (``registration.json``): offset, lag, agreement with and
-    without it, the search's extent, the initial pose, and the share of detections the truth
-    explains."""
-    reg = r.registration
+    """The registration (``registration.json``): the offset, lag and method the run is scored
+    with, this run's agreement under it and the calibration runs' mean agreement; the per-run
+    fit on this run's own samples (a diagnostic) and the agreement without registration; the
+    searches' extent, the initial pose, and the share of detections the truth explains."""
+    cal, own = r.calibration, r.per_run
     spec = r.dataset.registration
     return {
         "method": "grid search maximizing agreement of thresholded sensors with the map",
-        "offset_m": [float(reg.offset[0]), float(reg.offset[1])],
-        "lag_samples": reg.lag,
-        "agreement": reg.agreement,
-        "agreement_unregistered": reg.agreement_unregistered,
+        "calibration": cal.method,
+        "calibration_runs": list(cal.runs),
+        "offset_m": [float(cal.offset[0]), float(cal.offset[1])],
+        "lag_samples": cal.lag,
+        "agreement": r.agreement,
+        "calibration_agreement": cal.agreement,
+        "per_run_offset_m": [float(own.offset[0]), float(own.offset[1])],
+        "per_run_lag_samples": own.lag,
+        "per_run_agreement": own.agreement,
+        "agreement_unregistered": own.agreement_unregistered,
         "grid_step_m": spec.step,
         "max_offset_m": spec.max_offset,
-        "lags_searched": [int(x) for x in reg.lags],
+        "lags_searched": [int(x) for x in own.lags],
+        "calibration_lags_searched": list(
+            range(r.dataset.calibration.lag_min, r.dataset.calibration.lag_max + 1)
+        )
+        if cal.method != "fixed"
+        else [cal.lag],
         "initial_pose": [float(x) for x in r.start],
         "detections_explained_by_truth": float(np.mean(r.true_segment >= 0))
         if len(r.true_segment)

@@ -2,16 +2,20 @@
 motion-capture truth.
 
 Writes ``results/replay/DATASET/KEY/``: ``summary`` (per estimator: position and heading error
-after the skip distance and over the run, detections associated, misassociations, NIS,
-alarms, final scale ratios), ``ratios`` (the estimators' wheel and axle ratios against those
-fitted from the truth), ``errors.csv`` (per estimator and sample: estimate and errors over
-time and distance), ``paths.csv`` (truth, aligned odometry and estimates), ``detections.csv``,
-``associations.csv``, ``alarms.csv`` (divergence alarms and the kidnappings they follow),
-``recoveries`` (each search of an estimator that recovers, judged against the truth) and
-``kidnap_recoveries`` (per kidnapping and recovering estimator: time and distance to recover,
-error after), ``registration.json`` and ``registration_grid.csv``, figures
-(``figures/*.png``) and ``log.mcap`` for Foxglove. The key covers the resolved dataset file and
-the SHA-256 of every data file it reads, not where they are.
+after the skip distance and from the first sample, evo's APE and RPE, detections associated,
+misassociations, NIS, alarms, final scale ratios), ``per_run_fit`` (the same errors with the
+registration fitted on the run itself, a diagnostic), ``ratios`` (the estimators' wheel and axle
+ratios against those fitted from the truth), ``errors.csv`` (per estimator and sample: estimate
+and errors over time and distance), ``paths.csv`` (truth, aligned odometry and estimates),
+``detections.csv``, ``associations.csv``, ``alarms.csv`` (divergence alarms and the kidnappings
+they follow), ``recoveries`` (each search of an estimator that recovers, judged against the
+truth) and ``kidnap_recoveries`` (per kidnapping and recovering estimator: time and distance to
+recover, error after), ``registration.json`` and ``registration_grid.csv``, the truth and every
+estimate as TUM trajectories (``trajectories/*.txt``), figures (``figures/*.png``) and
+``log.mcap`` for Foxglove. The run is scored with the registration its ``[calibration]``
+declares (fitted on other runs, never on its own samples). The key covers the resolved dataset
+file, the SHA-256 of every data file it reads and of every calibration run's, not where they
+are.
 """
 
 from __future__ import annotations
@@ -37,10 +41,11 @@ from ..plots.replay import (
 from ..replay.analysis import CHI2_1_99
 from ..replay.dataset import list_datasets, load_dataset
 from ..replay.dataset_spec import Dataset
-from ..replay.groundmap import load_ground_map
+from ..replay.groundmap import GroundMap, load_ground_map
 from ..replay.log import read_log
 from ..replay.mcap_out import replay_log
-from ..replay.run import ReplayResult, replay
+from ..replay.registration import agreement_grid, pooled_registration, search_grid
+from ..replay.run import Calibration, ReplayResult, registration_problem, replay
 from ..replay.tables import (
     alarms_table,
     associations_table,
@@ -49,11 +54,13 @@ from ..replay.tables import (
     kidnap_recoveries_table,
     kidnaps_table,
     paths_table,
+    per_run_fit_table,
     ratios_table,
     recoveries_table,
     registration_grid,
     registration_record,
     summary_table,
+    tum_files,
 )
 from .context import StageContext, StageResult, claim, done
 from .tables import read_table, table_bytes, write_table
@@ -63,6 +70,7 @@ ENGINE = "replay-single-run"
 
 REPLAY_TABLES: tuple[str, ...] = (
     "summary",
+    "per_run_fit",
     "ratios",
     "errors",
     "paths",
@@ -75,6 +83,8 @@ REPLAY_TABLES: tuple[str, ...] = (
     "registration_grid",
 )
 """The table stems a replay artifact may hold (``<stem>.csv``)."""
+TUM_DIR = "trajectories"
+"""Folder of the artifact holding the TUM trajectory files (``truth.txt``, ``ESTIMATOR.txt``)."""
 OPTIONAL_TABLES = frozenset({"kidnaps", "recoveries", "kidnap_recoveries"})
 """Tables written only when the run has kidnappings / recovering estimators."""
 
@@ -111,19 +121,77 @@ def data_files(ds: Dataset) -> list[Path]:
     return [*files, Path(ds.map.path)]
 
 
-def replay_params(ds: Dataset) -> dict[str, Any]:
-    """The stage's parameters: the resolved dataset with paths reduced to their names, and the
-    SHA-256 of every data file (so moving the checkout keeps the key, editing data changes
-    it)."""
+def _portable(ds: Dataset) -> dict[str, Any]:
+    """The resolved dataset with every path reduced to its name."""
     d = ds.to_dict()
     d["source"] = Path(ds.source).name
     d["log"]["path"] = Path(ds.log.path).name
     d["map"]["path"] = Path(ds.map.path).name
+    d["calibration"]["runs"] = [Path(r).stem for r in ds.calibration.runs]
+    return d
+
+
+def _data_sha256(ds: Dataset) -> dict[str, str]:
+    return {f"{f.parent.name}/{f.name}": sha256_file(f) for f in data_files(ds)}
+
+
+def replay_params(ds: Dataset) -> dict[str, Any]:
+    """The stage's parameters: the resolved dataset with paths reduced to their names, the
+    SHA-256 of every data file (so moving the checkout keeps the key, editing data changes
+    it), and of each calibration run what its registration reads (log, map, robot, sensor)
+    with the SHA-256 of its data files."""
+    calibration = {}
+    for f in ds.calibration_runs():
+        other = load_dataset(f)
+        d = _portable(other)
+        calibration[Path(f).stem] = {
+            **{k: d[k] for k in ("log", "map", "robot", "sensor")},
+            "data_sha256": _data_sha256(other),
+        }
     return {
         "engine": ENGINE,
-        "dataset": d,
-        "data_sha256": {f"{f.parent.name}/{f.name}": sha256_file(f) for f in data_files(ds)},
+        "dataset": _portable(ds),
+        "data_sha256": _data_sha256(ds),
+        "calibration_runs": calibration,
     }
+
+
+def _ground_map(ds: Dataset) -> GroundMap:
+    return load_ground_map(
+        ds.map.path, resolution=ds.map.resolution, cell=ds.map.cell, white_above=ds.map.white_above
+    )
+
+
+_GRIDS: dict[tuple[str, str, bytes, bytes], np.ndarray] = {}
+"""Agreement grids of calibration runs already computed in this process, by dataset file,
+the hash of its data, and the grid searched."""
+
+
+def _calibration_grid(file: str, offsets: np.ndarray, lags: np.ndarray) -> np.ndarray:
+    """The agreement grid of the calibration run ``file`` (a dataset file) over ``lags`` and
+    ``offsets × offsets`` (kept for the process: every run of a set-up uses the others)."""
+    ds = load_dataset(file)
+    digest = json.dumps(_data_sha256(ds), sort_keys=True)
+    key = (file, digest, offsets.tobytes(), lags.tobytes())
+    if key not in _GRIDS:
+        problem = registration_problem(ds, read_log(ds.log), _ground_map(ds))
+        _GRIDS[key] = agreement_grid(problem, offsets, lags)
+    return _GRIDS[key]
+
+
+def calibration_of(ds: Dataset) -> Calibration:
+    """The registration ``ds`` is scored with (its ``[calibration]``): the declared offset and
+    lag, or the pooled fit (:func:`~pipeline.replay.registration.pooled_registration`) over
+    its calibration runs on the offsets of its ``[registration]`` and the calibration's
+    lags."""
+    cal = ds.calibration
+    if cal.method == "fixed":
+        return Calibration("fixed", np.array(cal.offset, dtype=float), cal.lag)
+    offsets, lags = search_grid(ds.registration, cal.lag_min, cal.lag_max)
+    runs = ds.calibration_runs()
+    grids = [_calibration_grid(f, offsets, lags) for f in runs]
+    offset, lag, agreement = pooled_registration(grids, offsets, lags)
+    return Calibration(cal.method, offset, lag, tuple(Path(f).stem for f in runs), agreement)
 
 
 def run_replay(ctx: StageContext, ds: Dataset) -> StageResult:
@@ -132,14 +200,8 @@ def run_replay(ctx: StageContext, ds: Dataset) -> StageResult:
     with claim(ctx, STAGE, ds.name, {}, params) as (key, found):
         if found:
             return found
-        log = read_log(ds.log)
-        gmap = load_ground_map(
-            ds.map.path,
-            resolution=ds.map.resolution,
-            cell=ds.map.cell,
-            white_above=ds.map.white_above,
-        )
-        result = replay(ds, log, gmap)
+        calibration = calibration_of(ds)
+        result = replay(ds, read_log(ds.log), _ground_map(ds), calibration)
         with ctx.store.open(STAGE, ds.name, key) as w:
             write_replay(w, result)
             path = ctx.store.commit(w, params=params, inputs={})
@@ -159,6 +221,7 @@ def write_replay(w: Any, r: ReplayResult) -> None:
     """Write every table, figure and the MCAP log of a replay into the artifact ``w``."""
     recovering = any(c.recovery is not None for c in r.dataset.estimators)
     write_table(w, "summary", summary_table(r))
+    write_table(w, "per_run_fit", per_run_fit_table(r))
     write_table(w, "ratios", ratios_table(r))
     errors = errors_table(r)
     w.write_bytes("errors.csv", table_bytes(errors))
@@ -177,6 +240,8 @@ def write_replay(w: Any, r: ReplayResult) -> None:
         write_table(w, "kidnap_recoveries", kidnap_recoveries_table(r))
     w.write_bytes("registration_grid.csv", table_bytes(registration_grid(r)))
     w.write_json("registration.json", registration_record(r))
+    for name, text in tum_files(r).items():
+        w.write_bytes(f"{TUM_DIR}/{name}", text)
     figs = replay_figures(
         r, errors=errors, paths=paths, assoc=assoc, alarms=alarms, recoveries=recoveries
     )
@@ -198,7 +263,7 @@ def replay_figures(
     """The replay's figures by file name, drawn from its tables: errors, paths and
     registration always, NIS with beam updates, recovery with a recovering estimator."""
     ds = r.dataset
-    reg = r.registration
+    reg = r.per_run
     kid = r.kidnap_times
     ev = ds.evaluation
     a = int(np.nonzero(reg.lags == reg.lag)[0][0])
@@ -209,15 +274,17 @@ def replay_figures(
             + (" (up to the first kidnapping)" if kid else ""),
             r.gmap.white,
             r.gmap.cell,
-            -r.registration.offset,
+            -r.calibration.offset,
             paths,
             kid[0][0] if kid else None,
         ),
         "registration.png": registration_figure(
-            f"{ds.name}: agreement at lag {reg.lag} (best {reg.agreement:.3f})",
+            f"{ds.name}: agreement at lag {reg.lag} (per-run best {reg.agreement:.3f}, "
+            f"scored {r.calibration.method} {r.agreement:.3f} at lag {r.calibration.lag})",
             reg.offsets,
             reg.grid[a],
             (float(reg.offset[0]), float(reg.offset[1])),
+            (float(r.calibration.offset[0]), float(r.calibration.offset[1])),
         ),
     }
     if len(assoc):

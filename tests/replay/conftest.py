@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
+import re
 from pathlib import Path
 
 import pytest
 
 from pipeline.replay.dataset import load_dataset
-from pipeline.replay.dataset_spec import Dataset
+from pipeline.replay.dataset_spec import CalibrationSpec, Dataset
 from pipeline.replay.groundmap import GroundMap, load_ground_map
 from pipeline.replay.log import read_log
 from pipeline.replay.run import ReplayResult, replay
+from pipeline.stages.replay import calibration_of
 
 from ..conftest import SCENARIOS
 
@@ -25,16 +28,35 @@ def load(name: str) -> tuple[Dataset, GroundMap]:
     )
 
 
+def calibrated_on(ds: Dataset, *runs: str) -> Dataset:
+    """``ds`` calibrated on the named shipped runs (``runs``): quicker than leaving one out of
+    all seven, whose longest run takes seconds to register."""
+    files = tuple(str((DATASETS / f"{n}.toml").resolve()) for n in runs)
+    return dataclasses.replace(ds, calibration=CalibrationSpec("runs", files, -3, 3))
+
+
+def load_quick(name: str, *runs: str) -> tuple[Dataset, GroundMap]:
+    """A shipped dataset calibrated on ``runs`` (default random_2, or random_1 for
+    random_2), and its map."""
+    ds, gmap = load(name)
+    return calibrated_on(
+        ds, *(runs or (("random_1",) if name == "random_2" else ("random_2",)))
+    ), gmap
+
+
 @pytest.fixture(scope="session")
 def random_1() -> ReplayResult:
-    """random_1 replayed through its three estimators (about a second)."""
-    ds, gmap = load("random_1")
-    return replay(ds, read_log(ds.log), gmap)
+    """random_1 calibrated on random_2 and replayed through its estimators (a few seconds:
+    each estimator twice, with that calibration and with the per-run fit)."""
+    ds, gmap = load_quick("random_1")
+    return replay(ds, read_log(ds.log), gmap, calibration_of(ds))
 
 
 def dataset_text(path: Path, **replace: str) -> str:
-    """A shipped dataset's text with absolute data paths and lines replaced (key → line)."""
+    """A shipped dataset's text with absolute data paths and calibration runs, and lines
+    replaced (key → line)."""
     text = path.read_text().replace('"../data/', f'"{SCENARIOS}/data/')
+    text = re.sub(r'^    "([\w.-]+)",$', rf'    "{DATASETS}/\1.toml",', text, flags=re.M)
     for old, new in replace.items():
         lines = [new if ln.startswith(old) else ln for ln in text.splitlines()]
         text = "\n".join(lines) + "\n"

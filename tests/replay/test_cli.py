@@ -47,7 +47,8 @@ def test_replay_writes_an_artifact_and_to_bag_writes_a_bag(tmp_path: Path) -> No
     text = "\n".join(
         f'path = "{bag}"' if ln.startswith("path = ") and "slow_2" in ln else ln
         for ln in text.splitlines()
-        if not ln.startswith("rate = ")
+        # the bag is forward_x_minus_slow_2 again: left out of its calibration like it
+        if not ln.startswith("rate = ") and not ln.endswith('forward_x_minus_slow_2.toml",')
     )
     bag_ds.write_text(text.replace('name = "forward_x_minus_slow_2"', 'name = "bagged"') + "\n")
     res = run("--results", str(tmp_path / "r"), "replay", str(bag_ds))

@@ -17,11 +17,11 @@ from pipeline.replay.dataset_spec import LogSpec
 from pipeline.replay.log import read_log, read_thymio_text
 from pipeline.replay.mcap_out import REPLAY_SCHEMAS
 from pipeline.replay.ros2 import read_ros2_bag, write_ros2_bag
-from pipeline.replay.run import ReplayResult, replay
+from pipeline.replay.run import Calibration, ReplayResult, replay
 from pipeline.stages import StageContext
 from pipeline.stages.replay import run_replay
 
-from .conftest import DATA, load
+from .conftest import DATA, load, load_quick
 
 
 def test_random_1_beam_updates_reach_the_goal_and_odometry_does_not(
@@ -35,9 +35,9 @@ def test_random_1_beam_updates_reach_the_goal_and_odometry_does_not(
         assert e.after.position_max < goal  # within 3 cm after the first 20 cm
         assert e.after.position_rms < odo.after.position_rms / 3
         assert e.accepted == len(random_1.detections)
-    assert (
-        random_1.registration.agreement > 0.9 > 0.6 > random_1.registration.agreement_unregistered
-    )
+    assert random_1.per_run.agreement > 0.9 > 0.6 > random_1.per_run.agreement_unregistered
+    # scored with random_2's registration: it agrees less with random_1 than random_1's own
+    assert random_1.per_run.agreement > random_1.agreement > 0.8
     # the self-calibrating filter finds the left wheel and the axle short, like the truth fit
     assert cal.run.states[-1, 3] == pytest.approx(random_1.ratios.k_l, abs=0.01)
     assert cal.run.states[-1, 5] == pytest.approx(random_1.ratios.k_b, abs=0.02)
@@ -46,6 +46,7 @@ def test_random_1_beam_updates_reach_the_goal_and_odometry_does_not(
 
 def test_a_ros2_bag_of_a_run_gives_the_same_replay(tmp_path: Path) -> None:
     ds, gmap = load("random_1")
+    cal = Calibration("fixed", np.array([-0.0175, 0.0075]), 1)
     text = read_thymio_text(ds.log.path, ds.log.rate)
     quats = np.loadtxt(Path(ds.log.path) / "odom_quaternion.txt")
     bag = tmp_path / "random_1.mcap"
@@ -57,8 +58,9 @@ def test_a_ros2_bag_of_a_run_gives_the_same_replay(tmp_path: Path) -> None:
     assert np.array_equal(from_bag.sensors, text.sensors)
     assert from_bag.truth is not None and text.truth is not None
     assert np.allclose(from_bag.truth, text.truth, atol=1e-12, rtol=0)
-    a, b = replay(ds, text, gmap), replay(ds, from_bag, gmap)
-    assert a.registration.offset.tolist() == b.registration.offset.tolist()
+    a = replay(ds, text, gmap, cal, per_run_diagnostic=False)
+    b = replay(ds, from_bag, gmap, cal, per_run_diagnostic=False)
+    assert a.per_run.offset.tolist() == b.per_run.offset.tolist()
     for ea, eb in zip(a.estimators, b.estimators, strict=True):
         assert np.array_equal(ea.run.outcomes.status, eb.run.outcomes.status)
         assert np.array_equal(ea.run.outcomes.segment, eb.run.outcomes.segment)
@@ -89,7 +91,7 @@ def test_thymio_reader_names_the_bad_file_and_line(tmp_path: Path) -> None:
 
 
 def test_the_stage_writes_a_deterministic_artifact_and_an_mcap_log(tmp_path: Path) -> None:
-    ds, _ = load("forward_x_minus_slow_1")
+    ds, _ = load_quick("forward_x_minus_slow_1")
     paths = []
     for name in ("a", "b"):
         ctx = StageContext(ArtifactStore(tmp_path / name, ["test"]), echo=lambda m: None)

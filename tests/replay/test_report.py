@@ -11,13 +11,13 @@ from pipeline.stages import StageContext
 from pipeline.stages.replay import run_replay
 from pipeline.stages.report import render, replay_section
 
-from .conftest import load
+from .conftest import load_quick
 
 
 def test_real_data_section_lists_every_replayed_dataset(tmp_path: Path) -> None:
     ctx = StageContext(ArtifactStore(tmp_path, ["test"]), echo=lambda m: None)
     assert replay_section(ctx) is None
-    ds, _ = load("forward_x_minus_slow_1")
+    ds, _ = load_quick("forward_x_minus_slow_1")
     res = run_replay(ctx, ds)
     found = replay_section(ctx)
     assert found is not None
@@ -31,7 +31,18 @@ def test_real_data_section_lists_every_replayed_dataset(tmp_path: Path) -> None:
         "self-calibrating",
     ]
     assert "replay_kidnap_recoveries" not in sec.tables  # no kidnapping, no recovery
-    assert sec.tables["replay_registration"]["agreement"].iloc[0] > 0.85
+    reg = sec.tables["replay_registration"].iloc[0]
+    assert reg["registration"] == "runs"  # calibrated on random_2
+    assert reg["per_run_agreement"] > 0.85 > reg["agreement"]  # its own fit agrees more
+    assert summary["split"].unique().tolist() == ["held-out"]
+    assert {"whole_position_rms_m", "whole_heading_rms_deg", "evo_ape_translation_rms_m"} <= set(
+        summary.columns
+    )
+    splits = sec.tables["replay_split_summary"]
+    assert splits["split"].tolist() == ["held-out"] * 4 and splits["runs"].tolist() == [1] * 4
+    per_run = sec.tables["replay_per_run_fit"]
+    assert per_run["estimator"].tolist() == summary["estimator"].tolist()
+    assert (per_run["position_rms_m"] == summary["position_rms_m"]).all()
     assert "fitted-from-truth" in set(sec.tables["replay_ratios"]["source"])
     text = render([sec], prefix="")
     assert "## Real data" in text and "replay_forward_x_minus_slow_1_errors.png" in text

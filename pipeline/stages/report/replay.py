@@ -7,6 +7,7 @@ from typing import Any
 import pandas as pd
 
 from ...plots.replay import errors_figure as replay_errors_figure
+from ...replay.tables import split_summary
 from ..context import StageContext
 from ..replay import STAGE as REPLAY
 from ..replay import read_registration, read_replay_table
@@ -15,13 +16,21 @@ from .section import FoundSection, Section, present
 
 REPLAY_COLUMNS = [
     "dataset",
+    "split",
+    "registration",
     "estimator",
     "position_rms_m",
     "position_max_m",
     "position_final_m",
     "heading_rms_deg",
     "goal_reached",
+    "whole_position_rms_m",
     "whole_position_max_m",
+    "whole_heading_rms_deg",
+    "evo_ape_translation_rms_m",
+    "evo_ape_rotation_rms_deg",
+    "evo_rpe_translation_rms_m",
+    "evo_rpe_rotation_rms_deg",
     "fraction_associated",
     "misassociated",
     "nis_mean",
@@ -32,9 +41,17 @@ REPLAY_COLUMNS = [
 ]
 REPLAY_TEXT = (
     "Recorded runs of the Thymio ground-localisation dataset (Wang et al., DARS 2016; LGPL "
-    "v3) replayed through each estimator, against motion-capture truth. Errors after the "
-    "first 20 cm of travel (up to the first kidnapping), in m and degrees; the goal is 3 "
-    "cm; `fraction_associated` is of the detections (colour changes under a sensor); "
+    "v3) replayed through each estimator, against motion-capture truth. Each run is scored "
+    "with the map offset and sensor lag its `registration` names (`leave-one-out`: fitted "
+    "on the other runs, never on the run scored); `replay_per_run_fit` gives the same "
+    "errors with the offset and lag fitted on the run itself, a diagnostic. `split`: "
+    "`development` runs (noise values, rules and thresholds were chosen on them) and "
+    "`held-out` runs; `replay_split_summary` summarizes each split apart. Errors after the "
+    "first 20 cm of travel and, as `whole_*`, from the first sample (both up to the first "
+    "kidnapping), in m and degrees; the goal is 3 cm. `evo_*`: evo's absolute and relative "
+    "pose errors (no alignment; RPE over 0.2 m of travel) on the same samples, from the TUM "
+    "trajectories in the artifact; its APE translation RMS is `whole_position_rms_m`. "
+    "`fraction_associated` is of the detections (colour changes under a sensor); "
     "`misassociated` counts accepted detections whose line differs from the one the truth "
     "crossed; NIS is the normalized innovation squared of the accepted updates (1 on "
     "average and 5 % above 3.84 for a consistent filter); alarms are divergence alarms "
@@ -50,10 +67,15 @@ def registration_row(dataset: str, registration: dict[str, Any]) -> dict[str, An
     """One row of the ``replay_registration`` table from a replay's ``registration.json``."""
     return {
         "dataset": dataset,
+        "registration": registration["calibration"],
         "offset_x_m": registration["offset_m"][0],
         "offset_y_m": registration["offset_m"][1],
         "lag_samples": registration["lag_samples"],
         "agreement": registration["agreement"],
+        "per_run_offset_x_m": registration["per_run_offset_m"][0],
+        "per_run_offset_y_m": registration["per_run_offset_m"][1],
+        "per_run_lag_samples": registration["per_run_lag_samples"],
+        "per_run_agreement": registration["per_run_agreement"],
         "agreement_unregistered": registration["agreement_unregistered"],
         "explained_by_truth": registration["detections_explained_by_truth"],
     }
@@ -68,11 +90,12 @@ def replay_section(ctx: StageContext) -> FoundSection | None:
     store = ctx.store
     sec = Section("Real data: recorded Thymio runs (replay)")
     sec.text.append(REPLAY_TEXT)
-    summaries, ratios, regs, kidnaps, recovered = [], [], [], [], []
+    summaries, ratios, regs, kidnaps, recovered, per_run = [], [], [], [], [], []
     for art, key in keys.items():
         name = art.split("/", 1)[1]
         summaries.append(required(read_replay_table(store, name, key, "summary"), art))
         ratios.append(required(read_replay_table(store, name, key, "ratios"), art))
+        per_run.append(required(read_replay_table(store, name, key, "per_run_fit"), art))
         regs.append(registration_row(name, read_registration(store, name, key)))
         if (table := read_replay_table(store, name, key, "kidnaps")) is not None:
             kidnaps.append(table.assign(dataset=name))
@@ -85,6 +108,8 @@ def replay_section(ctx: StageContext) -> FoundSection | None:
         )
     summary = pd.concat(summaries, ignore_index=True)
     sec.tables["replay_summary"] = summary[present(summary, REPLAY_COLUMNS)]
+    sec.tables["replay_split_summary"] = split_summary(summary)
+    sec.tables["replay_per_run_fit"] = pd.concat(per_run, ignore_index=True)
     sec.tables["replay_registration"] = pd.DataFrame(regs)
     sec.tables["replay_ratios"] = pd.concat(ratios, ignore_index=True)
     if kidnaps:
