@@ -19,7 +19,7 @@ from .common import ForceOption, echo_listing, handle_errors, settings, stage_co
 
 def _dataset_row(file: Path) -> tuple[str, str, str]:
     ds = load_dataset(file)
-    return ds.name, ds.log.format, ds.description
+    return ds.name, ds.split, f"{ds.log.format}: {ds.description}"
 
 
 @handle_errors
@@ -45,9 +45,11 @@ def replay(
 ) -> None:
     """Replay recorded robot runs through every estimator of their dataset files.
 
-    Reads the dataset files (SCENARIOS/datasets/*.toml), the logs and maps they name; writes
-    results/replay/NAME/KEY/ (summary, ratios, errors, detections, associations, alarms,
-    registration, figures, log.mcap). With --to-bag it writes only that file."""
+    Reads the dataset files (SCENARIOS/datasets/*.toml), the logs and maps they name, and those
+    of their calibration runs; writes results/replay/NAME/KEY/ (summary, per_run_fit, ratios,
+    errors, detections, associations, alarms, registration, TUM trajectories, figures,
+    log.mcap). --list shows each dataset's split (development or held-out). With --to-bag it
+    writes only that file."""
     directory = settings(ctx).scenarios / DATASET_DIR
     if list_only:
         files = list_datasets(directory)

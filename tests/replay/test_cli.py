@@ -23,8 +23,21 @@ def run(*args: str):  # type: ignore[no-untyped-def]
 def test_list_and_help() -> None:
     res = run("replay", "--list")
     assert res.exit_code == 0, res.output
-    names = [ln.split()[0] for ln in res.output.splitlines() if ln.strip()]
+    rows = [ln.split() for ln in res.output.splitlines() if ln.strip()]
+    names = [r[0] for r in rows]
     assert names == sorted(p.stem for p in DATASETS.glob("*.toml"))
+    split = {r[0]: r[1] for r in rows}
+    assert {n for n, s in split.items() if s == "development"} == {
+        "random_2",
+        "forward_diagonal_minus",
+        "forward_x_minus_slow_3",
+        "random_long",
+    }
+    assert {n for n, s in split.items() if s == "held-out"} == {
+        "random_1",
+        "forward_x_minus_slow_1",
+        "forward_x_minus_slow_2",
+    }
     assert {"random_1", "random_long", "forward_x_minus_slow_1"} <= set(names)
     text = " ".join(run("replay", "--help").output.split())
     assert "Reads" in text and "writes" in text
@@ -68,6 +81,12 @@ def test_replay_writes_an_artifact_and_to_bag_writes_a_bag(tmp_path: Path) -> No
         ({"format = ": 'format = "rosbag"'}, "log.format", "must be one of"),
         ({"rate = ": "rate = 10.0\ncolour = 1"}, "log.colour", "unknown field"),
         ({'path = "': 'path = "/nonexistent/run"'}, "log.path", "no such directory"),
+        ({"split = ": 'split = "test"'}, "split", "must be one of development, held-out"),
+        ({"split = ": ""}, "split", "missing required field"),
+        ({"method = ": 'method = "per-run"'}, "calibration.method", "must be one of"),
+        ({'    "': '    "nope",'}, "calibration.runs[0]", "no such dataset file"),
+        ({"method = ": 'method = "fixed"'}, "calibration.offset", "missing required field"),
+        ({"lag_max = 3": "lag_max = -4"}, "registration.lag_max", "at least lag_min"),
     ],
 )
 def test_bad_dataset_is_one_line_exit_2(
@@ -81,6 +100,27 @@ def test_bad_dataset_is_one_line_exit_2(
     assert len(lines) == 1 and lines[0].startswith(f"error: {bad}: {field}: "), lines
     assert message in lines[0] and "Traceback" not in res.output
     assert not (tmp_path / "r").exists()
+
+
+def test_calibration_runs_must_leave_the_scored_run_out(tmp_path: Path) -> None:
+    bad = tmp_path / "random_1.toml"
+    text = dataset_text(DATASETS / "random_1.toml", **{"method = ": 'method = "runs"'})
+    bad.write_text(text.replace(f'"{DATASETS}/random_1.toml"', f'"{bad}"'))
+    res = run("--results", str(tmp_path / "r"), "replay", str(bad))
+    assert res.exit_code == 2
+    assert res.stderr.strip() == (
+        f"error: {bad}: calibration.runs[0]: the run scored cannot be one of its calibration "
+        "runs (use leave-one-out)"
+    )
+    alone = tmp_path / "alone.toml"
+    alone.write_text(
+        text.replace('method = "runs"', 'method = "leave-one-out"').replace(
+            "runs = [\n", f'runs = ["{alone}"]\nunused = [\n'
+        )
+    )
+    res = run("--results", str(tmp_path / "r"), "replay", str(alone))
+    assert res.exit_code == 2
+    assert "calibration.runs: leave-one-out needs at least one run other than this" in res.stderr
 
 
 def test_unknown_dataset_name_is_exit_2(tmp_path: Path) -> None:

@@ -26,8 +26,12 @@ from pipeline.replay.detections import detect_all, detect_changes, hysteresis_co
 from pipeline.replay.groundmap import grid_from_cells
 from pipeline.replay.registration import (
     RegistrationProblem,
+    agreement,
+    agreement_grid,
     align_odometry,
+    pooled_registration,
     register_map,
+    search_grid,
     sensor_points,
 )
 
@@ -79,6 +83,55 @@ def test_registration_recovers_a_known_offset_and_lag() -> None:
     )
     assert reg.offset == pytest.approx(offset) and reg.lag == lag
     assert reg.agreement > 0.99 and reg.agreement_unregistered < 0.7
+
+
+def _synthetic_run(
+    seed: int, offset: tuple[float, float], lag: int, n: int = 300
+) -> RegistrationProblem:
+    """A run over a random 30 x 30 cell floor whose sensors see it moved by ``offset`` and
+    ``lag`` samples late."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    g = grid_from_cells(np.random.default_rng(14).random((30, 30)) > 0.5, 0.03)
+    t = np.arange(n) * 0.1
+    c = rng.uniform(0.3, 0.6, 2)
+    truth = np.column_stack(
+        [c[0] + 0.2 * np.cos(0.05 * t), c[1] + 0.2 * np.sin(0.07 * t), rng.uniform(0, 6) + 0.3 * t]
+    )
+    lat = (0.011, -0.011)
+    white = np.zeros((n, 2), dtype=bool)
+    for j, lt in enumerate(lat):
+        col = g.colour_at(sensor_points(truth, 0.072, lt) + np.array(offset))
+        white[lag:, j] = col[: n - lag] > 0.5
+    return RegistrationProblem(g, truth, white, 0.072, lat)
+
+
+def test_the_agreement_grid_is_the_agreement_at_every_offset_and_lag() -> None:
+    problem = _synthetic_run(3, (0.01, 0.005), 1, n=120)
+    offsets, lags = search_grid(
+        RegistrationSpec(max_offset=0.01, step=0.005, lag_min=-1, lag_max=2)
+    )
+    grid = agreement_grid(problem, offsets, lags)
+    for a, lag in enumerate(lags):
+        for b, dx in enumerate(offsets):
+            for c, dy in enumerate(offsets):
+                want = agreement(problem, offset=np.array([dx, dy]), lag=int(lag))
+                assert grid[a, b, c] == want
+
+
+def test_the_pooled_registration_counts_each_run_once() -> None:
+    spec = RegistrationSpec(max_offset=0.02, step=0.005, lag_min=0, lag_max=2)
+    offsets, lags = search_grid(spec)
+    # two short runs of a set-up moved by (1, 0.5) cm, one long run of another moved by -1 cm
+    runs = [_synthetic_run(1, (0.01, 0.005), 1), _synthetic_run(2, (0.01, 0.005), 1)]
+    runs.append(_synthetic_run(4, (-0.01, -0.01), 2, n=900))
+    grids = [agreement_grid(p, offsets, lags) for p in runs]
+    offset, lag, mean = pooled_registration(grids, offsets, lags)
+    assert offset == pytest.approx([0.01, 0.005]) and lag == 1  # two runs against one
+    assert mean == pytest.approx(np.mean([g[1, 6, 5] for g in grids]))
+    alone, lag_alone, best = pooled_registration(grids[2:], offsets, lags)
+    assert alone == pytest.approx([-0.01, -0.01]) and lag_alone == 2 and best == 1.0
+    with pytest.raises(ValueError, match="no calibration runs"):
+        pooled_registration([], offsets, lags)
 
 
 def test_wheel_travels_invert_the_midpoint_prediction() -> None:

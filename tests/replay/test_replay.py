@@ -3,6 +3,7 @@ says on random_1, the stage writes a deterministic artifact with a log Foxglove 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -13,15 +14,17 @@ from mcap.reader import make_reader
 
 from pipeline.artifacts import ArtifactStore
 from pipeline.errors import InputError
-from pipeline.replay.dataset_spec import LogSpec
+from pipeline.replay.dataset_spec import LogSpec, RegistrationSpec
 from pipeline.replay.log import read_log, read_thymio_text
 from pipeline.replay.mcap_out import REPLAY_SCHEMAS
+from pipeline.replay.registration import register_map
 from pipeline.replay.ros2 import read_ros2_bag, write_ros2_bag
-from pipeline.replay.run import Calibration, ReplayResult, replay
+from pipeline.replay.run import Calibration, ReplayResult, registration_problem, replay
+from pipeline.replay.tables import per_run_fit_table
 from pipeline.stages import StageContext
-from pipeline.stages.replay import run_replay
+from pipeline.stages.replay import calibration_of, run_replay
 
-from .conftest import DATA, load, load_quick
+from .conftest import DATA, DATASETS, load, load_quick
 
 
 def test_random_1_beam_updates_reach_the_goal_and_odometry_does_not(
@@ -42,6 +45,41 @@ def test_random_1_beam_updates_reach_the_goal_and_odometry_does_not(
     assert cal.run.states[-1, 3] == pytest.approx(random_1.ratios.k_l, abs=0.01)
     assert cal.run.states[-1, 5] == pytest.approx(random_1.ratios.k_b, abs=0.02)
     assert random_1.ratios.rms_fitted < random_1.ratios.rms_nominal
+
+
+def test_leave_one_out_fits_the_registration_on_the_other_runs_only() -> None:
+    ds, _ = load("random_1")
+    runs = tuple(str((DATASETS / f"{n}.toml").resolve()) for n in ("random_1", "random_2"))
+    two = dataclasses.replace(ds, calibration=dataclasses.replace(ds.calibration, runs=runs))
+    cal = calibration_of(two)
+    assert cal.method == "leave-one-out" and cal.runs == ("random_2",)
+    other, gmap = load("random_2")
+    problem = registration_problem(other, read_log(other.log), gmap)
+    own = register_map(problem, RegistrationSpec(lag_min=-3, lag_max=3))
+    assert cal.offset.tolist() == own.offset.tolist() and cal.lag == own.lag
+    assert cal.agreement == own.agreement
+
+
+def test_the_per_run_fit_is_a_diagnostic_beside_the_scored_result(random_1: ReplayResult) -> None:
+    table = per_run_fit_table(random_1)
+    assert table["estimator"].tolist() == [e.run.name for e in random_1.estimators]
+    assert table["registration"].unique().tolist() == ["runs"]
+    for row, e, d in zip(
+        table.itertuples(), random_1.estimators, random_1.per_run_estimators, strict=True
+    ):
+        assert row.position_rms_m == e.after.position_rms
+        assert row.per_run_position_rms_m == d.after.position_rms
+        assert row.position_rms_change_m == e.after.position_rms - d.after.position_rms
+    assert table["per_run_offset_x_m"].iloc[0] == random_1.per_run.offset[0]
+    assert table["offset_x_m"].iloc[0] == random_1.calibration.offset[0]
+    # odometry ignores the map: the registration cannot move it
+    assert table["position_rms_change_m"].iloc[0] == 0.0
+    # scored with the per-run fit itself, nothing moves
+    ds, gmap = load("random_1")
+    own = random_1.per_run
+    same = replay(ds, random_1.log, gmap, Calibration("fixed", own.offset, own.lag))
+    assert same.per_run_estimators is same.estimators
+    assert (per_run_fit_table(same)["position_rms_change_m"] == 0.0).all()
 
 
 def test_a_ros2_bag_of_a_run_gives_the_same_replay(tmp_path: Path) -> None:
