@@ -50,6 +50,7 @@ def summary_table(r: ReplayResult) -> pd.DataFrame:
                 "whole_position_max_m": wh.position_max,
                 "whole_heading_rms_deg": float(np.degrees(wh.heading_rms)),
                 "whole_within_goal": wh.fraction_within_goal,
+                "whole_end_s": float(t[-1]),
                 "evo_ape_translation_rms_m": evo.ape_translation_rms,
                 "evo_ape_translation_max_m": evo.ape_translation_max,
                 "evo_ape_rotation_rms_deg": evo.ape_rotation_rms,
