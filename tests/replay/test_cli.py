@@ -43,25 +43,37 @@ def test_list_and_help() -> None:
     assert "Reads" in text and "writes" in text
 
 
+def _calibrated_on_random_runs(text: str) -> str:
+    """A dataset text whose calibration runs are random_1 and random_2 only (the longest run
+    takes seconds to register)."""
+    return "\n".join(
+        ln
+        for ln in text.splitlines()
+        if not (ln.startswith('    "') and "random_1" not in ln and "random_2" not in ln)
+    )
+
+
 def test_replay_writes_an_artifact_and_to_bag_writes_a_bag(tmp_path: Path) -> None:
-    res = run("--results", str(tmp_path / "r"), "replay", "forward_x_minus_slow_2")
+    ds = tmp_path / "forward_x_minus_slow_2.toml"
+    text = _calibrated_on_random_runs(dataset_text(DATASETS / "forward_x_minus_slow_2.toml"))
+    ds.write_text(text + "\n")
+    res = run("--results", str(tmp_path / "r"), "replay", str(ds))
     assert res.exit_code == 0, res.output
     art = Path(res.stdout.strip())
     assert (art / "summary.md").is_file() and (art / "log.mcap").is_file()
     assert "beam-ekf" in (art / "summary.md").read_text()
+    assert (art / "trajectories" / "truth.txt").is_file()
     bag = tmp_path / "run.mcap"
     res = run("replay", "forward_x_minus_slow_2", "--to-bag", str(bag))
     assert res.exit_code == 0, res.output
     assert bag.read_bytes()[:8] == b"\x89MCAP0\r\n"
     # a dataset file reading that bag replays to the same summary
     bag_ds = tmp_path / "bagged.toml"
-    text = dataset_text(DATASETS / "forward_x_minus_slow_2.toml")
     text = text.replace('format = "thymio-text"', 'format = "ros2-mcap"')
     text = "\n".join(
         f'path = "{bag}"' if ln.startswith("path = ") and "slow_2" in ln else ln
         for ln in text.splitlines()
-        # the bag is forward_x_minus_slow_2 again: left out of its calibration like it
-        if not ln.startswith("rate = ") and not ln.endswith('forward_x_minus_slow_2.toml",')
+        if not ln.startswith("rate = ")
     )
     bag_ds.write_text(text.replace('name = "forward_x_minus_slow_2"', 'name = "bagged"') + "\n")
     res = run("--results", str(tmp_path / "r"), "replay", str(bag_ds))

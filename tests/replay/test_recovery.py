@@ -203,7 +203,8 @@ def test_a_replay_started_lost_finds_itself_from_the_crossings(
         "initial_pose",
         lambda truth, *, samples: start(truth, samples=samples) + np.array([0.25, -0.2, 1.0]),
     )
-    cal = replay_run.Calibration("fixed", np.array([-0.0175, 0.0075]), 1)
+    # random_1's own registration fit: this tests the search, it scores nothing
+    cal = replay_run.Calibration("fixed", np.array([-0.025, 0.0125]), 1)
     r = replay_run.replay(ds, read_log(ds.log), gmap, cal, per_run_diagnostic=False)
     lost, found = r.estimators
     assert lost.alarms == found.alarms and len(found.alarms) == 1
