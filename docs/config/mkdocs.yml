@@ -63,6 +63,7 @@ nav:
       - Sweeps: guide/sweeps.md
       - The e-puck experiments: guide/epuck.md
       - Real robot data: guide/replay.md
+      - Scoring a replay: guide/replay-scoring.md
       - Dataset files: guide/datasets.md
       - Artifacts: guide/artifacts.md
       - The reference check: guide/reference-check.md

@@ -23,26 +23,52 @@ def run(*args: str):  # type: ignore[no-untyped-def]
 def test_list_and_help() -> None:
     res = run("replay", "--list")
     assert res.exit_code == 0, res.output
-    names = [ln.split()[0] for ln in res.output.splitlines() if ln.strip()]
+    rows = [ln.split() for ln in res.output.splitlines() if ln.strip()]
+    names = [r[0] for r in rows]
     assert names == sorted(p.stem for p in DATASETS.glob("*.toml"))
+    split = {r[0]: r[1] for r in rows}
+    assert {n for n, s in split.items() if s == "development"} == {
+        "random_2",
+        "forward_diagonal_minus",
+        "forward_x_minus_slow_3",
+        "random_long",
+    }
+    assert {n for n, s in split.items() if s == "held-out"} == {
+        "random_1",
+        "forward_x_minus_slow_1",
+        "forward_x_minus_slow_2",
+    }
     assert {"random_1", "random_long", "forward_x_minus_slow_1"} <= set(names)
     text = " ".join(run("replay", "--help").output.split())
     assert "Reads" in text and "writes" in text
 
 
+def _calibrated_on_random_runs(text: str) -> str:
+    """A dataset text whose calibration runs are random_1 and random_2 only (the longest run
+    takes seconds to register)."""
+    return "\n".join(
+        ln
+        for ln in text.splitlines()
+        if not (ln.startswith('    "') and "random_1" not in ln and "random_2" not in ln)
+    )
+
+
 def test_replay_writes_an_artifact_and_to_bag_writes_a_bag(tmp_path: Path) -> None:
-    res = run("--results", str(tmp_path / "r"), "replay", "forward_x_minus_slow_2")
+    ds = tmp_path / "forward_x_minus_slow_2.toml"
+    text = _calibrated_on_random_runs(dataset_text(DATASETS / "forward_x_minus_slow_2.toml"))
+    ds.write_text(text + "\n")
+    res = run("--results", str(tmp_path / "r"), "replay", str(ds))
     assert res.exit_code == 0, res.output
     art = Path(res.stdout.strip())
     assert (art / "summary.md").is_file() and (art / "log.mcap").is_file()
     assert "beam-ekf" in (art / "summary.md").read_text()
+    assert (art / "trajectories" / "truth.txt").is_file()
     bag = tmp_path / "run.mcap"
     res = run("replay", "forward_x_minus_slow_2", "--to-bag", str(bag))
     assert res.exit_code == 0, res.output
     assert bag.read_bytes()[:8] == b"\x89MCAP0\r\n"
     # a dataset file reading that bag replays to the same summary
     bag_ds = tmp_path / "bagged.toml"
-    text = dataset_text(DATASETS / "forward_x_minus_slow_2.toml")
     text = text.replace('format = "thymio-text"', 'format = "ros2-mcap"')
     text = "\n".join(
         f'path = "{bag}"' if ln.startswith("path = ") and "slow_2" in ln else ln
@@ -67,6 +93,12 @@ def test_replay_writes_an_artifact_and_to_bag_writes_a_bag(tmp_path: Path) -> No
         ({"format = ": 'format = "rosbag"'}, "log.format", "must be one of"),
         ({"rate = ": "rate = 10.0\ncolour = 1"}, "log.colour", "unknown field"),
         ({'path = "': 'path = "/nonexistent/run"'}, "log.path", "no such directory"),
+        ({"split = ": 'split = "test"'}, "split", "must be one of development, held-out"),
+        ({"split = ": ""}, "split", "missing required field"),
+        ({"method = ": 'method = "per-run"'}, "calibration.method", "must be one of"),
+        ({'    "': '    "nope",'}, "calibration.runs[0]", "no such dataset file"),
+        ({"method = ": 'method = "fixed"'}, "calibration.offset", "missing required field"),
+        ({"lag_max = 3": "lag_max = -4"}, "registration.lag_max", "at least lag_min"),
     ],
 )
 def test_bad_dataset_is_one_line_exit_2(
@@ -80,6 +112,27 @@ def test_bad_dataset_is_one_line_exit_2(
     assert len(lines) == 1 and lines[0].startswith(f"error: {bad}: {field}: "), lines
     assert message in lines[0] and "Traceback" not in res.output
     assert not (tmp_path / "r").exists()
+
+
+def test_calibration_runs_must_leave_the_scored_run_out(tmp_path: Path) -> None:
+    bad = tmp_path / "random_1.toml"
+    text = dataset_text(DATASETS / "random_1.toml", **{"method = ": 'method = "runs"'})
+    bad.write_text(text.replace(f'"{DATASETS}/random_1.toml"', f'"{bad}"'))
+    res = run("--results", str(tmp_path / "r"), "replay", str(bad))
+    assert res.exit_code == 2
+    assert res.stderr.strip() == (
+        f"error: {bad}: calibration.runs[0]: the run scored cannot be one of its calibration "
+        "runs (use leave-one-out)"
+    )
+    alone = tmp_path / "alone.toml"
+    alone.write_text(
+        text.replace('method = "runs"', 'method = "leave-one-out"').replace(
+            "runs = [\n", f'runs = ["{alone}"]\nunused = [\n'
+        )
+    )
+    res = run("--results", str(tmp_path / "r"), "replay", str(alone))
+    assert res.exit_code == 2
+    assert "calibration.runs: leave-one-out needs at least one run other than this" in res.stderr
 
 
 def test_unknown_dataset_name_is_exit_2(tmp_path: Path) -> None:
