@@ -19,8 +19,15 @@ The random numbers are the draws of :class:`~pipeline.sim.epuck_config.SeedStrea
 the same per-seed generators, drawn in Python a chunk of steps at a time (:class:`_SeedDraws`).
 The entry normals are consumed as the run goes (a refill redraws all of a seed's columns); the
 next block is always drawn ahead, and the loop stops after a step that used it so that Python
-draws the one after. Seeds run one after the other (single-threaded: sweeps parallelize across
-processes), each over all its steps, so small batches are as fast per robot-step as large ones.
+draws the one after. Each seed runs over all its steps at once, so small batches are as fast per
+robot-step as large ones.
+
+The seeds run in blocks of :data:`BLOCK_SEEDS` on ``threads`` threads (default: every core the
+process may run on, :func:`available_threads`): the step loop releases the GIL (``nogil``) and so
+does numpy while it fills the draws, so the threads run side by side except for the Python
+between the calls. A seed's run reads only its own streams and writes only its own rows (each
+thread has its own scratch arrays), and the blocks' event logs are joined in seed order, so
+the run is the same, bit for bit, on any number of threads.
 
 The loop compiles once (about 7-10 s) into numba's on-disk cache; a fresh process then loads it
 in a fraction of a second (the cache directory is named by the content of every module with
@@ -31,6 +38,9 @@ array entry, so no scenario or estimator recompiles it.
 
 from __future__ import annotations
 
+import os
+import queue
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields
 from typing import Any, NamedTuple
 
@@ -54,6 +64,8 @@ from .epuck_sensing import GRAZING_SIGMAS
 
 #: Steps of random numbers drawn per chunk (any value gives the same draws).
 CHUNK_STEPS = 2048
+#: Seeds per block, the unit of work of a thread (any value gives the same runs).
+BLOCK_SEEDS = 16
 #: Rows of a seed's event log between two drains.
 EVENT_LOG = 1024
 #: The :class:`EpuckRun` fields of the seeds' counters, by column (``DETECTED …`` of
@@ -205,7 +217,7 @@ class _Outputs:
 
 
 class _Start(NamedTuple):
-    """Every seed's draws, true ratios, initial estimator arrays and first entry blocks and
+    """A block of seeds' draws, true ratios, initial estimator arrays and first entry blocks and
     thresholds."""
 
     draws: list[_SeedDraws]
@@ -216,7 +228,7 @@ class _Start(NamedTuple):
 
     def seed(self, si: int, cfg: EpuckConfig, counts: NDArray[np.int64]) -> tuple[Any, ...]:
         """The ``seed`` tuple of :class:`~pipeline.sim.epuck_compiled_step.Loop` for seed
-        ``si``, counting into ``counts`` (6,)."""
+        ``si`` of the block, counting into ``counts`` (6,)."""
         M = cfg.n_markings
         return (
             np.array([*map(float, cfg.x0), cfg.v0, cfg.w0]),
@@ -231,9 +243,14 @@ class _Start(NamedTuple):
 
 
 def _start(
-    cfg: EpuckConfig, seeds: list[np.random.SeedSequence], kernel: EstimatorKernel
+    cfg: EpuckConfig,
+    seeds: list[np.random.SeedSequence],
+    kernel: EstimatorKernel,
+    work: NDArray[np.float64],
 ) -> _Start:
-    """Every seed's streams, their first draws and initial state at once (as run_epuck does)."""
+    """A block of seeds' streams, their first draws and initial state at once (as run_epuck
+    does: every formula here is elementwise, so a seed's values do not depend on the block);
+    the update's scratch ``work`` (3, n, n) is shared by the block's seeds."""
     S, M = len(seeds), cfg.n_markings
     sensing = cfg.miss_probability > 0.0 or cfg.false_rate > 0.0
     draws = [_SeedDraws(seed, M, cfg.population, sensing) for seed in seeds]
@@ -241,8 +258,7 @@ def _start(
     est0, p0 = initial_estimate(cfg, _rows([d.initial for d in draws], 3))
     model = cfg.estimator_model()
     s0, P0 = kernel.initial(model, est0, p0)
-    n, model_row = s0.shape[1], _f64(model_array(model))
-    work = np.empty((3, n, n))  # the update's scratch, shared by the seeds
+    model_row = _f64(model_array(model))
     kernels = [KernelArrays(model_row, _f64(x), _f64(P0), np.zeros(2), work) for x in s0]
     first = np.array([d.first_entries for d in draws]).reshape(S, epuck_config.ENTRY_BLOCK, M)
     thr0 = cfg.entry_thresholds(first[:, 0]).reshape(S, M)
@@ -266,6 +282,103 @@ def _world(cfg: EpuckConfig) -> tuple[NDArray[Any], ...]:
     )
 
 
+class _Workspace(NamedTuple):
+    """One thread's scratch arrays, reused seed after seed: the step draws (chunk, 2) and
+    (chunk, M + 3), the event log and ``scratch`` of :class:`~pipeline.sim.epuck_compiled_step.
+    Loop`, and the update's ``work`` (3, n, n)."""
+
+    normals: NDArray[np.float64]
+    uniforms: NDArray[np.float64]
+    log: tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]
+    scratch: tuple[NDArray[Any], ...]
+    work: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class _Job:
+    """What every block of seeds of one run shares (read only, except each seed's own rows of
+    ``res``): the configuration, the seeds, the kernel and the compiled loop's fixed arrays."""
+
+    cfg: EpuckConfig
+    seeds: list[np.random.SeedSequence]
+    kernel: EstimatorKernel
+    updates: bool
+    n_state: int
+    par: NDArray[np.float64]
+    world: tuple[NDArray[Any], ...]
+    res: _Outputs
+    ratios: NDArray[np.float64]
+    wanted: frozenset[int]
+
+    def workspace(self) -> _Workspace:
+        """Fresh scratch arrays for one thread."""
+        cfg, n = self.cfg, self.n_state
+        N, M = cfg.n_steps, cfg.n_markings
+        chunk = min(CHUNK_STEPS, max(N, 1))
+        ns = cfg.params.sensor_offsets().shape[0]
+        log = (
+            np.empty((EVENT_LOG + M + 1, 7), dtype=np.int64),
+            np.empty(EVENT_LOG + M + 1),
+            np.zeros(1, dtype=np.int64),
+        )
+        scratch = (
+            np.empty((3, ns)),
+            np.empty((3, M + 1), dtype=np.int64),
+            np.zeros(M, dtype=np.bool_),
+            np.zeros(n),
+        )
+        return _Workspace(
+            np.empty((chunk, 2)), np.empty((chunk, M + 3)), log, scratch, np.empty((3, n, n))
+        )
+
+    def run_block(self, block: range, ws: _Workspace) -> _Block:
+        """Run the seeds of ``block`` (positions in :attr:`seeds`) one after the other on the
+        scratch ``ws``, writing their rows of :attr:`res` and :attr:`ratios`; returns their
+        event logs (in seed order) and recorded trajectories."""
+        cfg, res, N = self.cfg, self.res, self.cfg.n_steps
+        start = _start(cfg, self.seeds[block.start : block.stop], self.kernel, ws.work)
+        self.ratios[block.start : block.stop] = start.ratios
+        out = _Block([], {})
+        no_rec = np.empty((0, 3)), np.empty((0, 3)), np.empty((0, 6))
+        for bi, si in enumerate(block):
+            rec = si in self.wanted
+            rec_arrays = (
+                (np.empty((N + 1, 3)), np.empty((N + 1, 3)), np.empty((N + 1, 6)))
+                if rec
+                else no_rec
+            )
+            flags = _flags(
+                labelled=cfg.labelled, updates=self.updates, code=self.kernel.code, record=rec
+            )
+            draws = (start.ratios[bi], ws.normals, ws.uniforms)
+            seed, outs = start.seed(bi, cfg, res.counts[si]), res.of_seed(si, rec_arrays)
+            loop = step.Loop(
+                self.par,
+                flags,
+                self.world,
+                draws,
+                start.kernels[bi],
+                seed,
+                ws.log,
+                outs,
+                ws.scratch,
+            )
+            _run_seed(loop, start.draws[bi], si, N, out.logs)
+            if rec:
+                out.recorded[si] = dict(
+                    zip(("truth", "estimate", "covariance"), rec_arrays, strict=True)
+                )
+        return out
+
+
+class _Block(NamedTuple):
+    """What a block of seeds gives besides its rows of the outputs: the event logs as drained
+    (seed by seed) and the recorded seeds' trajectories."""
+
+    logs: list[EventLog]
+    recorded: dict[int, dict[str, Any]]
+
+
 def _run_seed(loop: step.Loop, streams: _SeedDraws, si: int, N: int, logs: list[EventLog]) -> None:
     """Advance seed ``si`` (its draws from ``streams``) over all ``N`` steps, appending its
     drained event logs to ``logs``."""
@@ -287,14 +400,46 @@ def _run_seed(loop: step.Loop, streams: _SeedDraws, si: int, N: int, logs: list[
             break
 
 
+def available_threads() -> int:
+    """The cores this process may run on (its CPU affinity; ``os.cpu_count()`` where the
+    platform has no affinity)."""
+    affinity = getattr(os, "sched_getaffinity", None)
+    return len(affinity(0)) if affinity is not None else os.cpu_count() or 1
+
+
+def _run_blocks(job: _Job, blocks: list[range], threads: int) -> list[_Block]:
+    """Every block, on ``threads`` threads (each with its own scratch) or in this thread; the
+    blocks' results in block order, whichever thread ran which."""
+    n = min(threads, len(blocks))
+    if n <= 1:
+        ws = job.workspace()
+        return [job.run_block(b, ws) for b in blocks]
+    spaces: queue.SimpleQueue[_Workspace] = queue.SimpleQueue()
+    for _ in range(n):
+        spaces.put(job.workspace())
+
+    def run(block: range) -> _Block:
+        ws = spaces.get()  # one of the n, free: n threads hold at most n at once
+        try:
+            return job.run_block(block, ws)
+        finally:
+            spaces.put(ws)
+
+    with ThreadPoolExecutor(max_workers=n, thread_name_prefix="epuck-compiled") as pool:
+        return list(pool.map(run, blocks))
+
+
 def run_epuck_compiled(
     cfg: EpuckConfig,
     seeds: list[np.random.SeedSequence],
     condition: str,
     record: tuple[int, ...] = (),
+    *,
+    threads: int | None = None,
 ) -> EpuckRun:
     """Run the estimator called ``condition`` on every seed, compiled; the same result as
-    :func:`~pipeline.sim.epuck_engine.run_epuck` (to rounding: the tests hold it to 1e-9).
+    :func:`~pipeline.sim.epuck_engine.run_epuck` (to rounding: the tests hold it to 1e-9), and
+    the same bits whatever ``threads``.
 
     Parameters
     ----------
@@ -306,11 +451,14 @@ def run_epuck_compiled(
         An estimator with a compiled kernel (:func:`has_kernel`).
     record
         Positions in ``seeds`` whose whole trajectories and events are kept.
+    threads
+        Threads that run blocks of :data:`BLOCK_SEEDS` seeds side by side (default: the cores
+        the process may run on, :func:`available_threads`; 1 runs in the calling thread).
 
     Raises
     ------
     ValueError
-        For an unknown condition or one without a compiled kernel.
+        For an unknown condition, one without a compiled kernel, or fewer than one thread.
     """
     entry = estimator(condition)
     if not has_kernel(condition):
@@ -318,48 +466,30 @@ def run_epuck_compiled(
             f"condition {condition!r} has no compiled kernel (compiled: {', '.join(KERNELS)}); "
             "run it on the numpy engine"
         )
+    n_threads = available_threads() if threads is None else threads
+    if n_threads < 1:
+        raise ValueError(f"threads must be at least 1, not {n_threads}")
     kernel: EstimatorKernel = KERNELS[condition]
-    S, N, M = len(seeds), cfg.n_steps, cfg.n_markings
+    S, N = len(seeds), cfg.n_steps
     names = entry.batched.state_names
     res = _Outputs.empty(seeds=S, n_steps=N, dt=cfg.dt, n_state=len(names))
-    chunk = min(CHUNK_STEPS, max(N, 1))
-    ns = cfg.params.sensor_offsets().shape[0]
-    log = (
-        np.empty((EVENT_LOG + M + 1, 7), dtype=np.int64),
-        np.empty(EVENT_LOG + M + 1),
-        np.zeros(1, dtype=np.int64),
+    job = _Job(
+        cfg,
+        list(seeds),
+        kernel,
+        entry.batched.uses_detections,
+        len(names),
+        _parameters(cfg),
+        _world(cfg),
+        res,
+        np.empty((S, 3)),
+        frozenset(record),
     )
-    scratch = (
-        np.empty((3, ns)),
-        np.empty((3, M + 1), dtype=np.int64),
-        np.zeros(M, dtype=np.bool_),
-        np.zeros(len(names)),
-    )
-    par, world = _parameters(cfg), _world(cfg)
-    normals, uniforms = np.empty((chunk, 2)), np.empty((chunk, M + 3))
-    logs: list[EventLog] = []
-    recorded: dict[int, dict[str, Any]] = {}
-    wanted = set(record)
-    start = _start(cfg, seeds, kernel)
-    no_rec = np.empty((0, 3)), np.empty((0, 3)), np.empty((0, 6))
-    for si in range(S):
-        rec = si in wanted
-        rec_arrays = (
-            (np.empty((N + 1, 3)), np.empty((N + 1, 3)), np.empty((N + 1, 6))) if rec else no_rec
-        )
-        flags = _flags(
-            labelled=cfg.labelled,
-            updates=entry.batched.uses_detections,
-            code=kernel.code,
-            record=rec,
-        )
-        draws = (start.ratios[si], normals, uniforms)
-        seed, out = start.seed(si, cfg, res.counts[si]), res.of_seed(si, rec_arrays)
-        loop = step.Loop(par, flags, world, draws, start.kernels[si], seed, log, out, scratch)
-        _run_seed(loop, start.draws[si], si, N, logs)
-        if rec:
-            recorded[si] = dict(zip(("truth", "estimate", "covariance"), rec_arrays, strict=True))
-    return _result(condition, cfg, res, start.ratios, names, logs, recorded, wanted)
+    blocks = [range(a, min(a + BLOCK_SEEDS, S)) for a in range(0, S, BLOCK_SEEDS)]
+    done = _run_blocks(job, blocks, n_threads)
+    logs = [log for b in done for log in b.logs]
+    recorded = {i: rec for b in done for i, rec in b.recorded.items()}
+    return _result(condition, cfg, res, job.ratios, names, logs, recorded, set(record))
 
 
 def _result(

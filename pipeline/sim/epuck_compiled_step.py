@@ -314,7 +314,7 @@ def _apply_events(loop: Loop, n_ev: int, step: int) -> None:
 
 
 # numba's type stubs do not list its `_nrt` flag
-@numba.njit(cache=True, _nrt=False, error_model="numpy")  # type: ignore[call-overload, untyped-decorator]
+@numba.njit(cache=True, nogil=True, _nrt=False, error_model="numpy")  # type: ignore[call-overload, untyped-decorator]
 def advance(k0: int, k1: int, c0: int, loop: Loop) -> tuple[int, int]:
     """Advance the seed of ``loop`` over steps ``k0 … k1 − 1`` (its draws at rows ``k − c0``);
     step boundary 0 is logged when ``k0 == 0``.

@@ -10,11 +10,20 @@ estimator runs on) or, when the condition has a compiled kernel
 (:data:`pipeline.estimation.kernels.KERNELS`), by default by the compiled engine
 (:func:`~pipeline.sim.epuck_compiled.run_epuck_compiled`), which gives the same runs to rounding
 (1e-9) several times faster (:func:`implementation_for`).
+
+The compiled engine runs blocks of seeds side by side on :func:`threads` threads (each seed's
+run is its own, so the rows are the same bits whatever the count): the ``threads`` argument, else
+the :data:`THREADS_ENV` environment variable, else the allotment of the caller
+(:func:`allotted_threads`: a sweep's local worker process is given one core), else every core the
+process may run on.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import os
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -22,7 +31,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from .epuck_compiled import has_kernel, run_epuck_compiled
+from .epuck_compiled import available_threads, has_kernel, run_epuck_compiled
 from .epuck_config import EpuckConfig
 from .epuck_engine import EpuckRun, concat_runs, run_epuck
 from .epuck_metrics import run_table
@@ -32,6 +41,55 @@ CHUNK = 250
 #: The implementations of the e-puck engine :func:`run_monte_carlo` may use (see
 #: :func:`implementation_for`): the stage-level engines are :mod:`pipeline.stages.engines`.
 IMPLEMENTATIONS = ("auto", "numpy", "compiled")
+
+#: The environment variable that sets the compiled engine's threads (a positive integer).
+THREADS_ENV = "BEAMTRACK_THREADS"
+
+_ALLOTTED: ContextVar[int | None] = ContextVar("beamtrack_allotted_threads", default=None)
+
+
+@contextmanager
+def allotted_threads(n: int | None) -> Iterator[None]:
+    """Within the block, :func:`threads` gives ``n`` when nothing more explicit is set (the
+    sweep executors allot the cores of the machine to their worker processes so; None: no
+    allotment)."""
+    token = _ALLOTTED.set(n)
+    try:
+        yield
+    finally:
+        _ALLOTTED.reset(token)
+
+
+def allot_threads(n: int | None) -> None:
+    """Allot ``n`` threads from now on in the calling context (a worker process's initializer:
+    every task it then runs sees the allotment; :func:`allotted_threads` for a block)."""
+    _ALLOTTED.set(n)
+
+
+def threads(requested: int | None = None) -> int:
+    """The threads a Monte Carlo run uses: ``requested``, else :data:`THREADS_ENV`, else the
+    allotment (:func:`allotted_threads`), else the cores the process may run on
+    (:func:`~pipeline.sim.epuck_compiled.available_threads`).
+
+    Raises
+    ------
+    ValueError
+        When the count (or the environment variable) is not a positive integer.
+    """
+    if requested is None:
+        text = os.environ.get(THREADS_ENV, "").strip()
+        if text:
+            if not text.isdigit() or int(text) < 1:
+                raise ValueError(f"{THREADS_ENV}={text!r}: must be a positive integer")
+            requested = int(text)
+    if requested is None:
+        requested = _ALLOTTED.get()
+    if requested is None:
+        return available_threads()
+    if requested < 1:
+        raise ValueError(f"threads must be at least 1, not {requested}")
+    return requested
+
 
 Implementation = Callable[
     [EpuckConfig, list[np.random.SeedSequence], str, tuple[int, ...]], EpuckRun
@@ -98,6 +156,7 @@ def run_monte_carlo(
     keep_runs: bool = False,
     chunk: int = CHUNK,
     implementation: str = "auto",
+    n_threads: int | None = None,
 ) -> MonteCarlo:
     """Run every condition on every seed.
 
@@ -122,13 +181,16 @@ def run_monte_carlo(
     implementation
         ``"auto"``, ``"numpy"`` or ``"compiled"`` (:func:`implementation_for`; the runs agree to
         rounding).
+    n_threads
+        Threads of the compiled engine (default: :func:`threads`); the runs do not depend on it.
 
     Raises
     ------
     ValueError
         For an unknown implementation, or ``"compiled"`` with a condition that has no compiled
-        kernel (checked for every condition before any runs).
+        kernel (checked for every condition before any runs), or a thread count below 1.
     """
+    workers = threads(n_threads)
     names = list(cfg.conditions if conditions is None else conditions)
     ids = np.asarray(ids, dtype=np.int64)
     tables = []
@@ -142,7 +204,10 @@ def run_monte_carlo(
             batch = list(seeds[start : start + chunk])
             batch_ids = ids[start : start + len(batch)]
             rec = tuple(i for i, sid in enumerate(batch_ids) if int(sid) in wanted)
-            run = chosen[cond](cfg, batch, cond, rec)
+            if chosen[cond] is run_epuck_compiled:
+                run = run_epuck_compiled(cfg, batch, cond, rec, threads=workers)
+            else:
+                run = chosen[cond](cfg, batch, cond, rec)
             tables.append(run_table(run, scenario, batch_ids, cfg.lost_threshold, settle=settle))
             for i, data in run.recorded.items():
                 out.recorded[cond][int(batch_ids[i])] = data

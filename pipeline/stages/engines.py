@@ -38,6 +38,9 @@ class EngineRun:
         Number of seeded runs and the root seed they are drawn from.
     log_seeds
         Runs (the first ones) whose MCAP logs a Monte Carlo engine writes.
+    threads
+        Threads a Monte Carlo engine runs its seeds on (None: the default of
+        :func:`pipeline.sim.montecarlo.threads`); the artifact does not depend on it.
     """
 
     scenario: Scenario
@@ -46,6 +49,7 @@ class EngineRun:
     seeds: int
     root: int
     log_seeds: int
+    threads: int | None = None
 
 
 @dataclass(frozen=True)

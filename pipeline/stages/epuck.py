@@ -52,7 +52,8 @@ def simulate_epuck(run: EngineRun, writer: ArtifactWriter) -> dict[str, Any]:
     :func:`~pipeline.sim.epuck_metrics.error_per_loop`), ``paths.csv`` (seed 0 of each
     condition: truth, estimate, x_d), ``ellipses.csv`` (seed 0: the estimate and its pose
     covariance at every detection) and ``logs/CONDITION-seedN.mcap`` for the first
-    ``run.log_seeds`` seeds.
+    ``run.log_seeds`` seeds. The seeds run on ``run.threads`` threads (the same tables whatever
+    the count).
     """
     scenario, seeds = run.scenario, run.seeds
     cfg = epuck_config(scenario, run.schedule["sequence"], run.schedule["times"], run.desired)
@@ -67,6 +68,7 @@ def simulate_epuck(run: EngineRun, writer: ArtifactWriter) -> dict[str, Any]:
         record=range(run.log_seeds),
         settle=period or 0.0,
         keep_runs=True,
+        n_threads=run.threads,
     )
     logs = _RunLogs(scenario, cfg, writer)
     loop_entropy = int(np.random.default_rng(stats_seed.spawn(1)[0]).integers(0, 2**63))

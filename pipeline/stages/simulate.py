@@ -71,12 +71,15 @@ def run_simulate(
     seeds: int | None = None,
     seed: int | None = None,
     log_seeds: int = 3,
+    threads: int | None = None,
 ) -> StageResult:
     """Simulate ``seeds`` runs (default: the scenario's) from root ``seed`` with the engine of
     the scenario's robot model (skipped when the artifact exists).
 
-    A Monte Carlo engine (the e-puck's) runs every condition and writes MCAP logs of the first
-    ``log_seeds`` seeds; the unicycle engine runs once.
+    A Monte Carlo engine (the e-puck's) runs every condition on ``threads`` threads (default:
+    :func:`pipeline.sim.montecarlo.threads`; not a parameter of the artifact, which is the same
+    whatever the count) and writes MCAP logs of the first ``log_seeds`` seeds; the unicycle
+    engine runs once.
     """
     n_seeds = scenario.simulation.seeds if seeds is None else seeds
     root = scenario.simulation.seed if seed is None else seed
@@ -86,7 +89,7 @@ def run_simulate(
         params["log_seeds"] = min(log_seeds, n_seeds)
     inputs = {BUILD: build_key, OPTIMIZE: optimize_key}
     with claim(ctx, STAGE, scenario.name, inputs, params) as (key, found):
-        return found or _simulate(ctx, scenario, inputs, key, params)
+        return found or _simulate(ctx, scenario, inputs, key, params, threads)
 
 
 def _step(call: StepCall) -> StageResult:
@@ -107,6 +110,7 @@ def _simulate(
     inputs: dict[str, str],
     key: str,
     params: dict[str, Any],
+    threads: int | None = None,
 ) -> StageResult:
     run = EngineRun(
         scenario,
@@ -115,6 +119,7 @@ def _simulate(
         params["seeds"],
         params["seed"],
         params.get("log_seeds", 0),
+        threads,
     )
     with ctx.store.open(STAGE, scenario.name, key) as w:
         info = ENGINES[params["engine"]].simulate(run, w)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import importlib
 import logging
-from typing import TYPE_CHECKING, Any, TypeVar
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 from ..errors import StageError
+from ..sim.montecarlo import allotted_threads
 from .attempts import Batch
 
 if TYPE_CHECKING:
@@ -38,16 +40,25 @@ def _dask_client(spec: ExecutorSpec) -> Any:
     return distributed.Client(cluster)
 
 
+class Allotted(Generic[T, R]):
+    """``fn`` run with ``threads`` threads allotted to its Monte Carlo runs
+    (:func:`pipeline.sim.montecarlo.allotted_threads`; picklable, for the cluster's workers)."""
+
+    def __init__(self, fn: Callable[[T], R], threads: int | None) -> None:
+        self.fn, self.threads = fn, threads
+
+    def __call__(self, task: T) -> R:
+        with allotted_threads(self.threads):
+            return self.fn(task)
+
+
 def run_dask(batch: Batch[T, R]) -> None:
-    """The ``dask`` executor: a ``LocalCluster`` of ``spec.workers`` processes, or the cluster
-    at ``spec.scheduler``; a failed task is submitted again while it has attempts left."""
-    tasks, fn, spec, attempts, on_result = (
-        batch.tasks,
-        batch.fn,
-        batch.spec,
-        batch.attempts,
-        batch.deliver,
-    )
+    """The ``dask`` executor: a ``LocalCluster`` of ``spec.workers`` processes (one thread each,
+    and one core allotted to each task unless ``spec.threads`` says otherwise), or the cluster
+    at ``spec.scheduler`` (its workers' cores, or ``spec.threads``); a failed task is submitted
+    again while it has attempts left."""
+    tasks, spec, attempts, on_result = batch.tasks, batch.spec, batch.attempts, batch.deliver
+    fn = Allotted(batch.fn, spec.worker_threads() if spec.scheduler is None else spec.threads)
     as_completed = importlib.import_module("distributed").as_completed
     client = _dask_client(spec)
     try:

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from ..errors import InputError
+from ..sim.montecarlo import allotted_threads
 from .attempts import Attempts, Batch, TaskFailed
 from .dask_executor import run_dask
 from .local_pool import Pools, run_processes
@@ -34,13 +35,15 @@ R = TypeVar("R")
 
 
 def run_serial(batch: Batch[T, R]) -> None:
-    """The ``serial`` executor: every task in this process, one after the other."""
+    """The ``serial`` executor: every task in this process, one after the other (on
+    ``spec.threads`` threads each when set, else on every core)."""
     tasks, fn, attempts, on_result = batch.tasks, batch.fn, batch.attempts, batch.deliver
     for i, task in enumerate(tasks):
         while True:
             attempts.start(i)
             try:
-                result = fn(task)
+                with allotted_threads(batch.spec.threads):
+                    result = fn(task)
             except Exception as exc:
                 attempts.failed(i, exc)
                 continue
@@ -72,12 +75,18 @@ class ExecutorSpec:
         Address of a running dask.distributed scheduler (``tcp://host:8786``), or None.
     retries
         Further attempts after a task's first failure.
+    threads
+        Threads of each task's Monte Carlo run in a worker process (``processes``, or
+        ``dask``'s ``LocalCluster``; default one, so that the workers side by side use one core
+        each; the ``serial`` executor runs in this process, on every core unless set). The
+        results do not depend on it (:func:`pipeline.sim.montecarlo.threads`).
     """
 
     kind: str = "processes"
     workers: int = 2
     scheduler: str | None = None
     retries: int = 2
+    threads: int | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in EXECUTORS:
@@ -88,6 +97,12 @@ class ExecutorSpec:
             raise InputError("--retries", "<value>", "must not be negative")
         if self.scheduler is not None and self.kind != "dask":
             raise InputError("--scheduler", "<value>", "needs --executor dask")
+        if self.threads is not None and self.threads < 1:
+            raise InputError("--threads", "<value>", "must be at least 1")
+
+    def worker_threads(self) -> int:
+        """The threads allotted to each worker process: :attr:`threads`, else one."""
+        return 1 if self.threads is None else self.threads
 
 
 def run_tasks(

@@ -1,5 +1,9 @@
 """The ``processes`` executor: a local pool of worker processes (``spawn``-ed).
 
+Each worker process is allotted a number of cores for the Monte Carlo runs of its tasks
+(:func:`pipeline.sim.montecarlo.allotted_threads`; ``ExecutorSpec.threads``, one by default), so
+that N workers side by side run N threads, not N times every core of the machine.
+
 A worker process that dies (killed, out of memory) breaks the pool: the pool is restarted and
 the tasks it was running count one failed attempt each. A :class:`Pools` passed to
 :func:`pipeline.sweeps.executors.run_tasks` keeps the worker processes alive from one call to
@@ -24,24 +28,24 @@ R = TypeVar("R")
 
 
 class Pools:
-    """Local process pools kept between calls of :func:`run_tasks`, one per number of workers;
-    a context manager that shuts them down on exit."""
+    """Local process pools kept between calls of :func:`run_tasks`, one per number of workers
+    and of threads allotted to each; a context manager that shuts them down on exit."""
 
     def __init__(self) -> None:
-        self._pools: dict[int, ProcessPoolExecutor] = {}
+        self._pools: dict[tuple[int, int], ProcessPoolExecutor] = {}
 
-    def get(self, workers: int) -> ProcessPoolExecutor:
-        """The pool of ``workers`` processes (started on first use)."""
-        if workers not in self._pools:
-            self._pools[workers] = _new_pool(workers)
-        return self._pools[workers]
+    def get(self, workers: int, threads: int = 1) -> ProcessPoolExecutor:
+        """The pool of ``workers`` processes of ``threads`` cores each (started on first use)."""
+        if (workers, threads) not in self._pools:
+            self._pools[workers, threads] = _new_pool(workers, threads)
+        return self._pools[workers, threads]
 
-    def replace(self, workers: int) -> ProcessPoolExecutor:
+    def replace(self, workers: int, threads: int = 1) -> ProcessPoolExecutor:
         """Shut down the (broken) pool of ``workers`` processes and start a new one."""
-        old = self._pools.pop(workers, None)
+        old = self._pools.pop((workers, threads), None)
         if old is not None:
             old.shutdown(wait=True, cancel_futures=True)
-        return self.get(workers)
+        return self.get(workers, threads)
 
     def terminate(self) -> None:
         """Stop every worker process now (Ctrl-C)."""
@@ -61,9 +65,12 @@ class Pools:
         self.close()
 
 
-def _new_pool(workers: int) -> ProcessPoolExecutor:
+def _new_pool(workers: int, threads: int) -> ProcessPoolExecutor:
     return ProcessPoolExecutor(
-        max_workers=workers, mp_context=get_context("spawn"), initializer=_ignore_interrupts
+        max_workers=workers,
+        mp_context=get_context("spawn"),
+        initializer=_start_worker,
+        initargs=(threads,),
     )
 
 
@@ -80,9 +87,9 @@ def run_processes(batch: Batch[T, R]) -> None:
 def _processes(batch: Batch[T, R], pools: Pools) -> None:
     """At most ``workers`` tasks in flight, so a broken pool names the tasks it was running."""
     tasks, fn, attempts, on_result = batch.tasks, batch.fn, batch.attempts, batch.deliver
-    workers = batch.spec.workers
+    workers, threads = batch.spec.workers, batch.spec.worker_threads()
     pending = list(range(len(tasks)))[::-1]  # a stack: pop() gives tasks in order
-    pool = pools.get(workers)
+    pool = pools.get(workers, threads)
     running: dict[Future[R], int] = {}
     try:
         while pending or running:
@@ -111,18 +118,23 @@ def _processes(batch: Batch[T, R], pools: Pools) -> None:
                     attempts.failed(i, BrokenProcessPool("a worker process died"))
                     pending.append(i)
                 running.clear()
-                pool = pools.replace(workers)
+                pool = pools.replace(workers, threads)
     except KeyboardInterrupt:  # Ctrl-C: stop the workers now rather than after their chunks
         pools.terminate()
         raise
     except BaseException:  # the pool may hold tasks of this call still running: start afresh
-        pools.replace(workers)
+        pools.replace(workers, threads)
         raise
 
 
-def _ignore_interrupts() -> None:
-    """Worker initializer: Ctrl-C is the parent's to handle (it stops the workers)."""
+def _start_worker(threads: int) -> None:
+    """Worker initializer: Ctrl-C is the parent's to handle (it stops the workers); the Monte
+    Carlo runs of the worker's tasks use ``threads`` threads (unless ``BEAMTRACK_THREADS`` is
+    set, :func:`pipeline.sim.montecarlo.threads`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from ..sim.montecarlo import allot_threads  # the worker's own import, not the parent's
+
+    allot_threads(threads)
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:

@@ -1,10 +1,13 @@
 """The compiled e-puck engine against the batched numpy engine: the same runs to 1e-9 (values)
 and exactly (counts, update order, event logs), for every estimator with a compiled kernel and
-every part of the detection model; batching independence; the engine dispatch rule."""
+every part of the detection model; batching independence; the same bits on any number of
+threads and as the engine gave before its seeds ran on threads; the engine dispatch rule."""
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import os
 from typing import Any
 
 import numpy as np
@@ -13,7 +16,13 @@ import pytest
 from pipeline.estimation.kernels import KERNELS
 from pipeline.geometry import Beam
 from pipeline.sim import epuck_config
-from pipeline.sim.epuck_compiled import _SeedDraws, has_kernel, run_epuck_compiled
+from pipeline.sim.epuck_compiled import (
+    BLOCK_SEEDS,
+    _SeedDraws,
+    available_threads,
+    has_kernel,
+    run_epuck_compiled,
+)
 from pipeline.sim.epuck_config import MarkingSet
 from pipeline.sim.epuck_engine import EpuckRun, run_epuck
 from pipeline.sim.montecarlo import implementation_for, run_monte_carlo
@@ -195,3 +204,96 @@ def test_dispatch_rule() -> None:
 def test_no_seeds() -> None:
     cfg = loop_config(steps=20)
     assert_same_run(run_epuck(cfg, [], "beam-updates"), run_epuck_compiled(cfg, [], "beam-updates"))
+
+
+def run_digest(run: EpuckRun) -> str:
+    """SHA-256 (first 16 hex digits) of every array of ``run`` (name, dtype, shape and bytes)
+    and of its recorded trajectories and event logs."""
+    h = hashlib.sha256()
+    for f in dataclasses.fields(run):
+        value = getattr(run, f.name)
+        if isinstance(value, np.ndarray):
+            for part in (f.name, str(value.dtype), str(value.shape)):
+                h.update(part.encode())
+            h.update(np.ascontiguousarray(value).tobytes())
+    for i in sorted(run.recorded):
+        rec = run.recorded[i]
+        for key in ("truth", "estimate", "covariance"):
+            h.update(np.ascontiguousarray(rec[key]).tobytes())
+        h.update(repr(rec["events"]).encode())
+    return h.hexdigest()[:16]
+
+
+def assert_identical(a: EpuckRun, b: EpuckRun) -> None:
+    """Every array of two runs equal bit for bit (np.array_equal), and the recorded seeds."""
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            assert x.dtype == y.dtype and np.array_equal(x, y, equal_nan=True), f.name
+        elif f.name != "recorded":
+            assert x == y, f.name
+    assert a.recorded.keys() == b.recorded.keys()
+    for i, rec in a.recorded.items():
+        for key in ("truth", "estimate", "covariance"):
+            assert np.array_equal(rec[key], b.recorded[i][key]), key
+        assert rec["events"] == b.recorded[i]["events"]
+
+
+#: The engine's runs of :func:`test_the_runs_are_those_of_the_single_threaded_engine` as
+#: :func:`run_digest` gives them, computed with the single-threaded engine (one loop over the
+#: seeds in Python) before the seeds ran on threads. A change of the model (or of its draws)
+#: changes them: recompute them then, and say why in the commit.
+DIGESTS = {
+    ("labelled", "odometry-only"): "ec797392b0d91e6e",
+    ("labelled", "beam-updates"): "d6f2f43484f810cc",
+    ("labelled", "self-calibrating"): "27c447b381d6741c",
+    ("anonymous", "odometry-only"): "0c2044bbf05a69d6",
+    ("anonymous", "beam-updates"): "be8123975a90a3be",
+    ("anonymous", "self-calibrating"): "6127a54eb3096c06",
+    ("population", "odometry-only"): "6c999dc868338957",
+    ("population", "beam-updates"): "fb60399d4bb36ec8",
+    ("population", "self-calibrating"): "c1f30f94b0615638",
+}
+DIGEST_CASES: dict[str, dict[str, Any]] = {
+    "labelled": {"steps": 400},
+    "anonymous": {"steps": 600, "labelled": False, "false_rate": 1.0, "miss_probability": 0.2},
+    "population": {
+        "steps": 300,
+        "population": True,
+        "wheel_scale_spread": 0.0146,
+        "axle_scale_spread": 0.0566,
+    },
+}
+
+
+@pytest.mark.parametrize(("case", "condition"), list(DIGESTS))
+def test_the_runs_are_those_of_the_single_threaded_engine(case: str, condition: str) -> None:
+    cfg = loop_config(**DIGEST_CASES[case])
+    seeds = np.random.SeedSequence(2024).spawn(5)
+    for threads in (1, 2):
+        run = run_epuck_compiled(cfg, seeds, condition, record=(0, 3), threads=threads)
+        assert run_digest(run) == DIGESTS[case, condition], threads
+
+
+@pytest.mark.parametrize("condition", ["beam-updates", "self-calibrating"])
+def test_the_same_bits_on_any_number_of_threads(condition: str) -> None:
+    """Blocks of seeds on 1, 2 and 3 threads (more blocks than threads, a short last block),
+    with every kind of event: every output array equal."""
+    cfg = loop_config(steps=500, labelled=False, false_rate=0.5, miss_probability=0.2)
+    seeds = np.random.SeedSequence(12).spawn(2 * BLOCK_SEEDS + 3)
+    record = (0, BLOCK_SEEDS + 1, 2 * BLOCK_SEEDS + 2)
+    one = run_epuck_compiled(cfg, seeds, condition, record, threads=1)
+    assert one.nis.size > 0 and one.false_detections.sum() > 0
+    for threads in (2, 3):
+        assert_identical(one, run_epuck_compiled(cfg, seeds, condition, record, threads=threads))
+
+
+def test_threads_below_one_are_refused() -> None:
+    with pytest.raises(ValueError, match="at least 1"):
+        run_epuck_compiled(
+            loop_config(steps=10), np.random.SeedSequence(0).spawn(1), "beam-updates", threads=0
+        )
+
+
+def test_the_default_is_every_core_the_process_may_run_on() -> None:
+    assert available_threads() == len(os.sched_getaffinity(0))

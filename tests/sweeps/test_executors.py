@@ -118,3 +118,31 @@ def test_the_executors_are_a_table_the_cli_offers() -> None:
 
     assert list(EXECUTORS) == ["serial", "processes", "dask"]
     assert [e.value for e in Executor] == list(EXECUTORS)
+
+
+def allotted(task: int) -> int:
+    """The threads a Monte Carlo run of this task would use."""
+    from pipeline.sim.montecarlo import threads
+
+    return threads()
+
+
+@pytest.mark.parametrize(("given", "expected"), [(None, 1), (2, 2)])
+def test_each_worker_process_is_allotted_one_core_unless_told(
+    given: int | None, expected: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv("BEAMTRACK_THREADS", raising=False)
+    got: list[int] = []
+    spec = ExecutorSpec("processes", 2, threads=given)
+    run_tasks(list(range(3)), allotted, spec, lambda t, r: got.append(r))
+    assert got == [expected] * 3
+
+
+def test_the_serial_executor_uses_every_core_unless_told(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("BEAMTRACK_THREADS", raising=False)
+    got: list[int] = []
+    run_tasks([0], allotted, ExecutorSpec("serial"), lambda t, r: got.append(r))
+    run_tasks([0], allotted, ExecutorSpec("serial", threads=1), lambda t, r: got.append(r))
+    assert got == [len(os.sched_getaffinity(0)), 1]
+    with pytest.raises(InputError, match="--threads"):
+        ExecutorSpec("serial", threads=0)
