@@ -63,7 +63,7 @@ from .epuck_recording import EpuckRun, state_schedule
 from .epuck_sensing import GRAZING_SIGMAS
 
 #: Steps of random numbers drawn per chunk (any value gives the same draws).
-CHUNK_STEPS = 2048
+CHUNK_STEPS = 8192
 #: Seeds per block, the unit of work of a thread (any value gives the same runs).
 BLOCK_SEEDS = 16
 #: Rows of a seed's event log between two drains.
