@@ -1,10 +1,16 @@
 """e-puck engine throughput (``make bench``): robot-steps per second (one robot advanced one
-control period, estimator included) of the compiled engine and the batched numpy engine at 1, 32,
-100 and 1000 seeds for ``beam-updates`` and ``self-calibrating``, and of the single-run filterpy
-engine, in one run (best of two runs each; the machine may be shared: compare rows of
-one run, and the rates per CPU second); and the compiled engine's first call in a fresh process,
-on a cold numba cache (compilation) and on a warm one (loading the cache). Writes
-results/bench/epuck_throughput.csv."""
+control period, estimator included) of the compiled engine (on one thread) and the batched numpy
+engine at 1, 32, 100 and 1000 seeds for ``beam-updates`` and ``self-calibrating``, and of the
+single-run filterpy engine, in one run (best of two runs each; the machine may be shared: compare
+rows of one run, and the rates per CPU second); and the compiled engine's first call in a fresh
+process, on a cold numba cache (compilation) and on a warm one (loading the cache). Writes
+results/bench/epuck_throughput.csv.
+
+The compiled engine on threads (:func:`test_bench_epuck_threads`): 1000 seeds of both conditions
+on 1 and 2 threads, :data:`REPEATS` runs each (alternating), the minimum and median wall time,
+the rate per wall second and per CPU second (per core: the CPU time sums over the threads), the
+speed-up of 2 threads over 1 (minimum over minimum, median over median) and the load average
+(``os.getloadavg``) before and after. Writes results/bench/epuck_threads.csv."""
 
 from __future__ import annotations
 
@@ -19,7 +25,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pipeline.sim.epuck_compiled import run_epuck_compiled
+from pipeline.sim.epuck_compiled import available_threads, run_epuck_compiled
 from pipeline.sim.epuck_engine import run_epuck
 from pipeline.sim.epuck_filterpy import run_filterpy_engine
 
@@ -30,6 +36,10 @@ ROOT = Path(__file__).resolve().parents[2]
 SEEDS = (1, 32, 100, 1000)
 STEPS = 3000
 CONDITIONS = ("beam-updates", "self-calibrating")
+#: Runs per thread count in the threads benchmark.
+REPEATS = 5
+#: Seeds of the threads benchmark.
+THREAD_SEEDS = 1000
 
 #: A fresh process's first call of the compiled engine: import time and first-call time (s).
 FIRST_CALL = """
@@ -58,6 +68,11 @@ def first_call(cache: str) -> tuple[float, float]:
         check=True,
     ).stdout.split()
     return float(out[-2]), float(out[-1])
+
+
+def one_thread(cfg: Any, seeds: Any, condition: str) -> Any:
+    """The compiled engine on one thread (the per-core rate)."""
+    return run_epuck_compiled(cfg, seeds, condition, threads=1)
 
 
 def timed(engine: str, run: Any, condition: str, seeds: int, steps: int) -> dict[str, Any]:
@@ -91,7 +106,7 @@ def test_bench_epuck_throughput() -> None:
     rows = []
     for condition in CONDITIONS:
         for seeds in SEEDS:
-            rows.append(timed("compiled (numba)", run_epuck_compiled, condition, seeds, STEPS))
+            rows.append(timed("compiled (numba)", one_thread, condition, seeds, STEPS))
             rows.append(timed("batched numpy", run_epuck, condition, seeds, STEPS))
     cfg = loop_config(steps=1000)
     start = time.perf_counter()
@@ -122,4 +137,51 @@ def test_bench_epuck_throughput() -> None:
     df["import_s"] = np.where(df.engine == "compiled (numba)", warm[0], np.nan)
     OUT.mkdir(parents=True, exist_ok=True)
     df.to_csv(OUT / "epuck_throughput.csv", index=False)
+    print("\n" + df.to_string(index=False))
+
+
+def test_bench_epuck_threads() -> None:
+    cfg = loop_config(steps=STEPS)
+    ss = np.random.SeedSequence(1).spawn(THREAD_SEEDS)
+    run_epuck_compiled(loop_config(steps=10), ss[:1], CONDITIONS[0], threads=1)
+    load_before = os.getloadavg()
+    rows = []
+    for condition in CONDITIONS:
+        times: dict[int, list[tuple[float, float]]] = {1: [], 2: []}
+        for _ in range(REPEATS):
+            for threads in (1, 2):
+                wall, cpu = time.perf_counter(), time.process_time()
+                run_epuck_compiled(cfg, ss, condition, threads=threads)
+                times[threads].append((time.perf_counter() - wall, time.process_time() - cpu))
+        steps = THREAD_SEEDS * STEPS
+        for threads, runs in times.items():
+            walls, cpus = np.array([w for w, _ in runs]), np.array([c for _, c in runs])
+            rows.append(
+                {
+                    "condition": condition,
+                    "seeds": THREAD_SEEDS,
+                    "steps": STEPS,
+                    "threads": threads,
+                    "runs": REPEATS,
+                    "wall_min_s": walls.min(),
+                    "wall_median_s": float(np.median(walls)),
+                    "cpu_min_s": cpus.min(),
+                    "robot_steps_per_s_min_wall": steps / walls.min(),
+                    "robot_steps_per_s_median_wall": steps / float(np.median(walls)),
+                    "robot_steps_per_cpu_s": steps / cpus.min(),
+                }
+            )
+    load_after = os.getloadavg()
+    df = pd.DataFrame(rows)
+    base = df[df.threads == 1].set_index("condition")
+    df["speedup_min"] = [
+        base.loc[r.condition, "wall_min_s"] / r.wall_min_s for r in df.itertuples()
+    ]
+    df["speedup_median"] = [
+        base.loc[r.condition, "wall_median_s"] / r.wall_median_s for r in df.itertuples()
+    ]
+    df["cores_available"] = available_threads()
+    df["load_1min_before"], df["load_1min_after"] = load_before[0], load_after[0]
+    OUT.mkdir(parents=True, exist_ok=True)
+    df.to_csv(OUT / "epuck_threads.csv", index=False)
     print("\n" + df.to_string(index=False))

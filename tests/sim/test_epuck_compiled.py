@@ -8,6 +8,9 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
+import subprocess
+import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -297,3 +300,33 @@ def test_threads_below_one_are_refused() -> None:
 
 def test_the_default_is_every_core_the_process_may_run_on() -> None:
     assert available_threads() == len(os.sched_getaffinity(0))
+
+
+LOADS_THE_CACHE = """
+import numpy as np
+from pipeline.sim import epuck_compiled_step as step
+from pipeline.sim.epuck_compiled import run_epuck_compiled
+from tests.sim.test_epuck_engine import loop_config
+run_epuck_compiled(loop_config(steps=10), np.random.SeedSequence(0).spawn(20), "beam-updates",
+                   threads=2)
+print(len(step.advance.stats.cache_hits), len(step.advance.stats.cache_misses))
+"""
+
+
+def test_a_second_process_loads_the_step_loop_from_the_cache() -> None:
+    """The step loop (``nogil``) is cached on disk: a fresh process after one that compiled or
+    loaded it loads it (a cache hit, no miss)."""
+    root = Path(__file__).resolve().parents[2]
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    runs = [
+        subprocess.run(
+            [sys.executable, "-c", LOADS_THE_CACHE],
+            cwd=root,
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.split()
+        for _ in range(2)
+    ]
+    assert runs[1] == ["1", "0"]
