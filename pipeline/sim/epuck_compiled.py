@@ -22,7 +22,8 @@ next block is always drawn ahead, and the loop stops after a step that used it s
 draws the one after. Each seed runs over all its steps at once, so small batches are as fast per
 robot-step as large ones.
 
-The seeds run in blocks of :data:`BLOCK_SEEDS` on ``threads`` threads (default: every core the
+The seeds run in blocks (of at most :data:`BLOCK_SEEDS`, at least :data:`BLOCKS_PER_THREAD`
+blocks per thread) on ``threads`` threads (default: every core the
 process may run on, :func:`available_threads`): the step loop releases the GIL (``nogil``) and so
 does numpy while it fills the draws, so the threads run side by side except for the Python
 between the calls. A seed's run reads only its own streams and writes only its own rows (each
@@ -64,8 +65,11 @@ from .epuck_sensing import GRAZING_SIGMAS
 
 #: Steps of random numbers drawn per chunk (any value gives the same draws).
 CHUNK_STEPS = 8192
-#: Seeds per block, the unit of work of a thread (any value gives the same runs).
+#: Seeds per block at most, the unit of work of a thread (any value gives the same runs).
 BLOCK_SEEDS = 16
+#: Blocks per thread at least (smaller blocks for smaller batches), so that the threads end
+#: together.
+BLOCKS_PER_THREAD = 4
 #: Rows of a seed's event log between two drains.
 EVENT_LOG = 1024
 #: The :class:`EpuckRun` fields of the seeds' counters, by column (``DETECTED …`` of
@@ -452,8 +456,8 @@ def run_epuck_compiled(
     record
         Positions in ``seeds`` whose whole trajectories and events are kept.
     threads
-        Threads that run blocks of :data:`BLOCK_SEEDS` seeds side by side (default: the cores
-        the process may run on, :func:`available_threads`; 1 runs in the calling thread).
+        Threads that run blocks of seeds side by side (default: the cores the process may run
+        on, :func:`available_threads`; 1 runs in the calling thread).
 
     Raises
     ------
@@ -485,7 +489,8 @@ def run_epuck_compiled(
         np.empty((S, 3)),
         frozenset(record),
     )
-    blocks = [range(a, min(a + BLOCK_SEEDS, S)) for a in range(0, S, BLOCK_SEEDS)]
+    size = max(1, min(BLOCK_SEEDS, -(-S // (BLOCKS_PER_THREAD * n_threads))))
+    blocks = [range(a, min(a + size, S)) for a in range(0, S, size)]
     done = _run_blocks(job, blocks, n_threads)
     logs = [log for b in done for log in b.logs]
     recorded = {i: rec for b in done for i, rec in b.recorded.items()}

@@ -280,8 +280,8 @@ def test_the_runs_are_those_of_the_single_threaded_engine(case: str, condition: 
 
 @pytest.mark.parametrize("condition", ["beam-updates", "self-calibrating"])
 def test_the_same_bits_on_any_number_of_threads(condition: str) -> None:
-    """Blocks of seeds on 1, 2 and 3 threads (more blocks than threads, a short last block),
-    with every kind of event: every output array equal."""
+    """Blocks of seeds on 1, 2 and 3 threads (more blocks than threads, of sizes that depend
+    on the count, a short last block), with every kind of event: every output array equal."""
     cfg = loop_config(steps=500, labelled=False, false_rate=0.5, miss_probability=0.2)
     seeds = np.random.SeedSequence(12).spawn(2 * BLOCK_SEEDS + 3)
     record = (0, BLOCK_SEEDS + 1, 2 * BLOCK_SEEDS + 2)
