@@ -9,8 +9,10 @@ results/bench/epuck_throughput.csv.
 The compiled engine on threads (:func:`test_bench_epuck_threads`): 1000 seeds of both conditions
 on 1 and 2 threads, :data:`REPEATS` runs each (alternating), the minimum and median wall time,
 the rate per wall second and per CPU second (per core: the CPU time sums over the threads), the
-speed-up of 2 threads over 1 (minimum over minimum, median over median) and the load average
-(``os.getloadavg``) before and after. Writes results/bench/epuck_threads.csv."""
+speed-up of 2 threads over 1 (minimum over minimum, median over median), an estimate of the
+wall time on an idle machine from the threads' schedstat (:class:`ThreadClock`) and the speed-up
+it gives, and the load average (``os.getloadavg``) before and after. Writes
+results/bench/epuck_threads.csv."""
 
 from __future__ import annotations
 
@@ -18,13 +20,17 @@ import os
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
+import pytest
 
+from pipeline.sim import epuck_compiled
 from pipeline.sim.epuck_compiled import available_threads, run_epuck_compiled
 from pipeline.sim.epuck_engine import run_epuck
 from pipeline.sim.epuck_filterpy import run_filterpy_engine
@@ -140,22 +146,70 @@ def test_bench_epuck_throughput() -> None:
     print("\n" + df.to_string(index=False))
 
 
-def test_bench_epuck_threads() -> None:
+def schedstat() -> tuple[int, int, int]:
+    """``(wall ns, run ns, run-queue ns)`` of the calling thread (Linux ``schedstat``: time on
+    a CPU, and time runnable but waiting for one)."""
+    with open(f"/proc/self/task/{threading.get_native_id()}/schedstat") as f:
+        run, queued, _ = (int(v) for v in f.read().split())
+    return time.perf_counter_ns(), run, queued
+
+
+class ThreadClock:
+    """Per-thread schedstat of the compiled engine's blocks of seeds (a wrapper of
+    ``_Job.run_block``), to estimate the wall time on an idle machine: a thread's *busy* time
+    is its blocks' wall time less the time it was runnable but waiting for a CPU (so: on a CPU,
+    or blocked on the GIL), and a call's estimate is its serial part in the calling thread plus
+    the busiest thread's busy time. Under load a thread that holds the GIL may be preempted,
+    which blocks the other: the estimate is pessimistic."""
+
+    def __init__(self) -> None:
+        self.busy: dict[int, float] = {}
+        self.run: dict[int, float] = {}
+
+    def wrap(self, run_block: Any) -> Any:
+        def timed_block(job: Any, block: range, ws: Any) -> Any:
+            w0, r0, q0 = schedstat()
+            out = run_block(job, block, ws)
+            w1, r1, q1 = schedstat()
+            tid = threading.get_native_id()
+            self.busy[tid] = self.busy.get(tid, 0.0) + ((w1 - w0) - (q1 - q0)) / 1e9
+            self.run[tid] = self.run.get(tid, 0.0) + (r1 - r0) / 1e9
+            return out
+
+        return timed_block
+
+    def call(self, fn: Any) -> float:
+        """Run ``fn()``; the estimated wall time (s) on an idle machine."""
+        self.busy.clear()
+        self.run.clear()
+        main = threading.get_native_id()
+        _, r0, _ = schedstat()
+        fn()
+        _, r1, _ = schedstat()
+        serial = (r1 - r0) / 1e9 - self.run.get(main, 0.0)
+        return serial + max(self.busy.values(), default=0.0)
+
+
+def test_bench_epuck_threads(monkeypatch: pytest.MonkeyPatch) -> None:
     cfg = loop_config(steps=STEPS)
     ss = np.random.SeedSequence(1).spawn(THREAD_SEEDS)
     run_epuck_compiled(loop_config(steps=10), ss[:1], CONDITIONS[0], threads=1)
+    clock = ThreadClock()
+    monkeypatch.setattr(epuck_compiled._Job, "run_block", clock.wrap(epuck_compiled._Job.run_block))
     load_before = os.getloadavg()
     rows = []
     for condition in CONDITIONS:
-        times: dict[int, list[tuple[float, float]]] = {1: [], 2: []}
+        times: dict[int, list[tuple[float, float, float]]] = {1: [], 2: []}
         for _ in range(REPEATS):
             for threads in (1, 2):
                 wall, cpu = time.perf_counter(), time.process_time()
-                run_epuck_compiled(cfg, ss, condition, threads=threads)
-                times[threads].append((time.perf_counter() - wall, time.process_time() - cpu))
+                idle = clock.call(partial(run_epuck_compiled, cfg, ss, condition, threads=threads))
+                elapsed = (time.perf_counter() - wall, time.process_time() - cpu, idle)
+                times[threads].append(elapsed)
         steps = THREAD_SEEDS * STEPS
         for threads, runs in times.items():
-            walls, cpus = np.array([w for w, _ in runs]), np.array([c for _, c in runs])
+            walls, cpus = np.array([w for w, _, _ in runs]), np.array([c for _, c, _ in runs])
+            idles = np.array([i for _, _, i in runs])
             rows.append(
                 {
                     "condition": condition,
@@ -166,6 +220,8 @@ def test_bench_epuck_threads() -> None:
                     "wall_min_s": walls.min(),
                     "wall_median_s": float(np.median(walls)),
                     "cpu_min_s": cpus.min(),
+                    "idle_estimate_min_s": idles.min(),
+                    "idle_estimate_median_s": float(np.median(idles)),
                     "robot_steps_per_s_min_wall": steps / walls.min(),
                     "robot_steps_per_s_median_wall": steps / float(np.median(walls)),
                     "robot_steps_per_cpu_s": steps / cpus.min(),
@@ -174,12 +230,12 @@ def test_bench_epuck_threads() -> None:
     load_after = os.getloadavg()
     df = pd.DataFrame(rows)
     base = df[df.threads == 1].set_index("condition")
-    df["speedup_min"] = [
-        base.loc[r.condition, "wall_min_s"] / r.wall_min_s for r in df.itertuples()
-    ]
-    df["speedup_median"] = [
-        base.loc[r.condition, "wall_median_s"] / r.wall_median_s for r in df.itertuples()
-    ]
+    for col, of in (
+        ("speedup_min", "wall_min_s"),
+        ("speedup_median", "wall_median_s"),
+        ("speedup_idle_estimate_median", "idle_estimate_median_s"),
+    ):
+        df[col] = [base.loc[r.condition, of] / getattr(r, of) for r in df.itertuples()]
     df["cores_available"] = available_threads()
     df["load_1min_before"], df["load_1min_after"] = load_before[0], load_after[0]
     OUT.mkdir(parents=True, exist_ok=True)
