@@ -70,6 +70,7 @@ nav:
       - Filtering from beam crossings: guide/filtering.md
       - Switching-time optimization: guide/switching.md
       - Where to put the markings: guide/design.md
+      - Performance: guide/performance.md
   - Tutorials:
       - A new scenario from scratch: tutorials/new-scenario.md
       - Your own robot's ROS 2 bag: tutorials/ros2-bag.md
