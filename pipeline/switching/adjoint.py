@@ -255,11 +255,17 @@ _CORE = (
 )
 
 
-def build_cost_kernel(kernel: Any) -> Any:
+def build_cost_kernel(kernel: Any, key: str | None = None) -> Any:
     """:func:`switching_cost_kernel` for modes of another family: a compiled mode kernel with
-    the signature of :mod:`pipeline.switching.kernels` (compiled once per process, not cached
-    on disk). The core functions are compiled anew with ``kernel`` in place of
-    :func:`~pipeline.switching.kernels.builtin_field`."""
+    the signature of :mod:`pipeline.switching.kernels`. The core functions are compiled anew
+    with ``kernel`` in place of :func:`~pipeline.switching.kernels.builtin_field`.
+
+    With a ``key`` (a digest of everything the kernel's compiled code depends on, see
+    :mod:`pipeline.switching.user_modes`) the result is cached on disk as the built-in kernels
+    are, under a name that carries the key (numba names a cache entry by the function's source
+    file and qualified name, which the rebuilt functions share with the built-in ones); without
+    one it is compiled once per process.
+    """
     names: dict[str, Any] = {**vars(_forward_module), **globals()}
     names["builtin_field"] = kernel
     for module, core in _CORE:
@@ -268,5 +274,8 @@ def build_cost_kernel(kernel: Any) -> Any:
             py = original.py_func
             rebuilt = types.FunctionType(py.__code__, names, name)
             options = {k: v for k, v in original.targetoptions.items() if k != "nopython"}
+            if key is not None and name == "switching_cost_kernel":
+                rebuilt.__qualname__ = f"{name}_{key}"
+                options["cache"] = True
             names[name] = numba.njit(**options)(rebuilt)
     return names["switching_cost_kernel"]

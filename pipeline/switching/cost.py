@@ -33,11 +33,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import kernels
-from .adjoint import build_cost_kernel, switching_cost_kernel
+from .adjoint import switching_cost_kernel
 from .defaults import DEFAULT_STEPS
 from .kernels import BUILTIN_FAMILIES, CompiledMode
 from .modes import Mode
 from .problem import DesiredFunction, QuadraticTracking, SwitchingProblem
+from .user_modes import python_family, user_cost_kernel
 
 
 @dataclass(frozen=True)
@@ -119,19 +120,25 @@ def evaluate_switching_cost(
     method
         ``"forward"``: the forward sensitivities above, for any modes (the check of the other);
         ``"adjoint"``: the compiled costate route of :mod:`pipeline.switching.adjoint`, linear
-        in the number of modes, for modes of one compiled family and a sampled x_d;
-        ``"auto"``: ``adjoint`` where it applies, else ``forward``. Both integrate x and J by
-        the same RK4, so J agrees to rounding; the derivatives agree to the integration error.
+        in the number of modes, for a sampled x_d and modes of one compiled family, or Python
+        callables numba compiles (:mod:`pipeline.switching.user_modes`);
+        ``"auto"``: ``adjoint`` where it applies, else ``forward`` (Python callables numba
+        does not compile say so in a :class:`~pipeline.switching.user_modes.UserModeWarning`).
+        Both integrate x and J by the same RK4, so J agrees to rounding; the derivatives agree
+        to the integration error.
     """
     if method not in ("auto", "forward", "adjoint"):
         raise ValueError(f"method must be auto, forward or adjoint, got {method!r}")
     bounds = _segment_bounds(len(problem.sequence), problem.t0, problem.tf, tau)
     if method != "forward":
-        fast = _compiled_inputs(problem.modes, problem.cost)
+        fast = _compiled_inputs(problem.modes, problem.cost, problem.x0.size)
         if fast is not None:
             return _evaluate_compiled(fast, problem, bounds, order, steps)
         if method == "adjoint":
-            raise ValueError("the adjoint path needs modes of one compiled family and samples")
+            raise ValueError(
+                "the adjoint path needs a sampled x_d and modes of one compiled family or "
+                "callables numba compiles"
+            )
     return _evaluate_forward(problem, bounds, order, steps)
 
 
@@ -226,15 +233,19 @@ def _evaluate_forward(
 
 
 def _compiled_inputs(
-    modes: Sequence[Mode], cost: QuadraticTracking
+    modes: Sequence[Mode], cost: QuadraticTracking, n: int
 ) -> tuple[Any, NDArray[np.float64]] | None:
-    """(kernel, parameter table) when every mode is of one compiled family and x_d is sampled."""
+    """(cost kernel, parameter table) for a sampled x_d: of the modes' compiled family when
+    every mode has one of the same kernel, else of their callables compiled by numba
+    (:func:`pipeline.switching.user_modes.python_family`); None where neither applies."""
     if cost.samples is None or not modes:
         return None
     compiled = tuple(mode.compiled for mode in modes)
-    if any(c is None for c in compiled):
-        return None
-    return _family_table(compiled)
+    if all(c is not None for c in compiled):
+        fast = _family_table(compiled)
+        if fast is not None:
+            return fast
+    return python_family(tuple(modes), n)
 
 
 @functools.lru_cache(maxsize=64)
@@ -259,8 +270,8 @@ def _family_table(
 
 @functools.cache
 def _user_cost_kernel(kernel: Any) -> Any:
-    """The cost kernel of a family written by a user (compiled once per process)."""
-    return build_cost_kernel(kernel)
+    """The cost kernel of a family written by a user for the compiler (cached on disk)."""
+    return user_cost_kernel(kernel, [kernel])
 
 
 def _evaluate_compiled(
