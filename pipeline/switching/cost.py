@@ -127,19 +127,34 @@ def evaluate_switching_cost(
         Both integrate x and J by the same RK4, so J agrees to rounding; the derivatives agree
         to the integration error.
     """
+    bounds = _segment_bounds(len(problem.sequence), problem.t0, problem.tf, tau)
+    return cost_function(problem, steps=steps, method=method)(bounds, order)
+
+
+#: J and its derivatives at the segment bounds ``(t0, τ_1, …, τ_K, tf)`` (checked by the caller),
+#: to the order asked (:func:`cost_function`).
+CostFunction = Callable[[NDArray[np.float64], int], CostEvaluation]
+
+
+def cost_function(
+    problem: SwitchingProblem, *, steps: int = DEFAULT_STEPS, method: str = "auto"
+) -> CostFunction:
+    """``evaluate(bounds, order)``: :func:`evaluate_switching_cost` of ``problem`` at the segment
+    bounds ``(t0, τ_1, …, τ_K, tf)`` (m + 1,), non-decreasing (not checked), with the route and
+    every input that does not change with τ prepared once (for an optimizer's many
+    evaluations). ``steps`` and ``method`` as there."""
     if method not in ("auto", "forward", "adjoint"):
         raise ValueError(f"method must be auto, forward or adjoint, got {method!r}")
-    bounds = _segment_bounds(len(problem.sequence), problem.t0, problem.tf, tau)
     if method != "forward":
         fast = _compiled_inputs(problem.modes, problem.cost, problem.x0.size)
         if fast is not None:
-            return _evaluate_compiled(fast, problem, bounds, order, steps)
+            return _compiled_function(fast, problem, steps)
         if method == "adjoint":
             raise ValueError(
                 "the adjoint path needs a sampled x_d and modes of one compiled family or "
                 "callables numba compiles"
             )
-    return _evaluate_forward(problem, bounds, order, steps)
+    return functools.partial(_evaluate_forward, problem, steps=steps)
 
 
 def _segment_bounds(m: int, t0: float, tf: float, tau: ArrayLike) -> NDArray[np.float64]:
@@ -172,7 +187,7 @@ def _rk4_segment(
 
 
 def _evaluate_forward(
-    problem: SwitchingProblem, bounds: NDArray[np.float64], order: int, steps: int
+    problem: SwitchingProblem, bounds: NDArray[np.float64], order: int, *, steps: int
 ) -> CostEvaluation:
     """The forward-sensitivity route of :func:`evaluate_switching_cost` (see the module)."""
     modes, sequence, cost = problem.modes, problem.sequence, problem.cost
@@ -274,25 +289,19 @@ def _user_cost_kernel(kernel: Any) -> Any:
     return user_cost_kernel(kernel, [kernel])
 
 
-def _evaluate_compiled(
-    fast: tuple[Any, NDArray[np.float64]],
-    problem: SwitchingProblem,
-    bounds: NDArray[np.float64],
-    order: int,
-    steps: int,
-) -> CostEvaluation:
-    """The compiled costate route of :func:`evaluate_switching_cost`."""
+def _compiled_function(
+    fast: tuple[Any, NDArray[np.float64]], problem: SwitchingProblem, steps: int
+) -> CostFunction:
+    """The compiled costate route of :func:`cost_function`."""
     assert problem.cost.samples is not None
+    kernel, table = fast
     rt, rx = problem.cost.samples
-    J, g, H, xf, seg = fast[0](
-        fast[1],
-        np.asarray(problem.sequence, dtype=np.int64),
-        problem.x0,
-        bounds,
-        np.ascontiguousarray(problem.cost.matrix()),
-        rt,
-        rx,
-        int(steps),
-        int(order),
-    )
-    return CostEvaluation(float(J), g, H, xf, seg)
+    seq = np.asarray(problem.sequence, dtype=np.int64)
+    W = np.ascontiguousarray(problem.cost.matrix())
+    x0, nsteps = problem.x0, int(steps)
+
+    def evaluate(bounds: NDArray[np.float64], order: int) -> CostEvaluation:
+        J, g, H, xf, seg = kernel(table, seq, x0, bounds, W, rt, rx, nsteps, int(order))
+        return CostEvaluation(float(J), g, H, xf, seg)
+
+    return evaluate

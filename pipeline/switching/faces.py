@@ -9,6 +9,7 @@ duration non-negative.
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -24,18 +25,29 @@ def to_tau(delta: NDArray[np.float64], t0: float, tf: float) -> NDArray[np.float
 def face_basis(free: NDArray[np.bool_]) -> NDArray[np.float64]:
     """Orthonormal basis (m, f − 1) of {p : Σp = 0, p_i = 0 for bound i}: the Helmert basis of the
     sum-zero subspace of the f free coordinates, column k ∝ (1, …, 1, −k, 0, …) (closed form, so
-    the face does not depend on a factorization's rounding)."""
+    the face does not depend on a factorization's rounding). Read-only: kept for the next call
+    with the same free coordinates (an optimization stays on a face for many iterations)."""
+    return _face_basis(np.asarray(free, dtype=bool).tobytes())
+
+
+@functools.lru_cache(maxsize=32)
+def _face_basis(free_bytes: bytes) -> NDArray[np.float64]:
+    """:func:`face_basis` of the free flags as bytes."""
+    free = np.frombuffer(free_bytes, dtype=bool)
     idx = np.flatnonzero(free)
     m = free.size
     f = idx.size
     if f <= 1:
-        return np.zeros((m, 0))
+        empty = np.zeros((m, 0))
+        empty.setflags(write=False)
+        return empty
     k = np.arange(1, f, dtype=float)
     Zf = np.triu(np.ones((f, f - 1)))
     Zf[np.arange(1, f), np.arange(f - 1)] = -k
     Zf /= np.sqrt(k * (k + 1.0))
     Z = np.zeros((m, f - 1))
     Z[idx] = Zf
+    Z.setflags(write=False)
     return Z
 
 

@@ -15,7 +15,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .cost import CostEvaluation, evaluate_switching_cost
+from .cost import CostEvaluation, cost_function
 from .faces import (
     duration_derivatives,
     face_basis,
@@ -34,11 +34,13 @@ class Evaluator:
     def __init__(self, problem: SwitchingProblem, steps: int) -> None:
         self.problem, self.steps = problem, steps
         self.count = 0
+        self._cost = cost_function(problem, steps=steps)
+        self._ends = np.array([problem.t0]), np.array([problem.tf])
 
     def __call__(self, delta: NDArray[np.float64], order: int) -> CostEvaluation:
         self.count += 1
-        tau = to_tau(delta, self.problem.t0, self.problem.tf)
-        return evaluate_switching_cost(self.problem, tau, order=order, steps=self.steps)
+        tau = to_tau(delta, self.problem.t0, self.problem.tf)  # ordered inside [t0, tf]
+        return self._cost(np.concatenate((self._ends[0], tau, self._ends[1])), order)
 
 
 @dataclass(frozen=True)
