@@ -5,8 +5,14 @@ by side, on fig3, the linear benchmark, fishing from three starts and fig6's sch
 modes), with SwitchTimeOpt.jl's published figures as a labelled row; and how the cost
 of a simulation grows with the number of modes on both derivative routes.
 
-Writes ``results/bench/switching_baselines.csv``, ``switching_scaling.csv`` and
-``switching_scaling.png``.
+The user-mode targets (``test_bench_user_mode_target``): modes written as Python callables (and
+the library's ``linear_mode``), in units u of one SciPy DOP853 simulation of the fishing problem
+measured in the same process, each beside L-BFGS-B and trust-constr on the same problem; their
+times, evaluations, iterations, final J and the target go in pytest-benchmark's JSON
+(``extra_info``) and in a table printed at the end.
+
+Writes ``results/bench/switching_baselines.csv``, ``switching_scaling.csv``,
+``switching_scaling.png`` and ``switching_user_modes.csv``.
 """
 
 from __future__ import annotations
@@ -14,7 +20,9 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -22,6 +30,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+import pytest
+from scipy.integrate import solve_ivp
 from scipy.optimize import Bounds, LinearConstraint, minimize
 
 from pipeline.control import ChaseParameters, chase_modes
@@ -45,8 +55,9 @@ from pipeline.switching.simulate import time_grid
 from pipeline.trajectories import LineTrajectory
 
 from ..conftest import SCENARIOS
+from ..switching.python_modes import python_linear_mode
 from ..switching.test_adjoint import fishing_kernel
-from ..switching.test_cost import A1, A2
+from ..switching.test_cost import A1, A2, fishing_modes
 from ..switching.test_optimize import FISH_TAU
 
 OUT = Path(os.environ.get("BEAMTRACK_RESULTS", "results")) / "bench"
@@ -307,3 +318,148 @@ def test_bench_scaling_with_modes() -> None:
     fig.savefig(OUT / "switching_scaling.png", dpi=100)
     plt.close(fig)
     print("\n" + df.to_string(index=False))
+
+
+# --- user-written modes against the targets, in units of one DOP853 simulation -----------------
+
+#: The targets (u), from the issue that set them.
+TARGETS = {
+    "fishing, Python modes, equal spacing": 14.0,
+    "fishing, Python modes, from SwitchTimeOpt.jl's times": 5.0,
+    "linear, 2 Python modes": 1.0,
+    "linear, 2 modes, linear_mode": 0.2,
+}
+USER_ROWS: list[dict[str, Any]] = []
+
+
+def fishing_dop853() -> float:
+    """One simulation of the fishing problem by SciPy's DOP853 at its default tolerances: state
+    and cost J together, segment by segment under SwitchTimeOpt.jl's schedule; returns J."""
+    bounds = np.concatenate([[0.0], FISH_TAU, [12.0]])
+    y = np.array([0.5, 0.7, 0.0])
+    for s in range(bounds.size - 1):
+        u = float(s % 2)
+
+        def rhs(t: float, z: np.ndarray, u: float = u) -> list[float]:
+            return [
+                z[0] - z[0] * z[1] - 0.4 * z[0] * u,
+                -z[1] + z[0] * z[1] - 0.2 * z[1] * u,
+                (z[0] - 1.0) ** 2 + (z[1] - 1.0) ** 2,
+            ]
+
+        y = solve_ivp(rhs, (bounds[s], bounds[s + 1]), y, method="DOP853").y[:, -1]
+    return float(y[2])
+
+
+@pytest.fixture(scope="module")
+def unit() -> float:
+    """u (s): the fastest of 30 DOP853 simulations of the fishing problem in this process."""
+    fishing_dop853()
+    best = np.inf
+    for _ in range(30):
+        t = time.perf_counter()
+        fishing_dop853()
+        best = min(best, time.perf_counter() - t)
+    return float(best)
+
+
+def user_problems() -> dict[str, dict[str, Any]]:
+    fish = {
+        "modes": fishing_modes(),
+        "seq": [0, 1] * 4 + [0],
+        "x0": [0.5, 0.7],
+        "t0": 0.0,
+        "tf": 12.0,
+        "tau0": np.linspace(0, 12, 10)[1:-1],
+        "cost": QuadraticTracking.constant(np.eye(2), np.ones(2)),
+        "steps": 60,
+    }
+    lin = {
+        "modes": [python_linear_mode(A1), python_linear_mode(A2)],
+        "seq": [0, 1],
+        "x0": [1.0, 1.0],
+        "t0": 0.0,
+        "tf": 1.0,
+        "tau0": np.array([0.5]),
+        "cost": QuadraticTracking.constant(np.eye(2), np.zeros(2)),
+        "steps": 40,
+    }
+    names = list(TARGETS)
+    return {
+        names[0]: fish,
+        names[1]: {**fish, "tau0": np.array(FISH_TAU)},
+        names[2]: lin,
+        names[3]: {**lin, "modes": [linear_mode(A1), linear_mode(A2)]},
+    }
+
+
+def _ours(p: dict[str, Any]) -> Callable[[], dict[str, Any]]:
+    problem = SwitchingProblem(p["modes"], p["seq"], p["x0"], p["t0"], p["tf"], p["cost"])
+
+    def run() -> dict[str, Any]:
+        r = optimize_switching_times(problem, p["tau0"], steps=p["steps"])
+        return {"iterations": r.iterations, "evaluations": r.evaluations, "final_cost": r.cost}
+
+    return run
+
+
+def _scipy(p: dict[str, Any], label: str) -> Callable[[], dict[str, Any]]:
+    method = dict(baselines(p))[label]
+
+    def run() -> dict[str, Any]:
+        c = Counted(p)
+        res = method(c)  # type: ignore[operator]
+        return {"iterations": int(res.nit), "evaluations": c.n, "final_cost": float(res.fun)}
+
+    return run
+
+
+USER_METHODS = [
+    "trust-region Newton, exact Hessian (this project)",
+    "scipy L-BFGS-B, exact gradient",
+    "scipy trust-constr, exact gradient and Hessian",
+]
+
+
+@pytest.mark.parametrize("method", USER_METHODS)
+@pytest.mark.parametrize("name", list(TARGETS))
+def test_bench_user_mode_target(benchmark, unit: float, name: str, method: str) -> None:  # type: ignore[no-untyped-def]
+    p = user_problems()[name]
+    run = _ours(p) if method == USER_METHODS[0] else _scipy(p, method)
+    run()  # compiles, or loads the compiled cost kernel from the on-disk cache
+    times: list[float] = []
+
+    def timed() -> dict[str, Any]:
+        t = time.perf_counter()
+        out = run()
+        times.append(time.perf_counter() - t)
+        return out
+
+    rounds = 20 if name.startswith("linear") else 3
+    out = benchmark.pedantic(timed, rounds=rounds, iterations=1)
+    best = min(times)
+    row = {
+        "problem": name,
+        "method": method,
+        "iterations": out["iterations"],
+        "evaluations": out["evaluations"],
+        "final_cost": out["final_cost"],
+        "best_s": best,
+        "best_u": best / unit,
+        "target_u": TARGETS[name] if method == USER_METHODS[0] else float("nan"),
+        "u_s": unit,
+    }
+    benchmark.extra_info.update(row)
+    USER_ROWS.append(row)
+
+
+def test_bench_user_mode_table() -> None:
+    """The rows of :func:`test_bench_user_mode_target` as one table (printed and written)."""
+    df = pd.DataFrame(USER_ROWS)
+    OUT.mkdir(parents=True, exist_ok=True)
+    df.to_csv(OUT / "switching_user_modes.csv", index=False)
+    if not df.empty:
+        u = float(df["u_s"].iloc[0])
+        print(f"\nu = one DOP853 simulation of the fishing problem = {u * 1e3:.2f} ms")
+        cols = ["problem", "method", "iterations", "evaluations", "final_cost", "best_u"]
+        print(df[[*cols, "target_u"]].to_string(index=False, float_format=lambda v: f"{v:.6g}"))
