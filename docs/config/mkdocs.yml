@@ -69,6 +69,7 @@ nav:
       - The reference check: guide/reference-check.md
       - Filtering from beam crossings: guide/filtering.md
       - Switching-time optimization: guide/switching.md
+      - User-written switching modes: guide/user-modes.md
       - Where to put the markings: guide/design.md
       - Performance: guide/performance.md
   - Tutorials:
