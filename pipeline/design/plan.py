@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -105,8 +106,7 @@ def run_design(
     say = echo or (lambda _m: None)
     path = nominal_path(cfg)
     objectives = {condition: LayoutObjective(cfg, path, condition)}
-    start = None if scenario_layout is None else encode_lines(space, scenario_layout.lines)
-    result = search_layout_with(objectives[condition], space, search, start, progress)
+    result = chained_search(objectives[condition].scores, space, search, scenario_layout, progress)
     say(f"design: best {result.score * 1000:.2f} mm after {result.evaluations} evaluations")
     rng = np.random.default_rng(np.random.SeedSequence(validation.seed, spawn_key=(1,)))
     layouts: list[tuple[str, Layout]] = [("designed", result.layout)]
@@ -147,15 +147,49 @@ def run_design(
     return Design(result, tuple(candidates), runs, summary, paired, ranking, series, path)
 
 
-def search_layout_with(
-    objective: LayoutObjective,
+def chained_search(
+    score: Callable[[Sequence[Layout]], np.ndarray],
     space: LayoutSpace,
     options: SearchOptions,
-    start: np.ndarray | None,
+    scenario_layout: Layout | None,
     progress: Progress | None,
 ) -> SearchResult:
-    """:func:`~pipeline.design.search.search_layout` with ``objective``'s batched scores."""
-    return search_layout(space, objective.scores, options, start=start, progress=progress)
+    """The search for ``space.markings`` markings, chained from one marking up: the search for
+    k markings starts from the best layout for k − 1 plus one marking (drawn from the search's
+    seed) and from the scenario's layout when it has k lines. A start is a candidate itself
+    and another marking never raises the objective (eq. (G.5) ff. of
+    docs/method/layout-design.md), so the score cannot grow with K; each K repeats the
+    cheaper searches below it, so a design for any K runs alone (on any executor) and gives
+    the same layout. The history has a ``markings`` column."""
+    prev: np.ndarray | None = None
+    histories = []
+    total = 0
+    result: SearchResult | None = None
+    for k in range(1, space.markings + 1):
+        sub = dataclasses.replace(space, markings=k)
+        starts = []
+        if prev is not None:
+            extra = np.random.default_rng(
+                np.random.SeedSequence(options.seed, spawn_key=(k,))
+            ).random(sub.per_marking)
+            starts.append(np.concatenate([prev, extra]))
+        if scenario_layout is not None:
+            own = encode_lines(sub, scenario_layout.lines)
+            if own is not None:
+                starts.append(own)
+        result = search_layout(
+            sub,
+            score,
+            options,
+            starts=starts,
+            progress=progress if k == space.markings else None,
+        )
+        prev = result.u
+        histories.append(result.history.assign(markings=k))
+        total += result.evaluations
+    assert result is not None
+    history = pd.concat(histories, ignore_index=True)
+    return dataclasses.replace(result, history=history, evaluations=total)
 
 
 def _series(

@@ -42,7 +42,8 @@ class SearchOptions:
     Attributes
     ----------
     restarts
-        Independent CMA-ES runs (the first from ``start`` when one is given).
+        Independent CMA-ES runs (the first ones from the given starts, the others from random
+        points).
     generations
         Generations per run.
     population
@@ -100,7 +101,7 @@ def search_layout(
     score: Callable[[Sequence[Layout]], Array],
     options: SearchOptions,
     *,
-    start: Array | None = None,
+    starts: Sequence[Array] = (),
     progress: Progress | None = None,
 ) -> SearchResult:
     """Minimize ``score`` (m) over the layouts of ``space`` meeting its constraints.
@@ -114,8 +115,10 @@ def search_layout(
         :meth:`~pipeline.design.objective.LayoutObjective.scores`).
     options
         Restarts, generations, seed.
-    start
-        A search vector to start the first run from (the scenario's own layout, say).
+    starts
+        Search vectors to start the first runs from (the scenario's own layout, the design for
+        one marking fewer plus one): each is evaluated itself, so the result is never worse
+        than the best of them.
     progress
         Told ``("design", generations done, generations in all)``.
 
@@ -133,16 +136,16 @@ def search_layout(
     evaluations = 0
     total = options.restarts * options.generations
     done = 0
-    if start is not None:  # the given start is a candidate itself (CMA-ES samples around it)
-        x = np.clip(np.asarray(start, dtype=float), 0.0, 1.0)
+    given = [np.clip(np.asarray(x, dtype=float), 0.0, 1.0) for x in starts]
+    for x in given:  # each start is a candidate itself (CMA-ES samples around it)
         lay = space.decode(x)
         f0 = float(np.asarray(score([lay]), dtype=float)[0])
         evaluations += 1
-        if space.violation(lay) == 0.0:
+        if space.violation(lay) == 0.0 and (best is None or f0 < best[0]):
             best = (f0, x.copy())
     for r, child in enumerate(children):
         rng = np.random.default_rng(child)
-        x0 = np.clip(start, 0.0, 1.0) if (r == 0 and start is not None) else rng.random(n)
+        x0 = given[r] if r < len(given) else rng.random(n)
         opts: dict[str, object] = {
             "bounds": [0.0, 1.0],
             "randn": lambda *shape, g=rng: g.standard_normal(shape),

@@ -82,7 +82,10 @@ def covariance_figure(series: pd.DataFrame) -> Figure:
 
 
 def history_figure(history: pd.DataFrame) -> Figure:
-    """Best score so far against evaluations, one line per restart."""
+    """Best score so far against evaluations, one line per restart, for the search of the most
+    markings (a chained design's history also holds the searches for fewer)."""
+    if "markings" in history:
+        history = history[history["markings"] == history["markings"].max()]
     fig, ax = plt.subplots(figsize=(6.0, 3.4))
     for r, g in history.groupby("restart"):
         ax.plot(

@@ -52,7 +52,9 @@ def test_a_given_start_is_a_candidate() -> None:
     space = LayoutSpace(2, "line", FLOOR)
     rng = np.random.default_rng(0)
     start = rng.random(space.dimension)
-    res = search_layout(space, toy, SearchOptions(restarts=1, generations=1, seed=0), start=start)
+    res = search_layout(
+        space, toy, SearchOptions(restarts=1, generations=1, seed=0), starts=[start]
+    )
     assert res.score <= toy([space.decode(start)])[0]
 
 
@@ -68,3 +70,19 @@ def test_no_feasible_layout_is_a_one_line_error() -> None:
 def test_bad_options_are_errors(field: str) -> None:
     with pytest.raises(InputError):
         SearchOptions(**{field: 0})  # type: ignore[arg-type]
+
+
+def test_a_chained_search_never_gets_worse_with_more_markings() -> None:
+    """The design for K starts from the one for K - 1 plus a marking, and a marking can only
+    help this objective (it takes the nearest marking), so the best score cannot grow with K."""
+    from pipeline.design.plan import chained_search
+
+    scores = []
+    for k in (1, 2, 3):
+        space = LayoutSpace(k, "line", FLOOR)
+        res = chained_search(
+            toy, space, SearchOptions(restarts=1, generations=4, seed=2), None, None
+        )
+        assert set(res.history["markings"]) == set(range(1, k + 1))
+        scores.append(res.score)
+    assert scores[0] >= scores[1] >= scores[2]
