@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from pipeline.errors import InputError
 from pipeline.io.scenario import list_scenarios, load_scenario
 from pipeline.io.sweep_file import list_sweeps, load_sweep
 from pipeline.replay.dataset import DATASET_DIR, list_datasets, load_dataset
@@ -94,11 +95,20 @@ def report(
         ),
     ] = None,
     force: ForceOption = False,
+    docs: Annotated[
+        Path | None,
+        typer.Option(
+            "--docs",
+            help="Also write the documentation's results pages into this directory "
+            "(index.md, one page per section, their tables and figures).",
+        ),
+    ] = None,
 ) -> None:
     """Tables (CSV + Markdown) and PNG figures.
 
     Reads the newest simulate artifact of each scenario (and its inputs) and the newest artifact
-    of each sweep; writes results/report/GROUP/KEY/ and results/report.md."""
+    of each sweep; writes results/report/GROUP/KEY/ and results/report.md (with --docs, also
+    DOCS/index.md and a page per section, filled from the report's tables)."""
     sctx = stage_context(ctx, force)
     if sweeps:
         sweep_names = [load_sweep_file(ctx, name).name for name in sweeps]
@@ -110,9 +120,17 @@ def report(
     else:
         names = sctx.store.names(SIMULATE, complete=False)  # a missing artifact is an error
         group = "all"
+    if docs is not None and not names:
+        root = sctx.store.root
+        raise InputError(str(root), "--docs", "no results to make pages from: run 'make reproduce'")
     res = run_report(sctx, names, group=group, sweeps=sweep_names)
     typer.echo(str(index_path(sctx.store)))
     typer.echo(str(res.path), err=True)
+    if docs is not None:
+        from pipeline.stages.report.docs import report_artifact, write_docs
+
+        write_docs(report_artifact(sctx.store, res.path), docs)
+        typer.echo(str(docs / "index.md"))
 
 
 @handle_errors
