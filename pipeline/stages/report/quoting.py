@@ -288,9 +288,9 @@ class Quotes:
 
 
 def significant(x: float, digits: int) -> str:
-    """``x`` to at most ``digits`` significant digits in plain notation between 1e-4 and 1e6
-    (``0.005041`` → ``0.00504``, ``671.3`` → ``671``), trailing zeros dropped (``2.00`` →
-    ``2``)."""
+    """``x`` to ``digits`` significant digits in plain notation between 1e-4 and 1e6
+    (``0.005041`` → ``0.00504``, ``671.3`` → ``671``), the integer part never cut (``1234.4`` →
+    ``1234`` at two digits), trailing zeros dropped (``2.00`` → ``2``)."""
     if x == 0 or not math.isfinite(x):
         return f"{x:g}"
     magnitude = math.floor(math.log10(abs(x)))
