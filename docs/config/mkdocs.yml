@@ -76,7 +76,13 @@ nav:
       - A new scenario from scratch: tutorials/new-scenario.md
       - Your own robot's ROS 2 bag: tutorials/ros2-bag.md
   - Method: method/index.md
-  - Results: results/index.md
+  - Results:
+      - results/index.md
+      - Filtering: results/filtering.md
+      - Switching: results/switching.md
+      - The e-puck experiments: results/epuck.md
+      - Sweeps: results/sweeps.md
+      - Real robot data: results/real-robot-data.md
   - Where we differ from the paper: differences.md
   - API reference:
       - api/index.md
