@@ -8,6 +8,10 @@ functions; the compiled code calls their ``*_jit`` forms (:func:`compiled`:
 ``numba.njit(cache=True, inline="always", error_model="numpy")`` of the same function), which
 numba inlines into its loops. Each formula is also registered with numba
 (:func:`numba.extending.register_jitable`), so that one formula can call another in both.
+
+numba is imported, and the formulas registered with it, only when compiled code is first made
+(:func:`compiled`, or the first ``*_jit`` name read): the numpy code, and the scenario parser
+through the estimator registry, never import it.
 """
 
 from __future__ import annotations
@@ -15,25 +19,47 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, TypeVar
 
-import numba.extending
 import numpy as np
+
+from ..numba_cache import use_numba_cache
 
 #: A float (in compiled code) or an array of them (in numpy code).
 T = Any
 
 Fn = TypeVar("Fn", bound=Callable[..., Any])
 
+#: numba, once compiled code needs the formulas (:func:`_registered_numba`).
+_numba: Any = None
+#: Formulas not registered with numba yet.
+_pending: list[Callable[..., Any]] = []
+
 
 def formula(fn: Fn) -> Fn:
     """Register ``fn`` with numba (callable from compiled code, numpy's error model) and return
-    it unchanged."""
-    numba.extending.register_jitable(error_model="numpy")(fn)
+    it unchanged; until compiled code is first made, the registration waits."""
+    _pending.append(fn)
+    if _numba is not None:
+        _registered_numba()
     return fn
+
+
+def _registered_numba() -> Any:
+    """numba, with its cache configured (:func:`pipeline.numba_cache.use_numba_cache`) and every
+    formula defined so far registered."""
+    global _numba
+    use_numba_cache()
+    if _numba is None:
+        import numba.extending
+
+        _numba = numba
+    while _pending:
+        _numba.extending.register_jitable(error_model="numpy")(_pending.pop(0))
+    return _numba
 
 
 def compiled(fn: Callable[..., Any]) -> Any:
     """The compiled form of a formula: inlined into its compiled caller, numpy's error model."""
-    return numba.njit(cache=True, inline="always", error_model="numpy")(fn)
+    return _registered_numba().njit(cache=True, inline="always", error_model="numpy")(fn)
 
 
 @formula
@@ -123,9 +149,23 @@ def midpoint_covariance(
     )
 
 
-sensor_position_jit = compiled(sensor_position)
-edge_geometry_jit = compiled(edge_geometry)
-grazing_test_jit = compiled(grazing_test)
-nees_adjugate_jit = compiled(nees_adjugate)
-wheel_noise_entries_jit = compiled(wheel_noise_entries)
-midpoint_covariance_jit = compiled(midpoint_covariance)
+#: The formulas whose compiled form is the module attribute ``NAME_jit`` (:func:`__getattr__`).
+JIT_FORMS = (
+    "sensor_position",
+    "edge_geometry",
+    "grazing_test",
+    "nees_adjugate",
+    "wheel_noise_entries",
+    "midpoint_covariance",
+)
+
+
+def __getattr__(name: str) -> Any:
+    """``NAME_jit``, the compiled form of the formula ``NAME`` of :data:`JIT_FORMS`
+    (:func:`compiled`), made when first read (``from .kernel_formulas import NAME_jit``)."""
+    base = name.removesuffix("_jit")
+    if name.endswith("_jit") and base in JIT_FORMS:
+        form = compiled(globals()[base])
+        globals()[name] = form
+        return form
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

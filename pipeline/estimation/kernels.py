@@ -33,11 +33,14 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from ..numba_cache import use_numba_cache
 from .batched import Array, BatchEstimator, EstimatorModel
 from .kernel_formulas import midpoint_covariance_jit as midpoint_covariance
 from .kernel_formulas import wheel_noise_entries_jit as wheel_noise_entries
 from .pose_filters import BeamEKF, DeadReckoning
 from .self_calibrating import SelfCalibratingEKF, initial_state
+
+use_numba_cache()  # before the first cached compiled function (pipeline.numba_cache)
 
 #: Kernel codes (:attr:`EstimatorKernel.code`).
 POSE = 0

@@ -24,7 +24,7 @@ processes), each over all its steps, so small batches are as fast per robot-step
 
 The loop compiles once (about 7-10 s) into numba's on-disk cache; a fresh process then loads it
 in a fraction of a second (the cache directory is named by the content of every module with
-compiled code, :func:`pipeline.numba_cache_dir`, so an edit of the kernels recompiles it). Every
+compiled code, :mod:`pipeline.numba_cache`, so an edit of the kernels recompiles it). Every
 size (steps, markings, sensors, state) reaches it as an array shape and every parameter as an
 array entry, so no scenario or estimator recompiles it.
 """

@@ -20,7 +20,10 @@ from ..estimation.kernel_formulas import (
     sensor_position_jit,
 )
 from ..estimation.kernels import KernelArrays, predict, update
+from ..numba_cache import use_numba_cache
 from .epuck_formulas import chase_features_jit, chase_law_jit, midpoint_step_jit, wheel_travel_jit
+
+use_numba_cache()  # before the first cached compiled function (pipeline.numba_cache)
 
 # entries of the parameter array (epuck_compiled._parameters)
 DT, AXLE, VMAX, WHEEL_VAR, COS_POWER, FADE, WIDTH, DEBOUNCE = range(8)

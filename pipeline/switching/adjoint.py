@@ -41,6 +41,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from ..numba_cache import use_numba_cache
 from . import forward_pass as _forward_module
 from .forward_pass import (
     ForwardPass,
@@ -51,6 +52,8 @@ from .forward_pass import (
     segment,
 )
 from .loops import desired_at, dot, matvec
+
+use_numba_cache()  # before the first cached compiled function (pipeline.numba_cache)
 
 Array = NDArray[np.float64]
 

@@ -16,8 +16,11 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from ..numba_cache import use_numba_cache
 from .kernels import builtin_field
 from .loops import desired_at, matmul_into, quadratic_form
+
+use_numba_cache()  # before the first cached compiled function (pipeline.numba_cache)
 
 Array = NDArray[np.float64]
 

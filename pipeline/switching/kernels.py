@@ -31,6 +31,10 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from ..numba_cache import use_numba_cache
+
+use_numba_cache()  # before the first cached compiled function (pipeline.numba_cache)
+
 Array = NDArray[np.float64]
 
 
