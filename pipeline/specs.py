@@ -15,8 +15,13 @@ from .estimation.registry import DEFAULT_CONDITIONS
 from .geometry import Beam
 from .jsonable import jsonable
 from .robots.epuck import EpuckParams
-from .switching.defaults import GTOL, SCENARIO_MAX_ITER, SCENARIO_MAX_MODES, SCENARIO_STEPS
-from .switching.heuristic import HeuristicOptions
+from .switching.defaults import (
+    GTOL,
+    SCENARIO_MAX_ITER,
+    SCENARIO_MAX_MODES,
+    SCENARIO_STEPS,
+    HeuristicOptions,
+)
 
 TRAJECTORY_KINDS: tuple[str, ...] = ("primitives", "line", "circle", "lemniscate", "polyline")
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
 
@@ -101,6 +100,8 @@ class FilterpyBeamEKF:
     """
 
     def __init__(self, s0: ArrayLike, P0: ArrayLike) -> None:
+        from filterpy.kalman import ExtendedKalmanFilter  # scipy.stats, matplotlib: on use
+
         self.ekf = ExtendedKalmanFilter(dim_x=3, dim_z=1)
         self.ekf.x = np.asarray(s0, dtype=float).reshape(3, 1).copy()
         self.ekf.P = np.asarray(P0, dtype=float).copy()

@@ -10,7 +10,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
 
@@ -68,6 +67,8 @@ def beam_update(x: ArrayLike, P: ArrayLike, line: ArrayLike, *, r: float) -> Pos
         computes it).
     """
     a, b, c = (float(v) for v in np.asarray(line, dtype=float))
+    from filterpy.kalman import KalmanFilter  # scipy.stats, matplotlib: on use
+
     kf = KalmanFilter(dim_x=2, dim_z=1)
     kf.x = np.asarray(x, dtype=float).reshape(2, 1).copy()
     kf.P = np.asarray(P, dtype=float).reshape(2, 2).copy()

@@ -40,7 +40,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import ndtr
 
 from .kernel_formulas import sensor_position
 
@@ -274,6 +273,8 @@ def truncated_normal_moments(a: float, b: float) -> tuple[float, float]:
     if a > 0.0:
         m, v = truncated_normal_moments(-b, -a)
         return -m, v
+    from scipy.special import ndtr  # on use: the estimators load without scipy
+
     z = float(ndtr(b) - ndtr(a))
     if z < 1e-300:  # deep in the lower tail: all the mass sits at b
         return b, 1.0 / (b * b) if b != 0.0 else 1.0

@@ -46,7 +46,6 @@ from __future__ import annotations
 from typing import ClassVar, NamedTuple
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike
 
 from .batched import POSE_NAMES, Array, BatchEstimator, EstimatorModel, Index, kalman_update
@@ -183,6 +182,8 @@ class FilterpySelfCalibrating:
     def __init__(self, model: EstimatorModel, pose: Array, pose_covariance: Array) -> None:
         self.model = model
         s0, P0 = initial_state(model, pose, pose_covariance)
+        from filterpy.kalman import ExtendedKalmanFilter  # scipy.stats, matplotlib: on use
+
         self.ekf = ExtendedKalmanFilter(dim_x=6, dim_z=1)
         self.ekf.x = s0[0].reshape(6, 1)
         self.ekf.P = P0

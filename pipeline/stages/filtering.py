@@ -19,12 +19,12 @@ import pandas as pd
 from ..artifacts import ArtifactStore
 from ..claims import section3 as fc
 from .context import StageContext, StageResult, claim, done
+from .defaults import DEFAULT_SEED as DEFAULT_SEED
+from .defaults import DEFAULT_TRIALS as DEFAULT_TRIALS
 from .tables import read_table, table_bytes, table_path, write_table
 
 STAGE = "filtering"
 GROUP = "sec3"
-DEFAULT_TRIALS = 1000
-DEFAULT_SEED = 20100503
 #: The tables (file stems) of the filtering artifact.
 FILTERING_TABLES = (
     "claims",

@@ -15,11 +15,13 @@ Two kinds of caller leave them out, and three numbers differ between the two on 
 Changing a number of either set changes results: the scenario set the shipped schedules, the
 library set what the tests expect. The re-planner's :data:`REPLAN_STEPS` is a run-time compute
 budget (:class:`pipeline.control.replanning.ReplanOptions` says why 10). Every other default of
-the heuristic is one field of :class:`~pipeline.switching.heuristic.HeuristicOptions`, which
-scenarios share.
+the heuristic is one field of :class:`HeuristicOptions`, which scenarios share. The module imports
+the standard library only, so the scenario parser reads these without loading the optimizer.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 #: RK4 steps per mode segment of a library call that does not say.
 DEFAULT_STEPS = 40
@@ -38,6 +40,53 @@ GTOL = 1e-8
 #: RK4 steps per segment of a re-plan's window cost.
 REPLAN_STEPS = 10
 
+
+@dataclass(frozen=True, kw_only=True)
+class HeuristicOptions:
+    """Parameters of the sec. IV-C heuristic (:mod:`pipeline.switching.heuristic`); their
+    defaults serve scenarios too (see above).
+
+    Attributes
+    ----------
+    switches_per_segment
+        Equally spaced switches per tangent-pair segment of the initial sequence (paper: 4).
+    min_dwell
+        Modes shorter than this (s) after an optimization are removed.
+    insert_threshold
+        A mode whose segment cost exceeds this (units of J) gets a mode inserted.
+    epsilon
+        Stop once the cost is below this (the paper's ε).
+    max_rounds
+        Limit on optimize/remove/insert rounds.
+    max_modes
+        No insertion beyond this many modes.
+    min_segment
+        Tangent-pair segments shorter than this (s) are merged into their neighbours.
+    inner_max_iter
+        Newton iterations per round (warm-started, so rounds need not converge tightly).
+    steps
+        RK4 steps per mode segment.
+    gtol
+        Reduced-gradient tolerance of each round's optimization (J/s): tight, so that a round
+        ends at its stationary point and the decisions that follow do not depend on rounding.
+    min_improvement
+        Stop when an insertion round lowers the best cost by less than this fraction (the
+        insert/remove cycle has stopped paying); the best schedule seen is returned.
+    """
+
+    switches_per_segment: int = 4
+    min_dwell: float = 0.05
+    insert_threshold: float = 0.01
+    epsilon: float = 1e-4
+    max_rounds: int = 8
+    max_modes: int = MAX_MODES
+    min_segment: float = 1.0
+    inner_max_iter: int = MAX_ITER
+    steps: int = DEFAULT_STEPS
+    min_improvement: float = 0.01
+    gtol: float = GTOL
+
+
 __all__ = [
     "DEFAULT_STEPS",
     "GTOL",
@@ -47,4 +96,5 @@ __all__ = [
     "SCENARIO_MAX_ITER",
     "SCENARIO_MAX_MODES",
     "SCENARIO_STEPS",
+    "HeuristicOptions",
 ]

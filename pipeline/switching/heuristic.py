@@ -27,57 +27,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .cost import CostEvaluation, evaluate_switching_cost
-from .defaults import DEFAULT_STEPS, GTOL, MAX_ITER, MAX_MODES
+from .defaults import HeuristicOptions as HeuristicOptions
 from .optimize import SwitchingResult, optimize_switching_times
 from .problem import TrackingProblem
 from .sequences import COLLAPSED, ModeDurations, ModeTimes, drop_collapsed, merge_identical
 from .tangent import initial_schedule, other_landmark
-
-
-@dataclass(frozen=True, kw_only=True)
-class HeuristicOptions:
-    """Parameters of the sec. IV-C heuristic (their defaults serve scenarios too, see
-    :mod:`pipeline.switching.defaults`).
-
-    Attributes
-    ----------
-    switches_per_segment
-        Equally spaced switches per tangent-pair segment of the initial sequence (paper: 4).
-    min_dwell
-        Modes shorter than this (s) after an optimization are removed.
-    insert_threshold
-        A mode whose segment cost exceeds this (units of J) gets a mode inserted.
-    epsilon
-        Stop once the cost is below this (the paper's ε).
-    max_rounds
-        Limit on optimize/remove/insert rounds.
-    max_modes
-        No insertion beyond this many modes.
-    min_segment
-        Tangent-pair segments shorter than this (s) are merged into their neighbours.
-    inner_max_iter
-        Newton iterations per round (warm-started, so rounds need not converge tightly).
-    steps
-        RK4 steps per mode segment.
-    gtol
-        Reduced-gradient tolerance of each round's optimization (J/s): tight, so that a round
-        ends at its stationary point and the decisions that follow do not depend on rounding.
-    min_improvement
-        Stop when an insertion round lowers the best cost by less than this fraction (the
-        insert/remove cycle has stopped paying); the best schedule seen is returned.
-    """
-
-    switches_per_segment: int = 4
-    min_dwell: float = 0.05
-    insert_threshold: float = 0.01
-    epsilon: float = 1e-4
-    max_rounds: int = 8
-    max_modes: int = MAX_MODES
-    min_segment: float = 1.0
-    inner_max_iter: int = MAX_ITER
-    steps: int = DEFAULT_STEPS
-    min_improvement: float = 0.01
-    gtol: float = GTOL
 
 
 class Spent(ABC):

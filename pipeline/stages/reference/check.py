@@ -10,17 +10,16 @@ import pandas as pd
 
 from ...errors import StageError
 from ..context import StageContext
+from ..defaults import REFERENCE as REFERENCE
+from ..defaults import REFERENCE_DIR as REFERENCE_DIR
+from ..defaults import RUNS_REFERENCE as RUNS_REFERENCE
+from ..defaults import SCHEDULES as SCHEDULES
+from ..defaults import SWEEP_REFERENCE as SWEEP_REFERENCE
 from ..tables import read_table, table_bytes
 from .comparison import compare_runs
 from .current import current_runs, current_schedules, current_sweep_runs
 from .schedules import compare_schedules, read_schedules, schedule_bytes
 from .statistics import KEYS, METRICS, SWEEP_KEYS, check_columns, summarize, summary_columns
-
-REFERENCE_DIR = Path("results") / "reference"
-REFERENCE = REFERENCE_DIR / "epuck_summary.csv"
-RUNS_REFERENCE = REFERENCE_DIR / "epuck_runs.csv"
-SWEEP_REFERENCE = REFERENCE_DIR / "sweep_summary.csv"
-SCHEDULES = REFERENCE_DIR / "schedules"
 
 
 @dataclass(frozen=True)
