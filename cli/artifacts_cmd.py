@@ -4,17 +4,22 @@ from __future__ import annotations
 
 import typer
 
-from pipeline.artifacts import ArtifactStore
+from .common import CommandList, handle_errors, settings
 
-from .common import handle_errors, settings
-
-app = typer.Typer(help="Inspect and verify stored artifacts.", no_args_is_help=True)
+app = typer.Typer(
+    help="Inspect and verify stored artifacts.",
+    no_args_is_help=True,
+    rich_markup_mode=None,
+    cls=CommandList,
+)
 
 
 @app.command("list")
 @handle_errors
 def list_cmd(ctx: typer.Context) -> None:
     """List every artifact. Reads the results directory; writes nothing."""
+    from pipeline.artifacts import ArtifactStore
+
     store = ArtifactStore(settings(ctx).results)
     arts = store.iter_artifacts()
     if not arts:
@@ -33,6 +38,8 @@ def list_cmd(ctx: typer.Context) -> None:
 def verify(ctx: typer.Context) -> None:
     """Re-hash every artifact file against its manifest. Reads the results directory; writes
     nothing; exit 1 on any mismatch."""
+    from pipeline.artifacts import ArtifactStore
+
     store = ArtifactStore(settings(ctx).results)
     problems = store.verify()
     n = len(store.iter_artifacts())

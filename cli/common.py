@@ -1,4 +1,9 @@
-"""Settings shared by all commands, error handling and progress display."""
+"""Settings shared by all commands, error handling and progress display.
+
+The command modules import the library inside their commands, never at the top: ``beamtrack
+--help`` and the light commands start without numba, pandas, matplotlib or filterpy
+(``tests/cli/test_main.py`` checks it).
+"""
 
 from __future__ import annotations
 
@@ -9,21 +14,30 @@ import sys
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
-from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from typer.core import TyperGroup
 
-from pipeline.artifacts import ArtifactStore
 from pipeline.errors import InputError, StageError
-from pipeline.io.scenario import find_scenario
-from pipeline.stages import StageContext
+
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from pipeline.stages.context import StageContext
 
 T = TypeVar("T")
 F = TypeVar("F", bound=Callable[..., Any])
 
-err_console = Console(stderr=True)
+
+@functools.cache
+def err_console() -> Console:
+    """The console of the progress displays (stderr)."""
+    from rich.console import Console
+
+    return Console(stderr=True)
+
 
 # Parameters and a default that several commands share.
 DEFAULT_WORKERS = min(2, os.cpu_count() or 1)
@@ -31,6 +45,22 @@ ScenarioArg = Annotated[str, typer.Argument(help="Scenario name or file.")]
 ForceOption = Annotated[
     bool, typer.Option("--force", help="Recompute even if the artifact exists.")
 ]
+
+
+class CommandList(TyperGroup):
+    """A command group whose help lists each command with the whole first paragraph of its help
+    (click's plain format would cut it at the first full stop or 45 characters)."""
+
+    def format_commands(self, ctx: typer.Context, formatter: Any) -> None:
+        """The ``Commands:`` section of the group's help."""
+        rows = []
+        for name in self.list_commands(ctx):
+            cmd = self.get_command(ctx, name)
+            if cmd is not None and not cmd.hidden:
+                rows.append((name, " ".join((cmd.help or "").split("\n\n")[0].split())))
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
 
 
 @dataclass
@@ -55,6 +85,8 @@ def settings(ctx: typer.Context) -> Settings:
 
 def scenario_path(ctx: typer.Context, name: str) -> Path:
     """The scenario file given by path, or by name in the scenarios directory."""
+    from pipeline.io.scenario import find_scenario
+
     return find_scenario(name, settings(ctx).scenarios)
 
 
@@ -74,6 +106,9 @@ def echo_listing(
 
 def stage_context(ctx: typer.Context, force: bool = False) -> StageContext:
     """A :class:`StageContext` on the configured results directory."""
+    from pipeline.artifacts import ArtifactStore
+    from pipeline.stages.context import StageContext
+
     s = settings(ctx)
     return StageContext(
         ArtifactStore(s.results, ["beamtrack", *sys.argv[1:]]),
@@ -126,13 +161,16 @@ def handle_errors(func: F) -> F:
 
 def _progress() -> Progress:
     """A progress display on stderr, quiet when stderr is not a terminal."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    console = err_console()
     return Progress(
         TextColumn("{task.description}"),
         BarColumn(),
         TextColumn("{task.completed}/{task.total}"),
         TimeElapsedColumn(),
-        console=err_console,
-        disable=not err_console.is_terminal,
+        console=console,
+        disable=not console.is_terminal,
         transient=True,
     )
 

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from . import artifacts_cmd, replay_cmd, scenario_cmd, stage_cmd, sweep_cmd
-from .common import Settings
+from .common import CommandList, Settings
 
 app = typer.Typer(
     name="beamtrack",
@@ -20,6 +20,9 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,
+    # click's plain help and error format: rich's would cost more start-up than the command
+    rich_markup_mode=None,
+    cls=CommandList,
 )
 
 

@@ -7,17 +7,14 @@ from typing import Annotated
 
 import typer
 
-from pipeline.artifacts import atomic_write_bytes
 from pipeline.errors import InputError
-from pipeline.replay.dataset import DATASET_DIR, find_dataset, list_datasets, load_dataset
-from pipeline.replay.log import read_log
-from pipeline.replay.ros2 import write_ros2_bag
-from pipeline.stages.replay import run_replay
 
 from .common import ForceOption, echo_listing, handle_errors, settings, stage_context
 
 
 def _dataset_row(file: Path) -> tuple[str, str, str]:
+    from pipeline.replay.dataset import load_dataset
+
     ds = load_dataset(file)
     return ds.name, ds.log.format, ds.description
 
@@ -48,6 +45,8 @@ def replay(
     Reads the dataset files (SCENARIOS/datasets/*.toml), the logs and maps they name; writes
     results/replay/NAME/KEY/ (summary, ratios, errors, detections, associations, alarms,
     registration, figures, log.mcap). With --to-bag it writes only that file."""
+    from pipeline.replay.dataset import DATASET_DIR, find_dataset, list_datasets, load_dataset
+
     directory = settings(ctx).scenarios / DATASET_DIR
     if list_only:
         files = list_datasets(directory)
@@ -62,6 +61,10 @@ def replay(
     if to_bag is not None:
         if len(sets) != 1:
             raise InputError("--to-bag", "<option>", "give exactly one dataset")
+        from pipeline.artifacts import atomic_write_bytes
+        from pipeline.replay.log import read_log
+        from pipeline.replay.ros2 import write_ros2_bag
+
         ds = sets[0]
         log = read_log(ds.log)
         atomic_write_bytes(
@@ -70,6 +73,8 @@ def replay(
         )
         typer.echo(str(to_bag))
         return
+    from pipeline.stages.replay import run_replay
+
     sctx = stage_context(ctx, force)
     for ds in sets:
         typer.echo(str(run_replay(sctx, ds).path))

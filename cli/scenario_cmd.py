@@ -9,11 +9,9 @@ from typing import Annotated
 import typer
 
 from pipeline.errors import InputError
-from pipeline.io.scenario import list_scenarios, load_scenario
-from pipeline.io.sweep_file import list_sweeps, load_sweep
-from pipeline.stages import run_through
 
 from .common import (
+    CommandList,
     ScenarioArg,
     echo_listing,
     handle_errors,
@@ -22,15 +20,24 @@ from .common import (
     stage_context,
 )
 
-app = typer.Typer(help="List, inspect, validate and build scenario files.", no_args_is_help=True)
+app = typer.Typer(
+    help="List, inspect, validate and build scenario files.",
+    no_args_is_help=True,
+    rich_markup_mode=None,
+    cls=CommandList,
+)
 
 
 def _scenario_row(file: Path) -> tuple[str, str, str]:
+    from pipeline.io.scenario import load_scenario
+
     sc = load_scenario(file)
     return sc.name, sc.figure, sc.description
 
 
 def _sweep_row(file: Path, directory: Path) -> tuple[str, str, str]:
+    from pipeline.io.sweep_file import load_sweep
+
     sw = load_sweep(file, directory)
     return sw.name, f"{len(sw.points):>3} points", sw.description
 
@@ -40,6 +47,9 @@ def _sweep_row(file: Path, directory: Path) -> tuple[str, str, str]:
 def list_cmd(ctx: typer.Context) -> None:
     """List the scenarios and the sweeps. Reads scenarios/*.toml and scenarios/sweeps/*.toml;
     writes nothing."""
+    from pipeline.io.scenario import list_scenarios
+    from pipeline.io.sweep_file import list_sweeps
+
     directory = settings(ctx).scenarios
     files = list_scenarios(directory)
     if not files:
@@ -58,6 +68,8 @@ def show(
     name: Annotated[str, typer.Argument(help="Scenario name (scenarios/NAME.toml) or file.")],
 ) -> None:
     """Print the resolved scenario as JSON, defaults filled in. Reads the file; writes nothing."""
+    from pipeline.io.scenario import load_scenario
+
     typer.echo(json.dumps(load_scenario(scenario_path(ctx, name)).to_dict(), indent=2))
 
 
@@ -67,6 +79,8 @@ def validate(
     files: Annotated[list[Path], typer.Argument(help="Scenario files to check.")],
 ) -> None:
     """Check scenario files completely. Reads the files; writes nothing; exit 2 if any is bad."""
+    from pipeline.io.scenario import load_scenario
+
     bad = 0
     for f in files:
         try:
@@ -90,6 +104,8 @@ def build(
 ) -> None:
     """Validate a scenario and sample x_d. Reads the file; writes results/build/NAME/KEY/
     (scenario.json, desired.csv)."""
+    from pipeline.stages.runner import run_through
+
     path = scenario_path(ctx, name)
     res = run_through(stage_context(ctx, force), path, "build")[-1]
     typer.echo(str(res.path))

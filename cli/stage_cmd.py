@@ -7,23 +7,14 @@ from typing import Annotated
 
 import typer
 
-from pipeline.io.scenario import list_scenarios, load_scenario
-from pipeline.io.sweep_file import list_sweeps, load_sweep
-from pipeline.replay.dataset import DATASET_DIR, list_datasets, load_dataset
-from pipeline.stages import run_report, run_through
-from pipeline.stages.filtering import DEFAULT_SEED, DEFAULT_TRIALS, run_filtering
-from pipeline.stages.reference import (
+from pipeline.stages.defaults import (
+    DEFAULT_SEED,
+    DEFAULT_TRIALS,
     REFERENCE,
     RUNS_REFERENCE,
     SCHEDULES,
     SWEEP_REFERENCE,
-    ReferencePaths,
-    check_reference,
 )
-from pipeline.stages.report import index_path
-from pipeline.stages.reproduce import Job, replay_job, reproduce_all, scenario_jobs
-from pipeline.stages.simulate import STAGE as SIMULATE
-from pipeline.stages.sweep import STAGE as SWEEP
 
 from .common import (
     DEFAULT_WORKERS,
@@ -48,6 +39,8 @@ def optimize(
 
     Reads the scenario and its build artifact (made if missing); writes
     results/optimize/NAME/KEY/schedule.json."""
+    from pipeline.stages.runner import run_through
+
     res = run_through(stage_context(ctx, force), scenario_path(ctx, scenario), "optimize")[-1]
     typer.echo(str(res.path))
 
@@ -74,6 +67,8 @@ def simulate(
 
     Reads the build and optimize artifacts (made if missing); writes
     results/simulate/NAME/KEY/ (runs.csv, trajectory.csv, crossings.csv)."""
+    from pipeline.stages.runner import run_through
+
     sctx = stage_context(ctx, force)
     res = run_through(sctx, scenario_path(ctx, scenario), "simulate", seeds=seeds, seed=seed)[-1]
     typer.echo(str(res.path))
@@ -99,6 +94,11 @@ def report(
 
     Reads the newest simulate artifact of each scenario (and its inputs) and the newest artifact
     of each sweep; writes results/report/GROUP/KEY/ and results/report.md."""
+    from pipeline.io.scenario import load_scenario
+    from pipeline.stages.report import index_path, run_report
+    from pipeline.stages.simulate import STAGE as SIMULATE
+    from pipeline.stages.sweep import STAGE as SWEEP
+
     sctx = stage_context(ctx, force)
     if sweeps:
         sweep_names = [load_sweep_file(ctx, name).name for name in sweeps]
@@ -140,6 +140,12 @@ def reproduce(
     Reads scenarios/*.toml, scenarios/sweeps/*.toml and scenarios/datasets/*.toml; writes every
     stage's artifacts under the results directory and results/report.md. Stages whose artifacts
     exist are skipped, so a second run takes seconds."""
+    from pipeline.io.scenario import list_scenarios, load_scenario
+    from pipeline.io.sweep_file import list_sweeps, load_sweep
+    from pipeline.replay.dataset import DATASET_DIR, list_datasets, load_dataset
+    from pipeline.stages.report import index_path
+    from pipeline.stages.reproduce import Job, replay_job, reproduce_all, scenario_jobs
+
     s = settings(ctx)
     files = list_scenarios(s.scenarios)
     for f in files:  # validate everything before running anything
@@ -178,6 +184,8 @@ def filtering(
 
     Reads nothing but its options; writes results/filtering/sec3/KEY/ (claims, no_compass,
     compass, kalman tables and the swap-line example), which the report includes."""
+    from pipeline.stages.filtering import run_filtering
+
     res = run_filtering(stage_context(ctx, force), trials=trials, seed=seed)
     typer.echo(str(res.path))
 
@@ -218,6 +226,8 @@ def check_reference_cmd(
     Reads the newest optimize, e-puck simulate and sweep artifacts and the reference files;
     writes nothing (or, with --update, the references: summaries with 95 % intervals, per-seed
     values, schedules). Exit 1 on a planning change or a metric outside its tolerance."""
+    from pipeline.stages.reference import ReferencePaths, check_reference
+
     paths = ReferencePaths(
         reference, reference_runs, sweep_reference if sweeps else None, schedules
     )

@@ -4,14 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 from enum import StrEnum
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from pipeline.io.sweep_file import Sweep, find_sweep, load_sweep
-from pipeline.stages.sweep import points_table, run_sweep
-from pipeline.stages.tables import markdown
-from pipeline.sweeps.executors import EXECUTORS, ExecutorSpec
+from pipeline.sweeps.executors import EXECUTORS
 
 from .common import DEFAULT_WORKERS, handle_errors, progress_bars, settings, stage_context
 
@@ -19,9 +16,14 @@ from .common import DEFAULT_WORKERS, handle_errors, progress_bars, settings, sta
 Executor = StrEnum("Executor", [(name, name) for name in EXECUTORS])  # type: ignore[misc]
 DEFAULT_EXECUTOR = Executor("processes")
 
+if TYPE_CHECKING:
+    from pipeline.io.sweep_file import Sweep
+
 
 def load(ctx: typer.Context, name_or_file: str, chunk: int | None = None) -> Sweep:
     """Load and validate a sweep (every point), with an optional chunk size override."""
+    from pipeline.io.sweep_file import find_sweep, load_sweep
+
     sweep = load_sweep(find_sweep(name_or_file, settings(ctx).scenarios), settings(ctx).scenarios)
     return sweep if chunk is None else dataclasses.replace(sweep, chunk=chunk)
 
@@ -63,6 +65,10 @@ def sweep(
     Reads the sweep file and its base scenario (and makes the schedules it needs); writes
     results/sweep-chunks/NAME/KEY/ as chunks finish and results/sweep/NAME/KEY/ (runs, summary,
     paired, points, figures). An interrupted sweep resumes with the missing chunks only."""
+    from pipeline.stages.sweep import points_table, run_sweep
+    from pipeline.stages.tables import markdown
+    from pipeline.sweeps.executors import ExecutorSpec
+
     spec = ExecutorSpec(executor.value, workers, scheduler, retries)
     sw = load(ctx, name, chunk)
     if dry_run:
