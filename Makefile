@@ -20,8 +20,10 @@ reproduce: setup
 	$(BIN)/beamtrack --results $(RESULTS) reproduce
 	$(BIN)/beamtrack --results $(RESULTS) check-reference
 
+# Both cores; numba's kernels are compiled once, before the workers start (tests/conftest.py);
+# the 15 slowest tests are listed at the end.
 test: setup
-	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup --durations=15
 
 bench: setup
 	@mkdir -p $(RESULTS)

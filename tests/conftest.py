@@ -1,13 +1,61 @@
-"""Shared fixtures: a small scenario and an isolated results directory."""
+"""Shared fixtures (a small scenario, an isolated results directory) and numba's cache: one
+directory for the test processes and every ``beamtrack`` they start, compiled once per run."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
 
+from pipeline.numba_cache import use_numba_cache
+
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
+
+# Every test process, and every subprocess a test starts (the variable is inherited), uses the
+# one cache directory named by the compiled modules.
+use_numba_cache()
+
+#: Seconds the controller spent warming numba's cache before the workers started (None: not run).
+_WARMED: list[float] = []
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """With several workers (``make test``: ``-n 2``), compile the kernels once, in the
+    controller, before any worker starts: each worker, and each subprocess, then loads them from
+    the cache instead of compiling them again side by side. The two parts run in parallel."""
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return
+    start = time.perf_counter()
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "tests.warm_numba_cache", part],
+            cwd=REPO,
+            env=os.environ.copy(),
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for part in ("switching", "engine")
+    ]
+    for proc in procs:
+        _, err = proc.communicate()
+        if proc.returncode:  # the tests that need the kernels will fail and say why
+            print(f"warming numba's cache failed:\n{err}", file=sys.stderr)
+    _WARMED.append(time.perf_counter() - start)
+
+
+def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
+    """Say how long the warm-up took (part of the run's wall time)."""
+    if _WARMED:
+        terminalreporter.write_line(
+            f"numba cache warmed before the workers started: {_WARMED[0]:.1f} s"
+        )
+
 
 SMALL = """
 name = "small"
