@@ -227,6 +227,7 @@ def test_killed_at_a_random_moment_then_rerun_gives_the_same_artifacts(
     check_rerun(results, world, stage, uninterrupted[stage])
 
 
+@pytest.mark.slow
 def test_a_killed_sweep_resumes_from_its_stored_chunks(
     world: Path, uninterrupted: dict[str, Path], tmp_path: Path
 ) -> None:

@@ -24,6 +24,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pandas as pd
+import pytest
 from typer.testing import CliRunner
 
 from cli.main import app
@@ -84,6 +85,7 @@ def median(s: pd.DataFrame, axis: str, value: float, condition: str) -> float:
     return float(row["estimate_rms_m_median"].iloc[0])
 
 
+@pytest.mark.slow
 def test_noise_sweep_conclusions(tmp_path: Path) -> None:
     s, _ = summary(tmp_path, "noise", NOISE)
     lost = s.set_index(["noise_level", "condition"])["fraction_lost"]
@@ -105,6 +107,7 @@ def test_noise_sweep_conclusions(tmp_path: Path) -> None:
     assert within[(1.0, "beam-updates")] == 0.0
 
 
+@pytest.mark.slow
 def test_beams_sweep_conclusions(tmp_path: Path) -> None:
     s, runs = summary(tmp_path, "beams", BEAMS)
     odo = runs[runs["condition"] == "odometry-only"].pivot_table(

@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 from cli.main import app
 
 
+@pytest.mark.slow
 def test_four_stages_end_to_end(tmp_path: Path, small_scenario: Path) -> None:
     runner = CliRunner()
     results = tmp_path / "results"
