@@ -21,6 +21,7 @@ from pipeline.errors import InputError
 from pipeline.io.scenario import load_scenario, parse_scenario
 from pipeline.io.sweep_file import Sweep, load_sweep, parse_sweep
 from pipeline.specs import Scenario
+from pipeline.stages import sweep as _sweep_stage  # noqa: F401  (see below)
 
 from ..conftest import SCENARIOS, TINY_SWEEP, TINYPUCK
 
@@ -186,6 +187,8 @@ def test_any_file_content_is_read_or_refused_in_one_line(text: str) -> None:
             assert str(exc).startswith(str(path)) and "\n" not in str(exc)
 
 
+# The command imports the sweep stage when it first runs; importing it above keeps that one-off
+# cost out of the first timed example.
 @settings(max_examples=25, deadline=5000)
 @given(st.data())
 def test_the_command_line_answers_a_bad_sweep_with_exit_2_and_one_line(
