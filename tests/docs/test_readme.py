@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
+import importlib.util
 import re
 from pathlib import Path
 
 import pytest
 
-from tools import readme_figure
-
 from .pages import ROOT
+
+_SPEC = importlib.util.spec_from_file_location(
+    "readme_figure", ROOT / "docs" / "config" / "readme_figure.py"
+)
+assert _SPEC is not None and _SPEC.loader is not None
+#: The script ``make docs`` runs to refresh the README's figure (docs/config/readme_figure.py).
+readme_figure = importlib.util.module_from_spec(_SPEC)
+_SPEC.loader.exec_module(readme_figure)
 
 README = ROOT / "README.md"
 
