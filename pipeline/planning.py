@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -26,6 +26,15 @@ from .switching import (
     simulate_schedule,
 )
 from .switching.heuristic import HeuristicOptions
+from .switching.relaxed import (
+    RelaxedBound,
+    RelaxedProblem,
+    chase_bearings,
+    relaxed_bound,
+    schedule_start,
+    symbolic_fields,
+)
+from .switching.rounding import rounded_schedule
 from .switching.windowed import run_windowed_heuristic
 from .trajectories import SampledTrajectory
 
@@ -52,6 +61,17 @@ class PlanResult:
         Per-iteration records (``times``) or per-round records (``heuristic``).
     wall_time
         Seconds spent.
+    bound, bound_accuracy
+        The relaxed lower bound on J and its estimated discretization error
+        (:func:`pipeline.switching.relaxed.relaxed_bound`); None when ``optimize.bound`` is off.
+    route
+        Which construction gave the schedule: ``heuristic`` (sec. IV-C) or ``rounding`` (sum-up
+        rounding of the relaxed optimum, :mod:`pipeline.switching.rounding`); for ``given`` and
+        ``times`` the method's name.
+    route_costs
+        J of each construction tried, by route.
+    bound_time
+        Seconds spent on the bound (and the rounding route).
     """
 
     method: str
@@ -66,6 +86,18 @@ class PlanResult:
     converged: bool | None
     history: list[dict[str, Any]]
     wall_time: float
+    bound: float | None = None
+    bound_accuracy: float | None = None
+    route: str = ""
+    route_costs: dict[str, float] = field(default_factory=dict)
+    bound_time: float = 0.0
+
+    @property
+    def gap(self) -> float | None:
+        """``(J − bound) / bound``, the schedule's relative gap to the relaxed bound."""
+        if self.bound is None or self.bound <= 0.0:
+            return None
+        return (self.cost - self.bound) / self.bound
 
 
 def _names(scenario: Scenario, idx: list[int]) -> list[str]:
@@ -91,8 +123,12 @@ def plan_schedule(
         problem = _Problem.of(scenario, desired)
         if scenario.optimize.method in ("given", "times"):
             assert schedule is not None
-            return _plan_given(problem, schedule, started)
-        return _plan_heuristic(problem, started, on_window)
+            plan = _plan_given(problem, schedule, started)
+        else:
+            plan = _plan_heuristic(problem, started, on_window)
+        if not scenario.optimize.bound:
+            return replace(plan, route=plan.method, route_costs={plan.method: plan.cost})
+        return _with_bound(problem, plan, started)
 
 
 @dataclass(frozen=True)
@@ -210,6 +246,77 @@ def _plan_heuristic(
         evaluations=wres.evaluations,
         converged=all(r.optimizations[-1].converged for r in wres.windows),
         history=history,
+        wall_time=time.perf_counter() - started,
+    )
+
+
+def _relaxed(problem: _Problem) -> RelaxedProblem:
+    """The relaxed problem of the scenario's chase modes, horizon, start and cost."""
+    t = problem.tracking
+    fields_ = symbolic_fields(t.modes)
+    return RelaxedProblem(fields_, t.x0, 0.0, problem.tf, t.cost, chase_bearings(t.landmarks))
+
+
+def _bound_from(problem: _Problem, sequence: Sequence[int], tau: ArrayLike) -> RelaxedBound:
+    """The relaxed bound, IPOPT started from the schedule ``(sequence, tau)`` (a feasible
+    relaxed point: the solver descends from its J)."""
+    opt = problem.opt
+    n_int = max(1, round(problem.tf / opt.bound_step))
+    grid = np.linspace(0.0, problem.tf, n_int + 1)
+    t = problem.tracking
+    dt = min(problem.scenario.simulation.dt, problem.tf / n_int / 10)
+    traj = simulate_schedule(t.modes, sequence, tau, t.x0, 0.0, problem.tf, dt)
+    states = np.stack([np.interp(grid, traj.t, traj.x[:, k]) for k in range(t.x0.size)], axis=1)
+    start = schedule_start(grid, states, sequence, tau, len(t.modes))
+    return relaxed_bound(_relaxed(problem), n_int, rtol=opt.bound_rtol, start=start)
+
+
+def _with_bound(problem: _Problem, plan: PlanResult, started: float) -> PlanResult:
+    """``plan`` with the relaxed bound, and for the heuristic the rounding route beside it:
+    the schedule of lower J is kept (the heuristic's unless rounding is lower by more than a
+    relative 1e-9, so that rounding in the last bits does not flip the choice)."""
+    scenario, opt = problem.scenario, problem.opt
+    t_bound = time.perf_counter()
+    seq = sequence_indices(scenario, plan.sequence)
+    bound = _bound_from(problem, seq, plan.times)
+    costs = {plan.route or plan.method: plan.cost}
+    out = replace(plan, route=plan.method)
+    if plan.method == "heuristic" and opt.rounding:
+        fine = bound.finest
+        rounded = rounded_schedule(
+            problem.tracking,
+            fine.weights,
+            fine.grid,
+            step=opt.rounding_step,
+            options=heuristic_options(opt),
+        ).result
+        cost = problem.evaluate(rounded.sequence, rounded.tau).cost
+        costs["rounding"] = cost
+        if cost < plan.cost * (1.0 - 1e-9):
+            out = replace(
+                out,
+                route="rounding",
+                sequence=_names(scenario, rounded.sequence),
+                times=[float(v) for v in rounded.tau],
+                cost=cost,
+                iterations=out.iterations + rounded.iterations,
+                evaluations=out.evaluations + rounded.evaluations,
+            )
+            if cost < bound.bound:  # a better local relaxed optimum lies below this schedule
+                other = _bound_from(problem, rounded.sequence, rounded.tau)
+                bound = min(bound, other, key=lambda b: b.bound)
+        else:
+            out = replace(
+                out,
+                iterations=out.iterations + rounded.iterations,
+                evaluations=out.evaluations + rounded.evaluations,
+            )
+    return replace(
+        out,
+        bound=bound.bound,
+        bound_accuracy=bound.accuracy,
+        route_costs=costs,
+        bound_time=time.perf_counter() - t_bound,
         wall_time=time.perf_counter() - started,
     )
 

@@ -216,7 +216,12 @@ class OptimizeSpec:
     (``steps``, ``gtol``, ``max_iter`` of ``times``) and the heuristic's parameters
     (:class:`pipeline.switching.heuristic.HeuristicOptions`). Their defaults are the heuristic's,
     except ``steps``, ``max_iter`` and ``max_modes``, whose scenario defaults differ from a
-    library call's (:mod:`pipeline.switching.defaults` says why).
+    library call's (:mod:`pipeline.switching.defaults` says why). ``bound``: compute the
+    relaxed lower bound on J (:mod:`pipeline.switching.relaxed`) on a mesh of ``bound_step``
+    seconds, refined until the optimum changes by less than ``bound_rtol`` (relative);
+    ``rounding``: with ``heuristic``, also build a schedule by sum-up rounding the relaxed
+    weights on a ``rounding_step`` grid (:mod:`pipeline.switching.rounding`) and keep the
+    better of the two.
     """
 
     weight: tuple[float, float, float, float, float] = (1.0, 1.0, 0.0, 0.0, 0.0)
@@ -233,6 +238,11 @@ class OptimizeSpec:
     max_modes: int = SCENARIO_MAX_MODES
     min_segment: float = _HEURISTIC.min_segment
     inner_max_iter: int = _HEURISTIC.inner_max_iter
+    bound: bool = True
+    bound_step: float = 0.5
+    bound_rtol: float = 1e-3
+    rounding: bool = True
+    rounding_step: float = 0.5
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,10 @@
 ``optimize.method`` says how: ``given`` evaluates the ``[schedule]`` as written; ``times``
 optimizes its switching times with the trust-region Newton method and exact derivatives
 (sec. IV-B); ``heuristic`` builds the mode sequence with the sec. IV-C heuristic, window by window.
-Writes ``schedule.json`` (sequence, times, costs, iterations, history, tracking error) and
+With ``optimize.bound`` the relaxed lower bound on J, its accuracy and the schedule's gap to it
+are computed too, and with ``optimize.rounding`` the heuristic's schedule is compared with the
+one rounded from the relaxed optimum (``route`` says which was kept, ``route_costs`` both J).
+Writes ``schedule.json`` (sequence, times, costs, iterations, history, tracking error, bound) and
 ``initial.csv`` / ``final.csv`` (the initial and final schedules simulated on the grid:
 t, x, y, mode). The files depend on the inputs alone; the planning time is the manifest's
 ``planning_time_s``.
@@ -223,6 +226,11 @@ def compute_job(
         "evaluations": plan.evaluations,
         "converged": plan.converged,
         "history": jsonable(plan.history, null_nonfinite=True),
+        "route": plan.route,
+        "route_costs": plan.route_costs,
+        "bound": plan.bound,
+        "bound_accuracy": plan.bound_accuracy,
+        "gap": plan.gap,
         **metrics,
     }
     tr = scenario.trajectory
