@@ -221,7 +221,8 @@ class OptimizeSpec:
     seconds, refined until the optimum changes by less than ``bound_rtol`` (relative);
     ``rounding``: with ``heuristic``, also build a schedule by sum-up rounding the relaxed
     weights on a ``rounding_step`` grid (:mod:`pipeline.switching.rounding`) and keep the
-    better of the two.
+    better of the two (off by default: the committed reference schedules are the
+    heuristic's).
     """
 
     weight: tuple[float, float, float, float, float] = (1.0, 1.0, 0.0, 0.0, 0.0)
@@ -241,7 +242,7 @@ class OptimizeSpec:
     bound: bool = True
     bound_step: float = 0.5
     bound_rtol: float = 1e-3
-    rounding: bool = True
+    rounding: bool = False
     rounding_step: float = 0.5
 
 

@@ -19,9 +19,9 @@ def parse(optimize: dict) -> object:  # type: ignore[type-arg]
     return parse_scenario(doc, "test.toml", "test")
 
 
-def test_bound_options_default_on() -> None:
+def test_bound_on_and_rounding_off_by_default() -> None:
     opt = parse({"method": "heuristic"}).optimize  # type: ignore[attr-defined]
-    assert opt.bound and opt.rounding
+    assert opt.bound and not opt.rounding
     assert opt.bound_step == 0.5 and opt.rounding_step == 0.5 and opt.bound_rtol == 1e-3
 
 
@@ -33,7 +33,11 @@ def test_bound_options_default_on() -> None:
         ({"bound_step": 60.0}, "optimize.bound_step", ""),
         ({"bound_rtol": -1e-3}, "optimize.bound_rtol", "positive"),
         ({"rounding_step": "fine"}, "optimize.rounding_step", "number"),
-        ({"method": "heuristic", "bound": False}, "optimize.rounding", "needs bound"),
+        (
+            {"method": "heuristic", "bound": False, "rounding": True},
+            "optimize.rounding",
+            "needs bound",
+        ),
     ],
 )
 def test_bad_bound_options(table: dict, field: str, fragment: str) -> None:  # type: ignore[type-arg]

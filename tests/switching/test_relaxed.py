@@ -129,7 +129,7 @@ def small(method: str) -> tuple:  # type: ignore[type-arg]
     doc = tomllib.loads(SMALL)
     doc["optimize"] = {"method": method}
     if method == "heuristic":
-        doc["optimize"] |= {"rounding_step": 0.25}
+        doc["optimize"] |= {"rounding": True, "rounding_step": 0.25}
     sc = parse_scenario(doc, "small.toml", "small")
     return sc, desired_trajectory(sc).desired
 
