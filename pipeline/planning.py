@@ -72,6 +72,11 @@ class PlanResult:
         J of each construction tried, by route.
     bound_time
         Seconds spent on the bound (and the rounding route).
+    bound_simulated
+        J of the relaxed optimum's weights simulated with the true fields; the bound is
+        trustworthy only where it agrees with the optimum (``bound_validated``).
+    bound_validated
+        Whether it does (:attr:`pipeline.switching.relaxed.RelaxedBound.validated`).
     """
 
     method: str
@@ -91,6 +96,8 @@ class PlanResult:
     route: str = ""
     route_costs: dict[str, float] = field(default_factory=dict)
     bound_time: float = 0.0
+    bound_simulated: float | None = None
+    bound_validated: bool | None = None
 
     @property
     def gap(self) -> float | None:
@@ -315,6 +322,8 @@ def _with_bound(problem: _Problem, plan: PlanResult, started: float) -> PlanResu
         out,
         bound=bound.bound,
         bound_accuracy=bound.accuracy,
+        bound_simulated=bound.simulated,
+        bound_validated=bound.validated,
         route_costs=costs,
         bound_time=time.perf_counter() - t_bound,
         wall_time=time.perf_counter() - started,

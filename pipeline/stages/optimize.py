@@ -230,6 +230,8 @@ def compute_job(
         "route_costs": plan.route_costs,
         "bound": plan.bound,
         "bound_accuracy": plan.bound_accuracy,
+        "bound_simulated": plan.bound_simulated,
+        "bound_validated": plan.bound_validated,
         "gap": plan.gap,
         **metrics,
     }

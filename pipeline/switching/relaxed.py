@@ -162,6 +162,10 @@ class RelaxedBound:
         The optimum on each mesh, coarsest first; the last is the finest.
     wall_time
         Seconds spent over all meshes.
+    simulated
+        J of the finest optimum's weights simulated with the true fields
+        (:func:`simulate_relaxed`): the a-posteriori check that the collocation optimum is a
+        trajectory of the relaxed system.
     """
 
     bound: float
@@ -169,6 +173,14 @@ class RelaxedBound:
     converged: bool
     solutions: list[RelaxedSolution] = field(default_factory=list)
     wall_time: float = 0.0
+    simulated: float = float("nan")
+
+    @property
+    def validated(self) -> bool:
+        """Whether the simulated J agrees with the finest optimum to within the accuracy
+        (at least 1 % of it): only then is the collocation optimum a relaxed trajectory."""
+        fine = self.finest.cost
+        return bool(abs(self.simulated - fine) <= max(self.accuracy, 0.01 * abs(fine)))
 
     @property
     def finest(self) -> RelaxedSolution:
@@ -399,7 +411,54 @@ def relaxed_bound(
         converged=change <= rtol * abs(fine.cost),
         solutions=sols,
         wall_time=time.perf_counter() - started,
+        simulated=simulate_relaxed(problem, fine),
     )
+
+
+def simulate_relaxed(
+    problem: RelaxedProblem, solution: RelaxedSolution, substeps: int = 20
+) -> float:
+    """J of the relaxed control ``solution.weights`` (held on each mesh interval) integrated
+    from x0 by classical RK4, ``substeps`` steps per interval, with every field on its true
+    branch at every stage (the branches re-read from the state): the check of a collocation
+    optimum against the system it discretizes."""
+    n, m = problem.x0.size, len(problem.fields)
+    x, w, b = ca.SX.sym("x", n), ca.SX.sym("w", m), ca.SX.sym("b", m)
+    mix = sum((w[i] * problem.fields[i](x, b[i]) for i in range(m)), ca.SX.zeros(n))
+    F = ca.Function("F", [x, w, b], [mix])
+    W = problem.cost.matrix()
+
+    def rhs(xx: NDArray[np.float64], ww: NDArray[np.float64]) -> NDArray[np.float64]:
+        br = problem.branch_values(xx[None, :])[:, 0]
+        return np.asarray(F(xx, ww, br), dtype=float).reshape(-1)
+
+    def loss(t: float, xx: NDArray[np.float64]) -> float:
+        e = xx - np.asarray(problem.cost.desired(t), dtype=float)
+        return float(e @ W @ e)
+
+    xs = problem.x0.copy()
+    J = 0.0
+    for k in range(solution.intervals):
+        ww = solution.weights[k]
+        a, h = solution.grid[k], (solution.grid[k + 1] - solution.grid[k]) / substeps
+        for s in range(substeps):
+            t = a + s * h
+            k1 = rhs(xs, ww)
+            k2 = rhs(xs + h / 2 * k1, ww)
+            k3 = rhs(xs + h / 2 * k2, ww)
+            k4 = rhs(xs + h * k3, ww)
+            J += (
+                h
+                / 6
+                * (
+                    loss(t, xs)
+                    + 2 * loss(t + h / 2, xs + h / 2 * k1)
+                    + 2 * loss(t + h / 2, xs + h / 2 * k2)
+                    + loss(t + h, xs + h * k3)
+                )
+            )
+            xs = xs + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return float(J)
 
 
 def chase_field_expression(row: ArrayLike) -> SymbolicField:

@@ -57,6 +57,9 @@ def test_fishing_relaxed_optimum_is_the_known_value() -> None:
     assert b.accuracy == pytest.approx(abs(costs[-1] - costs[-2]))
     assert b.bound <= FISH_RELAXED + 1e-6
     assert b.bound >= FISH_RELAXED - 1e-4
+    # the optimum's weights, simulated with the true fields, give the optimum's J
+    assert b.validated
+    assert b.simulated == pytest.approx(costs[-1], rel=1e-4)
     # and it bounds the switched optimum (SwitchTimeOpt.jl's schedule, optimized)
     cost = QuadraticTracking(np.eye(2), lambda t: np.ones(2))
     seq = [0, 1] * 4 + [0]
@@ -143,6 +146,7 @@ def test_bound_is_below_every_schedule_found(method: str) -> None:
     for cost in plan.route_costs.values():
         assert plan.bound <= cost
     assert plan.gap is not None and plan.gap >= 0.0
+    assert isinstance(plan.bound_validated, bool) and plan.bound_simulated is not None
     if method == "heuristic":
         assert set(plan.route_costs) == {"heuristic", "rounding"}
         assert plan.route in plan.route_costs
