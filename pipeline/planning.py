@@ -30,6 +30,7 @@ from .switching.relaxed import (
     RelaxedBound,
     RelaxedProblem,
     chase_bearings,
+    chase_guard,
     relaxed_bound,
     schedule_start,
     symbolic_fields,
@@ -261,7 +262,15 @@ def _relaxed(problem: _Problem) -> RelaxedProblem:
     """The relaxed problem of the scenario's chase modes, horizon, start and cost."""
     t = problem.tracking
     fields_ = symbolic_fields(t.modes)
-    return RelaxedProblem(fields_, t.x0, 0.0, problem.tf, t.cost, chase_bearings(t.landmarks))
+    return RelaxedProblem(
+        fields_,
+        t.x0,
+        0.0,
+        problem.tf,
+        t.cost,
+        chase_bearings(t.landmarks),
+        chase_guard(t.landmarks),
+    )
 
 
 def _bound_from(problem: _Problem, sequence: Sequence[int], tau: ArrayLike) -> RelaxedBound:

@@ -52,6 +52,10 @@ from .problem import QuadraticTracking
 #: fields without such a surface ignore it.
 SymbolicField = Callable[[Any, Any], Any]
 
+#: (state x (n,), branches b (m,)) → (m,) CasADi expression, ≤ 0 where each field's continuation
+#: around its branch is the true field (the chase fields: φ² − π² of the continued bearing).
+Guard = Callable[[Any, Any], Any]
+
 #: The branch values of the m fields at states (P, n): (m, P) (the chase fields' bearings).
 Branches = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
@@ -80,6 +84,10 @@ class RelaxedProblem:
     branches
         The fields' branch values at given states (:data:`Branches`); None for fields that
         are smooth everywhere.
+    guard
+        Where each field's continuation around its branch is the true field
+        (:data:`Guard`): a field may carry weight only where its guard is ≤ 0, imposed as
+        ``w_i · guard_i ≤ 0`` at every collocation point; None for smooth fields.
     """
 
     fields: tuple[SymbolicField, ...]
@@ -88,6 +96,7 @@ class RelaxedProblem:
     tf: float
     cost: QuadraticTracking
     branches: Branches | None = None
+    guard: Guard | None = None
 
     def branch_values(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
         """The branch of each field at ``states`` (P, n): (m, P); zeros without branches."""
@@ -224,15 +233,22 @@ def _interval_function(problem: RelaxedProblem, degree: int) -> Any:
     # the cost as a collocated state c with c(0) = 0: c_j solve C[0, j]·0 + Σ C[r, j] c_r = h L_j
     Ls = []
     res = []
+    guards = []
     for j in range(degree):
         xp = points @ ca.DM(C[:, j])
         res.append(xp - h * F(z[:, j], w, br[:, j]))
+        if problem.guard is not None:
+            guards.append(w * problem.guard(z[:, j], br[:, j]))
+        else:
+            guards.append(ca.SX.zeros(m))
         e = z[:, j] - ref[:, j]
         Ls.append(ca.mtimes([e.T, W, e]))
     Cc = C[1:, :]  # the cost polynomial's coefficients at τ_1..τ_d
     c_vals = ca.solve(ca.DM(Cc.T), h * ca.vertcat(*Ls))
     return ca.Function(
-        "interval", [xs, z, w, h, ref, br], [ca.horzcat(*res), c_vals[degree - 1]]
+        "interval",
+        [xs, z, w, h, ref, br],
+        [ca.horzcat(*res), c_vals[degree - 1], ca.horzcat(*guards)],
     ).expand()
 
 
@@ -292,9 +308,9 @@ def solve_relaxed(
     ends = P[:, list(range(d - 1, d * N, d))]
     starts = ca.horzcat(ca.DM(problem.x0), ends[:, : N - 1]) if N > 1 else ca.DM(problem.x0)
     interval = _interval_function(problem, d).map(N, "serial")
-    res, cost = interval(starts, P, Wv, step, ca.DM(ref), B)
+    res, cost, guards = interval(starts, P, Wv, step, ca.DM(ref), B)
     J = ca.sum2(cost)
-    g = ca.vertcat(ca.vec(res), ca.vec(ca.sum1(Wv)))
+    g = ca.vertcat(ca.vec(res), ca.vec(ca.sum1(Wv)), ca.vec(guards))
     v = ca.vertcat(ca.vec(P), ca.vec(Wv))
     nlp = {"x": v, "p": ca.vec(B), "f": J, "g": g}
     opts: dict[str, Any] = {
@@ -307,7 +323,8 @@ def solve_relaxed(
     }
     solver = ca.nlpsol("relaxed", "ipopt", nlp, opts)
     nres = n * d * N
-    lbg = np.concatenate([np.zeros(nres), np.ones(N)])
+    lbg = np.concatenate([np.zeros(nres), np.ones(N), np.full(m * d * N, -np.inf)])
+    ubg = np.concatenate([np.zeros(nres), np.ones(N), np.zeros(m * d * N)])
     lbx = np.concatenate([np.full(n * d * N, -np.inf), np.zeros(m * N)])
     ubx = np.concatenate([np.full(n * d * N, np.inf), np.ones(m * N)])
     guess = _initial_guess(grid, points, ref, start, m)
@@ -315,7 +332,7 @@ def solve_relaxed(
     for _ in range(BRANCH_PASSES):
         pts = guess[: n * d * N].reshape(N * d, n)
         branches = problem.branch_values(pts)
-        sol = solver(x0=guess, p=branches.T.reshape(-1), lbx=lbx, ubx=ubx, lbg=lbg, ubg=lbg)
+        sol = solver(x0=guess, p=branches.T.reshape(-1), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         stats = solver.stats()
         iterations += int(stats.get("iter_count", 0))
         guess = np.asarray(sol["x"], dtype=float).reshape(-1)
@@ -506,6 +523,26 @@ def chase_bearings(landmarks: ArrayLike) -> Branches:
         return np.asarray(np.arctan2(np.sin(a), np.cos(a)))
 
     return bearings
+
+
+def chase_guard(landmarks: ArrayLike) -> Guard:
+    """The guard of the chase fields of the landmarks (k, 2), m: ``φ_i² − π²`` of each
+    field's bearing continued around its branch ``b_i`` (as in :func:`chase_field_expression`),
+    ≤ 0 exactly where the continuation is the true bearing wrap(β − θ)."""
+    lm = np.asarray(landmarks, dtype=float).reshape(-1, 2)
+
+    def guard(x: Any, b: Any) -> Any:
+        cth, sth = ca.cos(x[2]), ca.sin(x[2])
+        out = []
+        for i in range(lm.shape[0]):
+            rx, ry = float(lm[i, 0]) - x[0], float(lm[i, 1]) - x[1]
+            fwd, lat = rx * cth + ry * sth, ry * cth - rx * sth
+            cb, sb = ca.cos(b[i]), ca.sin(b[i])
+            phi = b[i] + ca.atan2(lat * cb - fwd * sb, fwd * cb + lat * sb)
+            out.append(phi * phi - np.pi * np.pi)
+        return ca.vertcat(*out)
+
+    return guard
 
 
 def symbolic_fields(modes: Sequence[Mode]) -> tuple[SymbolicField, ...]:
