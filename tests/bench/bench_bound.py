@@ -7,7 +7,8 @@ rounding route (sum-up rounding of the relaxed optimum, then the heuristic's rou
 :func:`pipeline.switching.rounding.rounded_schedule`) is run and timed beside it. Writes
 results/bench/bound_timing.csv: per scenario the reference J and the heuristic's planning time
 recorded in no artifact (so not here), the bound, its accuracy, the meshes and IPOPT
-iterations, the bound's solve time (s), the rounding route's J and time (s), and each
+iterations, the bound's solve time (s), its a-posteriori check (the relaxed weights simulated
+with the true fields, and whether that reproduces the optimum), the rounding route's J and time (s), and each
 schedule's gap to the bound. Times depend on the machine and its load: measured, never
 asserted.
 """
@@ -83,6 +84,8 @@ def test_bound_and_rounding_time(name: str) -> None:
             "meshes": ";".join(str(s.intervals) for s in bound.solutions),
             "ipopt_iterations": sum(s.iterations for s in bound.solutions),
             "bound_time_s": bound_time,
+            "bound_simulated": bound.simulated,
+            "bound_validated": bound.validated,
             "rounding_cost": cost,
             "rounding_modes": len(rounded.sequence),
             "rounding_time_s": rounding_time,
