@@ -5,11 +5,10 @@ For every shipped scenario: the heuristic's schedule is taken from the committed
 it as the optimize stage does (:func:`pipeline.planning.plan_schedule` with ``bound``), and the
 rounding route (sum-up rounding of the relaxed optimum, then the heuristic's rounds from it,
 :func:`pipeline.switching.rounding.rounded_schedule`) is run and timed beside it. Writes
-results/bench/bound_timing.csv: per scenario the reference J and the heuristic's planning time
-recorded in no artifact (so not here), the bound, its accuracy, the meshes and IPOPT
-iterations, the bound's solve time (s), its a-posteriori check (the relaxed weights simulated
-with the true fields, and whether that reproduces the optimum), the rounding route's J and time (s), and each
-schedule's gap to the bound. Times depend on the machine and its load: measured, never
+results/bench/bound_timing.csv: per scenario the reference J, the bound, its accuracy, the
+meshes and IPOPT iterations, the bound's solve time (s), its a-posteriori check (the relaxed
+weights simulated with the true fields, and whether that reproduces the optimum), the rounding
+route's J, modes and time (s), and each schedule's gap to the bound. Times depend on the machine and its load: measured, never
 asserted.
 """
 
