@@ -298,7 +298,13 @@ class OptimizeSpec:
     (``steps``, ``gtol``, ``max_iter`` of ``times``) and the heuristic's parameters
     (:class:`pipeline.switching.heuristic.HeuristicOptions`). Their defaults are the heuristic's,
     except ``steps``, ``max_iter`` and ``max_modes``, whose scenario defaults differ from a
-    library call's (:mod:`pipeline.switching.defaults` says why).
+    library call's (:mod:`pipeline.switching.defaults` says why). ``bound``: compute the
+    relaxed lower bound on J (:mod:`pipeline.switching.relaxed`) on a mesh of ``bound_step``
+    seconds, refined until the optimum changes by less than ``bound_rtol`` (relative);
+    ``rounding``: with ``heuristic``, also build a schedule by sum-up rounding the relaxed
+    weights on a ``rounding_step`` grid (:mod:`pipeline.switching.rounding`) and keep the
+    better of the two (off by default: the committed reference schedules are the
+    heuristic's).
     """
 
     weight: tuple[float, float, float, float, float] = documented(
@@ -347,6 +353,23 @@ class OptimizeSpec:
     inner_max_iter: int = documented(
         _HEURISTIC.inner_max_iter, "", "Newton iterations per heuristic round"
     )
+    bound: bool = documented(
+        False,
+        "",
+        "also compute the relaxed lower bound on J (direct collocation, CasADi/IPOPT), with its "
+        "simulation check",
+    )
+    bound_step: float = documented(0.5, "s", "the bound's first collocation mesh interval")
+    bound_rtol: float = documented(
+        1e-3, "", "the mesh is halved until the bound changes by less than this (relative)"
+    )
+    rounding: bool = documented(
+        False,
+        "",
+        "with `heuristic`, also build a schedule by sum-up rounding the relaxed weights and keep "
+        "the better (needs `bound`)",
+    )
+    rounding_step: float = documented(0.5, "s", "the sum-up rounding grid")
 
 
 @dataclass(frozen=True)
