@@ -1,5 +1,5 @@
-"""The bound and rounding options of ``[optimize]``: defaults (both off), and a one-line error naming the
-field for each bad value."""
+"""The bound and rounding options of ``[optimize]``: defaults (both off), and a one-line error
+naming the field for each bad value."""
 
 from __future__ import annotations
 
