@@ -170,6 +170,7 @@ def dataset_tables() -> tuple[Table, ...]:
         Table("map", "[map]", dataclass_rows(ds.MapSpec)),
         Table("robot", "[robot]", dataclass_rows(ds.RobotGeometry)),
         Table("sensor", "[sensor]", dataclass_rows(ds.DetectionSpec)),
+        Table("calibration", "[calibration]", dataclass_rows(ds.CalibrationSpec)),
         Table("registration", "[registration]", dataclass_rows(ds.RegistrationSpec)),
         Table("evaluation", "[evaluation]", dataclass_rows(ds.EvaluationSpec)),
         Table("estimators", "[[estimators]]", dataclass_rows(ds.EstimatorConfig)),

@@ -161,12 +161,28 @@ class CalibrationSpec:
         lag the truth by ``lag`` samples.
     """
 
-    method: str = "leave-one-out"
-    runs: tuple[str, ...] = ()
-    lag_min: int = -3
-    lag_max: int = 3
-    offset: tuple[float, float] = (0.0, 0.0)
-    lag: int = 0
+    method: str = documented(
+        "leave-one-out",
+        "",
+        "`leave-one-out` (fitted on the set-up's other runs), `runs` (on the declared "
+        "calibration runs) or `fixed` (the declared `offset` and `lag`); required",
+        shown="required",
+    )
+    runs: tuple[str, ...] = documented(
+        (),
+        "",
+        "dataset files (names beside this file, or paths): the set-up's runs (`leave-one-out`) "
+        "or the calibration runs (`runs`, not this one)",
+        shown="required (not with `fixed`)",
+    )
+    lag_min: int = documented(-3, "samples", "least sensor lag the pooled fit searches")
+    lag_max: int = documented(3, "samples", "largest sensor lag the pooled fit searches")
+    offset: tuple[float, float] = documented(
+        (0.0, 0.0), "m", "`fixed`: the map frame is the world frame moved by this", shown="required"
+    )
+    lag: int = documented(
+        0, "samples", "`fixed`: the sensor samples lag the truth by this", shown="required"
+    )
 
 
 @dataclass(frozen=True)
@@ -225,6 +241,13 @@ RECOVERY_MODEL_DOCS: dict[str, tuple[str, str]] = {
 DATASET_TOP_FIELDS: tuple[FieldDoc, ...] = (
     FieldDoc("name", "string", "", "the file name", "dataset name (letters, digits, `-_.`)"),
     FieldDoc("description", "string", "", '`""`', "free text"),
+    FieldDoc(
+        "split",
+        "string",
+        "",
+        "required",
+        "`development` (design and tuning allowed on it) or `held-out` (scored apart)",
+    ),
 )
 
 

@@ -130,7 +130,7 @@ def test_schedule_start_is_the_indicator_of_the_active_mode() -> None:
 
 def small(method: str) -> tuple:  # type: ignore[type-arg]
     doc = tomllib.loads(SMALL)
-    doc["optimize"] = {"method": method}
+    doc["optimize"] = {"method": method, "bound": True}
     if method == "heuristic":
         doc["optimize"] |= {"rounding": True, "rounding_step": 0.25}
     sc = parse_scenario(doc, "small.toml", "small")
