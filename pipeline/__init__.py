@@ -23,6 +23,7 @@ COMPILED_MODULES = (
     "switching/adjoint.py",
     "switching/forward_pass.py",
     "switching/loops.py",
+    "switching/user_modes.py",
     "estimation/kernel_formulas.py",
     "estimation/kernels.py",
     "sim/epuck_formulas.py",

@@ -43,7 +43,9 @@ def cache_paths(module):
     return sorted(
         v._cache._cache_path
         for v in vars(module).values()
-        if isinstance(v, Dispatcher) and v._cache._cache_path and v.__module__ == module.__name__
+        if isinstance(v, Dispatcher)
+        and getattr(v._cache, "_cache_path", None)  # not the NullCache of an uncached function
+        and v.__module__ == module.__name__
     )
 
 out = {}
@@ -72,8 +74,11 @@ def test_every_module_with_compiled_code_names_the_cache() -> None:
         if any(s in p.read_text(encoding="utf-8") for s in ("import numba", "@formula"))
     }
     assert using == set(COMPILED_MODULES)
+    # kernel_formulas compiles on first use; user_modes compiles (and caches) the user's kernels
+    # when asked: neither has a cached function at import
     assert {m.removeprefix("pipeline.").replace(".", "/") + ".py" for m in IMPORT_ORDER} | {
-        "estimation/kernel_formulas.py"
+        "estimation/kernel_formulas.py",
+        "switching/user_modes.py",
     } == set(COMPILED_MODULES)
 
 

@@ -8,7 +8,6 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 from ..errors import StageError
-from ..sim.montecarlo import allotted_threads
 from .attempts import Batch
 
 if TYPE_CHECKING:
@@ -48,6 +47,8 @@ class Allotted(Generic[T, R]):
         self.fn, self.threads = fn, threads
 
     def __call__(self, task: T) -> R:
+        from ..sim.montecarlo import allotted_threads  # deferred: the command line imports this
+
         with allotted_threads(self.threads):
             return self.fn(task)
 

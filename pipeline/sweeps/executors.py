@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from ..errors import InputError
-from ..sim.montecarlo import allotted_threads
 from .attempts import Attempts, Batch, TaskFailed
 from .dask_executor import run_dask
 from .local_pool import Pools, run_processes
@@ -37,6 +36,8 @@ R = TypeVar("R")
 def run_serial(batch: Batch[T, R]) -> None:
     """The ``serial`` executor: every task in this process, one after the other (on
     ``spec.threads`` threads each when set, else on every core)."""
+    from ..sim.montecarlo import allotted_threads  # deferred: the command line imports this
+
     tasks, fn, attempts, on_result = batch.tasks, batch.fn, batch.attempts, batch.deliver
     for i, task in enumerate(tasks):
         while True:

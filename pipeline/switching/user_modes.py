@@ -38,8 +38,11 @@ import numpy as np
 from numba.core.registry import CPUDispatcher
 from numpy.typing import NDArray
 
+from ..numba_cache import use_numba_cache
 from . import adjoint, forward_pass, kernels, loops
 from .modes import Mode
+
+use_numba_cache()  # before the first cached compiled function (pipeline.numba_cache)
 
 Array = NDArray[np.float64]
 

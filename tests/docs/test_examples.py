@@ -33,11 +33,11 @@ def test_the_examples_of_a_page_run(
 
 def test_the_pages_have_examples() -> None:
     """The README and the library pages show runnable code (so the test above tests some)."""
-    ran = {p.name: [b.lang for b in blocks(p.read_text())] for p in PAGES}
+    ran = {_page_id(p): [b.lang for b in blocks(p.read_text())] for p in PAGES}
     assert "python" in ran["README.md"]
-    assert "python" in ran["filtering.md"]
-    assert "python" in ran["switching.md"]
-    assert "console" in ran["sweeps.md"]
+    assert "python" in ran["docs/guide/filtering.md"]
+    assert "python" in ran["docs/guide/switching.md"]
+    assert "console" in ran["docs/guide/sweeps.md"]
 
 
 def test_a_broken_example_fails(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
