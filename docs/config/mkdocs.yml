@@ -70,6 +70,7 @@ nav:
       - Filtering from beam crossings: guide/filtering.md
       - Switching-time optimization: guide/switching.md
       - User-written switching modes: guide/user-modes.md
+      - Lower bounds on a schedule: guide/bounds.md
       - Where to put the markings: guide/design.md
       - Performance: guide/performance.md
   - Tutorials:
