@@ -3,6 +3,7 @@ tests): fenced python blocks are executed and console blocks run (see :mod:`.pag
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -72,6 +73,18 @@ def test_every_reference_marker_names_a_reference() -> None:
     assert kinds == {"scenario", "sweep", "dataset"}
 
 
+#: A Markdown link's target: ``[text](target)``.
+LINK = re.compile(r"\]\(([^)\s#]+)")
+
+
 def test_no_page_cites_files_outside_the_project() -> None:
+    """Every relative link of a page stays inside the repository, and no page names the
+    directory of sources beside it."""
     for page in PAGES:
-        assert "DESIGN.md" not in page.read_text(), page
+        text = page.read_text()
+        assert "../shared" not in text and "shared/" not in text, page
+        for target in LINK.findall(text):
+            if "://" in target or target.startswith("mailto:"):
+                continue
+            resolved = (page.parent / target).resolve()
+            assert resolved.is_relative_to(ROOT), (page, target)
