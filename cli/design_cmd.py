@@ -10,6 +10,10 @@ from typing import Annotated
 import typer
 
 from .common import DEFAULT_WORKERS, handle_errors, progress_bars, settings, stage_context
+from .sweep_cmd import Executor
+
+#: A design runs its K values in this process unless told otherwise.
+SERIAL = Executor("serial")
 
 
 class Kind(StrEnum):
@@ -17,14 +21,6 @@ class Kind(StrEnum):
 
     line = "line"
     segment = "segment"
-
-
-class DesignExecutor(StrEnum):
-    """Where the K values of a design run."""
-
-    serial = "serial"
-    processes = "processes"
-    dask = "dask"
 
 
 def parse_markings(text: str) -> tuple[int, ...]:
@@ -107,8 +103,9 @@ def design(
         int | None, typer.Option("--random-layouts", help="Random layouts validated beside it.")
     ] = None,
     executor: Annotated[
-        DesignExecutor, typer.Option("--executor", help="Where the K values run.")
-    ] = DesignExecutor.serial,
+        Executor,
+        typer.Option("--executor", help="Where the K values run.", case_sensitive=False),
+    ] = SERIAL,
     workers: Annotated[int, typer.Option("--workers", min=1, help="Worker processes.")] = (
         DEFAULT_WORKERS
     ),
@@ -174,9 +171,7 @@ def design(
     req = dataclasses.replace(req, **changes)  # type: ignore[arg-type]
     check_request(req)
     spec = (
-        None
-        if executor is DesignExecutor.serial
-        else ExecutorSpec(kind=executor.value, workers=workers)
+        None if executor.value == "serial" else ExecutorSpec(kind=executor.value, workers=workers)
     )
     with progress_bars(stage_context(ctx, force)) as sctx:
         results, sweep = design_over_markings(sctx, scenario_file, req, spec)
