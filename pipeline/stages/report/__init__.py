@@ -9,6 +9,8 @@ stages' readers; nothing is recomputed here. The modules:
     (:class:`ScenarioResults`).
 ``schedules``, ``epuck``, ``filtering``, ``sweeps``, ``replay``
     One module per family of sections (:class:`Section`).
+``registry``
+    The sections in the report's order (:data:`~.registry.SECTIONS`, one line per section).
 ``rendering``
     The Markdown, the artifact's files and ``results/report.md`` (:func:`write_index`).
 """
@@ -19,9 +21,11 @@ import matplotlib
 
 from ...errors import StageError
 from ..context import StageContext, StageResult, claim, done
+from . import registry
 from .epuck import calibration_table, epuck_figures, epuck_section, goal_table
 from .filtering import filtering_section
 from .loading import ScenarioResults, load_results, report_inputs
+from .registry import ReportData, SectionEntry
 from .rendering import index_path, render, write_index, write_sections
 from .replay import replay_section
 from .schedules import schedule_figures, schedules_section, tracking_section
@@ -31,8 +35,10 @@ from .sweeps import sweeps_section
 __all__ = [
     "STAGE",
     "FoundSection",
+    "ReportData",
     "ScenarioResults",
     "Section",
+    "SectionEntry",
     "calibration_table",
     "epuck_figures",
     "epuck_section",
@@ -63,8 +69,8 @@ def run_report(
     sweeps: list[str] | None = None,
 ) -> StageResult:
     """Build the report over scenarios ``names`` and the newest artifacts of ``sweeps``, and
-    write ``results/report.md``; the sections are read and drawn only when the report is not
-    stored yet."""
+    write ``results/report.md``; the sections (:data:`.registry.SECTIONS`, in its order) are
+    read and drawn only when the report is not stored yet."""
     if not names:
         raise StageError("nothing to report: no scenarios given or found")
     inputs = report_inputs(ctx, names, sweeps)
@@ -74,27 +80,10 @@ def run_report(
             write_index(ctx, found.path)
             return found
         results = [load_results(ctx, n) for n in names]
-        tail = [
-            x.section
-            for x in (
-                sweeps_section(ctx, sorted(sweeps or [])),
-                filtering_section(ctx),
-                replay_section(ctx),
-            )
-            if x is not None
-        ]
-        sections = scenario_sections(results) + tail
+        data = ReportData(ctx, results, sorted(sweeps or []))
+        sections = registry.draw_sections(data, registry.SECTIONS)
         with ctx.store.open(STAGE, group, key) as w:
             write_sections(w, sections)
             path = ctx.store.commit(w, params=params, inputs=inputs)
         write_index(ctx, path)
         return done(ctx, STAGE, group, key, path)
-
-
-def scenario_sections(results: list[ScenarioResults]) -> list[Section]:
-    """The sections drawn from the scenarios' results: the schedules with their figures, then
-    the noiseless tracking and the e-puck experiments when there are such scenarios."""
-    schedules = schedules_section(results)
-    schedule_figures(schedules, results)
-    optional = [tracking_section(results), epuck_section(results)]
-    return [schedules, *[sec for sec in optional if sec is not None]]

@@ -1,0 +1,79 @@
+"""The report's sections, in the order the report shows them: :data:`SECTIONS`.
+
+A section is a name and a function of :class:`ReportData` (the stage context, every scenario's
+results, the sweeps asked for) that returns a :class:`~.section.Section`, or None when there is
+nothing to show (no e-puck scenario, no sweep, no stored replay). Adding one is its module
+beside this one (the function, reading the store through the stages' ``read_*`` readers) and
+one line in :data:`SECTIONS`; a section that reads another stage's artifacts also names them in
+:func:`~.loading.report_inputs`, so that the report is made again when they change.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from ..context import StageContext
+from .epuck import epuck_section
+from .filtering import filtering_section
+from .loading import ScenarioResults
+from .replay import replay_section
+from .schedules import schedule_figures, schedules_section, tracking_section
+from .section import FoundSection, Section
+from .sweeps import sweeps_section
+
+
+@dataclass(frozen=True)
+class ReportData:
+    """What every section is drawn from.
+
+    Attributes
+    ----------
+    ctx
+        The stage context (its store holds the artifacts).
+    results
+        Every reported scenario's results, in the report's order.
+    sweeps
+        The sweeps reported (sorted).
+    """
+
+    ctx: StageContext
+    results: list[ScenarioResults]
+    sweeps: list[str]
+
+
+@dataclass(frozen=True)
+class SectionEntry:
+    """One section of the report: its name and the function that draws it."""
+
+    name: str
+    draw: Callable[[ReportData], Section | None]
+
+
+def _found(found: FoundSection | None) -> Section | None:
+    """The section of a section read from the store (None stays None)."""
+    return None if found is None else found.section
+
+
+def _schedules(data: ReportData) -> Section:
+    """The schedules table with the desired and actual paths of every scenario."""
+    sec = schedules_section(data.results)
+    schedule_figures(sec, data.results)
+    return sec
+
+
+#: The report's sections, in order.
+SECTIONS: tuple[SectionEntry, ...] = (
+    SectionEntry("schedules", _schedules),
+    SectionEntry("tracking", lambda d: tracking_section(d.results)),
+    SectionEntry("epuck", lambda d: epuck_section(d.results)),
+    SectionEntry("sweeps", lambda d: _found(sweeps_section(d.ctx, d.sweeps))),
+    SectionEntry("filtering", lambda d: _found(filtering_section(d.ctx))),
+    SectionEntry("replay", lambda d: _found(replay_section(d.ctx))),
+)
+
+
+def draw_sections(data: ReportData, sections: Sequence[SectionEntry]) -> list[Section]:
+    """Every section of ``sections`` that has something to show, in order."""
+    drawn = (entry.draw(data) for entry in sections)
+    return [sec for sec in drawn if sec is not None]
