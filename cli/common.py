@@ -25,7 +25,8 @@ if TYPE_CHECKING:
     from rich.console import Console
     from rich.progress import Progress
 
-    from pipeline.stages.context import StageContext
+    from pipeline.stages.context import StageContext, StageResult
+    from pipeline.sweeps.executors import ExecutorSpec
 
 T = TypeVar("T")
 F = TypeVar("F", bound=Callable[..., Any])
@@ -115,6 +116,25 @@ def stage_context(ctx: typer.Context, force: bool = False) -> StageContext:
         force=force,
         echo=lambda m: typer.echo(m, err=True),
     )
+
+
+def run_command(
+    ctx: typer.Context,
+    sctx: StageContext,
+    node: str,
+    path: Path | None = None,
+    *,
+    executor: ExecutorSpec | None = None,
+    **params: Any,
+) -> list[StageResult]:
+    """Run a command that writes artifacts through its node of the stage graph
+    (:data:`pipeline.stages.nodes.NODES`): one job of ``path`` (None: no file) with the command's
+    options ``params``; the artifacts it wrote or found, in the order it made them."""
+    from pipeline.stages.graph import Job, RunEnv
+    from pipeline.stages.nodes import run_node
+
+    job = Job(node, "" if path is None else str(path), 0.0, params=params)
+    return run_node(sctx, job, RunEnv(settings(ctx).scenarios, executor))
 
 
 def fail(message: str, code: int) -> typer.Exit:

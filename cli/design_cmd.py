@@ -9,7 +9,14 @@ from typing import Annotated
 
 import typer
 
-from .common import DEFAULT_WORKERS, handle_errors, progress_bars, settings, stage_context
+from .common import (
+    DEFAULT_WORKERS,
+    handle_errors,
+    progress_bars,
+    run_command,
+    settings,
+    stage_context,
+)
 from .sweep_cmd import Executor
 
 #: A design runs its K values in this process unless told otherwise.
@@ -124,7 +131,6 @@ def design(
     from pipeline.design.request import DesignRequest
     from pipeline.io.design_file import check_request, find_design, load_design
     from pipeline.io.scenario import find_scenario
-    from pipeline.stages.design import design_over_markings
     from pipeline.sweeps.executors import ExecutorSpec
 
     cfg = settings(ctx)
@@ -174,11 +180,11 @@ def design(
         None if executor.value == "serial" else ExecutorSpec(kind=executor.value, workers=workers)
     )
     with progress_bars(stage_context(ctx, force)) as sctx:
-        results, sweep = design_over_markings(sctx, scenario_file, req, spec)
-    for res in results:
+        made = run_command(
+            ctx, sctx, "design", executor=spec, scenario_file=str(scenario_file), request=req
+        )
+    for res in made:  # one design per K, then the design-sweep over them
         typer.echo(str(res.path))
-    if sweep is not None:
-        typer.echo(str(sweep.path))
 
 
 def register(app: typer.Typer) -> None:

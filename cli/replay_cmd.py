@@ -9,7 +9,14 @@ import typer
 
 from pipeline.errors import InputError
 
-from .common import ForceOption, echo_listing, handle_errors, settings, stage_context
+from .common import (
+    ForceOption,
+    echo_listing,
+    handle_errors,
+    run_command,
+    settings,
+    stage_context,
+)
 
 
 def _dataset_row(file: Path) -> tuple[str, str, str]:
@@ -59,7 +66,8 @@ def replay(
     names = datasets or [f.stem for f in list_datasets(directory)]
     if not names:
         raise InputError(str(directory), "<dir>", "no dataset files (*.toml) found")
-    sets = [load_dataset(find_dataset(n, settings(ctx).scenarios)) for n in names]
+    files = [find_dataset(n, settings(ctx).scenarios) for n in names]
+    sets = [load_dataset(f) for f in files]  # every file read before anything runs
     if to_bag is not None:
         if len(sets) != 1:
             raise InputError("--to-bag", "<option>", "give exactly one dataset")
@@ -75,11 +83,10 @@ def replay(
         )
         typer.echo(str(to_bag))
         return
-    from pipeline.stages.replay import run_replay
-
     sctx = stage_context(ctx, force)
-    for ds in sets:
-        typer.echo(str(run_replay(sctx, ds).path))
+    for f in files:
+        (res,) = run_command(ctx, sctx, "replay", f)
+        typer.echo(str(res.path))
 
 
 def register(app: typer.Typer) -> None:

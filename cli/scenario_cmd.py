@@ -15,6 +15,7 @@ from .common import (
     ScenarioArg,
     echo_listing,
     handle_errors,
+    run_command,
     scenario_path,
     settings,
     stage_context,
@@ -104,8 +105,5 @@ def build(
 ) -> None:
     """Validate a scenario and sample x_d. Reads the file; writes results/build/NAME/KEY/
     (scenario.json, desired.csv)."""
-    from pipeline.stages.runner import run_through
-
-    path = scenario_path(ctx, name)
-    res = run_through(stage_context(ctx, force), path, "build")[-1]
-    typer.echo(str(res.path))
+    res = run_command(ctx, stage_context(ctx, force), "build", scenario_path(ctx, name))
+    typer.echo(str(res[-1].path))

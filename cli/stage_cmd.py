@@ -23,10 +23,12 @@ from .common import (
     ScenarioArg,
     handle_errors,
     progress_bars,
+    run_command,
     scenario_path,
     settings,
     stage_context,
 )
+from .sweep_cmd import Executor
 from .sweep_cmd import load as load_sweep_file
 
 
@@ -40,10 +42,8 @@ def optimize(
 
     Reads the scenario and its build artifact (made if missing); writes
     results/optimize/NAME/KEY/schedule.json."""
-    from pipeline.stages.runner import run_through
-
-    res = run_through(stage_context(ctx, force), scenario_path(ctx, scenario), "optimize")[-1]
-    typer.echo(str(res.path))
+    res = run_command(ctx, stage_context(ctx, force), "optimize", scenario_path(ctx, scenario))
+    typer.echo(str(res[-1].path))
 
 
 @handle_errors
@@ -68,11 +68,9 @@ def simulate(
 
     Reads the build and optimize artifacts (made if missing); writes
     results/simulate/NAME/KEY/ (runs.csv, trajectory.csv, crossings.csv)."""
-    from pipeline.stages.runner import run_through
-
-    sctx = stage_context(ctx, force)
-    res = run_through(sctx, scenario_path(ctx, scenario), "simulate", seeds=seeds, seed=seed)[-1]
-    typer.echo(str(res.path))
+    path = scenario_path(ctx, scenario)
+    res = run_command(ctx, stage_context(ctx, force), "simulate", path, seeds=seeds, seed=seed)
+    typer.echo(str(res[-1].path))
 
 
 @handle_errors
@@ -105,7 +103,7 @@ def report(
     of each sweep; writes results/report/GROUP/KEY/ and results/report.md (with --docs, also
     DOCS/index.md and a page per section, filled from the report's tables)."""
     from pipeline.io.scenario import load_scenario
-    from pipeline.stages.report import index_path, run_report
+    from pipeline.stages.report import index_path
     from pipeline.stages.simulate import STAGE as SIMULATE
     from pipeline.stages.sweep import STAGE as SWEEP
 
@@ -123,7 +121,7 @@ def report(
     if docs is not None and not names:
         root = sctx.store.root
         raise InputError(str(root), "--docs", "no results to make pages from: run 'make reproduce'")
-    res = run_report(sctx, names, group=group, sweeps=sweep_names)
+    (res,) = run_command(ctx, sctx, "report", names=names, group=group, sweeps=sweep_names)
     typer.echo(str(index_path(sctx.store)))
     typer.echo(str(res.path), err=True)
     if docs is not None:
@@ -151,6 +149,26 @@ def reproduce(
             help="Scenarios (and sweep chunks) run in parallel processes (1: in this process).",
         ),
     ] = DEFAULT_WORKERS,
+    executor: Annotated[
+        Executor | None,
+        typer.Option(
+            "--executor",
+            help="Where independent jobs and sweep chunks run (default: processes, or serial "
+            "with --workers 1).",
+            case_sensitive=False,
+        ),
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            help="Address of a running dask.distributed scheduler (with --executor dask).",
+        ),
+    ] = None,
+    dry_run: Annotated[
+        bool,
+        typer.Option("--dry-run", help="Validate every file and print the steps; run nothing."),
+    ] = False,
 ) -> None:
     """Run every stage for every scenario, every shipped sweep, every real-data replay, then the
     report.
@@ -159,40 +177,28 @@ def reproduce(
     scenarios/datasets/*.toml; writes every stage's artifacts under the results directory and
     results/report.md. Stages whose artifacts exist are skipped, so a second run takes
     seconds."""
-    from pipeline.io.design_file import load_design
-    from pipeline.io.names import list_toml
-    from pipeline.io.scenario import find_scenario, list_scenarios, load_scenario
-    from pipeline.io.sweep_file import list_sweeps, load_sweep
-    from pipeline.replay.dataset import DATASET_DIR, list_datasets, load_dataset
+    from pipeline.stages.graph import Shipped
+    from pipeline.stages.nodes import enumerate_jobs
     from pipeline.stages.report import index_path
-    from pipeline.stages.reproduce import Job, replay_job, reproduce_all, scenario_jobs
+    from pipeline.stages.reproduce import describe_plan, plan, reproduce_jobs
+    from pipeline.sweeps.executors import ExecutorSpec
 
     s = settings(ctx)
-    files = list_scenarios(s.scenarios)
-    for f in files:  # validate everything before running anything
-        load_scenario(f)
-    sweeps = [load_sweep(f, s.scenarios) for f in list_sweeps(s.scenarios)]
-    designs = [
-        (find_scenario(d.scenario, s.scenarios), d.request)
-        for d in (load_design(f) for f in list_toml(s.scenarios / "designs"))
-    ]
-    datasets_dir = s.scenarios / DATASET_DIR
-    for f in list_datasets(datasets_dir):  # the replay datasets too
-        load_dataset(f)
+    kind = executor.value if executor is not None else "processes" if workers > 1 else "serial"
+    spec = ExecutorSpec(kind, workers, scheduler)
+    jobs = enumerate_jobs(Shipped(s.scenarios, filtering_trials))  # reads every file first
+    if dry_run:
+        for line in describe_plan(plan(jobs), spec):
+            typer.echo(line)
+        return
     sctx = stage_context(ctx, force)
-    jobs, names = scenario_jobs(files)
-    jobs += [replay_job(f) for f in list_datasets(datasets_dir)]
-    jobs.append(Job("filtering", "", 0.0))
     with progress_bars(sctx):
-        reproduce_all(
+        reproduce_jobs(
             sctx,
             jobs,
-            sweeps,
-            names,
-            workers=workers,
-            trials=filtering_trials,
+            executor=spec,
+            scenarios=s.scenarios,
             on_job=lambda i, n: sctx.report_progress("reproduce", i, n),
-            designs=designs,
         )
     typer.echo(str(index_path(sctx.store)))
 
@@ -210,9 +216,7 @@ def filtering(
 
     Reads nothing but its options; writes results/filtering/sec3/KEY/ (claims, no_compass,
     compass, kalman tables and the swap-line example), which the report includes."""
-    from pipeline.stages.filtering import run_filtering
-
-    res = run_filtering(stage_context(ctx, force), trials=trials, seed=seed)
+    (res,) = run_command(ctx, stage_context(ctx, force), "filtering", trials=trials, seed=seed)
     typer.echo(str(res.path))
 
 

@@ -10,7 +10,14 @@ import typer
 
 from pipeline.sweeps.executors import EXECUTORS
 
-from .common import DEFAULT_WORKERS, handle_errors, progress_bars, settings, stage_context
+from .common import (
+    DEFAULT_WORKERS,
+    handle_errors,
+    progress_bars,
+    run_command,
+    settings,
+    stage_context,
+)
 
 #: Where chunks run: one choice per executor of :data:`pipeline.sweeps.executors.EXECUTORS`.
 Executor = StrEnum("Executor", [(name, name) for name in EXECUTORS])  # type: ignore[misc]
@@ -65,7 +72,8 @@ def sweep(
     Reads the sweep file and its base scenario (and makes the schedules it needs); writes
     results/sweep-chunks/NAME/KEY/ as chunks finish and results/sweep/NAME/KEY/ (runs, summary,
     paired, points, figures). An interrupted sweep resumes with the missing chunks only."""
-    from pipeline.stages.sweep import points_table, run_sweep
+    from pipeline.io.sweep_file import find_sweep
+    from pipeline.stages.sweep import points_table
     from pipeline.stages.tables import markdown
     from pipeline.sweeps.executors import ExecutorSpec
 
@@ -75,8 +83,9 @@ def sweep(
         typer.echo(f"{sw.name}: {len(sw.points)} points, base {sw.base.name}, chunk {sw.chunk}")
         typer.echo(markdown(points_table(sw)), nl=False)
         return
+    path = find_sweep(name, settings(ctx).scenarios)
     with progress_bars(stage_context(ctx, force)) as sctx:
-        res = run_sweep(sctx, sw, spec)
+        (res,) = run_command(ctx, sctx, "sweep", path, executor=spec, chunk=chunk)
     typer.echo(str(res.path))
 
 

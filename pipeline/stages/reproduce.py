@@ -1,191 +1,167 @@
-"""Everything ``make reproduce`` computes, scheduled on a few worker processes.
+"""Everything ``make reproduce`` computes, built from the stage graph and run on an executor.
 
-The work falls in three phases, each waiting for the one before:
-
-1. independent jobs, side by side: every scenario through build, optimize and simulate
-   (:func:`pipeline.stages.runner.run_through`), every real-data replay and the sec. III
-   checks; the longest start first (:func:`ordered_jobs`), so that the workers end together;
-2. the sweeps, chunk by chunk, on the same worker processes (they need the base scenarios'
-   schedules of phase 1), then the layout designs of the design files, one K per task
-   (:func:`pipeline.stages.design.design_over_markings`);
-3. the report over everything.
+1. The jobs come from the nodes (:data:`pipeline.stages.nodes.NODES`), node by node in the
+   graph's order, each node's from the shipped files (:func:`~.nodes.enumerate_jobs`): every
+   scenario through build, optimize and simulate, every sweep, every design file, every
+   real-data replay, the sec. III checks, the report.
+2. Each job declares what it reads and writes; a job waits for the earlier jobs that write what
+   it reads, read what it writes or write what it writes (:func:`.graph.job_dependencies`).
+3. :func:`plan` cuts the jobs into steps: all the ready jobs that are one task each (scenarios,
+   replays, the checks) side by side on the executor, longest first (:func:`ordered_jobs`), so
+   that the workers end together; otherwise the first ready job of a node that spreads its own
+   tasks on the executor (a sweep's chunks, a design's K values, the report) in this process.
+   With the shipped files that is: every scenario, replay and the checks side by side; then the
+   sweeps, one after the other; then the designs; then the report.
 
 Every job writes its own artifacts through the store (which the workers share), so the
-results do not depend on the number of workers or the order jobs finish in.
+results do not depend on the executor, the number of workers or the order jobs finish in.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, wait
-from dataclasses import dataclass
+import dataclasses
+import functools
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
 from ..artifacts import ArtifactStore
-from ..design.request import DesignRequest
-from ..io.scenario import load_scenario
-from ..io.sweep_file import Sweep
-from ..replay.dataset import load_dataset
-from ..specs import Scenario
-from ..sweeps.executors import ExecutorSpec, Pools
+from ..sweeps.executors import ExecutorSpec, Pools, run_tasks
 from .context import StageContext, StageResult
-from .design import design_over_markings
-from .filtering import run_filtering
-from .replay import run_replay
-from .report import run_report
-from .runner import run_through
-from .sweep import run_sweep
+from .graph import Job, Node, RunEnv, job_dependencies
+from .nodes import NODES, replay_job, scenario_job
 
-#: Job kinds, in the order :func:`ordered_jobs` starts them (within a kind, longest first).
+__all__ = [
+    "KINDS",
+    "Job",
+    "Step",
+    "ordered_jobs",
+    "plan",
+    "replay_job",
+    "reproduce_jobs",
+    "run_job",
+    "scenario_job",
+]
+
+#: Kinds of the jobs that run as one task each, in the order :func:`ordered_jobs` starts them
+#: (within a kind, longest first; any other kind after them).
 KINDS = ("planned", "replay", "scenario", "filtering")
-
-
-@dataclass(frozen=True)
-class Job:
-    """One independent job of phase 1 (picklable, for the worker processes).
-
-    Attributes
-    ----------
-    kind
-        ``planned``: a scenario whose schedule the sec. IV-C heuristic builds (the longest
-        jobs); ``scenario``: any other scenario; ``replay``: a dataset file; ``filtering``:
-        the sec. III checks.
-    path
-        The scenario or dataset file ("" for the checks).
-    size
-        What orders jobs of one kind, longest first: simulated robot-seconds (duration ×
-        seeds × conditions) for scenarios, recorded seconds × estimators for replays.
-    """
-
-    kind: str
-    path: str
-    size: float
-
-    def describe(self) -> str:
-        """``KIND NAME`` for progress and messages."""
-        return f"{self.kind} {Path(self.path).stem}" if self.path else self.kind
-
-
-def scenario_job(path: Path, scenario: Scenario) -> Job:
-    """The job of a scenario file."""
-    sim = scenario.simulation
-    conditions = len(scenario.estimator.conditions) if scenario.estimator else 1
-    size = sim.duration * max(sim.seeds, 1) * max(conditions, 1)
-    kind = "planned" if scenario.optimize.method == "heuristic" else "scenario"
-    return Job(kind, str(path), size)
-
-
-def replay_job(path: Path) -> Job:
-    """The job of a dataset file: its log's length times its estimators (the searching
-    estimators of kidnapped runs count ten times: a particle search is the costliest part)."""
-    ds = load_dataset(path)
-    weight = sum(10.0 if e.recovery is not None else 1.0 for e in ds.estimators)
-    return Job("replay", str(path), float(path.stat().st_size) * weight)
 
 
 def ordered_jobs(jobs: Sequence[Job]) -> list[Job]:
     """``jobs`` in the order they start: by :data:`KINDS`, then largest first."""
-    return sorted(jobs, key=lambda j: (KINDS.index(j.kind), -j.size, j.path))
+
+    def rank(job: Job) -> int:
+        return KINDS.index(job.kind) if job.kind in KINDS else len(KINDS)
+
+    return sorted(jobs, key=lambda j: (rank(j), -j.size, j.path))
 
 
-def run_job(job: Job, *, results: str, argv: list[str], force: bool, trials: int) -> str:
+class Step(NamedTuple):
+    """One step of :func:`plan`: jobs side by side on the executor (``here`` False), or one job
+    run in this process that spreads its own tasks on the executor (``here`` True); ``after``
+    names the jobs of earlier steps they wait for."""
+
+    here: bool
+    jobs: list[Job]
+    after: list[str]
+
+
+def plan(jobs: Sequence[Job], nodes: Mapping[str, Node] = NODES) -> list[Step]:
+    """The steps that run ``jobs`` (module docstring), each job after every job it waits for."""
+    deps = job_dependencies(jobs)
+    done: set[int] = set()
+    steps = []
+    while len(done) < len(jobs):
+        ready = [i for i in range(len(jobs)) if i not in done and deps[i] <= done]
+        tasks = [i for i in ready if not nodes[jobs[i].node_name].here]
+        chosen = tasks or ready[:1]
+        done.update(chosen)
+        waits = sorted(set().union(*(deps[i] for i in chosen)))
+        after = [jobs[i].describe() for i in waits]
+        steps.append(Step(not tasks, ordered_jobs([jobs[i] for i in chosen]), after))
+    return steps
+
+
+def describe_plan(steps: Sequence[Step], executor: ExecutorSpec) -> list[str]:
+    """One line per step, for ``reproduce --dry-run`` and the start of a run."""
+    where = "here" if executor.kind == "serial" else f"{executor.kind}, {executor.workers}"
+    lines = []
+    for i, step in enumerate(steps, start=1):
+        names = ", ".join(j.describe() for j in step.jobs)
+        how = "in this process" if step.here else f"side by side ({where})"
+        after = ", ".join(step.after) if len(step.after) <= 3 else f"{len(step.after)} jobs"
+        waits = f" (after {after})" if step.after else ""
+        lines.append(f"step {i}/{len(steps)}, {how}: {names}{waits}")
+    return lines
+
+
+def run_job(
+    job: Job, *, results: str, argv: list[str], force: bool, scenarios: str
+) -> str | Exception:
     """Worker: run one job against the store at ``results`` (messages go to stderr); returns
-    its description."""
-    _run_here(StageContext(ArtifactStore(Path(results), argv), force=force), job, trials)
+    its description, or the exception it raised (re-raised in the calling process)."""
+    ctx = StageContext(ArtifactStore(Path(results), argv), force=force)
+    return _attempt(ctx, job, RunEnv(Path(scenarios)), NODES)
+
+
+def _attempt(
+    ctx: StageContext, job: Job, env: RunEnv, nodes: Mapping[str, Node]
+) -> str | Exception:
+    try:
+        nodes[job.node_name].run(ctx, job, env)
+    except Exception as exc:  # handed back, so that the first failure is raised as it was
+        return exc
     return job.describe()
 
 
-def reproduce_all(
+def reproduce_jobs(
     ctx: StageContext,
     jobs: Sequence[Job],
-    sweeps: Sequence[Sweep],
-    names: list[str],
     *,
-    workers: int,
-    trials: int,
+    executor: ExecutorSpec,
+    scenarios: Path,
     on_job: Callable[[int, int], None] | None = None,
-    designs: Sequence[tuple[Path, DesignRequest]] = (),
-) -> StageResult:
-    """Run the three phases (module docstring) on ``workers`` processes (1: in this process)
-    and return the report; ``names`` are the scenarios the report covers, ``on_job(done,
-    total)`` follows phase 1, ``designs`` are the design files' scenario files and requests."""
-    order = ordered_jobs(jobs)
-    spec = ExecutorSpec("processes" if workers > 1 else "serial", workers)
-    with Pools() as pools:
-        if workers == 1:
-            for i, job in enumerate(order, start=1):
-                _run_here(ctx, job, trials)
-                if on_job is not None:
-                    on_job(i, len(order))
-        else:
-            _run_pooled(ctx, order, pools, workers, trials, on_job)
-        for sw in sweeps:
-            run_sweep(ctx, sw, spec, pools)
-        for scenario_file, request in designs:
-            design_over_markings(ctx, scenario_file, request, spec if workers > 1 else None)
-    return run_report(ctx, sorted(names), group="all", sweeps=[sw.name for sw in sweeps])
-
-
-def _run_here(ctx: StageContext, job: Job, trials: int) -> None:
-    """Run ``job`` in this process."""
-    if job.kind in ("planned", "scenario"):
-        run_through(ctx, Path(job.path), "simulate")
-    elif job.kind == "replay":
-        run_replay(ctx, load_dataset(job.path))
-    else:
-        run_filtering(ctx, trials=trials)
-
-
-def _run_pooled(
-    ctx: StageContext,
-    order: list[Job],
-    pools: Pools,
-    workers: int,
-    trials: int,
-    on_job: Callable[[int, int], None] | None,
-) -> None:
-    """Phase 1 on the pool, at most ``workers`` jobs in flight (so the order holds); the first
-    failure is raised once the jobs in flight have ended."""
-    pool = pools.get(workers)
-    pending = order[::-1]
-    running: set[Future[str]] = set()
+    nodes: Mapping[str, Node] = NODES,
+) -> StageResult | None:
+    """Run ``jobs`` by :func:`plan` on ``executor`` and return the last report (None when no
+    job is a report); ``on_job(done, total)`` follows the jobs. A job that fails is raised once
+    the jobs in flight beside it have ended, and nothing after it starts."""
+    steps = plan(jobs, nodes)
+    for line in describe_plan(steps, executor):
+        ctx.echo(f"reproduce: {line}")
     finished = 0
-    failure: BaseException | None = None
-    results, argv = str(ctx.store.root), ctx.store.argv
-    while (pending and failure is None) or running:
-        while pending and failure is None and len(running) < workers:
-            job = pending.pop()
-            running.add(
-                pool.submit(
-                    run_job, job, results=results, argv=argv, force=ctx.force, trials=trials
-                )
-            )
-        done, running = wait(running, return_when=FIRST_COMPLETED)
-        for fut in done:
-            exc = fut.exception()
-            if exc is not None:
-                failure = failure or exc
+    report: StageResult | None = None
+    single = dataclasses.replace(executor, retries=0)  # a job that fails is not retried
+
+    def count(job: Job, outcome: str | Exception) -> None:
+        nonlocal finished
+        if isinstance(outcome, Exception):
+            raise outcome
+        finished += 1
+        if on_job is not None:
+            on_job(finished, len(jobs))
+
+    with Pools() as pools:
+        env = RunEnv(scenarios, executor, pools)
+        for step in steps:
+            if step.here:
+                (job,) = step.jobs
+                for res in nodes[job.node_name].run(ctx, job, env):
+                    report = res if res.stage == "report" else report
+                count(job, job.describe())
                 continue
-            finished += 1
-            if on_job is not None:
-                on_job(finished, len(order))
-    if failure is not None:
-        raise failure
-
-
-class ScenarioJobs(NamedTuple):
-    """The jobs of scenario files and the scenarios' names (in the files' order)."""
-
-    jobs: list[Job]
-    names: list[str]
-
-
-def scenario_jobs(files: Sequence[Path]) -> ScenarioJobs:
-    """The jobs of scenario files and the scenarios' names."""
-    jobs, names = [], []
-    for f in files:
-        sc = load_scenario(f)
-        jobs.append(scenario_job(f, sc))
-        names.append(sc.name)
-    return ScenarioJobs(jobs, names)
+            if executor.kind == "serial":
+                fn: Callable[[Job], str | Exception] = functools.partial(
+                    _attempt, ctx, env=RunEnv(scenarios), nodes=nodes
+                )
+            else:
+                fn = functools.partial(
+                    run_job,
+                    results=str(ctx.store.root),
+                    argv=ctx.store.argv,
+                    force=ctx.force,
+                    scenarios=str(scenarios),
+                )
+            run_tasks(step.jobs, fn, single, count, Job.describe, pools)
+    return report
