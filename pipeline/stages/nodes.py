@@ -177,16 +177,17 @@ CHAIN = (build.STAGE, optimize.STAGE, simulate.STAGE)
 #: What the scenario stages read.
 SCENARIO = ("scenario",)
 
-#: Every command that writes artifacts, each after the nodes it reads; ``reproduce`` enumerates
-#: the jobs in this order (which decides between jobs that write the same name).
+#: Every command that writes artifacts, each after the nodes it reads (and writing their
+#: artifacts too when they are missing: a simulation builds and optimizes first); ``reproduce``
+#: enumerates the jobs in this order (which decides between jobs that write the same name).
 NODES: dict[str, Node] = {
     n.name: n
     for n in (
         Node(build.STAGE, ("scenario build",), SCENARIO, (), CHAIN[:1], _no_jobs,
              _run_chain(build.STAGE)),
-        Node(optimize.STAGE, ("optimize",), SCENARIO, CHAIN[:1], CHAIN[1:2], _no_jobs,
+        Node(optimize.STAGE, ("optimize",), SCENARIO, CHAIN[:1], CHAIN[:2], _no_jobs,
              _run_chain(optimize.STAGE)),
-        Node(simulate.STAGE, ("simulate",), SCENARIO, CHAIN[:2], CHAIN[2:], _simulate_jobs,
+        Node(simulate.STAGE, ("simulate",), SCENARIO, CHAIN[:2], CHAIN, _simulate_jobs,
              _run_chain(simulate.STAGE)),
         Node(sweep.STAGE, ("sweep",), ("sweep", "scenario"), CHAIN[:2],
              (sweep.CHUNKS, sweep.STAGE, *CHAIN[:2]), _sweep_jobs, _run_sweep, here=True),

@@ -30,6 +30,7 @@ from ..sweeps.executors import ExecutorSpec, Pools, run_tasks
 from .context import StageContext, StageResult
 from .graph import Job, Node, RunEnv, job_dependencies
 from .nodes import NODES, replay_job, scenario_job
+from .report import STAGE as REPORT
 
 __all__ = [
     "KINDS",
@@ -148,7 +149,7 @@ def reproduce_jobs(
             if step.here:
                 (job,) = step.jobs
                 for res in nodes[job.node_name].run(ctx, job, env):
-                    report = res if res.stage == "report" else report
+                    report = res if res.stage == REPORT else report
                 count(job, job.describe())
                 continue
             if executor.kind == "serial":

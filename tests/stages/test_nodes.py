@@ -1,0 +1,64 @@
+"""The nodes: every command of the command line that writes artifacts runs through one."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import typer.main
+
+from cli.main import app
+from pipeline.stages.graph import Node, Shipped
+from pipeline.stages.nodes import NODES, enumerate_jobs
+
+from ..conftest import SCENARIOS
+
+#: The commands that write no artifact (they read, list or check); ``reproduce`` runs the graph.
+WRITE_NOTHING = {
+    "scenario list",
+    "scenario show",
+    "scenario validate",
+    "artifacts list",
+    "artifacts verify",
+    "check-reference",
+    "reproduce",
+}
+
+
+def cli_commands(group: Any, prefix: str = "") -> list[str]:
+    """Every leaf command of a click group by its full name (``scenario build``)."""
+    names = []
+    for name, cmd in group.commands.items():
+        full = f"{prefix}{name}"
+        if hasattr(cmd, "commands"):  # a group of commands
+            names += cli_commands(cmd, full + " ")
+        else:
+            names.append(full)
+    return names
+
+
+def off_the_graph(commands: list[str], nodes: dict[str, Node]) -> list[str]:
+    """The commands that may write artifacts but run through no node."""
+    on = {c for node in nodes.values() for c in node.commands}
+    return sorted(c for c in commands if c not in on and c not in WRITE_NOTHING)
+
+
+def test_every_command_that_writes_artifacts_is_a_node() -> None:
+    commands = cli_commands(typer.main.get_command(app))
+    assert {"scenario build", "sweep", "replay", "filtering", "report", "design"} <= set(commands)
+    assert off_the_graph(commands, NODES) == []
+    # and every node's command is one of the command line's
+    assert {c for n in NODES.values() for c in n.commands} <= set(commands)
+
+
+def test_a_new_command_off_the_graph_is_found() -> None:
+    assert off_the_graph(["sweep", "scenario show", "tabulate"], NODES) == ["tabulate"]
+
+
+def test_the_shipped_jobs_read_and_write_what_their_nodes_declare() -> None:
+    jobs = enumerate_jobs(Shipped(SCENARIOS, 100))
+    assert {j.node_name for j in jobs} == set(NODES) - {"build", "optimize"}  # run in the chain
+    for job in jobs:
+        node = NODES[job.node_name]
+        assert {w.split("/", 1)[0] for w in job.writes} <= set(node.writes), job.describe()
+        upstream = {kind for a in node.after for kind in NODES[a].writes}
+        assert {r.split("/", 1)[0] for r in job.reads} <= upstream, job.describe()
