@@ -8,12 +8,12 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from pipeline.sweeps.executors import EXECUTORS
+from pipeline.sweeps.executor_names import EXECUTOR_NAMES
 
 from .common import DEFAULT_WORKERS, handle_errors, progress_bars, settings, stage_context
 
 #: Where chunks run: one choice per executor of :data:`pipeline.sweeps.executors.EXECUTORS`.
-Executor = StrEnum("Executor", [(name, name) for name in EXECUTORS])  # type: ignore[misc]
+Executor = StrEnum("Executor", [(name, name) for name in EXECUTOR_NAMES])  # type: ignore[misc]
 DEFAULT_EXECUTOR = Executor("processes")
 
 if TYPE_CHECKING:
