@@ -15,8 +15,17 @@ from cli.main import app
 from ..conftest import REPO, SCENARIOS
 
 #: Libraries that cost the command line its start-up (numba alone takes longer to import than
-#: ``--help`` may take), with pandas, which the stages load.
-HEAVY = ("numba", "matplotlib", "scipy.stats", "filterpy", "pandas")
+#: ``--help`` may take), with pandas, which the stages load, pydantic (which typer 0.29 builds
+#: every parameter through) and the process pools of the sweeps' executors.
+HEAVY = (
+    "numba",
+    "matplotlib",
+    "scipy.stats",
+    "filterpy",
+    "pandas",
+    "pydantic",
+    "concurrent.futures.process",
+)
 
 #: Runs ``beamtrack ARGS`` (``sys.argv[1:]`` after the JSON list of arguments) in this
 #: interpreter and prints the heavy modules loaded, as JSON.
