@@ -15,7 +15,6 @@ import functools
 import hashlib
 import os
 import sys
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from . import COMPILED_MODULES
@@ -35,6 +34,8 @@ def numba_cache_dir() -> Path:
     for name in COMPILED_MODULES:
         digest.update(name.encode())
         digest.update((ROOT / name).read_bytes())
+    from importlib.metadata import PackageNotFoundError, version  # slow to import: here only
+
     with contextlib.suppress(PackageNotFoundError):  # without metadata, the sources alone
         digest.update(version("numba").encode())
     return ROOT / "__pycache__" / f"numba-{digest.hexdigest()[:16]}"
