@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 RESULTS ?= results
 
-.PHONY: setup reproduce test bench lint docs clean lock
+.PHONY: setup reproduce test test-slow test-all bench lint docs clean lock
 
 setup: $(STAMP)
 
@@ -21,8 +21,16 @@ reproduce: setup
 	$(BIN)/beamtrack --results $(RESULTS) check-reference
 
 # Both cores; numba's kernels are compiled once, before the workers start (tests/conftest.py);
-# the 15 slowest tests are listed at the end.
+# the 15 slowest tests are listed at the end. The few end-to-end runs marked `slow` (killed and
+# resumed processes, executor equivalence, first compilations of user-written modes) are left
+# to `make test-slow`, and the summary says how many; CI (.ci/run) runs both.
 test: setup
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup --durations=15 -m "not slow"
+
+test-slow: setup
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup --durations=15 -m slow
+
+test-all: setup
 	$(BIN)/python -m pytest -q -n 2 --dist loadgroup --durations=15
 
 bench: setup

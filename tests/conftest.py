@@ -50,10 +50,17 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
-    """Say how long the warm-up took (part of the run's wall time)."""
+    """Say how long the warm-up took (part of the run's wall time), and how many tests marked
+    ``slow`` the marker expression left out (``make test`` leaves them to ``make test-slow``)."""
     if _WARMED:
         terminalreporter.write_line(
             f"numba cache warmed before the workers started: {_WARMED[0]:.1f} s"
+        )
+    left_out = len(terminalreporter.stats.get("deselected", []))
+    if left_out and "not slow" in (terminalreporter.config.option.markexpr or ""):
+        terminalreporter.write_line(
+            f"{left_out} tests marked slow (end-to-end runs) were not run: `make test-slow` "
+            "runs them, and CI runs both"
         )
 
 

@@ -9,6 +9,9 @@ import pytest
 from pipeline.claims import section3 as fc
 from pipeline.estimation.compass import MAX_CONDITION
 
+# Its module-scoped fixtures are computed once: every test of the module on one worker.
+pytestmark = pytest.mark.xdist_group("claims.test_section3")
+
 
 @pytest.fixture(scope="module")
 def raw() -> pd.DataFrame:

@@ -19,6 +19,9 @@ from pipeline.switching import (
     optimize_switching_times,
 )
 
+# Its module-scoped fixtures are computed once: every test of the module on one worker.
+pytestmark = pytest.mark.xdist_group("control.test_replanning")
+
 LMS = np.array([[-1.0, 2.0], [2.0, 2.5], [1.5, -0.5]])
 MODES = chase_modes(LMS, ChaseParameters(q=(0.05, 1.0, 1.0, 1.0), cos_power=2.0))
 T = 30.0

@@ -21,11 +21,21 @@ PAGES = sorted(
 )
 
 
+#: Pages whose examples compile a new family of modes on first use (minutes on a busy machine):
+#: run by ``make test-slow``.
+COMPILING = {"docs/guide/user-modes.md"}
+
+
 def _page_id(p: Path) -> str:
     return str(p.relative_to(ROOT))
 
 
-@pytest.mark.parametrize("page", PAGES, ids=_page_id)
+def _param(p: Path) -> object:
+    marks = [pytest.mark.slow] if _page_id(p) in COMPILING else []
+    return pytest.param(p, id=_page_id(p), marks=marks)
+
+
+@pytest.mark.parametrize("page", [_param(p) for p in PAGES])
 def test_the_examples_of_a_page_run(
     page: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -39,6 +49,7 @@ def test_the_pages_have_examples() -> None:
     assert "python" in ran["docs/guide/filtering.md"]
     assert "python" in ran["docs/guide/switching.md"]
     assert "console" in ran["docs/guide/sweeps.md"]
+    assert COMPILING <= set(ran)  # the slow pages are pages with examples
 
 
 def test_a_broken_example_fails(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -20,6 +20,9 @@ from pipeline.specs import EstimatorSpec
 from pipeline.stages.reference.statistics import METRICS, Z
 from pipeline.switching.heuristic import HeuristicOptions
 
+# Its module-scoped fixtures are computed once: every test of the module on one worker.
+pytestmark = pytest.mark.xdist_group("docs.test_method_numbers")
+
 REPO = Path(__file__).resolve().parents[2]
 REFERENCE = REPO / "results" / "reference"
 DIFFERENCES = (REPO / "docs" / "differences.md").read_text()

@@ -26,6 +26,9 @@ from pipeline.trajectories import SampledTrajectory
 from ..conftest import SCENARIOS
 from .test_epuck_engine import loop_config
 
+# Its module-scoped fixtures are computed once: every test of the module on one worker.
+pytestmark = pytest.mark.xdist_group("sim.test_consistency")
+
 
 @pytest.fixture(scope="module")
 def three_loops() -> dict[str, EpuckRun]:

@@ -20,6 +20,9 @@ from pipeline.trajectories import SampledTrajectory
 
 from ..conftest import SCENARIOS
 
+# Its module-scoped fixtures are computed once: every test of the module on one worker.
+pytestmark = pytest.mark.xdist_group("sim.test_epuck_replanning")
+
 STEPS = 1250  # 40 s: two loops of fig6
 
 

@@ -39,6 +39,9 @@ from pipeline.trajectories import SampledTrajectory
 
 from ..conftest import SCENARIOS
 
+# Its module-scoped fixtures are computed once: every test of the module on one worker.
+pytestmark = pytest.mark.xdist_group("sim.test_paper_claims")
+
 LOST = 0.05  # m: the scenarios' [estimator] lost_threshold
 
 

@@ -18,6 +18,9 @@ from pipeline.sweeps.chunks import ChunkTask, run_chunk
 
 from ..conftest import TINY_SWEEP, TINYPUCK
 
+# Its module-scoped fixtures are computed once: every test of the module on one worker.
+pytestmark = pytest.mark.xdist_group("stages.test_sweep")
+
 runner = CliRunner()
 TABLES = ("runs.csv", "summary.csv", "paired.csv", "points.csv")
 

@@ -252,6 +252,7 @@ def fishing_kernel(p, x, order, f, A, H):  # type: ignore[no-untyped-def]
         H[1, 0, 1] = H[1, 1, 0] = 1.0
 
 
+@pytest.mark.slow  # compiles a family written for numba
 def test_a_family_written_for_the_compiler_takes_the_fast_path() -> None:
     modes = []
     for u in (0.0, 1.0):

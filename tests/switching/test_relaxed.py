@@ -48,6 +48,7 @@ def fishing_relaxed() -> RelaxedProblem:
     return RelaxedProblem(fishing_fields(), np.array([0.5, 0.7]), 0.0, 12.0, cost)
 
 
+@pytest.mark.slow  # a full collocation solve
 def test_fishing_relaxed_optimum_is_the_known_value() -> None:
     b = relaxed_bound(fishing_relaxed(), 120, rtol=1e-4, refinements=3)
     costs = [s.cost for s in b.solutions]

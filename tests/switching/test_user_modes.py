@@ -26,6 +26,9 @@ from .python_modes import python_linear_mode
 from .test_adjoint import fishing_kernel
 from .test_cost import A1, A2, complex_step_gradient, fishing_modes
 
+# Its module-scoped fixtures are computed once: every test of the module on one worker.
+pytestmark = pytest.mark.xdist_group("switching.test_user_modes")
+
 SEQ = [0, 1] * 4 + [0]
 TAU = np.array([2.4, 4.2, 4.8, 5.2, 6.6, 6.8, 9.4, 9.5])
 FISH_COST = QuadraticTracking.constant(np.eye(2), np.ones(2))
@@ -53,6 +56,7 @@ def python_fishing() -> SwitchingProblem:
     return problem
 
 
+@pytest.mark.slow  # compiles a family of Python modes
 def test_python_modes_match_finite_differences(python_fishing: SwitchingProblem) -> None:
     steps = 200
 
@@ -75,6 +79,7 @@ def test_python_modes_match_finite_differences(python_fishing: SwitchingProblem)
     assert np.array_equal(e0.hessian, e0.hessian.T)
 
 
+@pytest.mark.slow  # compiles a family of Python modes
 def test_python_modes_agree_with_the_other_routes(python_fishing: SwitchingProblem) -> None:
     steps = 400
     new = evaluate_switching_cost(python_fishing, TAU, steps=steps, method="adjoint")
@@ -94,6 +99,7 @@ def test_python_modes_agree_with_the_other_routes(python_fishing: SwitchingProbl
     assert np.array_equal(auto.hessian, new.hessian)
 
 
+@pytest.mark.slow  # compiles a family of Python modes
 @pytest.mark.parametrize("tau", [[0.3], [0.1, 0.3, 0.35, 0.7]])
 def test_python_linear_modes_match_the_closed_form(tau: list[float]) -> None:
     seq = [i % 2 for i in range(len(tau) + 1)]
@@ -162,6 +168,7 @@ def test_the_cache_key_follows_the_code_and_its_values() -> None:
     assert cache_key([_scaled(GAIN)]) is None  # a closure value it cannot describe
 
 
+@pytest.mark.slow  # compiles a family of Python modes
 def test_a_user_cost_kernel_is_cached_on_disk(python_fishing: SwitchingProblem) -> None:
     modes = python_fishing.modes
     key = cache_key([(m.f, m.jac, m.hess) for m in modes])

@@ -19,6 +19,9 @@ from pipeline.stages.report.quoting import Quote, Source
 
 from ...conftest import REPO, SMALL, TINYPUCK
 
+# Its module-scoped fixtures are computed once: every test of the module on one worker.
+pytestmark = pytest.mark.xdist_group("stages.report.test_docs")
+
 runner = CliRunner()
 #: TINYPUCK named like the paper's fig6, over a loop and a part (its circle's period is 18.85 s)
 #: and with few seeds: the e-puck page's scenario-specific sentences are then rendered too.
