@@ -154,6 +154,10 @@ class ScheduleSpec:
     )
 
 
+#: The values of ``[noise] robots``: where each seed's robot comes from (:class:`NoiseSpec`).
+ROBOT_SOURCES: tuple[str, ...] = ("prior", "cited", "population")
+
+
 @dataclass(frozen=True)
 class NoiseSpec:
     """Noise of the true motion (sec. V; the noiseless unicycle ignores it).
@@ -166,12 +170,21 @@ class NoiseSpec:
         every :data:`NOISE_CONVERSION_STEP` at :data:`NOISE_CONVERSION_SPEED`. The simulator uses
         its variance per distance, :attr:`wheel_variance_per_metre`; it does *not* follow
         ``simulation.dt``. (A scenario file may give either form; sweeps set this one.)
+    robots
+        Where each seed's robot comes from (:data:`ROBOT_SOURCES`). ``prior``: each seed is its
+        own robot, drawn from the self-calibrating filter's prior, its wheel ratios ~ N(1,
+        ``estimator.wheel_scale_sigma``) and axle ratio ~ N(1, ``estimator.axle_scale_sigma``)
+        (the scales and spreads below are not used); ``cited``: the one cited robot (the scales
+        below) in every seed; ``population``: each seed its own robot drawn as
+        ``scale + spread · ε``. Draws come from a random stream of their own, ε standard
+        normal clipped to ±3 (:data:`pipeline.sim.epuck_config.RATIO_CLIP`).
     left_wheel_scale, right_wheel_scale, axle_scale
         Systematic ratios of the true to the nominal left/right wheel radius and axle length
-        (the one cited robot; the population's mean when ``population`` is on).
+        (the one cited robot; the population's mean when ``robots = "population"``).
     population
-        Whether each seed is its own robot, its three ratios drawn (from a random stream of
-        their own) as ``scale + spread · ε``, ε standard normal clipped to ±3.
+        Whether each seed is its own robot (``robots`` is ``prior`` or ``population``). As a
+        key of a scenario file it is the older spelling of ``robots`` and, when given, decides
+        it: ``true`` is ``population``, ``false`` is ``cited``.
     wheel_scale_spread, axle_scale_spread
         The population's standard deviations of each wheel ratio (independent) and of the axle
         ratio (ratios, dimensionless).
@@ -189,8 +202,14 @@ class NoiseSpec:
         1.0, "", "true / nominal right wheel radius (systematic odometry error, sec. V)"
     )
     axle_scale: float = documented(1.0, "", "true / nominal axle length (sec. V)")
+    robots: str = documented(
+        "cited",
+        "",
+        "each seed's robot: `prior` (drawn from the filter's ratio prior), `cited` (the scales), "
+        "`population` (drawn as scale + spread · ε)",
+    )
     population: bool = documented(
-        False, "", "each seed is its own robot, its ratios drawn as scale + spread · ε"
+        False, "", "older spelling of robots, deciding it when given: true population, false cited"
     )
     wheel_scale_spread: float = documented(
         0.0, "", "the population's σ of each wheel ratio; below a third of the ratio"
@@ -430,13 +449,16 @@ def wheel_variance(speed_sigma: float) -> float:
 #: calibration of an e-puck); for a population, spreads equal to that robot's deviations from
 #: nominal (1.46 % per wheel, 5.66 % for the axle: our assumption, the one calibrated robot
 #: being all we know of how far e-pucks are from nominal); 5 mm / 3° initial placement error
-#: (our assumption for a robot placed by hand).
+#: (our assumption for a robot placed by hand). By default each seed's robot is drawn from the
+#: self-calibrating filter's prior (``robots = "prior"``), so that the filters' consistency
+#: tests apply to the robots simulated; the cited robot is the ``cited`` case.
 EPUCK_NOISE = NoiseSpec(
     wheel_speed_sigma=0.0289,
     left_wheel_scale=1.0146,
     right_wheel_scale=0.9854,
     axle_scale=1.0566,
-    population=False,
+    robots="prior",
+    population=True,
     wheel_scale_spread=0.0146,
     axle_scale_spread=0.0566,
     initial_position_sigma=0.005,

@@ -74,6 +74,12 @@ def parse_scenario(data: Any, source: str, default_name: str = "scenario") -> Sc
         raise top.error("landmarks", "the heuristic needs at least two landmarks")
     sensor = read_sensor(top.table("sensor"))
     estimator = read_estimator(top.table("estimator"))
+    if noise.robots == "prior":
+        for key in ("wheel_scale_sigma", "axle_scale_sigma"):
+            if 3.0 * getattr(estimator, key) >= 1.0:
+                raise top.table("estimator").error(
+                    key, "must be below 1/3 with [noise] robots = 'prior' (ratios stay positive)"
+                )
     top.done()
     return Scenario(
         name,

@@ -14,6 +14,7 @@ from ..fields import FieldDoc
 from ..robots.registry import ROBOTS
 from ..specs import (
     OPTIMIZE_METHODS,
+    ROBOT_SOURCES,
     ControlSpec,
     EstimatorSpec,
     NoiseSpec,
@@ -73,7 +74,9 @@ def read_noise(t: TableReader, model: str) -> NoiseSpec:
 
     The random wheel error is given either as ``wheel_variance_per_metre`` (m² per metre) or as
     ``wheel_speed_sigma``, the cited per-step form that :func:`wheel_variance` converts; it is
-    held as the latter.
+    held as the latter. ``robots`` is one of :data:`~pipeline.specs.ROBOT_SOURCES`; the older
+    key ``population``, when given, decides it (true: ``population``, false: ``cited``), so
+    that a sweep overriding ``noise.population`` means what it meant before ``robots``.
     """
     d = ROBOTS[model].default_noise
     per_metre, per_step = "wheel_variance_per_metre", "wheel_speed_sigma"
@@ -98,9 +101,13 @@ def read_noise(t: TableReader, model: str) -> NoiseSpec:
     ):
         if 3.0 * spreads[spread] >= scales[scale]:
             raise t.error(spread, f"must be below a third of {scale} (ratios stay positive)")
+    robots = t.string("robots", d.robots, choices=ROBOT_SOURCES)
+    if t.has("population"):
+        robots = "population" if t.boolean("population") else "cited"
     spec = NoiseSpec(
         wheel_speed_sigma=sigma,
-        population=t.boolean("population", d.population),
+        robots=robots,
+        population=robots != "cited",
         initial_position_sigma=t.number(
             "initial_position_sigma", d.initial_position_sigma, nonnegative=True
         ),

@@ -50,18 +50,42 @@ AS_VARIANCE = {
 }
 
 
+#: Spec fields the config does not hold as such (``robots`` is resolved by :func:`robot_fields`).
+RESOLVED = frozenset({"robots"})
+
+
 def spec_fields(*specs: NoiseSpec | SensorSpec | EstimatorSpec) -> dict[str, Any]:
     """Every field of ``specs`` as the :class:`EpuckConfig` keyword it becomes (:data:`RENAMED`,
-    :data:`AS_VARIANCE`; the others keep their names)."""
+    :data:`AS_VARIANCE`; the others keep their names; :data:`RESOLVED` ones are left out)."""
     out: dict[str, Any] = {}
     for spec in specs:
         for f in dataclasses.fields(spec):
+            if f.name in RESOLVED:
+                continue
             value = getattr(spec, f.name)
             if f.name in AS_VARIANCE:
                 out[AS_VARIANCE[f.name]] = wheel_variance(value)
             else:
                 out[RENAMED.get(f.name, f.name)] = value
     return out
+
+
+def robot_fields(noise: NoiseSpec, estimator: EstimatorSpec) -> dict[str, Any]:
+    """The config's robot fields for ``noise.robots``: for ``prior``, a population centred on
+    the nominal robot (ratios 1) with the self-calibrating filter's prior standard deviations
+    as spreads (``estimator.wheel_scale_sigma``, ``axle_scale_sigma``), so that each seed's
+    robot is a draw from that prior; for ``cited`` and ``population``, the noise's own scales
+    and spreads (no change)."""
+    if noise.robots != "prior":
+        return {}
+    return {
+        "population": True,
+        "left_scale": 1.0,
+        "right_scale": 1.0,
+        "axle_scale": 1.0,
+        "wheel_scale_spread": estimator.wheel_scale_sigma,
+        "axle_scale_spread": estimator.axle_scale_sigma,
+    }
 
 
 def epuck_config(
@@ -103,7 +127,10 @@ def epuck_config(
             t=t.astype(np.float64),
             desired=desired.sample(t),
         ),
-        **spec_fields(scenario.noise, scenario.sensor, scenario.estimator),
+        **(
+            spec_fields(scenario.noise, scenario.sensor, scenario.estimator)
+            | robot_fields(scenario.noise, scenario.estimator)
+        ),
     )
 
 

@@ -302,7 +302,8 @@ def test_population_fields() -> None:
 
     doc = base()
     doc["robot"] = {"model": "epuck"}
-    assert parse(doc).noise.population is False  # the one cited robot by default
+    noise = parse(doc).noise  # each seed's robot drawn from the filter's prior by default
+    assert noise.robots == "prior" and noise.population is True
     # default spreads: the cited robot's deviations from nominal
     assert EPUCK_NOISE.wheel_scale_spread == pytest.approx(EPUCK_NOISE.left_wheel_scale - 1)
     assert EPUCK_NOISE.axle_scale_spread == pytest.approx(EPUCK_NOISE.axle_scale - 1)

@@ -48,3 +48,51 @@ def test_bad_bound_options(table: dict, field: str, fragment: str) -> None:  # t
     assert fragment in info.value.message
     assert "\n" not in str(info.value)
     assert str(info.value).startswith("test.toml: ")
+
+
+def parse_noise(noise: dict, estimator: dict | None = None) -> object:  # type: ignore[type-arg]
+    doc = tomllib.loads(SMALL)
+    doc["robot"] = {"model": "epuck"}
+    doc["noise"] = noise
+    if estimator is not None:
+        doc["estimator"] = estimator
+    return parse_scenario(doc, "test.toml", "test")
+
+
+def test_robots_default_to_the_prior_for_an_epuck() -> None:
+    noise = parse_noise({}).noise  # type: ignore[attr-defined]
+    assert noise.robots == "prior" and noise.population
+
+
+@pytest.mark.parametrize(
+    ("noise", "robots", "population"),
+    [
+        ({"robots": "cited"}, "cited", False),
+        ({"robots": "population"}, "population", True),
+        ({"robots": "prior"}, "prior", True),
+        ({"population": True}, "population", True),  # the older spelling
+        ({"population": False}, "cited", False),
+        ({"robots": "prior", "population": True}, "population", True),  # population decides
+        ({"robots": "prior", "population": False}, "cited", False),
+    ],
+)
+def test_robots_and_the_older_population_key(noise: dict, robots: str, population: bool) -> None:  # type: ignore[type-arg]
+    spec = parse_noise(noise).noise  # type: ignore[attr-defined]
+    assert (spec.robots, spec.population) == (robots, population)
+
+
+@pytest.mark.parametrize(
+    ("noise", "estimator", "field", "fragment"),
+    [
+        ({"robots": "posterior"}, None, "noise.robots", "must be one of prior, cited, population"),
+        ({"robots": 1}, None, "noise.robots", "string"),
+        ({"population": "yes"}, None, "noise.population", "true or false"),
+        ({}, {"axle_scale_sigma": 0.4}, "estimator.axle_scale_sigma", "below 1/3"),
+    ],
+)
+def test_bad_robots(noise: dict, estimator: dict | None, field: str, fragment: str) -> None:  # type: ignore[type-arg]
+    with pytest.raises(InputError) as info:
+        parse_noise(noise, estimator)
+    assert info.value.field == field, str(info.value)
+    assert fragment in info.value.message
+    assert "\n" not in str(info.value)

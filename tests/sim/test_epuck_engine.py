@@ -24,8 +24,12 @@ from ..conftest import SCENARIOS
 
 
 def loop_config(steps: int = 1500, **changes):  # type: ignore[no-untyped-def]
-    """fig6's world (three markings through one point) with a hand-written schedule."""
+    """fig6's world (three markings through one point) with a hand-written schedule, and the
+    cited robot in every seed (``robots = "cited"``) unless ``changes`` say otherwise."""
     sc = load_scenario(SCENARIOS / "fig6.toml")
+    sc = dataclasses.replace(
+        sc, noise=dataclasses.replace(sc.noise, robots="cited", population=False)
+    )
     _, ref = desired_trajectory(sc)
     t = np.arange(0, sc.simulation.duration + 1e-9, 0.032)
     ref = SampledTrajectory(t, ref.sample(t))

@@ -47,6 +47,7 @@ def test_halving_dt_leaves_the_random_error_unchanged() -> None:
         cfg = loops_at(
             dt,
             wheel_variance=1e-5,  # σ ≈ 3 mm per wheel after one metre
+            population=False,
             left_scale=1.0,
             right_scale=1.0,
             axle_scale=1.0,
@@ -144,3 +145,54 @@ def test_population_runs_agree_with_the_filterpy_engine_and_do_not_depend_on_bat
         assert np.array_equal(single["ratios"], batch.ratios[i])
     parts = [run_epuck(cfg, seeds[:1], "beam-updates"), run_epuck(cfg, seeds[1:], "beam-updates")]
     assert np.array_equal(batch.position_error, np.concatenate([p.position_error for p in parts]))
+
+
+def prior_config(**changes):  # type: ignore[no-untyped-def]
+    """fig6's world with its scenario's robots (``robots = "prior"``)."""
+    sc = load_scenario(SCENARIOS / "fig6.toml")
+    assert sc.noise.robots == "prior"
+    _, desired = desired_trajectory(sc)
+    t = np.arange(0, 2.0, 0.032)
+    cfg = epuck_config(sc, ["E"], [], SampledTrajectory(t, desired.sample(t)))
+    return dataclasses.replace(cfg, **changes), sc
+
+
+def test_prior_robots_are_draws_from_the_filters_prior() -> None:
+    """robots = "prior": the ratios over 2000 seeds have mean 1 and the self-calibrating
+    filter's prior σ (clipped at 3σ: σ·0.9866), independent across wheels and seeds, and the
+    same draws from the same SeedSequence."""
+    cfg, sc = prior_config()
+    seeds = np.random.SeedSequence(3).spawn(2000)
+    streams = SeedStreams(seeds, cfg.n_markings, population=cfg.population)
+    kl, kr, kb = cfg.robot_ratios(streams.ratio_normals)
+    clip_sd = 0.98658  # sd of a standard normal clipped at ±3
+    for k, sigma in (
+        (kl, sc.estimator.wheel_scale_sigma),
+        (kr, sc.estimator.wheel_scale_sigma),
+        (kb, sc.estimator.axle_scale_sigma),
+    ):
+        assert abs(k.mean() - 1.0) < 3.5 * sigma / np.sqrt(k.size)
+        assert abs(k.std() / (clip_sd * sigma) - 1.0) < 0.06  # sd error ≈ 1/√(2n) = 1.6 %
+    assert abs(np.corrcoef(kl, kr)[0, 1]) < 0.08
+    assert abs(np.corrcoef(kl[:-1], kl[1:])[0, 1]) < 0.08  # seed i and seed i + 1 independent
+    again = SeedStreams(np.random.SeedSequence(3).spawn(2000), cfg.n_markings, population=True)
+    assert np.array_equal(cfg.robot_ratios(again.ratio_normals)[2], kb)
+    other = SeedStreams(np.random.SeedSequence(4).spawn(2000), cfg.n_markings, population=True)
+    assert not np.array_equal(cfg.robot_ratios(other.ratio_normals)[2], kb)
+
+
+def test_the_prior_follows_the_estimator_and_cited_keeps_the_scales() -> None:
+    sc = load_scenario(SCENARIOS / "fig6.toml")
+    wide = dataclasses.replace(
+        sc, estimator=dataclasses.replace(sc.estimator, wheel_scale_sigma=0.03)
+    )
+    _, desired = desired_trajectory(sc)
+    t = np.arange(0, 2.0, 0.032)
+    traj = SampledTrajectory(t, desired.sample(t))
+    cfg = epuck_config(wide, ["E"], [], traj)
+    assert (cfg.left_scale, cfg.wheel_scale_spread, cfg.population) == (1.0, 0.03, True)
+    cited = dataclasses.replace(
+        sc, noise=dataclasses.replace(sc.noise, robots="cited", population=False)
+    )
+    cfg = epuck_config(cited, ["E"], [], traj)
+    assert (cfg.left_scale, cfg.axle_scale, cfg.population) == (1.0146, 1.0566, False)
