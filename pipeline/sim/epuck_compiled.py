@@ -60,7 +60,7 @@ from .epuck_config import (
     substream,
 )
 from .epuck_engine import initial_estimate
-from .epuck_recording import EpuckRun, state_schedule
+from .epuck_recording import EpuckRun, state_nees_of, state_schedule
 from .epuck_sensing import GRAZING_SIGMAS
 
 #: Steps of random numbers drawn per chunk (any value gives the same draws).
@@ -181,6 +181,8 @@ class _Outputs:
     nees: NDArray[np.float64]
     state: NDArray[np.float64]
     state_variance: NDArray[np.float64]
+    state_covariance: NDArray[np.float64]
+    state_pose_error: NDArray[np.float64]
     counts: NDArray[np.int64]
     state_steps: NDArray[np.int64]
     slot: NDArray[np.int64]
@@ -200,6 +202,8 @@ class _Outputs:
             np.empty((S, N + 1)),
             np.empty(samples),
             np.empty(samples),
+            np.empty((*samples, n_state)),
+            np.empty((S, state_steps.size, 3)),
             np.zeros((S, 6), dtype=np.int64),
             state_steps,
             slot,
@@ -209,15 +213,20 @@ class _Outputs:
         """The ``out`` tuple of :func:`~pipeline.sim.epuck_compiled_step.advance` for seed
         ``si`` with its recorded arrays ``rec``."""
         errors = (self.position_error, self.heading_error, self.tracking_error, self.nees)
-        return (self.slot, *(a[si] for a in errors), self.state[si], self.state_variance[si], *rec)
+        states = (self.state, self.state_variance, self.state_covariance, self.state_pose_error)
+        return (self.slot, *(a[si] for a in errors), *(a[si] for a in states), *rec)
 
-    def run_fields(self) -> dict[str, Any]:
+    def run_fields(self, ratios: NDArray[np.float64], names: tuple[str, ...]) -> dict[str, Any]:
         """The arrays as the :class:`EpuckRun` fields of their names, the counters by
-        :data:`COUNTERS`."""
-        own = ("counts", "slot")
+        :data:`COUNTERS`, and the full-state NEES of the seeds of true ``ratios`` (S, 3) for
+        an estimator of state ``names`` (:func:`~pipeline.sim.epuck_recording.state_nees_of`)."""
+        own = ("counts", "slot", "state_covariance", "state_pose_error")
         arrays = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in own}
         counters = {name: self.counts[:, i].copy() for i, name in enumerate(COUNTERS)}
-        return arrays | counters
+        full = state_nees_of(
+            self.state, self.state_covariance, self.state_pose_error, ratios, names
+        )
+        return arrays | counters | {"state_nees": full}
 
 
 class _Start(NamedTuple):
@@ -513,7 +522,7 @@ def _result(
     run = EpuckRun(
         condition,
         np.arange(cfg.n_steps + 1, dtype=np.float64) * cfg.dt,
-        **res.run_fields(),
+        **res.run_fields(ratios, names),
         replans=np.zeros(res.counts.shape[0], dtype=np.int64),
         ratios=ratios,
         nis=updates.nis,

@@ -119,8 +119,10 @@ def _edge(
 def _log(k: int, loop: Loop, tx: float, ty: float, tth: float) -> None:
     """Errors (m, rad; heading error wrapped to [−π, π]), tracking error (m) and NEES at step
     boundary ``k`` (:func:`~pipeline.estimation.batched.nees_of`, adjugate form), the full state
-    at the sampled steps, and the recorded trajectory."""
-    slot, pos_err, head_err, track_err, nees, st_out, sv_out, rec_truth, rec_est, rec_cov = loop.out
+    at the sampled steps (with its covariance and the pose error, for the full-state NEES), and
+    the recorded trajectory."""
+    (slot, pos_err, head_err, track_err, nees) = loop.out[0:5]
+    (st_out, sv_out, sc_out, se_out, rec_truth, rec_est, rec_cov) = loop.out[5:12]
     x, P, desired = loop.kernel.x, loop.kernel.P, loop.world[3]
     ex, ey, et = x[0] - tx, x[1] - ty, x[2] - tth
     et -= _TWO_PI * np.rint(et / _TWO_PI)
@@ -136,6 +138,9 @@ def _log(k: int, loop: Loop, tx: float, ty: float, tth: float) -> None:
         for j in range(x.size):
             st_out[i, j] = x[j]
             sv_out[i, j] = P[j, j]
+            for m in range(x.size):
+                sc_out[i, j, m] = P[j, m]
+        se_out[i, 0], se_out[i, 1], se_out[i, 2] = ex, ey, et
     if loop.flags[RECORD]:
         rec_truth[k, 0], rec_truth[k, 1], rec_truth[k, 2] = tx, ty, tth
         rec_est[k, 0], rec_est[k, 1], rec_est[k, 2] = x[0], x[1], x[2]

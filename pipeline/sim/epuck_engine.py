@@ -55,7 +55,7 @@ from ..estimation.registry import estimator
 from ..robots import wheel_speeds
 from .epuck_config import EpuckConfig, RobotRatios, SeedStreams
 from .epuck_formulas import chase_features, chase_law, midpoint_step, wheel_travel
-from .epuck_recording import STATE_PERIOD, EpuckRun, Recorder, concat_runs
+from .epuck_recording import STATE_PERIOD, EpuckRun, Recorder, concat_runs, state_nees_of
 from .epuck_replanning import Replanner
 from .epuck_sensing import (
     GRAZING_SIGMAS,
@@ -287,6 +287,13 @@ def _result(
         replans=planner.count if planner is not None else np.zeros(S, dtype=np.int64),
         ratios=np.stack(ratios, axis=1),
         nees=rec.nees.T,
+        state_nees=state_nees_of(
+            rec.state,
+            rec.state_cov,
+            rec.state_pose_error,
+            np.stack(ratios, axis=1),
+            type(filt).state_names,
+        ),
         nis=nis,
         nis_seed=nis_seed,
         nis_step=nis_step,

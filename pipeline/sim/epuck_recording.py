@@ -10,7 +10,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..estimation.batched import BatchEstimator, nees_of
+from ..estimation.batched import POSE_NAMES, BatchEstimator, nees_of
 from .epuck_config import EpuckConfig
 from .epuck_sensing import Detection
 
@@ -41,9 +41,11 @@ class EpuckRun:
     normalized innovation squared of every update with its seed (position in the batch) and
     step. ``state`` and ``state_variance`` (seeds, samples, n) are the estimator's full state
     and the diagonal of its covariance at steps ``state_steps``, entries named by
-    ``state_names``. ``recorded`` maps a seed's position in the batch to its full truth and
-    estimate (n + 1, 3), its pose covariance (n + 1, 6: entries 00, 01, 02, 11, 12, 22) and its
-    detection log.
+    ``state_names``; ``state_nees`` (seeds, samples) the NEES of the full state at those steps
+    (:func:`state_nees_of`: χ² with ``len(state_names)`` dof for a consistent filter; the
+    ratios' truth is each seed's robot). ``recorded`` maps a seed's position in the batch to its
+    full truth and estimate (n + 1, 3), its pose covariance (n + 1, 6: entries 00, 01, 02, 11,
+    12, 22) and its detection log.
     """
 
     condition: str
@@ -68,6 +70,7 @@ class EpuckRun:
     state_steps: NDArray[np.int64] = field(default_factory=_empty_int)
     state: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0, 0)))
     state_variance: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    state_nees: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
     def seeds(self) -> int:
@@ -117,7 +120,57 @@ def concat_runs(runs: list[EpuckRun]) -> EpuckRun:
         state_steps=first.state_steps,
         state=cat("state"),
         state_variance=cat("state_variance"),
+        state_nees=cat("state_nees"),
     )
+
+
+#: The index into a seed's true ratios ``(k_l, k_r, k_b)`` of each state name that has a truth
+#: beyond the pose.
+TRUTH_OF_STATE = {"k_l": 0, "k_r": 1, "k_b": 2}
+
+
+def state_nees_of(
+    state: NDArray[np.float64],
+    covariance: NDArray[np.float64],
+    pose_error: NDArray[np.float64],
+    ratios: NDArray[np.float64],
+    names: tuple[str, ...],
+) -> NDArray[np.float64]:
+    """The NEES ``eᵀ P⁻¹ e`` of the estimator's full state at sampled steps (eq. (E.1) of
+    docs/method/consistency.md over all ``n`` states).
+
+    Parameters
+    ----------
+    state
+        The full state (S, samples, n), entries named by ``names`` (the pose first).
+    covariance
+        Its covariance (S, samples, n, n).
+    pose_error
+        Estimated minus true pose at the same steps (S, samples, 3) (m, m, rad; the heading
+        wrapped to [−π, π]).
+    ratios
+        Each seed's true ratios ``(k_l, k_r, k_b)`` (S, 3); a state named in
+        :data:`TRUTH_OF_STATE` is compared with its entry.
+    names
+        The state names; one without a known truth makes the NEES NaN.
+
+    Returns
+    -------
+    numpy.ndarray
+        (S, samples): χ² with ``n`` degrees of freedom for a consistent filter.
+    """
+    S, T, n = state.shape
+    if S == 0 or T == 0:
+        return np.zeros((S, T))
+    extra = names[len(POSE_NAMES) :]
+    if any(name not in TRUTH_OF_STATE for name in extra):
+        return np.full((S, T), np.nan)
+    err = np.empty((S, T, n))
+    err[..., :3] = pose_error
+    for j, name in enumerate(extra, start=3):
+        err[..., j] = state[..., j] - ratios[:, TRUTH_OF_STATE[name]][:, None]
+    sol = np.linalg.solve(covariance, err[..., None])[..., 0]
+    return np.asarray(np.einsum("stn,stn->st", err, sol))
 
 
 class UpdateRecords(NamedTuple):
@@ -158,6 +211,8 @@ class Recorder:
         n_state = len(filt.state_names)
         self.state = np.empty((S, self.state_steps.size, n_state))
         self.state_var = np.empty((S, self.state_steps.size, n_state))
+        self.state_cov = np.empty((S, self.state_steps.size, n_state, n_state))
+        self.state_pose_error = np.empty((S, self.state_steps.size, 3))
         self.truth = {i: np.empty((N + 1, 3)) for i in record}
         self.est = {i: np.empty((N + 1, 3)) for i in record}
         self.cov = {i: np.empty((N + 1, 6)) for i in record}
@@ -177,8 +232,13 @@ class Recorder:
         self.buf_cov[:, j] = self.filt.packed_pose_covariance()
         self.buf_k.append(k)
         if k in self.slot:
-            self.state[:, self.slot[k]] = self.filt.state
-            self.state_var[:, self.slot[k]] = self.filt.state_variance
+            i = self.slot[k]
+            self.state[:, i] = self.filt.state
+            self.state_var[:, i] = self.filt.state_variance
+            self.state_cov[:, i] = self.filt.covariance
+            err = self.filt.pose - np.stack([tx, ty, tth], axis=1)
+            err[:, 2] -= TWO_PI * np.rint(err[:, 2] / TWO_PI)
+            self.state_pose_error[:, i] = err
         if len(self.buf_k) == self.BLOCK:
             self.flush()
 

@@ -43,6 +43,7 @@ VALUES = (
     "nees",
     "state",
     "state_variance",
+    "state_nees",
 )
 COUNTS = (
     "detected",
@@ -67,7 +68,7 @@ def assert_same_run(ref: EpuckRun, run: EpuckRun) -> None:
     for name in VALUES:
         a, b = getattr(ref, name), getattr(run, name)
         assert a.shape == b.shape, name
-        assert np.allclose(a, b, rtol=TOL if name == "nees" else 0.0, atol=TOL), name
+        assert np.allclose(a, b, rtol=TOL if "nees" in name else 0.0, atol=TOL), name
     for name in COUNTS:
         a, b = getattr(ref, name), getattr(run, name)
         assert a.shape == b.shape and np.array_equal(a, b), name
@@ -210,12 +211,12 @@ def test_no_seeds() -> None:
 
 
 def run_digest(run: EpuckRun) -> str:
-    """SHA-256 (first 16 hex digits) of every array of ``run`` (name, dtype, shape and bytes)
-    and of its recorded trajectories and event logs."""
+    """SHA-256 (first 16 hex digits) of every array of ``run`` but the :data:`DERIVED` ones
+    (name, dtype, shape and bytes) and of its recorded trajectories and event logs."""
     h = hashlib.sha256()
     for f in dataclasses.fields(run):
         value = getattr(run, f.name)
-        if isinstance(value, np.ndarray):
+        if isinstance(value, np.ndarray) and f.name not in DERIVED:
             for part in (f.name, str(value.dtype), str(value.shape)):
                 h.update(part.encode())
             h.update(np.ascontiguousarray(value).tobytes())
@@ -225,6 +226,11 @@ def run_digest(run: EpuckRun) -> str:
             h.update(np.ascontiguousarray(rec[key]).tobytes())
         h.update(repr(rec["events"]).encode())
     return h.hexdigest()[:16]
+
+
+#: Fields computed from the others after the run (left out of the digest, so that the digests
+#: pin the model and its draws; :func:`assert_same_run` checks them against the numpy engine).
+DERIVED = frozenset({"state_nees"})
 
 
 def assert_identical(a: EpuckRun, b: EpuckRun) -> None:

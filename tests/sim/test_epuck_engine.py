@@ -117,7 +117,14 @@ def test_results_do_not_depend_on_batching(condition: str) -> None:
     whole = run_epuck(cfg, seeds, condition)
     parts = [run_epuck(cfg, seeds[:2], condition), run_epuck(cfg, seeds[2:], condition)]
     joined = concat_runs(parts)
-    for name in ("position_error", "heading_error", "nees", "state", "state_variance"):
+    for name in (
+        "position_error",
+        "heading_error",
+        "nees",
+        "state",
+        "state_variance",
+        "state_nees",
+    ):
         assert np.array_equal(getattr(whole, name), getattr(joined, name)), name
     for i in range(len(seeds)):  # each seed's updates in order
         for run in (whole, joined):
