@@ -290,6 +290,22 @@ class EstimatorSpec:
 
 
 @dataclass(frozen=True)
+class GoalsSpec:
+    """The e-puck experiments' goal, declared in the scenario before any result: sec. V's
+    "a useful estimate for a dozen loops" made measurable.
+
+    ``within`` (m): the largest position estimate error a robot may reach and still count;
+    ``fraction``: the least fraction of the robots (seeds) that must stay within it. The goal
+    is judged twice, over the whole run and from the end of the first loop on.
+    """
+
+    within: float = documented(0.05, "m", "largest estimate error of a robot that counts")
+    fraction: float = documented(
+        0.9, "", "least fraction of the robots within `within` for the goal to be reached"
+    )
+
+
+@dataclass(frozen=True)
 class SimulationSpec:
     """Time step ``dt`` (s), ``duration`` (s), number of ``seeds`` and the root ``seed``."""
 
@@ -410,6 +426,7 @@ class Scenario:
     optimize: OptimizeSpec = field(default_factory=OptimizeSpec)
     sensor: SensorSpec = field(default_factory=SensorSpec)
     estimator: EstimatorSpec = field(default_factory=EstimatorSpec)
+    goals: GoalsSpec = field(default_factory=GoalsSpec)
 
     def landmark_index(self, name: str) -> int:
         """Index of the landmark called ``name``."""

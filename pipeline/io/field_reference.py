@@ -148,6 +148,7 @@ def scenario_tables() -> tuple[Table, ...]:
         ),
         Table("sensor", "[sensor]", dataclass_rows(specs.SensorSpec)),
         Table("estimator", "[estimator]", dataclass_rows(specs.EstimatorSpec)),
+        Table("goals", "[goals]", dataclass_rows(specs.GoalsSpec)),
         Table("optimize", "[optimize]", dataclass_rows(specs.OptimizeSpec)),
         Table("simulation", "[simulation]", dataclass_rows(specs.SimulationSpec)),
     )

@@ -7,7 +7,7 @@ unit and meaning sit beside its default (:mod:`pipeline.fields`), and the docume
 reference is generated from them (:mod:`pipeline.io.field_reference`). The tables are read
 by :mod:`pipeline.io.scenario_world` (landmarks, beams), :mod:`pipeline.io.scenario_motion`
 (simulation, trajectory, schedule, initial state) and :mod:`pipeline.io.scenario_settings`
-(robot, control, noise, optimize, sensor, estimator).
+(robot, control, noise, optimize, sensor, estimator, goals).
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from .scenario_motion import read_initial, read_schedule, read_simulation, read_
 from .scenario_settings import (
     read_control,
     read_estimator,
+    read_goals,
     read_noise,
     read_optimize,
     read_robot,
@@ -74,6 +75,7 @@ def parse_scenario(data: Any, source: str, default_name: str = "scenario") -> Sc
         raise top.error("landmarks", "the heuristic needs at least two landmarks")
     sensor = read_sensor(top.table("sensor"))
     estimator = read_estimator(top.table("estimator"))
+    goals = read_goals(top.table("goals"))
     if noise.robots == "prior":
         for key in ("wheel_scale_sigma", "axle_scale_sigma"):
             if 3.0 * getattr(estimator, key) >= 1.0:
@@ -97,6 +99,7 @@ def parse_scenario(data: Any, source: str, default_name: str = "scenario") -> Sc
         optimize,
         sensor,
         estimator,
+        goals,
     )
 
 

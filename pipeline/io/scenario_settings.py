@@ -1,6 +1,7 @@
 """The settings of a scenario file: ``[robot]``, ``[control]``, ``[noise]``, ``[optimize]``,
-``[sensor]`` and ``[estimator]``, each with the defaults of its :mod:`pipeline.specs` class
-(the noise defaults are the robot model's, :data:`pipeline.robots.registry.ROBOTS`).
+``[sensor]``, ``[estimator]`` and ``[goals]``, each with the defaults of its
+:mod:`pipeline.specs` class (the noise defaults are the robot model's,
+:data:`pipeline.robots.registry.ROBOTS`).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from ..specs import (
     ROBOT_SOURCES,
     ControlSpec,
     EstimatorSpec,
+    GoalsSpec,
     NoiseSpec,
     OptimizeSpec,
     RobotSpec,
@@ -200,5 +202,16 @@ def read_estimator(t: TableReader) -> EstimatorSpec:
             "wheel_scale_sigma", d.wheel_scale_sigma, positive=True, high=0.5
         ),
         axle_scale_sigma=t.number("axle_scale_sigma", d.axle_scale_sigma, positive=True, high=0.5),
+    )
+    return t.finish(spec)
+
+
+def read_goals(t: TableReader) -> GoalsSpec:
+    """``[goals]``: the largest estimate error that counts (m) and the least fraction of robots
+    within it."""
+    d = GoalsSpec()
+    spec = GoalsSpec(
+        within=t.number("within", d.within, positive=True),
+        fraction=t.number("fraction", d.fraction, positive=True, high=1.0),
     )
     return t.finish(spec)

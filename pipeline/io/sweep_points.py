@@ -17,6 +17,7 @@ from ..errors import InputError
 from ..specs import (
     ControlSpec,
     EstimatorSpec,
+    GoalsSpec,
     NoiseSpec,
     OptimizeSpec,
     RobotSpec,
@@ -36,6 +37,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
     "noise": tuple(f.name for f in dataclasses.fields(NoiseSpec)),
     "sensor": tuple(f.name for f in dataclasses.fields(SensorSpec)),
     "estimator": tuple(f.name for f in dataclasses.fields(EstimatorSpec)),
+    "goals": tuple(f.name for f in dataclasses.fields(GoalsSpec)),
     "simulation": tuple(f.name for f in dataclasses.fields(SimulationSpec)),
     "optimize": tuple(f.name for f in dataclasses.fields(OptimizeSpec)),
     "schedule": ("sequence", "times", "dwell"),

@@ -244,3 +244,32 @@ def calibration_figure(title: str, calibration: pd.DataFrame) -> Figure:
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def nees_distribution_figure(title: str, runs: pd.DataFrame, dof: dict[str, int]) -> Figure:
+    """The seeds' final full-state NEES (``runs``' ``nees_full_final``) per condition: its
+    empirical CDF against the χ² CDF of that filter's number of states (``dof``: condition →
+    n; eq. (E.7) of docs/method/consistency.md), one panel per number of states. A consistent
+    filter follows its χ² curve; an overconfident one lies to its right. Log x axis."""
+    groups = sorted(set(dof.values()))
+    fig, axes = plt.subplots(1, len(groups), figsize=(5.2 * len(groups), 3.8), squeeze=False)
+    for ax, n in zip(axes[0], groups, strict=True):
+        conds = [c for c in ordered(list(dof)) if dof[c] == n]
+        top = 1.0
+        for cond in conds:
+            v = np.sort(runs.loc[runs["condition"] == cond, "nees_full_final"].to_numpy(float))
+            v = v[np.isfinite(v)]
+            if v.size == 0:
+                continue
+            top = max(top, float(v[-1]))
+            ecdf = np.arange(1, v.size + 1) / v.size
+            ax.step(v, ecdf, where="post", color=color(cond), lw=1.2, label=cond)
+        x = np.geomspace(max(1e-3, chi2.ppf(1e-4, n)), max(top, chi2.ppf(0.9999, n)), 400)
+        ax.plot(x, chi2.cdf(x, n), color="0.2", ls="--", lw=1.0, label=f"χ²({n}) CDF")
+        ax.set_xscale("log")
+        ax.set_xlabel(f"final NEES of the full state ({n} states)")
+        ax.set_ylabel("fraction of seeds")
+        ax.legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig

@@ -134,6 +134,9 @@ class EpuckConfig:
     replan
         The offline schedule, cost weight and x_d the ``replanning`` condition starts from
         (None: that condition cannot run).
+    goal_within, goal_fraction
+        The scenario's ``[goals]``: the largest estimate error (m) of a robot within the goal
+        and the least fraction of robots within it.
     """
 
     params: EpuckParams
@@ -172,6 +175,8 @@ class EpuckConfig:
     wheel_scale_sigma: float
     axle_scale_sigma: float
     replan: ReplanSpec | None
+    goal_within: float = 0.05
+    goal_fraction: float = 0.9
 
     def entry_thresholds(self, normals: NDArray[np.float64]) -> NDArray[np.float64]:
         """Half widths (m) at which entries with entry normals ``normals`` are detected.

@@ -11,6 +11,7 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
+from scipy.stats import binomtest
 
 from ..estimation.batched import POSE_NAMES
 from ..estimation.registry import ordered
@@ -34,6 +35,8 @@ METRICS = (
     "time_first_lost_s",
     "estimate_max_settled_m",
     "nees_mean",
+    "nees_full_mean",
+    "nees_full_final",
     "nis_mean",
     "updates",
 )
@@ -53,6 +56,7 @@ def run_table(
     lost_threshold: float,
     *,
     settle: float = 0.0,
+    within: float | None = None,
 ) -> pd.DataFrame:
     """One row per seed: estimate, heading and tracking errors (``tracking_*``: the true
     position against x_d, RMS over time and largest, m), detection counts (``grazing``:
@@ -60,12 +64,15 @@ def run_table(
     ratios (the same in every row unless the noise is a population).
 
     Consistency and the goal: ``nees_mean`` is the seed's pose NEES averaged over the steps,
-    ``nis_mean`` the mean NIS of its ``updates`` (NaN without any);
-    ``estimate_max_settled_m`` the largest estimate error from ``settle`` seconds on (the end
-    of the first loop) and ``within_settled`` whether it stays within ``lost_threshold``. An
-    estimator with more than the pose adds its final values as ``final_NAME`` (NaN for
-    others).
+    ``nees_full_mean`` and ``nees_full_final`` its full-state NEES averaged over the sampled
+    steps and at the last step, ``nis_mean`` the mean NIS of its ``updates`` (NaN without
+    any); ``estimate_max_settled_m`` the largest estimate error from ``settle`` seconds on (the
+    end of the first loop); ``within_run`` and ``within_settled`` whether the largest error
+    over the whole run and from ``settle`` on stays within ``within`` (m; the scenario's
+    ``[goals] within``, default ``lost_threshold``). An estimator with more than the pose adds
+    its final values as ``final_NAME`` (NaN for others).
     """
+    within = lost_threshold if within is None else within
     t = run.t
     pe = run.position_error
     lost = pe > lost_threshold
@@ -76,6 +83,9 @@ def run_table(
     ratios = run.ratios if run.ratios.shape == (n, 3) else np.full((n, 3), np.nan)
     settled = pe[:, t >= settle] if np.any(t >= settle) else pe[:, -1:]
     nees = run.nees.mean(axis=1) if run.nees.shape == pe.shape else np.full(n, np.nan)
+    full = run.state_nees if run.state_nees.shape[:1] == (n,) and run.state_nees.size else None
+    full_mean = full.mean(axis=1) if full is not None else np.full(n, np.nan)
+    full_final = full[:, -1] if full is not None else np.full(n, np.nan)
     updates = np.bincount(run.nis_seed, minlength=n)[:n]
     nis_sum = np.bincount(run.nis_seed, weights=run.nis, minlength=n)[:n]
     nis = np.divide(nis_sum, updates, out=np.full(n, np.nan), where=updates > 0)
@@ -101,8 +111,11 @@ def run_table(
             "lost": lost.any(axis=1),
             "time_first_lost_s": first,
             "estimate_max_settled_m": settled.max(axis=1),
-            "within_settled": settled.max(axis=1) <= lost_threshold,
+            "within_run": pe.max(axis=1) <= within,
+            "within_settled": settled.max(axis=1) <= within,
             "nees_mean": nees,
+            "nees_full_mean": full_mean,
+            "nees_full_final": full_final,
             "nis_mean": nis,
             "updates": updates.astype(np.int64),
             "robot_left_scale": ratios[:, 0],
@@ -151,21 +164,50 @@ def pair_generator(entropy: int, *labels: str) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(entropy, spawn_key=(key,)))
 
 
+ROBOT_COLUMNS = ("robot_left_scale", "robot_right_scale", "robot_axle_scale")
+
+
+def robots_of(g: pd.DataFrame) -> int:
+    """How many distinct robots (true ratio triples) the rows ``g`` describe (0 without the
+    ratio columns)."""
+    if not all(c in g for c in ROBOT_COLUMNS):
+        return 0
+    return len(g[list(ROBOT_COLUMNS)].drop_duplicates())
+
+
+def fraction_interval(hits: int, n: int, level: float = 0.95) -> Interval:
+    """Clopper-Pearson (exact binomial) interval of a fraction ``hits / n`` over independent
+    robots, of coverage ``level``; NaN bounds for ``n = 0``."""
+    if n == 0:
+        return Interval(float("nan"), float("nan"))
+    ci = binomtest(hits, n).proportion_ci(confidence_level=level, method="exact")
+    return Interval(float(ci.low), float(ci.high))
+
+
 def summary_table(runs: pd.DataFrame, rng: np.random.Generator) -> pd.DataFrame:
-    """Per (scenario, condition): median, 5th and 95th percentiles, fraction lost, fraction
-    within the lost threshold after the first loop (``fraction_within_settled``); then, per
-    scenario and pair of conditions (:func:`condition_pairs`), a row of paired differences
-    (baseline − condition, same seeds) with bootstrap 95 % intervals."""
+    """Per (scenario, condition): how many seeds and distinct ``robots`` the row describes,
+    median, 5th and 95th percentiles, fraction lost, fraction within the goal over the whole
+    run (``fraction_within_run``) and after the first loop (``fraction_within_settled``), each
+    with a Clopper-Pearson 95 % interval over the seeds (:func:`fraction_interval`: robots,
+    when each seed is its own); then, per scenario and pair of conditions
+    (:func:`condition_pairs`), a row of paired differences (baseline − condition, same seeds)
+    with bootstrap 95 % intervals."""
     rows = []
     for (scen, cond), g in runs.groupby(["scenario", "condition"], sort=True):
         row: dict[str, object] = {
             "scenario": scen,
             "condition": cond,
             "seeds": len(g),
+            "robots": robots_of(g),
             "fraction_lost": float(g["lost"].mean()),
         }
-        if "within_settled" in g:
-            row["fraction_within_settled"] = float(g["within_settled"].astype(bool).mean())
+        for col in ("within_run", "within_settled"):
+            if col in g:
+                hits = g[col].astype(bool)
+                lo, hi = fraction_interval(int(hits.sum()), len(g))
+                row[f"fraction_{col}"] = float(hits.mean())
+                row[f"fraction_{col}_ci95_low"] = lo
+                row[f"fraction_{col}_ci95_high"] = hi
         for m in METRICS:
             if m not in g:
                 continue
@@ -198,6 +240,7 @@ def summary_table(runs: pd.DataFrame, rng: np.random.Generator) -> pd.DataFrame:
                 "scenario": scen,
                 "condition": f"paired difference ({base} − {cond})",
                 "seeds": len(common),
+                "robots": robots_of(a.loc[common]),
             }
             for m in ("estimate_rms_m", "estimate_final_m", "tracking_rms_m"):
                 d = (a.loc[common, m] - b.loc[common, m]).to_numpy(dtype=float)

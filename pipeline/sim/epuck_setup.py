@@ -127,6 +127,8 @@ def epuck_config(
             t=t.astype(np.float64),
             desired=desired.sample(t),
         ),
+        goal_within=scenario.goals.within,
+        goal_fraction=scenario.goals.fraction,
         **(
             spec_fields(scenario.noise, scenario.sensor, scenario.estimator)
             | robot_fields(scenario.noise, scenario.estimator)

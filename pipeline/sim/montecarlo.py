@@ -208,7 +208,16 @@ def run_monte_carlo(
                 run = run_epuck_compiled(cfg, batch, cond, rec, threads=workers)
             else:
                 run = chosen[cond](cfg, batch, cond, rec)
-            tables.append(run_table(run, scenario, batch_ids, cfg.lost_threshold, settle=settle))
+            tables.append(
+                run_table(
+                    run,
+                    scenario,
+                    batch_ids,
+                    cfg.lost_threshold,
+                    settle=settle,
+                    within=cfg.goal_within,
+                )
+            )
             for i, data in run.recorded.items():
                 out.recorded[cond][int(batch_ids[i])] = data
             run.recorded = {}

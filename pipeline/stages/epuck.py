@@ -77,7 +77,9 @@ def simulate_epuck(run: EngineRun, writer: ArtifactWriter) -> dict[str, Any]:
         pieces.add_condition(merged, scenario.name, period, loop_entropy)
         for seed_id, data in sorted(mc.recorded[cond].items()):
             logs.write(cond, seed_id, data, pieces)
-    summary = summary_table(mc.runs, np.random.default_rng(stats_seed))
+    summary = goal_columns(
+        summary_table(mc.runs, np.random.default_rng(stats_seed)), scenario, period
+    )
     pieces.write(writer, mc.runs, summary)
     return {
         "steps": cfg.n_steps,
@@ -85,6 +87,18 @@ def simulate_epuck(run: EngineRun, writer: ArtifactWriter) -> dict[str, Any]:
         "conditions": list(mc.merged),
         "settle_s": period or 0.0,
     }
+
+
+def goal_columns(summary: pd.DataFrame, scenario: Scenario, period: float | None) -> pd.DataFrame:
+    """``summary`` with the scenario's declared goal (``goal_within_m``, ``goal_fraction``,
+    from ``[goals]``) and the number of loops of x_d the run lasts (``loops``: duration over
+    the loop ``period``, s; NaN without loops) in every row, so that the report reads the
+    thresholds from the results instead of holding its own."""
+    out = summary.copy()
+    out["goal_within_m"] = scenario.goals.within
+    out["goal_fraction"] = scenario.goals.fraction
+    out["loops"] = scenario.simulation.duration / period if period else float("nan")
+    return out
 
 
 @dataclass

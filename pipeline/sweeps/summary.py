@@ -10,7 +10,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from ..estimation.registry import ordered
-from ..sim.epuck_metrics import bootstrap_ci, condition_pairs
+from ..sim.epuck_metrics import bootstrap_ci, condition_pairs, robots_of
 
 #: First element of the spawn key of a point's bootstrap generator; trial keys are ``(i,)``, so
 #: ``(STATS_KEY, point)`` never collides with a trial's stream.
@@ -77,8 +77,9 @@ def point_summary(runs: pd.DataFrame, roots: dict[int, int]) -> pd.DataFrame:
     bootstrap 95 % intervals; median tracking RMS (true position against x_d) with its bootstrap
     95 % interval (its own generator, :func:`stats_generator` with labels ``tracking_rms_m``
     and the condition); fraction lost with its Wilson 95 % interval;
-    the fraction within the lost threshold after the first loop (``within_settled``, with its
-    Wilson interval); mean detections and misassociations; the mean over seeds of each seed's
+    how many distinct ``robots`` the seeds are; the fractions within the goal over the whole run
+    and after the first loop (``within_run``, ``within_settled``, each with its Wilson
+    interval); mean detections and misassociations; the mean over seeds of each seed's
     average NEES and NIS (consistency: about 3 and 1 for a consistent filter).
 
     Parameters
@@ -120,12 +121,14 @@ def point_summary(runs: pd.DataFrame, roots: dict[int, int]) -> pd.DataFrame:
                 "fraction_lost_ci95_low": lo,
                 "fraction_lost_ci95_high": hi,
             }
-            if "within_settled" in c:
-                k = int(c["within_settled"].astype(bool).sum())
-                wlo, whi = wilson_interval(k, n)
-                row["fraction_within_settled"] = k / n if n else float("nan")
-                row["fraction_within_settled_ci95_low"] = wlo
-                row["fraction_within_settled_ci95_high"] = whi
+            row["robots"] = robots_of(c)
+            for col in ("within_run", "within_settled"):
+                if col in c:
+                    k = int(c[col].astype(bool).sum())
+                    wlo, whi = wilson_interval(k, n)
+                    row[f"fraction_{col}"] = k / n if n else float("nan")
+                    row[f"fraction_{col}_ci95_low"] = wlo
+                    row[f"fraction_{col}_ci95_high"] = whi
             row["detected_mean"] = float(c["detected"].mean())
             row["misassociated_mean"] = float(c["misassociated"].mean())
             row["nees_mean"] = _mean(c, "nees_mean")

@@ -31,7 +31,6 @@ from ..replay import STAGE as REPLAY
 from ..sweep import STAGE as SWEEP
 from ..sweep import read_sweep_spec
 from ..tables import markdown, read_table, table_bytes
-from .epuck import GOAL_FRACTION
 from .quoting import PageError, Quote, Quotes, TableView, filters
 
 #: The benchmark tables of the switching page, when ``make bench`` wrote them
@@ -153,13 +152,6 @@ def _sweeps_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, pd.
     return {"sweeps": pd.DataFrame(rows)} if rows else {}
 
 
-def _epuck_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, pd.DataFrame]:
-    """``epuck_goal_definition``: the fraction of seeds the goal asks to stay within the lost
-    threshold after the first loop (:data:`.epuck.GOAL_FRACTION`)."""
-    row = {"fraction_within_after_loop1_at_least": GOAL_FRACTION}
-    return {"epuck_goal_definition": pd.DataFrame([row])}
-
-
 def _is_epuck_table(name: str) -> bool:
     return name.startswith("epuck_") or name.endswith("_calibration")
 
@@ -204,7 +196,6 @@ PAGES: tuple[PageSpec, ...] = (
         _is_epuck_figure,
         lambda ts: "epuck_summary" in ts,
         "beamtrack simulate fig6 (an e-puck scenario; every one: make reproduce)",
-        _epuck_extra,
     ),
     PageSpec(
         "sweeps",

@@ -15,6 +15,7 @@ from ...plots.epuck import (
     error_bands_figure,
     loop_rms_figure,
     loops_figure,
+    nees_distribution_figure,
 )
 from .loading import ScenarioResults
 from .section import RMS_INTERVAL_COLUMNS, Section, present
@@ -23,6 +24,8 @@ EPUCK_COLUMNS = [
     "scenario",
     "condition",
     "seeds",
+    "robots",
+    "loops",
     "fraction_lost",
     "estimate_rms_m_median",
     "estimate_rms_m_p5",
@@ -36,12 +39,14 @@ EPUCK_COLUMNS = [
     "missed_median",
     "misassociated_median",
     "time_first_lost_s_median",
+    "fraction_within_run",
     "fraction_within_settled",
     "estimate_max_settled_m_median",
     "nees_mean_median",
+    "nees_full_mean_median",
     "nis_mean_median",
 ]
-PAIRED_COLUMNS = ["scenario", "condition", "seeds", *RMS_INTERVAL_COLUMNS]
+PAIRED_COLUMNS = ["scenario", "condition", "seeds", "robots", *RMS_INTERVAL_COLUMNS]
 LOOP_COLUMNS = [
     "scenario",
     "condition",
@@ -56,28 +61,34 @@ LOOP_COLUMNS = [
     "max_error_median_m",
 ]
 
-#: The goal of issue 11 (sec. V's "useful estimate for a dozen loops", made measurable): at
-#: least this fraction of seeds within the lost threshold after the first loop ...
-GOAL_FRACTION = 0.9
 CONSISTENCY_COLUMNS = [
     "scenario",
     "condition",
     "seeds",
+    "robots",
+    "state_dof",
+    "nees_full_mean",
+    "nees_full_band_low",
+    "nees_full_band_high",
+    "nees_full_time_inside",
+    "nees_full_binomial_p",
     "nees_mean",
     "nees_band_low",
     "nees_band_high",
-    "nees_time_inside",
-    "nees_time_above",
-    "nees_mean_settled",
+    "nees_pose_time_inside_sampled",
+    "nees_pose_binomial_p",
+    "nees_full_final_mean",
+    "nees_full_final_ks_p",
     "updates",
     "nis_mean",
     "nis_band_low",
     "nis_band_high",
-    "nis_above_95",
+    "verdict",
 ]
 
 EPUCK_TEXT = (
-    "Each seed runs every condition with the same random draws (paired). Estimate error is "
+    "Each seed runs every condition with the same random draws (paired); `robots` says how "
+    "many distinct robots (true wheel and axle ratios) a row's seeds are. Estimate error is "
     "the distance between the estimated and the true position; lost means it exceeded the "
     "scenario's lost threshold at some time; tracking error is the true robot against x_d. "
     "The paired rows give the median over seeds of (baseline − condition) for every pair "
@@ -86,19 +97,26 @@ EPUCK_TEXT = (
 )
 CONSISTENCY_TEXT = [
     "",
-    "**Consistency.** `nees_mean` is the pose NEES eᵀP⁻¹e of (x, y, θ) averaged over "
-    "seeds and time; a consistent filter's average over N seeds lies in the χ² 95 % "
-    "band [χ²(3N)/N] (`nees_band_*`); `nees_time_inside` / `_above` are the fractions of "
-    "time the average over seeds is inside / above it (above: overconfident). "
-    "`nis_mean` is the average normalized innovation squared ν²/S of all updates (1 for "
-    "a consistent filter, band over the number of updates); `nis_above_95`, the "
-    "fraction of updates above 3.84. Odometry-only propagates its covariance with the "
-    "pose filters' wheel model and never updates.",
+    "**Consistency** (`epuck_consistency`). The NEES eᵀP⁻¹e of each filter's full state "
+    "(`state_dof` states: the pose, and the self-calibrating filter's three ratios against "
+    "each robot's true ones) and of its pose (x, y, θ), at the sampled times (about once a "
+    "second, `samples` of them). At each time the average over the N seeds is tested against "
+    "its χ² 95 % band [χ²(nN)/N] (`*_band_*`); `*_time_inside` is the fraction of times "
+    "inside it (95 % expected) and `*_binomial_p` the two-sided binomial p-value of that count "
+    "against 95 %. `nees_full_final_ks_p` tests the seeds' final full-state NEES against "
+    "χ²(n) (Kolmogorov-Smirnov; figure `SCENARIO_epuck_nees_distribution.png`); "
+    "`nis_mean`, the average normalized innovation squared of all updates, is tested against "
+    "its band for that number of updates. `verdict` is `consistent` only when all four tests "
+    "pass at the 5 % level. Odometry-only propagates its covariance with the pose filters' "
+    "wheel model and never updates.",
     "",
-    f"**The goal** (`epuck_goal`): at least {GOAL_FRACTION:.0%} of the seeds within "
-    "the lost threshold after the first loop (`fraction_within_after_loop1`), and the "
-    "average NEES inside its band.",
+    "**The goal** (`epuck_goal`): the fraction of the seeds (robots) whose position estimate "
+    "error stays within the scenario's `[goals] within` over the whole run and after the first "
+    "loop, with Clopper-Pearson 95 % intervals; reached when the fraction is at least "
+    "`[goals] fraction` (`goal_fraction`). `loops` is how many loops of x_d the run lasts.",
 ]
+
+
 LOOPS_TEXT = [
     "",
     "**Per loop** (`epuck_loops`, scenarios whose x_d is a circle or a figure eight): "
@@ -118,31 +136,40 @@ CALIBRATION_TEXT = [
 
 
 def goal_table(summary: pd.DataFrame, consistency: pd.DataFrame) -> pd.DataFrame:
-    """Per scenario and condition: estimate RMS and largest error (medians over seeds), the
-    fraction of seeds lost at any time and the fraction within the lost threshold after the
-    first loop, the average NEES and NIS, and whether the goal is reached: at least
-    :data:`GOAL_FRACTION` of the seeds within the threshold after the first loop, and the
-    average NEES (over seeds and time) inside its χ² 95 % band."""
+    """Per scenario and condition: seeds and distinct robots, loops run, estimate RMS and
+    largest error (medians over seeds), the fraction of seeds within the scenario's goal
+    (``goal_within_m``, from its ``[goals]``) over the whole run and after the first loop with
+    their Clopper-Pearson 95 % intervals, whether each reaches the goal (at least
+    ``goal_fraction`` of the seeds), and the consistency verdict (:func:`~pipeline.sim.
+    epuck_metrics_consistency.verdict`)."""
     cols = ["scenario", "condition"]
     merged = summary.merge(consistency, on=cols, how="left", suffixes=("", "_c"))
     rows = []
     for r in merged.to_dict("records"):
-        within = float(r.get("fraction_within_settled", float("nan")))
-        nees = float(r.get("nees_mean", float("nan")))
-        lo, hi = float(r.get("nees_band_low", float("nan"))), float(r.get("nees_band_high", 0.0))
+        need = float(r.get("goal_fraction", float("nan")))
+        run = float(r.get("fraction_within_run", float("nan")))
+        after = float(r.get("fraction_within_settled", float("nan")))
         rows.append(
             {
                 "scenario": r["scenario"],
                 "condition": r["condition"],
+                "seeds": r.get("seeds"),
+                "robots": r.get("robots"),
+                "loops": r.get("loops"),
+                "goal_within_m": r.get("goal_within_m"),
+                "goal_fraction": need,
                 "estimate_rms_m": r.get("estimate_rms_m_median"),
                 "largest_error_m": r.get("estimate_max_m_median"),
                 "largest_error_after_loop1_m": r.get("estimate_max_settled_m_median"),
-                "fraction_lost": r.get("fraction_lost"),
-                "fraction_within_after_loop1": within,
-                "nees_mean": nees,
-                "nees_band": f"[{lo:.2f}, {hi:.2f}]",
-                "nis_mean": r.get("nis_mean_c", r.get("nis_mean")),
-                "goal": bool(within >= GOAL_FRACTION and lo <= nees <= hi),
+                "fraction_within_run": run,
+                "fraction_within_run_ci95_low": r.get("fraction_within_run_ci95_low"),
+                "fraction_within_run_ci95_high": r.get("fraction_within_run_ci95_high"),
+                "fraction_within_after_loop1": after,
+                "fraction_within_after_loop1_ci95_low": r.get("fraction_within_settled_ci95_low"),
+                "fraction_within_after_loop1_ci95_high": r.get("fraction_within_settled_ci95_high"),
+                "goal_whole_run": bool(run >= need),
+                "goal_after_loop1": bool(after >= need),
+                "verdict": r.get("verdict"),
             }
         )
     return pd.DataFrame(rows)
@@ -249,6 +276,13 @@ def epuck_figures(
     if nees is not None and nis is not None:
         sec.figures[f"{r.name}_epuck_consistency.png"] = consistency_figure(
             f"{r.name}: consistency (average NEES and NIS against their 95 % bands)", nees, nis
+        )
+    runs = r.optional_table("runs")
+    cons = r.optional_table("consistency")
+    if runs is not None and cons is not None and "nees_full_final" in runs.columns:
+        dof = {c: int(d) for c, d in zip(cons["condition"], cons["state_dof"], strict=True)}
+        sec.figures[f"{r.name}_epuck_nees_distribution.png"] = nees_distribution_figure(
+            f"{r.name}: final full-state NEES of the seeds against χ²(n)", runs, dof
         )
     if calibration is not None:
         sec.figures[f"{r.name}_epuck_calibration.png"] = calibration_figure(

@@ -13,10 +13,12 @@ from .section import RMS_INTERVAL_COLUMNS, FoundSection, Section, present
 SWEEP_COLUMNS = [
     "condition",
     "seeds",
+    "robots",
     *RMS_INTERVAL_COLUMNS,
     "fraction_lost",
     "fraction_lost_ci95_low",
     "fraction_lost_ci95_high",
+    "fraction_within_run",
     "fraction_within_settled",
     "detected_mean",
     "nees_mean",
