@@ -237,7 +237,9 @@ class SensorSpec:
     is not reported; ``false_rate`` (1/s): false detections per second; ``labelled``: whether
     the robot knows which marking it saw (the paper's assumption) or must associate it;
     ``sigma`` (m): standard deviation of the entry point across the marking's edge (footprint and
-    threshold of an IR ground sensor, a few mm).
+    threshold of an IR ground sensor). Its default of 3 mm has no source: it is our assumption,
+    and the filters use the same value as their measurement σ; the shipped sweep
+    ``scenarios/sweeps/fig6-entry-spread.toml`` runs 1, 3 and 6 mm.
     """
 
     marking_width: float = documented(
@@ -249,7 +251,9 @@ class SensorSpec:
     labelled: bool = documented(
         True, "", "the robot knows which marking it saw (the paper); false: it associates (gated)"
     )
-    sigma: float = documented(0.003, "m", "σ of the detected entry point across the marking's edge")
+    sigma: float = documented(
+        0.003, "m", "σ of the detected entry point across the marking's edge (our assumption)"
+    )
 
 
 @dataclass(frozen=True)
