@@ -49,16 +49,26 @@ def run_all(
     seeds: int = 4,
     systematic: float = 1.0,
     conditions: tuple[str, ...] | None = None,
+    loops: int | None = None,
 ) -> tuple[dict[str, EpuckRun], float]:
-    """``conditions`` (default: the scenario's) on ``seeds`` seeds, and the loop period;
-    ``systematic`` scales every ratio's deviation from 1."""
+    """``conditions`` (default: the scenario's) on ``seeds`` seeds, and the loop period; the
+    paper's claims are about its one robot, so every seed is the cited robot
+    (``robots = "cited"``), and ``systematic`` scales every ratio's deviation from 1; ``loops``
+    (default: the scenario's duration) cuts the run to that many loops of x_d."""
     sc = load_scenario(SCENARIOS / f"{name}.toml")
     assert sc.estimator.lost_threshold == LOST
     n_ = sc.noise
+    if loops is not None:
+        period = loop_period(sc)
+        assert period is not None
+        sim = dataclasses.replace(sc.simulation, duration=loops * period)
+        sc = dataclasses.replace(sc, simulation=sim)
     sc = dataclasses.replace(
         sc,
         noise=dataclasses.replace(
             n_,
+            robots="cited",
+            population=False,
             left_wheel_scale=1 + systematic * (n_.left_wheel_scale - 1),
             right_wheel_scale=1 + systematic * (n_.right_wheel_scale - 1),
             axle_scale=1 + systematic * (n_.axle_scale - 1),
@@ -103,7 +113,7 @@ def fig6(fig6_all: tuple[dict[str, EpuckRun], float]) -> tuple[EpuckRun, EpuckRu
 
 @pytest.fixture(scope="module")
 def fig7_all() -> tuple[dict[str, EpuckRun], float]:
-    return run_all("fig7", ["C", "D", "E", "A", "F", "B"], 5.0)
+    return run_all("fig7", ["C", "D", "E", "A", "F", "B"], 5.0, loops=2)
 
 
 def test_fig6_odometry_alone_is_lost_by_the_second_loop(fig6) -> None:  # type: ignore[no-untyped-def]

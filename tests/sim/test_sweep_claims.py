@@ -41,6 +41,7 @@ chunk = 6
 "optimize.method" = "given"
 "schedule.sequence" = ["E", "N", "W", "S"]
 "schedule.dwell" = 4.7
+"noise.robots" = "cited"
 """
 NOISE = (
     COMMON
