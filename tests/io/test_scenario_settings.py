@@ -96,3 +96,31 @@ def test_bad_robots(noise: dict, estimator: dict | None, field: str, fragment: s
     assert info.value.field == field, str(info.value)
     assert fragment in info.value.message
     assert "\n" not in str(info.value)
+
+
+def test_goals_defaults_and_values() -> None:
+    doc = tomllib.loads(SMALL)
+    goals = parse_scenario(doc, "test.toml", "test").goals
+    assert (goals.within, goals.fraction) == (0.05, 0.9)
+    doc["goals"] = {"within": 0.03, "fraction": 0.95}
+    goals = parse_scenario(doc, "test.toml", "test").goals
+    assert (goals.within, goals.fraction) == (0.03, 0.95)
+
+
+@pytest.mark.parametrize(
+    ("goals", "field", "fragment"),
+    [
+        ({"within": 0.0}, "goals.within", "positive"),
+        ({"fraction": 1.5}, "goals.fraction", "at most 1"),
+        ({"fraction": "most"}, "goals.fraction", "number"),
+        ({"share": 0.9}, "goals.share", ""),
+    ],
+)
+def test_bad_goals(goals: dict, field: str, fragment: str) -> None:  # type: ignore[type-arg]
+    doc = tomllib.loads(SMALL)
+    doc["goals"] = goals
+    with pytest.raises(InputError) as info:
+        parse_scenario(doc, "test.toml", "test")
+    assert info.value.field == field, str(info.value)
+    assert fragment in info.value.message
+    assert "\n" not in str(info.value)
