@@ -94,8 +94,8 @@ def verdict(full: BandCheck, pose: BandCheck, final_p: float, nis_inside: bool |
     failed = []
     for name, check in (("full-state NEES", full), ("pose NEES", pose)):
         if not check.p_value >= TEST_LEVEL:
-            side = " (overconfident)" if check.above > 0.5 else ""
-            failed.append(f"{name} {check.inside:.0%} of time in band{side}")
+            side = ", overconfident" if check.above > 0.5 else ""
+            failed.append(f"{name} too rarely in its band{side}")
     if not final_p >= TEST_LEVEL:
         failed.append("final NEES not χ²(n)")
     if nis_inside is False:

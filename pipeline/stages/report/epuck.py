@@ -17,6 +17,7 @@ from ...plots.epuck import (
     loops_figure,
     nees_distribution_figure,
 )
+from ...sim.epuck_metrics_consistency import TEST_LEVEL
 from .loading import ScenarioResults
 from .section import RMS_INTERVAL_COLUMNS, Section, present
 
@@ -83,6 +84,7 @@ CONSISTENCY_COLUMNS = [
     "nis_mean",
     "nis_band_low",
     "nis_band_high",
+    "test_level",
     "verdict",
 ]
 
@@ -228,6 +230,7 @@ def epuck_section(results: list[ScenarioResults]) -> Section | None:
 def _consistency_tables(sec: Section, consistency: pd.DataFrame, summary: pd.DataFrame) -> None:
     """The consistency table of every scenario and condition and the goal table (from the
     summary rows that are not paired)."""
+    consistency = consistency.assign(test_level=TEST_LEVEL)  # the level of the verdicts
     sec.tables["epuck_consistency"] = consistency[present(consistency, CONSISTENCY_COLUMNS)]
     sec.tables["epuck_goal"] = goal_table(summary, consistency)
     sec.text += CONSISTENCY_TEXT
