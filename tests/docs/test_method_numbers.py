@@ -16,7 +16,6 @@ from pipeline.control.chase import DEFAULT_FADE
 from pipeline.control.lqr import chase_linear_model, lqr_gain
 from pipeline.estimation.compass import MAX_CONDITION, condition_number
 from pipeline.estimation.kernel_formulas import edge_geometry
-from pipeline.specs import EstimatorSpec
 from pipeline.stages.reference.statistics import METRICS, Z
 from pipeline.switching.heuristic import HeuristicOptions
 
@@ -50,12 +49,21 @@ def test_fig6_schedule_modes() -> None:
     assert modes == 187
 
 
-def test_pose_only_filter_loses_every_seed_of_fig6_and_fig7(summary: pd.DataFrame) -> None:
-    assert "fraction lost 1 in the reference summary" in flat(DIFFERENCES)
-    for scenario in ("fig6", "fig7"):
-        assert summary.loc[(scenario, "beam-updates"), "fraction_lost"] == 1.0
-        # "most seeds never do" with the self-calibrating filter
-        assert summary.loc[(scenario, "self-calibrating"), "fraction_lost"] < 0.5
+def test_the_dozen_loops_goal_is_declared_on_robots_from_the_prior() -> None:
+    """The differences page says fig6 and fig7 run a dozen loops on robots drawn from the prior
+    against thresholds declared in `[goals]`: the scenario files say so."""
+    from pipeline.io.scenario import load_scenario
+    from pipeline.sim.epuck_setup import loop_period
+
+    text = flat(DIFFERENCES)
+    assert '`[noise] robots = "prior"`' in text and "fig6 and fig7 both run a dozen loops" in text
+    for name in ("fig6", "fig7"):
+        sc = load_scenario(REPO / "scenarios" / f"{name}.toml")
+        period = loop_period(sc)
+        assert period is not None and round(sc.simulation.duration / period) == 12
+        assert sc.noise.robots == "prior"
+        raw = (REPO / "scenarios" / f"{name}.toml").read_text()
+        assert "[goals]" in raw and "within = 0.05" in raw and "fraction = 0.9" in raw
 
 
 def test_fig6_noise_sweep(sweeps: pd.DataFrame) -> None:
@@ -103,7 +111,6 @@ def test_code_constants_the_prose_names() -> None:
     assert "1 mm by default" in text and DEFAULT_FADE == 1e-3
     assert "condition number exceeds 100" in text and MAX_CONDITION == 100.0
     assert "four switches" in text and HeuristicOptions().switches_per_segment == 4
-    assert "at 5 cm" in text and EstimatorSpec().lost_threshold == 0.05
 
 
 # --------------------------------------------------------------------- docs/method
