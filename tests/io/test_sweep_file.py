@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -47,7 +48,9 @@ def test_shipped_sweeps_are_valid_and_level_one_is_the_base() -> None:
         sw = load_sweep(SCENARIOS / "sweeps" / f"{name}.toml", SCENARIOS)
         assert len(sw.points) == 7
         level = {p.values["noise_level"]: p.scenario for p in sw.points}
-        assert level[1.0].noise == sw.base.noise  # level 1 = the cited values of the base
+        # level 1 = the cited robot of the base, in every seed (robots = "cited")
+        cited = dataclasses.replace(sw.base.noise, robots="cited", population=False)
+        assert level[1.0].noise == cited
         assert level[0.0].noise.wheel_speed_sigma == 0.0
         assert level[0.0].noise.axle_scale == level[0.0].noise.left_wheel_scale == 1.0
         assert level[2.0].noise.wheel_speed_sigma == pytest.approx(
@@ -218,7 +221,7 @@ def test_the_replanning_sweeps_scale_the_base_noise_like_the_noise_sweeps() -> N
         same = {p.values["noise_level"]: p.scenario.noise for p in noise.points}
         assert sorted(levels) == [0.0, 1.0, 2.0]
         assert all(levels[lv] == same[lv] for lv in levels), name
-        assert levels[1.0] == sw.base.noise
+        assert levels[1.0] == dataclasses.replace(sw.base.noise, robots="cited", population=False)
 
 
 @pytest.mark.parametrize("bad", ["", "a b", "x/y"])

@@ -32,6 +32,9 @@ def optimal_loop() -> EpuckConfig:
     """fig6's world for 40 s without odometry or sensor noise, under the optimal switching times
     of a hand-written sequence (so that the offline schedule is optimal for its sequence)."""
     sc = load_scenario(SCENARIOS / "fig6.toml")
+    sc = dataclasses.replace(  # the cited robot in every seed
+        sc, noise=dataclasses.replace(sc.noise, robots="cited", population=False)
+    )
     _, desired = desired_trajectory(sc)
     t = np.arange(0, sc.simulation.duration + 1e-9, 0.032)
     desired = SampledTrajectory(t, desired.sample(t))
