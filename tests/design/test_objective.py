@@ -60,6 +60,7 @@ def test_crossings_are_the_engines_detections(short_run: tuple[EpuckConfig, Nomi
     quiet = dataclasses.replace(
         cfg,
         wheel_variance=0.0,
+        population=False,
         left_scale=1.0,
         right_scale=1.0,
         axle_scale=1.0,
