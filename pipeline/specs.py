@@ -154,6 +154,10 @@ class ScheduleSpec:
     )
 
 
+#: The values of ``[noise] robots``: where each seed's robot comes from (:class:`NoiseSpec`).
+ROBOT_SOURCES: tuple[str, ...] = ("prior", "cited", "population")
+
+
 @dataclass(frozen=True)
 class NoiseSpec:
     """Noise of the true motion (sec. V; the noiseless unicycle ignores it).
@@ -166,12 +170,21 @@ class NoiseSpec:
         every :data:`NOISE_CONVERSION_STEP` at :data:`NOISE_CONVERSION_SPEED`. The simulator uses
         its variance per distance, :attr:`wheel_variance_per_metre`; it does *not* follow
         ``simulation.dt``. (A scenario file may give either form; sweeps set this one.)
+    robots
+        Where each seed's robot comes from (:data:`ROBOT_SOURCES`). ``prior``: each seed is its
+        own robot, drawn from the self-calibrating filter's prior, its wheel ratios ~ N(1,
+        ``estimator.wheel_scale_sigma``) and axle ratio ~ N(1, ``estimator.axle_scale_sigma``)
+        (the scales and spreads below are not used); ``cited``: the one cited robot (the scales
+        below) in every seed; ``population``: each seed its own robot drawn as
+        ``scale + spread · ε``. Draws come from a random stream of their own, ε standard
+        normal clipped to ±3 (:data:`pipeline.sim.epuck_config.RATIO_CLIP`).
     left_wheel_scale, right_wheel_scale, axle_scale
         Systematic ratios of the true to the nominal left/right wheel radius and axle length
-        (the one cited robot; the population's mean when ``population`` is on).
+        (the one cited robot; the population's mean when ``robots = "population"``).
     population
-        Whether each seed is its own robot, its three ratios drawn (from a random stream of
-        their own) as ``scale + spread · ε``, ε standard normal clipped to ±3.
+        Whether each seed is its own robot (``robots`` is ``prior`` or ``population``). As a
+        key of a scenario file it is the older spelling of ``robots`` and, when given, decides
+        it: ``true`` is ``population``, ``false`` is ``cited``.
     wheel_scale_spread, axle_scale_spread
         The population's standard deviations of each wheel ratio (independent) and of the axle
         ratio (ratios, dimensionless).
@@ -189,8 +202,14 @@ class NoiseSpec:
         1.0, "", "true / nominal right wheel radius (systematic odometry error, sec. V)"
     )
     axle_scale: float = documented(1.0, "", "true / nominal axle length (sec. V)")
+    robots: str = documented(
+        "cited",
+        "",
+        "each seed's robot: `prior` (drawn from the filter's ratio prior), `cited` (the scales), "
+        "`population` (drawn as scale + spread · ε)",
+    )
     population: bool = documented(
-        False, "", "each seed is its own robot, its ratios drawn as scale + spread · ε"
+        False, "", "older spelling of robots, deciding it when given: true population, false cited"
     )
     wheel_scale_spread: float = documented(
         0.0, "", "the population's σ of each wheel ratio; below a third of the ratio"
@@ -218,7 +237,9 @@ class SensorSpec:
     is not reported; ``false_rate`` (1/s): false detections per second; ``labelled``: whether
     the robot knows which marking it saw (the paper's assumption) or must associate it;
     ``sigma`` (m): standard deviation of the entry point across the marking's edge (footprint and
-    threshold of an IR ground sensor, a few mm).
+    threshold of an IR ground sensor). Its default of 3 mm has no source: it is our assumption,
+    and the filters use the same value as their measurement σ; the shipped sweep
+    ``scenarios/sweeps/fig6-entry-spread.toml`` runs 1, 3 and 6 mm.
     """
 
     marking_width: float = documented(
@@ -230,7 +251,9 @@ class SensorSpec:
     labelled: bool = documented(
         True, "", "the robot knows which marking it saw (the paper); false: it associates (gated)"
     )
-    sigma: float = documented(0.003, "m", "σ of the detected entry point across the marking's edge")
+    sigma: float = documented(
+        0.003, "m", "σ of the detected entry point across the marking's edge (our assumption)"
+    )
 
 
 @dataclass(frozen=True)
@@ -267,6 +290,22 @@ class EstimatorSpec:
     )
     axle_scale_sigma: float = documented(
         0.0566, "", "self-calibrating prior σ of the axle ratio (the cited calibration)"
+    )
+
+
+@dataclass(frozen=True)
+class GoalsSpec:
+    """The e-puck experiments' goal, declared in the scenario before any result: sec. V's
+    "a useful estimate for a dozen loops" made measurable.
+
+    ``within`` (m): the largest position estimate error a robot may reach and still count;
+    ``fraction``: the least fraction of the robots (seeds) that must stay within it. The goal
+    is judged twice, over the whole run and from the end of the first loop on.
+    """
+
+    within: float = documented(0.05, "m", "largest estimate error of a robot that counts")
+    fraction: float = documented(
+        0.9, "", "least fraction of the robots within `within` for the goal to be reached"
     )
 
 
@@ -391,6 +430,7 @@ class Scenario:
     optimize: OptimizeSpec = field(default_factory=OptimizeSpec)
     sensor: SensorSpec = field(default_factory=SensorSpec)
     estimator: EstimatorSpec = field(default_factory=EstimatorSpec)
+    goals: GoalsSpec = field(default_factory=GoalsSpec)
 
     def landmark_index(self, name: str) -> int:
         """Index of the landmark called ``name``."""
@@ -430,13 +470,16 @@ def wheel_variance(speed_sigma: float) -> float:
 #: calibration of an e-puck); for a population, spreads equal to that robot's deviations from
 #: nominal (1.46 % per wheel, 5.66 % for the axle: our assumption, the one calibrated robot
 #: being all we know of how far e-pucks are from nominal); 5 mm / 3° initial placement error
-#: (our assumption for a robot placed by hand).
+#: (our assumption for a robot placed by hand). By default each seed's robot is drawn from the
+#: self-calibrating filter's prior (``robots = "prior"``), so that the filters' consistency
+#: tests apply to the robots simulated; the cited robot is the ``cited`` case.
 EPUCK_NOISE = NoiseSpec(
     wheel_speed_sigma=0.0289,
     left_wheel_scale=1.0146,
     right_wheel_scale=0.9854,
     axle_scale=1.0566,
-    population=False,
+    robots="prior",
+    population=True,
     wheel_scale_spread=0.0146,
     axle_scale_spread=0.0566,
     initial_position_sigma=0.005,

@@ -1,6 +1,7 @@
 """The settings of a scenario file: ``[robot]``, ``[control]``, ``[noise]``, ``[optimize]``,
-``[sensor]`` and ``[estimator]``, each with the defaults of its :mod:`pipeline.specs` class
-(the noise defaults are the robot model's, :data:`pipeline.robots.registry.ROBOTS`).
+``[sensor]``, ``[estimator]`` and ``[goals]``, each with the defaults of its
+:mod:`pipeline.specs` class (the noise defaults are the robot model's,
+:data:`pipeline.robots.registry.ROBOTS`).
 """
 
 from __future__ import annotations
@@ -14,8 +15,10 @@ from ..fields import FieldDoc
 from ..robots.registry import ROBOTS
 from ..specs import (
     OPTIMIZE_METHODS,
+    ROBOT_SOURCES,
     ControlSpec,
     EstimatorSpec,
+    GoalsSpec,
     NoiseSpec,
     OptimizeSpec,
     RobotSpec,
@@ -73,7 +76,9 @@ def read_noise(t: TableReader, model: str) -> NoiseSpec:
 
     The random wheel error is given either as ``wheel_variance_per_metre`` (m² per metre) or as
     ``wheel_speed_sigma``, the cited per-step form that :func:`wheel_variance` converts; it is
-    held as the latter.
+    held as the latter. ``robots`` is one of :data:`~pipeline.specs.ROBOT_SOURCES`; the older
+    key ``population``, when given, decides it (true: ``population``, false: ``cited``), so
+    that a sweep overriding ``noise.population`` means what it meant before ``robots``.
     """
     d = ROBOTS[model].default_noise
     per_metre, per_step = "wheel_variance_per_metre", "wheel_speed_sigma"
@@ -98,9 +103,13 @@ def read_noise(t: TableReader, model: str) -> NoiseSpec:
     ):
         if 3.0 * spreads[spread] >= scales[scale]:
             raise t.error(spread, f"must be below a third of {scale} (ratios stay positive)")
+    robots = t.string("robots", d.robots, choices=ROBOT_SOURCES)
+    if t.has("population"):
+        robots = "population" if t.boolean("population") else "cited"
     spec = NoiseSpec(
         wheel_speed_sigma=sigma,
-        population=t.boolean("population", d.population),
+        robots=robots,
+        population=robots != "cited",
         initial_position_sigma=t.number(
             "initial_position_sigma", d.initial_position_sigma, nonnegative=True
         ),
@@ -193,5 +202,16 @@ def read_estimator(t: TableReader) -> EstimatorSpec:
             "wheel_scale_sigma", d.wheel_scale_sigma, positive=True, high=0.5
         ),
         axle_scale_sigma=t.number("axle_scale_sigma", d.axle_scale_sigma, positive=True, high=0.5),
+    )
+    return t.finish(spec)
+
+
+def read_goals(t: TableReader) -> GoalsSpec:
+    """``[goals]``: the largest estimate error that counts (m) and the least fraction of robots
+    within it."""
+    d = GoalsSpec()
+    spec = GoalsSpec(
+        within=t.number("within", d.within, positive=True),
+        fraction=t.number("fraction", d.fraction, positive=True, high=1.0),
     )
     return t.finish(spec)

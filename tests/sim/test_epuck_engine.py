@@ -24,8 +24,12 @@ from ..conftest import SCENARIOS
 
 
 def loop_config(steps: int = 1500, **changes):  # type: ignore[no-untyped-def]
-    """fig6's world (three markings through one point) with a hand-written schedule."""
+    """fig6's world (three markings through one point) with a hand-written schedule, and the
+    cited robot in every seed (``robots = "cited"``) unless ``changes`` say otherwise."""
     sc = load_scenario(SCENARIOS / "fig6.toml")
+    sc = dataclasses.replace(
+        sc, noise=dataclasses.replace(sc.noise, robots="cited", population=False)
+    )
     _, ref = desired_trajectory(sc)
     t = np.arange(0, sc.simulation.duration + 1e-9, 0.032)
     ref = SampledTrajectory(t, ref.sample(t))
@@ -113,7 +117,14 @@ def test_results_do_not_depend_on_batching(condition: str) -> None:
     whole = run_epuck(cfg, seeds, condition)
     parts = [run_epuck(cfg, seeds[:2], condition), run_epuck(cfg, seeds[2:], condition)]
     joined = concat_runs(parts)
-    for name in ("position_error", "heading_error", "nees", "state", "state_variance"):
+    for name in (
+        "position_error",
+        "heading_error",
+        "nees",
+        "state",
+        "state_variance",
+        "state_nees",
+    ):
         assert np.array_equal(getattr(whole, name), getattr(joined, name)), name
     for i in range(len(seeds)):  # each seed's updates in order
         for run in (whole, joined):
