@@ -249,6 +249,10 @@ class EstimatorSpec:
     ``gate``: χ² (1 dof) gate for associating anonymous detections (6.63: 99 %);
     ``lost_threshold`` (m): estimate error above which a run counts as lost. Both wheel sigmas
     are turned into variances per distance like the noise's (:func:`wheel_variance`).
+    ``heading_variance`` (rad² per metre): the pose-only filters' heading random walk per metre
+    of mean wheel travel (eq. (C.7b) of docs/method/crossings.md); 0, the paper-like filter,
+    unless a scenario sets it (the tuned value comes from the tuning sweep,
+    :mod:`pipeline.sweeps.tuning`).
     """
 
     wheel_sigma: float = documented(
@@ -267,6 +271,9 @@ class EstimatorSpec:
     )
     axle_scale_sigma: float = documented(
         0.0566, "", "self-calibrating prior σ of the axle ratio (the cited calibration)"
+    )
+    heading_variance: float = documented(
+        0.0, "rad²/m", "heading random walk per metre the pose-only filters assume (eq. C.7b)"
     )
 
 

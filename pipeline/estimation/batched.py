@@ -55,6 +55,10 @@ class EstimatorModel:
         ``q_f`` (m² per metre): the variance per distance travelled of each wheel's travel error
         that the pose-only filters assume. They cannot represent the systematic errors and
         cover them with this larger random term (``estimator.wheel_sigma``).
+    heading_variance
+        ``q_θ`` (rad² per metre of mean wheel travel): the heading random walk the pose-only
+        filters add to their wheel term (eq. (C.7b) of docs/method/crossings.md;
+        ``estimator.heading_variance``, 0 unless a scenario sets it).
     calibrating_wheel_variance
         The same for the self-calibrating filter, whose state holds the systematic part: the
         cited random error only (``estimator.calibrating_wheel_sigma``).
@@ -68,6 +72,7 @@ class EstimatorModel:
     calibrating_wheel_variance: float = 0.0
     wheel_scale_sigma: float = 0.0
     axle_scale_sigma: float = 0.0
+    heading_variance: float = 0.0
 
 
 class BatchEstimator(ABC):

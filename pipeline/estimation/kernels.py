@@ -47,12 +47,20 @@ POSE = 0
 CALIBRATING = 1
 
 #: Entries of the model array (:func:`model_array`).
-MODEL_AXLE, MODEL_WHEEL_VARIANCE, MODEL_CALIBRATING_VARIANCE = 0, 1, 2
+MODEL_AXLE, MODEL_WHEEL_VARIANCE, MODEL_CALIBRATING_VARIANCE, MODEL_HEADING_VARIANCE = 0, 1, 2, 3
 
 
 def model_array(model: EstimatorModel) -> NDArray[np.float64]:
-    """The estimator model as the kernels read it: ``(L (m), q_f, q_c (m² per metre))``."""
-    return np.array([model.axle_length, model.wheel_variance, model.calibrating_wheel_variance])
+    """The estimator model as the kernels read it: ``(L (m), q_f, q_c (m² per metre),
+    q_θ (rad² per metre))``."""
+    return np.array(
+        [
+            model.axle_length,
+            model.wheel_variance,
+            model.calibrating_wheel_variance,
+            model.heading_variance,
+        ]
+    )
 
 
 class KernelArrays(NamedTuple):
@@ -100,14 +108,16 @@ def pose_predict(arrays: KernelArrays, dl: float, dr: float) -> None:
     ``y⁺ = y + Δs sin θ_m``, ``θ⁺ = θ + Δθ`` with ``θ_m = θ + Δθ/2``, and
     ``P⁺ = F P Fᵀ + G Σ Gᵀ`` (:func:`~pipeline.estimation.pose_filters.predict_covariance6`),
     Σ the covariance of (Δs, Δθ) from independent wheel errors of variance ``q_f |d|``
-    (m² per metre). ``x`` (3,), ``P`` (3, 3) symmetric; ``motion`` receives (Δs, Δθ).
+    (m² per metre) and the heading random walk ``q_θ (|d_l| + |d_r|)/2`` (rad² per metre;
+    eqs. (C.7)-(C.7b) of docs/method/crossings.md). ``x`` (3,), ``P`` (3, 3) symmetric;
+    ``motion`` receives (Δs, Δθ).
     """
     model, x, P = arrays.model, arrays.x, arrays.P
-    L, q = model[MODEL_AXLE], model[MODEL_WHEEL_VARIANCE]
+    L, q, qh = model[MODEL_AXLE], model[MODEL_WHEEL_VARIANCE], model[MODEL_HEADING_VARIANCE]
     ds, dth = 0.5 * (dl + dr), (dr - dl) / L
     th_m = x[2] + 0.5 * dth
     c, s = np.cos(th_m), np.sin(th_m)
-    sss, sst, stt = wheel_noise_entries(dl, dr, L, q)
+    sss, sst, stt = wheel_noise_entries(dl, dr, L, q, qh)
     p00, p01, p02, p11, p12, p22 = midpoint_covariance(
         P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2], c, s, ds, sss, sst, stt
     )

@@ -18,7 +18,8 @@ driver's pose increments and the nominal axle ``L``). The true motion is
 
 with ``k = (1, 1, 1)`` for the three-state filter. Each wheel's travel has a zero-mean error
 of variance ``q_d |d| + q_t Δt`` (m²; ``q_d`` per metre of its own travel, ``q_t`` per second
-whatever the motion), independent between wheels and steps, propagated through the Jacobian;
+whatever the motion), independent between wheels and steps, propagated through the Jacobian,
+and the turn ``Δθ`` a heading random walk of ``q_θ (|d_l| + |d_r|)/2`` (eq. (C.7b));
 the scales of the six-state filter take a random walk of variance ``q_k |Δs|`` each.
 
 **Beam update** (eqs. 5-7 generalized to a sensor off the robot's centre). A boundary segment
@@ -59,11 +60,15 @@ class OdometryNoise:
         ``q_t``: variance of a wheel's travel error per second (m² per s).
     scale_per_metre
         ``q_k``: random-walk variance of each scale ratio per metre travelled (1/m).
+    heading_per_metre
+        ``q_θ``: heading random walk per metre of mean wheel travel (rad² per m), added to
+        ``Var Δθ`` (eq. (C.7b) of docs/method/crossings.md).
     """
 
     per_metre: float
     per_second: float = 0.0
     scale_per_metre: float = 0.0
+    heading_per_metre: float = 0.0
 
 
 class Travel(NamedTuple):
@@ -167,6 +172,10 @@ def predict(
     )
     Q = np.zeros((n, n))
     Q[:3, :3] = G @ wheel @ G.T
+    # the heading random walk enters as noise on Δθ: M[:, 1] q_θ (|d_l| + |d_r|)/2 M[:, 1]ᵀ
+    Q[:3, :3] += np.outer(M[:, 1], M[:, 1]) * (
+        noise.heading_per_metre * 0.5 * (abs(d_l) + abs(d_r))
+    )
     if calibrating:
         Q[3:, 3:] = np.eye(3) * noise.scale_per_metre * abs(ds)
     return new, F @ P @ F.T + Q

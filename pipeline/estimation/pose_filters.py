@@ -6,13 +6,18 @@ nominal axle ``L``, ``Δs = (d_l + d_r)/2`` and ``Δθ = (d_r − d_l)/L``, and 
 
     x⁺ = x + Δs cos θ_m,   y⁺ = y + Δs sin θ_m,   θ⁺ = θ + Δθ,   θ_m = θ + Δθ/2.
 
-The filter's wheel model (:attr:`EstimatorModel.wheel_variance`, ``q_f``, m² per metre) gives
+The filter's process noise has two terms, both per distance travelled and so independent of the
+step ``dt``. The wheel model (:attr:`EstimatorModel.wheel_variance`, ``q_f``, m² per metre) gives
 each wheel's travel an independent error of variance ``q_l = q_f |d_l|``, ``q_r = q_f |d_r|``,
-so ``Var Δs = (q_l + q_r)/4``, ``Var Δθ = (q_l + q_r)/L²``, ``Cov(Δs, Δθ) = (q_r − q_l)/(2L)``,
-propagated as ``P⁺ = F P Fᵀ + G Σ Gᵀ`` with ``F = ∂(x⁺, y⁺, θ⁺)/∂(x, y, θ)`` and
+so ``Var Δs = (q_l + q_r)/4``, ``Var Δθ = (q_l + q_r)/L²``, ``Cov(Δs, Δθ) = (q_r − q_l)/(2L)``;
+a heading random walk (:attr:`EstimatorModel.heading_variance`, ``q_θ``, rad² per metre) adds
+``q_θ (|d_l| + |d_r|)/2`` to ``Var Δθ`` (eq. (C.7b)), the room a pose-only filter gives the
+systematic heading drift it cannot represent. The pair is tuned by a declared rule
+(:mod:`pipeline.sweeps.tuning`; docs/method/consistency.md). Σ is propagated as
+``P⁺ = F P Fᵀ + G Σ Gᵀ`` with ``F = ∂(x⁺, y⁺, θ⁺)/∂(x, y, θ)`` and
 ``G = ∂(x⁺, y⁺, θ⁺)/∂(Δs, Δθ)`` (:func:`predict_covariance6`; eqs. (C.4)-(C.8) of
-docs/method/crossings.md). Dead reckoning propagates the
-covariance too (it is what its NEES is measured against) and never updates.
+docs/method/crossings.md). Dead reckoning propagates the covariance too (it is what its NEES
+is measured against) and never updates.
 
 **Update** (``beam-updates``): the scalar extended Kalman update of eq. (7) generalized
 (:func:`pipeline.estimation.batched.kalman_update`, Joseph form, eq. (C.12) of
@@ -47,10 +52,12 @@ from .kernel_formulas import midpoint_covariance, wheel_noise_entries
 from .odometry_filters import Travel
 
 
-def wheel_noise_covariance(dl: Array, dr: Array, axle: float, q: float) -> Array:
+def wheel_noise_covariance(dl: Array, dr: Array, axle: float, q: float, qh: float = 0.0) -> Array:
     """The covariance (S, 2, 2) of ``(Δs, Δθ)`` for wheel travels ``dl``, ``dr`` (m, (S,)):
-    independent wheel errors of variance ``q |d|`` (``q`` in m² per metre, ``axle`` in m)."""
-    sss, sst, stt = wheel_noise_entries(dl, dr, axle, q)
+    independent wheel errors of variance ``q |d|`` (``q`` in m² per metre, ``axle`` in m) and a
+    heading random walk of ``qh`` rad² per metre of mean wheel travel (eqs. (C.7)-(C.7b) of
+    docs/method/crossings.md)."""
+    sss, sst, stt = wheel_noise_entries(dl, dr, axle, q, qh)
     out = np.empty((dl.shape[0], 2, 2))
     out[:, 0, 0] = sss
     out[:, 1, 1] = stt
@@ -90,11 +97,13 @@ class _PoseFilter(BatchEstimator):
 
     def predict(self, dl: Array, dr: Array) -> None:
         L, q = self.model.axle_length, self.model.wheel_variance
+        qh = self.model.heading_variance
         ds, dth = 0.5 * (dl + dr), (dr - dl) / L
         est = self._pose
         th_m = est[:, 2] + 0.5 * dth
         cm, sm = np.cos(th_m), np.sin(th_m)
-        self.P6 = predict_covariance6(self.P6, cm, sm, ds, *wheel_noise_entries(dl, dr, L, q))
+        sigma = wheel_noise_entries(dl, dr, L, q, qh)
+        self.P6 = predict_covariance6(self.P6, cm, sm, ds, *sigma)
         self._pose = np.stack([est[:, 0] + ds * cm, est[:, 1] + ds * sm, est[:, 2] + dth], axis=1)
         self._ds, self._dth = ds, dth
 
@@ -166,7 +175,10 @@ class FilterpyPoseFilter:
     def predict(self, dl: float, dr: float) -> None:
         L = self.model.axle_length
         ds, dth = 0.5 * (dl + dr), (dr - dl) / L
-        cov = wheel_noise_covariance(np.array([dl]), np.array([dr]), L, self.model.wheel_variance)
+        m = self.model
+        cov = wheel_noise_covariance(
+            np.array([dl]), np.array([dr]), L, m.wheel_variance, m.heading_variance
+        )
         self.ekf.predict(ds, dth, var_ds=0.0, var_dth=0.0, noise_cov=cov[0])
         self._motion = (ds, dth)
 

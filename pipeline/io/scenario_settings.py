@@ -193,5 +193,8 @@ def read_estimator(t: TableReader) -> EstimatorSpec:
             "wheel_scale_sigma", d.wheel_scale_sigma, positive=True, high=0.5
         ),
         axle_scale_sigma=t.number("axle_scale_sigma", d.axle_scale_sigma, positive=True, high=0.5),
+        heading_variance=t.number(
+            "heading_variance", d.heading_variance, nonnegative=True, high=1.0
+        ),
     )
     return t.finish(spec)

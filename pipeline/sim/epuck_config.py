@@ -124,6 +124,9 @@ class EpuckConfig:
         The estimator's model: the per-wheel travel variance per distance the pose-only
         filters assume (m² per metre, the same model as the world's random error), and the χ²
         gate for associating anonymous detections.
+    filter_heading_variance
+        The pose-only filters' heading random walk (rad² per metre of mean wheel travel;
+        eq. (C.7b) of docs/method/crossings.md).
     lost_threshold
         Estimate position error (m) above which a run counts as lost.
     conditions
@@ -172,6 +175,7 @@ class EpuckConfig:
     wheel_scale_sigma: float
     axle_scale_sigma: float
     replan: ReplanSpec | None
+    filter_heading_variance: float = 0.0
 
     def entry_thresholds(self, normals: NDArray[np.float64]) -> NDArray[np.float64]:
         """Half widths (m) at which entries with entry normals ``normals`` are detected.
@@ -201,6 +205,7 @@ class EpuckConfig:
             calibrating_wheel_variance=self.calibrating_wheel_variance,
             wheel_scale_sigma=self.wheel_scale_sigma,
             axle_scale_sigma=self.axle_scale_sigma,
+            heading_variance=self.filter_heading_variance,
         )
 
     @property

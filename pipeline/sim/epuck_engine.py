@@ -169,10 +169,14 @@ def odometry_noise(
     The filter's wheel model is the world's, with its own ``q_f = cfg.filter_wheel_variance``
     (m² per metre): independent wheel errors of variance ``q_l = q_f |d_l|``,
     ``q_r = q_f |d_r|``, so ``Var Δs = (q_l + q_r)/4``, ``Var Δθ = (q_l + q_r)/L²`` and
-    ``Cov(Δs, Δθ) = (q_r − q_l)/(2L)``
-    (:func:`pipeline.estimation.pose_filters.wheel_noise_covariance`).
+    ``Cov(Δs, Δθ) = (q_r − q_l)/(2L)``, plus the heading random walk
+    ``q_θ (|d_l| + |d_r|)/2`` on ``Var Δθ`` (``q_θ = cfg.filter_heading_variance``, rad² per
+    metre; eqs. (C.7)-(C.7b) of docs/method/crossings.md,
+    :func:`pipeline.estimation.pose_filters.wheel_noise_covariance`).
     """
-    return wheel_noise_covariance(dl, dr, cfg.params.axle_length, cfg.filter_wheel_variance)
+    return wheel_noise_covariance(
+        dl, dr, cfg.params.axle_length, cfg.filter_wheel_variance, cfg.filter_heading_variance
+    )
 
 
 class InitialEstimate(NamedTuple):

@@ -40,6 +40,7 @@ RENAMED = {
     "right_wheel_scale": "right_scale",
     "initial_position_sigma": "init_position_sigma",
     "initial_heading_sigma": "init_heading_sigma",
+    "heading_variance": "filter_heading_variance",
 }
 #: The per-step multiplicative wheel σ of the specs, which the config holds as variances per
 #: metre (:func:`pipeline.specs.wheel_variance`): ``{spec field: config field}``.
