@@ -255,7 +255,11 @@ def check_reference_cmd(
     from pipeline.stages.reference import ReferencePaths, check_reference
 
     paths = ReferencePaths(
-        reference, reference_runs, sweep_reference if sweeps else None, schedules
+        reference,
+        reference_runs,
+        sweep_reference if sweeps else None,
+        schedules,
+        ctx.obj.scenarios if sweeps else None,
     )
     result = check_reference(stage_context(ctx), paths, update=update)
     if update:

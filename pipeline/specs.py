@@ -252,7 +252,9 @@ class EstimatorSpec:
     ``heading_variance`` (rad² per metre): the pose-only filters' heading random walk per metre
     of mean wheel travel (eq. (C.7b) of docs/method/crossings.md); 0, the paper-like filter,
     unless a scenario sets it (the tuned value comes from the tuning sweep,
-    :mod:`pipeline.sweeps.tuning`).
+    :mod:`pipeline.sweeps.tuning`). ``untuned_wheel_sigma``: the wheel σ of the untuned,
+    paper-like pose filter ``beam-updates-untuned`` (no heading random walk; 0.05, the value
+    the pose-only filters assumed before they were tuned).
     """
 
     wheel_sigma: float = documented(
@@ -274,6 +276,9 @@ class EstimatorSpec:
     )
     heading_variance: float = documented(
         0.0, "rad²/m", "heading random walk per metre the pose-only filters assume (eq. C.7b)"
+    )
+    untuned_wheel_sigma: float = documented(
+        0.05, "", "per-wheel speed noise of the untuned, paper-like `beam-updates-untuned`"
     )
 
 

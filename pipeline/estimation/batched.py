@@ -27,7 +27,7 @@ same seeds and require them to agree to 1e-9. Estimators are picked by name from
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import ClassVar, NamedTuple, Protocol
 
 import numpy as np
@@ -59,6 +59,10 @@ class EstimatorModel:
         ``q_θ`` (rad² per metre of mean wheel travel): the heading random walk the pose-only
         filters add to their wheel term (eq. (C.7b) of docs/method/crossings.md;
         ``estimator.heading_variance``, 0 unless a scenario sets it).
+    untuned_wheel_variance
+        The wheel term (m² per metre) of the untuned, paper-like pose-only filter
+        (``beam-updates-untuned``; ``estimator.untuned_wheel_sigma``), which has no heading
+        random walk (:meth:`untuned`).
     calibrating_wheel_variance
         The same for the self-calibrating filter, whose state holds the systematic part: the
         cited random error only (``estimator.calibrating_wheel_sigma``).
@@ -73,6 +77,12 @@ class EstimatorModel:
     wheel_scale_sigma: float = 0.0
     axle_scale_sigma: float = 0.0
     heading_variance: float = 0.0
+    untuned_wheel_variance: float = 0.0
+
+    def untuned(self) -> EstimatorModel:
+        """The paper-like pose-only model of ``beam-updates-untuned``: the wheel term
+        :attr:`untuned_wheel_variance` alone, no heading random walk."""
+        return replace(self, wheel_variance=self.untuned_wheel_variance, heading_variance=0.0)
 
 
 class BatchEstimator(ABC):
@@ -96,6 +106,14 @@ class BatchEstimator(ABC):
     replans
         Whether the controller re-plans its schedule after this estimator's updates
         (:mod:`pipeline.sim.epuck_replanning`).
+    plan_ratios
+        For a re-planning estimator, the wheel and axle ratios its re-plans predict with:
+        ``"estimated"`` (the state's ratio estimates when it has them, else nominal),
+        ``"nominal"`` (eq. (1)'s kinematics whatever the state holds) or ``"true"`` (each
+        robot's true ratios: the ablation's oracle, :func:`pipeline.sim.epuck_engine.plan_state`).
+    by_default
+        Whether scenarios run it unless their conditions say otherwise (false: an extra that
+        a scenario names, such as ``beam-updates-untuned``).
     state_names
         Names of the state's entries, the pose first.
     """
@@ -103,6 +121,8 @@ class BatchEstimator(ABC):
     name: ClassVar[str]
     uses_detections: ClassVar[bool] = True
     replans: ClassVar[bool] = False
+    by_default: ClassVar[bool] = True
+    plan_ratios: ClassVar[str] = "estimated"
     state_names: ClassVar[tuple[str, ...]] = POSE_NAMES
 
     @abstractmethod

@@ -37,7 +37,7 @@ from ..numba_cache import use_numba_cache
 from .batched import Array, BatchEstimator, EstimatorModel
 from .kernel_formulas import midpoint_covariance_jit as midpoint_covariance
 from .kernel_formulas import wheel_noise_entries_jit as wheel_noise_entries
-from .pose_filters import BeamEKF, DeadReckoning
+from .pose_filters import BeamEKF, DeadReckoning, UntunedBeamEKF
 from .self_calibrating import SelfCalibratingEKF, initial_state
 
 use_numba_cache()  # before the first cached compiled function (pipeline.numba_cache)
@@ -302,11 +302,15 @@ class EstimatorKernel:
         The branch of :func:`predict` and :func:`update`.
     initial
         ``(model, poses (S, 3), pose covariance (3, 3)) → (states (S, n), covariance (n, n))``.
+    model
+        The estimator's own model from the scenario's (as the batched class's constructor
+        derives it: :meth:`EstimatorModel.untuned` for ``beam-updates-untuned``).
     """
 
     estimator: type[BatchEstimator]
     code: int
     initial: Callable[[EstimatorModel, Array, Array], tuple[Array, Array]]
+    model: Callable[[EstimatorModel], EstimatorModel] = lambda m: m
 
     @property
     def name(self) -> str:
@@ -320,6 +324,7 @@ KERNELS: dict[str, EstimatorKernel] = {
     for k in (
         EstimatorKernel(DeadReckoning, POSE, _pose_initial),
         EstimatorKernel(BeamEKF, POSE, _pose_initial),
+        EstimatorKernel(UntunedBeamEKF, POSE, _pose_initial, EstimatorModel.untuned),
         EstimatorKernel(SelfCalibratingEKF, CALIBRATING, initial_state),
     )
 }

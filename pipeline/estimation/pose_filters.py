@@ -156,6 +156,19 @@ class BeamEKF(_PoseFilter):
     name: ClassVar[str] = "beam-updates"
 
 
+class UntunedBeamEKF(BeamEKF):
+    """``beam-updates-untuned``: the beam-update filter with the untuned, paper-like process
+    noise (:meth:`EstimatorModel.untuned`: the wheel term ``estimator.untuned_wheel_sigma``
+    alone, no heading random walk). It is kept as a labelled extra condition beside the tuned
+    ``beam-updates``, the baseline of every comparison."""
+
+    name: ClassVar[str] = "beam-updates-untuned"
+    by_default: ClassVar[bool] = False
+
+    def __init__(self, model: EstimatorModel, pose: Array, pose_covariance: Array) -> None:
+        super().__init__(model.untuned(), pose, pose_covariance)
+
+
 class FilterpyPoseFilter:
     """Single-run form of both pose-only filters on filterpy's ``ExtendedKalmanFilter``.
 
@@ -200,3 +213,11 @@ class FilterpyPoseFilter:
     def update(self, line: ArrayLike, offset: ArrayLike, r: float, z: float) -> tuple[float, float]:
         self.ekf.update(line, offset, r=r, z=z)
         return float(self.ekf.ekf.y[0, 0]), float(self.ekf.ekf.S[0, 0])
+
+
+def filterpy_untuned(
+    model: EstimatorModel, pose: Array, pose_covariance: Array
+) -> FilterpyPoseFilter:
+    """The single-run form of ``beam-updates-untuned``: :class:`FilterpyPoseFilter` on
+    :meth:`EstimatorModel.untuned`."""
+    return FilterpyPoseFilter(model.untuned(), pose, pose_covariance)

@@ -13,8 +13,20 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from .batched import Array, BatchEstimator, EstimatorModel, SingleEstimator
-from .pose_filters import BeamEKF, DeadReckoning, FilterpyPoseFilter
-from .replanning_estimators import ReplanningBeamEKF, ReplanningCalibratingEKF
+from .pose_filters import (
+    BeamEKF,
+    DeadReckoning,
+    FilterpyPoseFilter,
+    UntunedBeamEKF,
+    filterpy_untuned,
+)
+from .replanning_estimators import (
+    ReplanningBeamEKF,
+    ReplanningCalibratingEKF,
+    ReplanningCalibratingNominalEKF,
+    ReplanningCalibratingTrueEKF,
+    ReplanningTrueBeamEKF,
+)
 from .self_calibrating import FilterpySelfCalibrating, SelfCalibratingEKF
 
 
@@ -34,17 +46,24 @@ class Entry:
 ENTRIES: tuple[Entry, ...] = (
     Entry(DeadReckoning, FilterpyPoseFilter),
     Entry(BeamEKF, FilterpyPoseFilter),
+    Entry(UntunedBeamEKF, filterpy_untuned),
     Entry(SelfCalibratingEKF, FilterpySelfCalibrating),
     Entry(ReplanningBeamEKF, FilterpyPoseFilter),
     Entry(ReplanningCalibratingEKF, FilterpySelfCalibrating),
+    Entry(ReplanningTrueBeamEKF, FilterpyPoseFilter),
+    Entry(ReplanningCalibratingNominalEKF, FilterpySelfCalibrating),
+    Entry(ReplanningCalibratingTrueEKF, FilterpySelfCalibrating),
 )
 
 #: Name → entry, in the order tables list the conditions.
 ESTIMATORS: dict[str, Entry] = {e.name: e for e in ENTRIES}
 
 #: The conditions a scenario runs unless its ``[estimator] conditions`` says otherwise: every
-#: estimator but re-planning (a re-plan per update costs milliseconds; scenarios ask for it).
-DEFAULT_CONDITIONS: tuple[str, ...] = tuple(e.name for e in ENTRIES if not e.batched.replans)
+#: estimator but re-planning (a re-plan per update costs milliseconds; scenarios ask for it)
+#: and the extras a scenario names (``BatchEstimator.by_default`` false: the untuned filter).
+DEFAULT_CONDITIONS: tuple[str, ...] = tuple(
+    e.name for e in ENTRIES if not e.batched.replans and e.batched.by_default
+)
 
 
 def estimator(name: str) -> Entry:

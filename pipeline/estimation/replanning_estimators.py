@@ -10,6 +10,13 @@ seed's current wheel and axle ratio estimates (the calibrated kinematics of
 :class:`pipeline.control.chase.BodyKinematics`), those of ``replanning`` with the nominal eq. (1).
 Both are opt-in (a re-plan per update costs milliseconds): they are not among the default
 conditions.
+
+The re-planning ablation (``scenarios/sweeps/fig6-ablation.toml``) separates re-planning from
+knowing the kinematics with three more conditions that differ from these two only in the
+ratios the re-plans predict with (:attr:`~pipeline.estimation.batched.BatchEstimator.plan_ratios`):
+``replanning-true`` (pose-only filter, each robot's true ratios),
+``replanning-calibrating-nominal`` (self-calibrating filter, nominal kinematics) and
+``replanning-calibrating-true`` (self-calibrating filter, true ratios).
 """
 
 from __future__ import annotations
@@ -35,3 +42,30 @@ class ReplanningCalibratingEKF(SelfCalibratingEKF):
 
     name: ClassVar[str] = "replanning-calibrating"
     replans: ClassVar[bool] = True
+
+
+class ReplanningTrueBeamEKF(BeamEKF):
+    """``replanning-true``: the pose-only filter and a re-planning controller whose modes move
+    with the robot's true wheel and axle ratios (an oracle calibration)."""
+
+    name: ClassVar[str] = "replanning-true"
+    replans: ClassVar[bool] = True
+    plan_ratios: ClassVar[str] = "true"
+
+
+class ReplanningCalibratingNominalEKF(SelfCalibratingEKF):
+    """``replanning-calibrating-nominal``: the self-calibrating filter and a re-planning
+    controller on nominal kinematics (its ratio estimates unused by the plan)."""
+
+    name: ClassVar[str] = "replanning-calibrating-nominal"
+    replans: ClassVar[bool] = True
+    plan_ratios: ClassVar[str] = "nominal"
+
+
+class ReplanningCalibratingTrueEKF(SelfCalibratingEKF):
+    """``replanning-calibrating-true``: the self-calibrating filter and a re-planning
+    controller on the robot's true ratios (an oracle calibration)."""
+
+    name: ClassVar[str] = "replanning-calibrating-true"
+    replans: ClassVar[bool] = True
+    plan_ratios: ClassVar[str] = "true"

@@ -196,5 +196,8 @@ def read_estimator(t: TableReader) -> EstimatorSpec:
         heading_variance=t.number(
             "heading_variance", d.heading_variance, nonnegative=True, high=1.0
         ),
+        untuned_wheel_sigma=t.number(
+            "untuned_wheel_sigma", d.untuned_wheel_sigma, nonnegative=True, high=1.0
+        ),
     )
     return t.finish(spec)

@@ -260,7 +260,7 @@ def _start(
     draws = [_SeedDraws(seed, M, cfg.population, sensing) for seed in seeds]
     ratios = np.stack(cfg.robot_ratios(_rows([d.ratio_normals for d in draws], 3)), axis=1)
     est0, p0 = initial_estimate(cfg, _rows([d.initial for d in draws], 3))
-    model = cfg.estimator_model()
+    model = kernel.model(cfg.estimator_model())
     s0, P0 = kernel.initial(model, est0, p0)
     model_row = _f64(model_array(model))
     kernels = [KernelArrays(model_row, _f64(x), _f64(P0), np.zeros(2), work) for x in s0]

@@ -127,6 +127,8 @@ class EpuckConfig:
     filter_heading_variance
         The pose-only filters' heading random walk (rad² per metre of mean wheel travel;
         eq. (C.7b) of docs/method/crossings.md).
+    untuned_wheel_variance
+        The wheel term of the untuned, paper-like ``beam-updates-untuned`` (m² per metre).
     lost_threshold
         Estimate position error (m) above which a run counts as lost.
     conditions
@@ -176,6 +178,7 @@ class EpuckConfig:
     axle_scale_sigma: float
     replan: ReplanSpec | None
     filter_heading_variance: float = 0.0
+    untuned_wheel_variance: float = 0.0
 
     def entry_thresholds(self, normals: NDArray[np.float64]) -> NDArray[np.float64]:
         """Half widths (m) at which entries with entry normals ``normals`` are detected.
@@ -206,6 +209,7 @@ class EpuckConfig:
             wheel_scale_sigma=self.wheel_scale_sigma,
             axle_scale_sigma=self.axle_scale_sigma,
             heading_variance=self.filter_heading_variance,
+            untuned_wheel_variance=self.untuned_wheel_variance,
         )
 
     @property

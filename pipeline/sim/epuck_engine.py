@@ -204,6 +204,28 @@ def replanner(cfg: EpuckConfig, seeds: int) -> Replanner:
     return Replanner(cfg, seeds)
 
 
+def plan_state(
+    plan_ratios: str, state: NDArray[np.float64], ratios: RobotRatios
+) -> NDArray[np.float64]:
+    """The state a re-plan starts from and predicts with (:class:`Replanner` reads the ratios
+    ``(k_l, k_r, k_b)`` from columns 3-5 when there are six): the estimator's state
+    (``"estimated"``), its pose alone (``"nominal"``: eq. (1)'s kinematics), or its pose with
+    each seed's true ratios (``"true"``). ``state`` (S, n), ``ratios`` (S,) each.
+
+    Raises
+    ------
+    ValueError
+        For another ``plan_ratios``.
+    """
+    if plan_ratios == "estimated":
+        return state
+    if plan_ratios == "nominal":
+        return state[:, :3]
+    if plan_ratios == "true":
+        return np.concatenate([state[:, :3], np.stack(ratios, axis=1)], axis=1)
+    raise ValueError(f"plan_ratios is 'estimated', 'nominal' or 'true', not {plan_ratios!r}")
+
+
 def run_epuck(
     cfg: EpuckConfig,
     seeds: list[np.random.SeedSequence],
@@ -257,7 +279,8 @@ def run_epuck(
         events = sensors.sense((k + 1) * cfg.dt, tx, ty, tth, uni)
         updated = updates.apply(events, k)
         if planner is not None and updated:
-            planner.after_updates(np.concatenate(updated), k, filt.state, *speeds)
+            state = plan_state(entry.batched.plan_ratios, filt.state, ratios)
+            planner.after_updates(np.concatenate(updated), k, state, *speeds)
         rec.log(k + 1, tx, ty, tth)
     rec.flush()
     return _result(condition, cfg, filt, rec, sensors, updates, planner, ratios)

@@ -25,6 +25,7 @@ from .epuck_engine import (
     Speeds,
     command_step,
     initial_estimate,
+    plan_state,
     replanner,
     sensor_positions,
     true_travel,
@@ -233,7 +234,8 @@ def run_filterpy_engine(
         if updates:
             apply_detections(filt, cfg, events, offsets, counts, nis)
         if planner is not None and len(nis) > n_updates:
-            planner.after_updates(np.zeros(1, dtype=np.intp), k, filt.state.reshape(1, -1), *speeds)
+            state = plan_state(entry.batched.plan_ratios, filt.state.reshape(1, -1), ratios)
+            planner.after_updates(np.zeros(1, dtype=np.intp), k, state, *speeds)
         out_truth.append(truth[0].copy())
         out_est.append(filt.pose.copy())
         out_cov.append(filt.pose_covariance.copy())

@@ -48,6 +48,7 @@ AS_VARIANCE = {
     "wheel_speed_sigma": "wheel_variance",
     "wheel_sigma": "filter_wheel_variance",
     "calibrating_wheel_sigma": "calibrating_wheel_variance",
+    "untuned_wheel_sigma": "untuned_wheel_variance",
 }
 
 

@@ -8,6 +8,7 @@ import zlib
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
+from scipy.stats import t as student_t
 
 from ..estimation.registry import ordered
 from ..sim.epuck_metrics import bootstrap_ci, condition_pairs
@@ -34,6 +35,20 @@ def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     center = (p + z * z / (2 * n)) / denom
     half = z / denom * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
     return (max(0.0, center - half), min(1.0, center + half))
+
+
+def paired_t_interval(d: NDArray[np.float64], level: float = 0.95) -> tuple[float, float, float]:
+    """Mean of the paired differences ``d`` (one per robot, the same robots in both arms) and
+    its Student-t interval ``d̄ ± t_{(1+level)/2}(n − 1) s/√n`` (eq. (R.4) of
+    docs/method/reference-check.md): exact for normal differences and fit for a few dozen
+    robots, unlike a percentile bootstrap. NaN for fewer than two finite differences; a zero
+    spread gives the degenerate interval ``[d̄, d̄]``."""
+    d = d[np.isfinite(d)]
+    if d.size < 2:
+        return (float("nan"), float("nan"), float("nan"))
+    mean = float(d.mean())
+    half = float(student_t.ppf(0.5 * (1.0 + level), d.size - 1) * d.std(ddof=1) / math.sqrt(d.size))
+    return (mean, mean - half, mean + half)
 
 
 def stats_generator(root: int, point: int, *labels: str) -> np.random.Generator:
@@ -142,7 +157,10 @@ def paired_summary(runs: pd.DataFrame, roots: dict[int, int]) -> pd.DataFrame:
     RMS (``rms_gain_m``) and of the tracking RMS against x_d (``tracking_rms_gain_m``), each
     median with a bootstrap 95 % interval, and the fractions of seeds where the condition did
     better (``better_fraction``, ``tracking_better_fraction``). Each pair and metric has its own
-    bootstrap generator (:func:`gain_generator`), fixed by the point and the pair's names."""
+    bootstrap generator (:func:`gain_generator`), fixed by the point and the pair's names.
+    Each gain also has its mean with a paired Student-t 95 % interval (``{gain}_mean``,
+    ``{gain}_t95_low``, ``{gain}_t95_high``; :func:`paired_t_interval`), the interval the
+    re-planning ablation reads."""
     rows = []
     for point, g in runs.groupby("point", sort=True):
         p = int(str(point))
@@ -163,5 +181,9 @@ def paired_summary(runs: pd.DataFrame, roots: dict[int, int]) -> pd.DataFrame:
                 row[f"{gain}_ci95_low"] = lo
                 row[f"{gain}_ci95_high"] = hi
                 row[better] = float((d > 0).mean()) if d.size else float("nan")
+                mean, tlo, thi = paired_t_interval(d)
+                row[f"{gain}_mean"] = mean
+                row[f"{gain}_t95_low"] = tlo
+                row[f"{gain}_t95_high"] = thi
             rows.append(row)
     return pd.DataFrame(rows)

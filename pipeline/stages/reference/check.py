@@ -20,16 +20,20 @@ from .comparison import compare_runs
 from .current import current_runs, current_schedules, current_sweep_runs
 from .schedules import compare_schedules, read_schedules, schedule_bytes
 from .statistics import KEYS, METRICS, SWEEP_KEYS, check_columns, summarize, summary_columns
+from .tuning import tuning_problems
 
 
 @dataclass(frozen=True)
 class ReferencePaths:
-    """Where the reference files are (``sweep_summary`` None: leave the sweeps out)."""
+    """Where the reference files are (``sweep_summary`` None: leave the sweeps out), and the
+    scenario directory whose files must carry the tuning sweeps' choices (None: leave the
+    tuning check out; :mod:`.tuning`)."""
 
     summary: Path = REFERENCE
     runs: Path = RUNS_REFERENCE
     sweep_summary: Path | None = SWEEP_REFERENCE
     schedules: Path = SCHEDULES
+    scenarios: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -97,7 +101,8 @@ def check_reference(
 ) -> ReferenceCheck:
     """Compare the current results with the committed references (or, with ``update``, rewrite
     them): the schedules first, then the e-puck scenarios (level and paired checks), then the
-    sweeps (level check) when ``paths.sweep_summary`` is set.
+    sweeps (level check) when ``paths.sweep_summary`` is set, then (``paths.scenarios`` set)
+    that each scenario file carries its tuning sweep's choice (:mod:`.tuning`).
 
     Raises
     ------
@@ -119,4 +124,6 @@ def check_reference(
             raise StageError("no sweep artifacts to compare: run 'beamtrack reproduce'")
         sweep_summary = _read_reference(paths.sweep_summary, [*SWEEP_KEYS, *summary_columns()])
         problems += compare_runs(sweeps, sweep_summary, None, keys=SWEEP_KEYS)
+    if paths.scenarios is not None:
+        problems += tuning_problems(ctx.store, paths.scenarios)
     return ReferenceCheck(planning=planning, mismatches=problems)
