@@ -39,8 +39,8 @@ def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
 
 def paired_t_interval(d: NDArray[np.float64], level: float = 0.95) -> tuple[float, float, float]:
     """Mean of the paired differences ``d`` (one per robot, the same robots in both arms) and
-    its Student-t interval ``d̄ ± t_{(1+level)/2}(n − 1) s/√n`` (eq. (R.4) of
-    docs/method/reference-check.md): exact for normal differences and fit for a few dozen
+    its Student-t interval ``d̄ ± t_{(1+level)/2}(n − 1) s/√n`` (eq. (E.7) of
+    docs/method/consistency.md): exact for normal differences and fit for a few dozen
     robots, unlike a percentile bootstrap. NaN for fewer than two finite differences; a zero
     spread gives the degenerate interval ``[d̄, d̄]``."""
     d = d[np.isfinite(d)]
@@ -186,4 +186,15 @@ def paired_summary(runs: pd.DataFrame, roots: dict[int, int]) -> pd.DataFrame:
                 row[f"{gain}_t95_low"] = tlo
                 row[f"{gain}_t95_high"] = thi
             rows.append(row)
+    if not rows:  # one condition: no pairs, but the table keeps its columns
+        return pd.DataFrame(columns=paired_columns())
     return pd.DataFrame(rows)
+
+
+def paired_columns() -> list[str]:
+    """The columns of :func:`paired_summary`'s table, in order."""
+    cols = ["point", "baseline", "condition", "seeds"]
+    for _, gain, better in PAIRED_METRICS:
+        cols += [f"{gain}_median", f"{gain}_ci95_low", f"{gain}_ci95_high", better]
+        cols += [f"{gain}_mean", f"{gain}_t95_low", f"{gain}_t95_high"]
+    return cols

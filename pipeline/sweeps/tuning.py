@@ -21,6 +21,9 @@ from numpy.typing import NDArray
 
 from ..sim.epuck_metrics_consistency import POSE_DOF, chi2_band
 
+#: A tuning sweep's name ends so (``fig6-tuning`` tunes ``fig6``); the condition it tunes.
+TUNING_SUFFIX = "-tuning"
+TUNED_CONDITION = "beam-updates"
 #: How a value was chosen: inside the band, or (no value inside) the first below its top.
 INSIDE, BELOW_TOP = "inside", "below-top"
 

@@ -16,14 +16,10 @@ from typing import Any
 
 from ...artifacts import ArtifactStore
 from ...io.scenario import find_scenario, load_scenario
-from ...sweeps.tuning import TuningChoice, choose_from_runs
+from ...sweeps.tuning import TUNED_CONDITION, TUNING_SUFFIX, TuningChoice, choose_from_runs
 from ..sweep import STAGE as SWEEP
 from ..sweep import read_sweep_spec, read_sweep_table
 from .current import newest_keys
-
-#: The suffix of a tuning sweep's name, and the condition it tunes.
-TUNING_SUFFIX = "-tuning"
-TUNED_CONDITION = "beam-updates"
 
 
 def tuning_sweeps(store: ArtifactStore) -> dict[str, str]:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from ...errors import StageError
 from ...plots.sweep import sweep_figures
+from ...plots.tuning import tuning_figure
+from ...sweeps.tuning import TUNED_CONDITION, TUNING_SUFFIX, choose_from_runs
 from ..context import StageContext
 from ..sweep import STAGE as SWEEP
 from ..sweep import read_sweep_spec, read_sweep_table
@@ -57,4 +59,10 @@ def sweeps_section(ctx: StageContext, names: list[str]) -> FoundSection | None:
         sec.tables[f"sweep_{name}"] = summary[["point", *axes, *present(summary, SWEEP_COLUMNS)]]
         sec.tables[f"sweep_{name}_paired"] = paired
         sec.figures.update(sweep_figures(name, summary, axes, paired))
+        if name.endswith(TUNING_SUFFIX) and axes:
+            runs = read_sweep_table(ctx.store, name, key, "runs")
+            choice = choose_from_runs(runs, axes[0], TUNED_CONDITION)
+            table = choice.table.assign(rule=choice.how)
+            sec.tables[f"tuning_{name.removesuffix(TUNING_SUFFIX)}"] = table
+            sec.figures[f"{name}-choice.png"] = tuning_figure(name, choice.table, axes[0])
     return FoundSection(sec, keys)
