@@ -83,6 +83,7 @@ nav:
       - Switching: results/switching.md
       - The e-puck experiments: results/epuck.md
       - Sweeps: results/sweeps.md
+      - Tuned baseline and ablation: results/baseline.md
       - Real robot data: results/real-robot-data.md
   - Where we differ from the paper: differences.md
   - API reference:

@@ -228,3 +228,28 @@ def test_sweep_name_rule(tmp_path: Path, bad: str) -> None:
         load_sweep(p, SCENARIOS)
     assert info.value.field == "name"
     assert info.value.message == "use letters, digits, '-', '_' or '.' only"
+
+
+def test_the_baseline_sweeps_parse() -> None:
+    """The tuning, misspecification and ablation sweeps: robots from the prior in every point,
+    tuning seeds disjoint from the evaluation ones."""
+    from pipeline.io.scenario import load_scenario
+    from pipeline.io.sweep_file import load_sweep
+
+    for name, points in (
+        ("fig6-tuning", 9),
+        ("fig7-tuning", 9),
+        ("fig6-misspecification", 5),
+        ("fig6-ablation", 1),
+    ):
+        sw = load_sweep(SCENARIOS / "sweeps" / f"{name}.toml", SCENARIOS)
+        assert len(sw.points) == points, name
+        for p in sw.points:
+            noise = p.scenario.noise
+            assert noise.population and noise.left_wheel_scale == 1.0 == noise.axle_scale
+            assert noise.wheel_scale_spread == 0.0146 and noise.axle_scale_spread == 0.0566
+            assert p.scenario.simulation.seeds >= 30
+        if name.endswith("-tuning"):
+            base = load_scenario(SCENARIOS / f"{name.removesuffix('-tuning')}.toml")
+            assert sw.points[0].scenario.simulation.seed != base.simulation.seed
+            assert sw.points[0].scenario.estimator.heading_variance == 0.0

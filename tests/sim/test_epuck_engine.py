@@ -67,7 +67,14 @@ def assert_agrees(batch: EpuckRun, i: int, ref: dict[str, Any]) -> None:
         assert ref[key] == arr[i], key
 
 
-@pytest.mark.parametrize("condition", list(ESTIMATORS))
+#: The conditions whose whole-run agreement is tested: every estimator but the ablation's
+#: re-planning variants, which differ from ``replanning`` and ``replanning-calibrating`` only
+#: in the ratios their re-plans read (``plan_state``; tests/sim/test_epuck_replanning.py runs
+#: them on a short run of both engines).
+AGREEMENT = [n for n, e in ESTIMATORS.items() if e.batched.plan_ratios == "estimated"]
+
+
+@pytest.mark.parametrize("condition", AGREEMENT)
 def test_batched_engine_agrees_with_the_single_run_form(condition: str) -> None:
     """Every registered estimator against its single-run form (filterpy), driven by the
     filterpy engine, on whole runs (1250 steps: the state is sampled at the last one)."""
@@ -85,7 +92,7 @@ def test_batched_engine_agrees_with_the_single_run_form(condition: str) -> None:
 
 
 @pytest.mark.parametrize(
-    "condition", [n for n, e in ESTIMATORS.items() if e.batched.uses_detections]
+    "condition", [n for n in AGREEMENT if ESTIMATORS[n].batched.uses_detections]
 )
 def test_anonymous_markings_agree_too_and_count_associations(condition: str) -> None:
     cfg = loop_config(steps=1200, labelled=False, false_rate=0.2, miss_probability=0.1)
@@ -98,7 +105,7 @@ def test_anonymous_markings_agree_too_and_count_associations(condition: str) -> 
     assert batch.rejected.sum() + batch.misassociated.sum() > 0
 
 
-@pytest.mark.parametrize("condition", list(ESTIMATORS))
+@pytest.mark.parametrize("condition", AGREEMENT)
 def test_results_do_not_depend_on_batching(condition: str) -> None:
     """Bit for bit, including updates of several seeds at once (misses and a population make
     the seeds' events differ) and the NEES, NIS and sampled state."""

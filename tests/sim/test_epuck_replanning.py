@@ -140,3 +140,51 @@ def test_on_the_true_ratios_replanning_tracks_better_than_on_nominal_modes(
     nominal = tracking_rms(run_epuck(cfg, seeds, "replanning").tracking_error)
     calibrated = tracking_rms(run_epuck(known, seeds, "replanning").tracking_error)
     assert calibrated[0] < 0.85 * nominal[0]  # measured 0.0630 against 0.0835 m
+
+
+def test_the_true_ratio_condition_replans_on_each_robots_true_ratios(
+    optimal_loop: EpuckConfig,
+) -> None:
+    """``replanning-true`` is ``replanning`` with the robot's own ratios given to the re-planner
+    (``plan_state``): on the cited robot it runs exactly as ``replanning`` with
+    ``ReplanSpec.ratios`` set to them; and the filterpy engine agrees with the batched one."""
+    from pipeline.sim.epuck_filterpy import run_filterpy_engine
+
+    kl, kr, kb = CITED_RATIOS
+    cfg = dataclasses.replace(
+        optimal_loop, left_scale=kl, right_scale=kr, axle_scale=kb, n_steps=600
+    )
+    assert cfg.replan is not None
+    known = dataclasses.replace(cfg, replan=dataclasses.replace(cfg.replan, ratios=CITED_RATIOS))
+    seeds = np.random.SeedSequence(6).spawn(1)
+    oracle = run_epuck(cfg, seeds, "replanning-true", record=(0,))
+    given = run_epuck(known, seeds, "replanning")
+    assert np.array_equal(oracle.tracking_error, given.tracking_error)
+    assert oracle.replans[0] > 0
+    ref = run_filterpy_engine(cfg, seeds[0], "replanning-true")
+    assert np.abs(ref["truth"] - oracle.recorded[0]["truth"]).max() < 1e-9
+
+
+def test_the_nominal_condition_ignores_the_ratio_estimates(optimal_loop: EpuckConfig) -> None:
+    """``replanning-calibrating-nominal`` plans on eq. (1) with the self-calibrating filter:
+    the path differs from ``replanning-calibrating``'s once the ratio estimates move, and
+    ``plan_state`` hands the re-planner the pose alone."""
+    from pipeline.sim.epuck_config import RobotRatios
+    from pipeline.sim.epuck_engine import plan_state
+
+    state = np.arange(12.0).reshape(2, 6)
+    ratios = RobotRatios(np.array([1.1, 1.2]), np.array([0.9, 0.8]), np.array([1.0, 1.05]))
+    assert np.array_equal(plan_state("nominal", state, ratios), state[:, :3])
+    assert np.array_equal(plan_state("estimated", state, ratios), state)
+    true = plan_state("true", state[:, :3], ratios)
+    assert np.array_equal(true[:, 3:], np.array([[1.1, 0.9, 1.0], [1.2, 0.8, 1.05]]))
+    with pytest.raises(ValueError, match="plan_ratios"):
+        plan_state("oracle", state, ratios)
+    kl, kr, kb = CITED_RATIOS
+    cfg = dataclasses.replace(
+        optimal_loop, left_scale=kl, right_scale=kr, axle_scale=kb, n_steps=600
+    )
+    seeds = np.random.SeedSequence(6).spawn(1)
+    a = run_epuck(cfg, seeds, "replanning-calibrating-nominal")
+    b = run_epuck(cfg, seeds, "replanning-calibrating")
+    assert a.replans[0] > 0 and not np.array_equal(a.tracking_error, b.tracking_error)

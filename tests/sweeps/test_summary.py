@@ -140,3 +140,44 @@ def test_the_tracking_statistics_leave_the_estimate_intervals_as_they_were() -> 
                 lo,
                 hi,
             )
+
+
+def test_paired_t_interval_is_the_student_t_interval_of_the_differences() -> None:
+    from scipy.stats import t as student_t
+
+    from pipeline.sweeps.summary import paired_t_interval
+
+    d = np.array([0.003, 0.001, 0.004, 0.002, 0.0025, 0.0015])
+    mean, lo, hi = paired_t_interval(d)
+    half = student_t.ppf(0.975, 5) * d.std(ddof=1) / np.sqrt(6)
+    assert mean == np.float64(d.mean())
+    assert (lo, hi) == (mean - half, mean + half)
+    assert np.isnan(paired_t_interval(np.array([1.0]))[0])
+    assert paired_t_interval(np.full(4, 0.5)) == (0.5, 0.5, 0.5)
+
+
+def test_the_paired_t_interval_pairs_robot_by_robot() -> None:
+    """Two conditions whose robots differ a lot among themselves but by the same 1 mm each:
+    paired, the interval is that 1 mm (the robot-to-robot spread cancels); unpaired (shuffled
+    seeds) it would straddle zero."""
+    rng = np.random.default_rng(4)
+    robots = rng.normal(0.05, 0.02, 30)
+    rows = [
+        {"point": 0, "condition": c, "seed": s, "estimate_rms_m": v, "tracking_rms_m": v}
+        for c, shift in (("beam-updates", 0.001), ("self-calibrating", 0.0))
+        for s, v in enumerate(robots + shift)
+    ]
+    paired = paired_summary(pd.DataFrame(rows), {0: 1})
+    r = paired.iloc[0]
+    assert r["seeds"] == 30
+    assert abs(r["tracking_rms_gain_m_mean"] - 0.001) < 1e-12
+    assert r["tracking_rms_gain_m_t95_low"] > 0.0
+    assert r["tracking_rms_gain_m_t95_high"] - r["tracking_rms_gain_m_t95_low"] < 1e-9
+
+
+def test_one_condition_gives_an_empty_paired_table_with_its_columns() -> None:
+    from pipeline.sweeps.summary import paired_columns
+
+    runs = runs_table(["beam-updates"], seeds=5)
+    paired = paired_summary(runs, {0: 1, 1: 2})
+    assert paired.empty and list(paired.columns) == paired_columns()

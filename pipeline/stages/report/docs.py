@@ -168,6 +168,17 @@ def _is_epuck_figure(name: str) -> bool:
     return "_epuck_" in name
 
 
+#: The sweeps the baseline page reads beside the tuning tables.
+BASELINE_SWEEPS = ("fig6-misspecification", "fig6-ablation")
+
+
+def _is_baseline_table(name: str) -> bool:
+    """The tuning tables and the misspecification and ablation sweeps' tables."""
+    return name.startswith("tuning_") or any(
+        name in (f"sweep_{s}", f"sweep_{s}_paired") for s in BASELINE_SWEEPS
+    )
+
+
 def _is_sweep_figure(name: str) -> bool:
     return not (
         name.endswith("_schedule.png")
@@ -213,6 +224,15 @@ PAGES: tuple[PageSpec, ...] = (
         _is_sweep_figure,
         lambda ts: any(t.startswith("sweep_") for t in ts),
         "beamtrack sweep SWEEP (every shipped sweep: make reproduce)",
+        _sweeps_extra,
+    ),
+    PageSpec(
+        "baseline",
+        "Tuned baseline, misspecification and the re-planning ablation",
+        _is_baseline_table,
+        lambda f: f.endswith("-tuning-choice.png"),
+        lambda ts: any(t.startswith("tuning_") for t in ts),
+        "beamtrack sweep fig6-tuning (and fig7-tuning, fig6-misspecification, fig6-ablation)",
         _sweeps_extra,
     ),
     PageSpec(

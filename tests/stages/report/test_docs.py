@@ -187,6 +187,7 @@ def test_a_section_without_results_is_one_line_naming_its_command(tmp_path: Path
         "filtering": "beamtrack filtering",
         "epuck": "beamtrack simulate fig6",
         "sweeps": "beamtrack sweep SWEEP",
+        "baseline": "beamtrack sweep fig6-tuning",
         "real-robot-data": "beamtrack replay DATASET",
     }
     for name, command in hints.items():
