@@ -111,6 +111,10 @@ class BatchEstimator(ABC):
         ``"estimated"`` (the state's ratio estimates when it has them, else nominal),
         ``"nominal"`` (eq. (1)'s kinematics whatever the state holds) or ``"true"`` (each
         robot's true ratios: the ablation's oracle, :func:`pipeline.sim.epuck_engine.plan_state`).
+    replan_once
+        For a re-planning estimator: instead of re-planning after its updates, re-optimize the
+        offline schedule's remaining switching times once, over the whole remaining horizon,
+        at the end of the first loop (:meth:`pipeline.sim.epuck_replanning.Replanner.replan_once`).
     by_default
         Whether scenarios run it unless their conditions say otherwise (false: an extra that
         a scenario names, such as ``beam-updates-untuned``).
@@ -123,6 +127,7 @@ class BatchEstimator(ABC):
     replans: ClassVar[bool] = False
     by_default: ClassVar[bool] = True
     plan_ratios: ClassVar[str] = "estimated"
+    replan_once: ClassVar[bool] = False
     state_names: ClassVar[tuple[str, ...]] = POSE_NAMES
 
     @abstractmethod

@@ -21,6 +21,7 @@ from .pose_filters import (
     filterpy_untuned,
 )
 from .replanning_estimators import (
+    ReoptimizedCalibratingEKF,
     ReplanningBeamEKF,
     ReplanningCalibratingEKF,
     ReplanningCalibratingNominalEKF,
@@ -53,6 +54,7 @@ ENTRIES: tuple[Entry, ...] = (
     Entry(ReplanningTrueBeamEKF, FilterpyPoseFilter),
     Entry(ReplanningCalibratingNominalEKF, FilterpySelfCalibrating),
     Entry(ReplanningCalibratingTrueEKF, FilterpySelfCalibrating),
+    Entry(ReoptimizedCalibratingEKF, FilterpySelfCalibrating),
 )
 
 #: Name → entry, in the order tables list the conditions.

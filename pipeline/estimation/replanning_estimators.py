@@ -16,7 +16,9 @@ knowing the kinematics with three more conditions that differ from these two onl
 ratios the re-plans predict with (:attr:`~pipeline.estimation.batched.BatchEstimator.plan_ratios`):
 ``replanning-true`` (pose-only filter, each robot's true ratios),
 ``replanning-calibrating-nominal`` (self-calibrating filter, nominal kinematics) and
-``replanning-calibrating-true`` (self-calibrating filter, true ratios).
+``replanning-calibrating-true`` (self-calibrating filter, true ratios), and the baseline
+``reoptimized-calibrating``: the self-calibrating filter, the offline schedule re-optimized once,
+on its ratio estimates, at the end of the first loop (no re-plans at crossings).
 """
 
 from __future__ import annotations
@@ -69,3 +71,13 @@ class ReplanningCalibratingTrueEKF(SelfCalibratingEKF):
     name: ClassVar[str] = "replanning-calibrating-true"
     replans: ClassVar[bool] = True
     plan_ratios: ClassVar[str] = "true"
+
+
+class ReoptimizedCalibratingEKF(SelfCalibratingEKF):
+    """``reoptimized-calibrating``: the self-calibrating filter, and the offline schedule's
+    remaining switching times re-optimized once on its calibrated kinematics (its ratio
+    estimates) at the end of the first loop; no re-plans at crossings."""
+
+    name: ClassVar[str] = "reoptimized-calibrating"
+    replans: ClassVar[bool] = True
+    replan_once: ClassVar[bool] = True

@@ -257,6 +257,7 @@ def run_epuck(
     est0, p0 = initial_estimate(cfg, streams.initial)
     filt = entry.batched(cfg.estimator_model(), est0, p0)
     planner = replanner(cfg, S) if entry.batched.replans else None
+    once = planner.once_step() if planner is not None and entry.batched.replan_once else -1
     # the true pose as three contiguous arrays (the hot path reads and writes them every step)
     tx, ty, tth = (np.full(S, float(v)) for v in cfg.x0)
     speeds = Speeds(np.full(S, cfg.v0), np.full(S, cfg.w0))
@@ -278,7 +279,11 @@ def run_epuck(
         filt.predict(command.dl, command.dr)
         events = sensors.sense((k + 1) * cfg.dt, tx, ty, tth, uni)
         updated = updates.apply(events, k)
-        if planner is not None and updated:
+        if planner is not None and entry.batched.replan_once:
+            if k == once:
+                state = plan_state(entry.batched.plan_ratios, filt.state, ratios)
+                planner.replan_once(k, state, *speeds)
+        elif planner is not None and updated:
             state = plan_state(entry.batched.plan_ratios, filt.state, ratios)
             planner.after_updates(np.concatenate(updated), k, state, *speeds)
         rec.log(k + 1, tx, ty, tth)

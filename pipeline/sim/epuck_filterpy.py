@@ -212,6 +212,7 @@ def run_filterpy_engine(
     filt = entry.filterpy(cfg.estimator_model(), est0[0], p0)
     updates = entry.batched.uses_detections
     planner = replanner(cfg, 1) if entry.batched.replans else None
+    once = planner.once_step() if planner is not None and entry.batched.replan_once else -1
     speeds = Speeds(np.array([cfg.v0]), np.array([cfg.w0]))
     crossings = Crossings(cfg, streams)
     out_truth = [truth[0].copy()]
@@ -233,7 +234,11 @@ def run_filterpy_engine(
         )
         if updates:
             apply_detections(filt, cfg, events, offsets, counts, nis)
-        if planner is not None and len(nis) > n_updates:
+        if planner is not None and entry.batched.replan_once:
+            if k == once:
+                state = plan_state(entry.batched.plan_ratios, filt.state.reshape(1, -1), ratios)
+                planner.replan_once(k, state, *speeds)
+        elif planner is not None and len(nis) > n_updates:
             state = plan_state(entry.batched.plan_ratios, filt.state.reshape(1, -1), ratios)
             planner.after_updates(np.zeros(1, dtype=np.intp), k, state, *speeds)
         out_truth.append(truth[0].copy())

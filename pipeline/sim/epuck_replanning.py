@@ -20,6 +20,7 @@ cost-justified removal or insertion (:func:`pipeline.control.revision.revise_win
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -59,6 +60,10 @@ class ReplanSpec:
     ratios
         Fixed wheel and axle ratios ``(k_l, k_r, k_b)`` (1) the modes predict with when the
         estimator does not estimate them (a calibration known beforehand); None: eq. (1).
+    once_at, once_options
+        When a ``replan_once`` condition re-optimizes the schedule (s: the end of the first
+        loop; None: that condition cannot run), and how: the whole remaining horizon at once
+        (``once_options.horizon`` is replaced by it), no tail, no sequence revision.
     """
 
     sequence: NDArray[np.int64]
@@ -70,6 +75,10 @@ class ReplanSpec:
     min_interval: float = 1.0
     keep: float = 0.5
     ratios: tuple[float, float, float] | None = None
+    once_at: float | None = None
+    once_options: ReplanOptions = field(
+        default_factory=lambda: ReplanOptions(tail=0.0, max_iter=3, revise=False)
+    )
 
 
 class Replanner:
@@ -133,6 +142,47 @@ class Replanner:
             return self.modes
         kl, kr, kb = (float(r) for r in state[3:6])
         return self.chase_modes(BodyKinematics.from_ratios(kl, kr, kb, self.axle))
+
+    def once_step(self) -> int:
+        """The control step (0-based) after which :meth:`replan_once` runs: the one ending at
+        ``spec.once_at``.
+
+        Raises
+        ------
+        ValueError
+            When the spec has no ``once_at``.
+        """
+        if self.spec.once_at is None:
+            raise ValueError("a replan_once condition needs the loop period (ReplanSpec.once_at)")
+        return max(0, round(self.spec.once_at / self.dt) - 1)
+
+    def replan_once(
+        self,
+        k: int,
+        state: NDArray[np.float64],
+        v: NDArray[np.float64],
+        w: NDArray[np.float64],
+    ) -> None:
+        """Re-optimize every seed's remaining switching times once, over the whole remaining
+        horizon, from its estimator state after step k (the pose, or the pose and the ratios,
+        on which the modes then move) and commanded speeds (S,); steps k + 1 on follow it.
+        The floors and the past are kept as in :meth:`after_updates`."""
+        t_now = (k + 1) * self.dt
+        options = dataclasses.replace(
+            self.spec.once_options, horizon=max(self.t_final - t_now, self.dt)
+        )
+        for s in range(state.shape[0]):
+            x_now = np.array([state[s, 0], state[s, 1], state[s, 2], v[s], w[s]])
+            res = replan(
+                self.modes_for(state[s]), self.schedules[s], t_now, x_now, self.cost, options
+            )
+            self.last[s] = t_now
+            if res.free == 0:
+                continue
+            self.count[s] += 1
+            self.wall_times.append(res.wall_time)
+            self.schedules[s] = res.schedule
+            self.table[s, k + 1 :] = self.mode_table(res.schedule, start=k + 1)
 
     def mode_table(self, schedule: Schedule, *, start: int) -> NDArray[np.int64]:
         """Landmark of each control step from ``start`` on under ``schedule``."""

@@ -104,6 +104,7 @@ def epuck_config(
             weight=np.array(scenario.optimize.weight),
             t=t.astype(np.float64),
             desired=desired.sample(t),
+            once_at=loop_period(scenario),
         ),
         **spec_fields(scenario.noise, scenario.sensor, scenario.estimator),
     )

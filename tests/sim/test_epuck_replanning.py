@@ -188,3 +188,24 @@ def test_the_nominal_condition_ignores_the_ratio_estimates(optimal_loop: EpuckCo
     a = run_epuck(cfg, seeds, "replanning-calibrating-nominal")
     b = run_epuck(cfg, seeds, "replanning-calibrating")
     assert a.replans[0] > 0 and not np.array_equal(a.tracking_error, b.tracking_error)
+
+
+def test_reoptimizing_once_replans_every_seed_once_at_the_end_of_the_first_loop(
+    optimal_loop: EpuckConfig,
+) -> None:
+    """``reoptimized-calibrating`` re-optimizes each seed's schedule exactly once, at the step
+    ending at ``ReplanSpec.once_at``, and never after its updates; both engines agree."""
+    from pipeline.sim.epuck_filterpy import run_filterpy_engine
+
+    assert optimal_loop.replan is not None
+    spec = dataclasses.replace(optimal_loop.replan, once_at=6.4)
+    cfg = dataclasses.replace(optimal_loop, replan=spec, n_steps=400)
+    seeds = np.random.SeedSequence(3).spawn(2)
+    run = run_epuck(cfg, seeds, "reoptimized-calibrating", record=(0, 1))
+    assert run.replans.tolist() == [1, 1]
+    plain = run_epuck(cfg, seeds, "self-calibrating")
+    k = round(6.4 / cfg.dt)  # the first step that follows the new schedule's table
+    assert np.array_equal(run.tracking_error[:, :k], plain.tracking_error[:, :k])
+    ref = run_filterpy_engine(cfg, seeds[1], "reoptimized-calibrating")
+    assert ref["replans"] == 1
+    assert np.abs(ref["truth"] - run.recorded[1]["truth"]).max() < 1e-9
