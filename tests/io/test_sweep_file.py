@@ -14,8 +14,27 @@ from ..conftest import SCENARIOS
 
 #: The default conditions, as sec. V runs them.
 DEFAULT = ("odometry-only", "beam-updates", "self-calibrating")
-#: The re-planning conditions of the registry.
-REPLANNING = tuple(e.name for e in ESTIMATORS.values() if e.batched.replans)
+#: The re-planning conditions of the registry that re-plan at crossings on the ratios their
+#: estimator holds (the ablation's variants, on nominal or true ratios or re-optimizing once,
+#: run in fig6-ablation only).
+REPLANNING = tuple(
+    e.name
+    for e in ESTIMATORS.values()
+    if e.batched.replans and e.batched.plan_ratios == "estimated" and not e.batched.replan_once
+)
+#: The shipped sweeps that declare their own conditions: the tuning sweeps (the tuned filter
+#: alone), the misspecification sweep and the re-planning ablation.
+OWN_CONDITIONS = {
+    "fig6-tuning": ("beam-updates",),
+    "fig7-tuning": ("beam-updates",),
+    "fig6-misspecification": ("beam-updates", "self-calibrating"),
+    "fig6-ablation": tuple(
+        ordered(
+            ["beam-updates", "self-calibrating"]
+            + [e.name for e in ESTIMATORS.values() if e.batched.replans]
+        )
+    ),
+}
 
 
 def write(d: Path, text: str, name: str = "s.toml") -> Path:
@@ -202,6 +221,7 @@ def test_the_shipped_sweeps_run_the_default_or_the_paired_replanning_conditions(
     for path in sorted((SCENARIOS / "sweeps").glob("*.toml")):
         sw = load_sweep(path, SCENARIOS)
         expected = paired if sw.name.endswith("-replanning") else DEFAULT
+        expected = OWN_CONDITIONS.get(sw.name, expected)
         if sw.name.endswith("-replanning"):
             replanning.add(sw.name)
         for p in sw.points:
