@@ -19,6 +19,10 @@ fails here. They fail in particular if the crossing update takes the side of the
 where the estimate puts the sensor instead of from its motion (that rule gave fig6 an RMS of
 0.065 m instead of 0.050 m here, and 0.038 m instead of 0.022 m at half the systematic errors).
 
+The pose-only filter of these claims is the untuned, paper-like one (``beam-updates-untuned``:
+wheel σ 0.05, no heading random walk), whose numbers the docstrings record; the tuned
+``beam-updates`` (eq. (E.6)) is judged on the baseline results page.
+
 The schedules are written by hand (a cycle through the landmarks) to keep the test fast; the
 estimation effect does not depend on how well the path tracks x_d.
 """
@@ -81,8 +85,8 @@ def run_both(
     name: str, seq: list[str], dwell: float, seeds: int = 4, systematic: float = 1.0
 ) -> tuple[EpuckRun, EpuckRun, float]:
     """odometry-only and beam-updates (see :func:`run_all`)."""
-    runs, period = run_all(name, seq, dwell, seeds, systematic, ("odometry-only", "beam-updates"))
-    return runs["odometry-only"], runs["beam-updates"], period
+    runs, period = run_all(name, seq, dwell, seeds, systematic, ("odometry-only", "beam-updates-untuned"))
+    return runs["odometry-only"], runs["beam-updates-untuned"], period
 
 
 def loop_max(run: EpuckRun, period: float, loop: int) -> np.ndarray:
@@ -98,7 +102,7 @@ def fig6_all() -> tuple[dict[str, EpuckRun], float]:
 @pytest.fixture(scope="module")
 def fig6(fig6_all: tuple[dict[str, EpuckRun], float]) -> tuple[EpuckRun, EpuckRun, float]:
     runs, period = fig6_all
-    return runs["odometry-only"], runs["beam-updates"], period
+    return runs["odometry-only"], runs["beam-updates-untuned"], period
 
 
 @pytest.fixture(scope="module")
@@ -147,7 +151,7 @@ def test_fig7_lost_without_updates_before_the_second_visit(fig7_all) -> None:  #
     over the second figure eight 0.096 m (median; 0.128 m with the side of the marking taken
     from the estimate's position) against odometry's 0.73-0.79 m."""
     runs, period = fig7_all
-    odo, kf = runs["odometry-only"], runs["beam-updates"]
+    odo, kf = runs["odometry-only"], runs["beam-updates-untuned"]
     assert np.all(loop_max(odo, period, 1) > LOST)
     assert np.all(loop_max(odo, period, 2) > 3 * LOST)
     rms_kf = np.sqrt((kf.position_error**2).mean(axis=1))
@@ -166,7 +170,7 @@ def test_the_self_calibrating_filter_stays_within_five_centimetres_after_the_fir
     0.006-0.011 m), and its average NEES inside the χ² band of 4 seeds; the pose-only filter
     is lost in every seed and overconfident (NEES 48-94 against a band of [1.1, 5.8])."""
     runs, period = request.getfixturevalue(figure)
-    cal, kf = runs["self-calibrating"], runs["beam-updates"]
+    cal, kf = runs["self-calibrating"], runs["beam-updates-untuned"]
     after = cal.t >= period
     assert np.all(cal.position_error[:, after].max(axis=1) < 0.035)
     assert np.all(kf.position_error[:, after].max(axis=1) > LOST)

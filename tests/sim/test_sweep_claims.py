@@ -16,6 +16,10 @@ Two loops of the fig6 world with a hand-written schedule (a cycle through the la
   cited noise still 0.022 m (the pose-only filter 0.256 m); with one marking 0.051 m against
   0.096 m; without markings it is dead reckoning with nominal ratios.
 
+The pose-only filter of these claims is the untuned, paper-like one (``beam-updates-untuned``:
+wheel σ 0.05, no heading random walk), whose numbers the docstrings record; the tuned
+``beam-updates`` (eq. (E.6)) is judged on the baseline results page.
+
 A change of the model that alters one of these conclusions fails here.
 """
 
@@ -91,10 +95,10 @@ def test_noise_sweep_conclusions(tmp_path: Path) -> None:
     lost = s.set_index(["noise_level", "condition"])["fraction_lost"]
     assert lost[(0.0, "odometry-only")] == 0.0
     assert median(s, "noise_level", 0.0, "odometry-only") < 0.02
-    odo1, kf1 = (median(s, "noise_level", 1.0, c) for c in ("odometry-only", "beam-updates"))
+    odo1, kf1 = (median(s, "noise_level", 1.0, c) for c in ("odometry-only", "beam-updates-untuned"))
     assert kf1 < odo1 / 3  # a large gain at the cited noise (measured 0.050 against 0.171)
     assert kf1 < 0.057
-    kf = [median(s, "noise_level", x, "beam-updates") for x in (0.0, 1.0, 2.0)]
+    kf = [median(s, "noise_level", x, "beam-updates-untuned") for x in (0.0, 1.0, 2.0)]
     assert kf[0] < kf[1] < kf[2]
     odo2 = median(s, "noise_level", 2.0, "odometry-only")
     assert odo2 - kf[2] < 0.5 * (odo1 - kf1)  # most of the gain is gone at twice the noise
@@ -104,7 +108,7 @@ def test_noise_sweep_conclusions(tmp_path: Path) -> None:
     assert cal[2] < 0.2 * odo2 and cal[2] < 0.035  # measured 0.022
     within = s.set_index(["noise_level", "condition"])["fraction_within_settled"]
     assert within[(1.0, "self-calibrating")] == within[(2.0, "self-calibrating")] == 1.0
-    assert within[(1.0, "beam-updates")] == 0.0
+    assert within[(1.0, "beam-updates-untuned")] == 0.0
 
 
 @pytest.mark.slow
@@ -115,11 +119,11 @@ def test_beams_sweep_conclusions(tmp_path: Path) -> None:
     )
     assert (odo.max(axis=1) - odo.min(axis=1)).max() == 0.0
     none = s[s["beams"] == 0].set_index("condition")["estimate_rms_m_median"]
-    assert none["odometry-only"] == none["beam-updates"]
-    assert median(s, "beams", 3, "beam-updates") < 0.057  # the base world: measured 0.050
-    assert median(s, "beams", 3, "beam-updates") < median(s, "beams", 1, "beam-updates")
-    assert median(s, "beams", 1, "beam-updates") < median(s, "beams", 0, "beam-updates")
+    assert none["odometry-only"] == none["beam-updates-untuned"]
+    assert median(s, "beams", 3, "beam-updates-untuned") < 0.057  # the base world: measured 0.050
+    assert median(s, "beams", 3, "beam-updates-untuned") < median(s, "beams", 1, "beam-updates-untuned")
+    assert median(s, "beams", 1, "beam-updates-untuned") < median(s, "beams", 0, "beam-updates-untuned")
     cal = {b: median(s, "beams", b, "self-calibrating") for b in (0, 1, 3)}
     assert cal[0] == none["odometry-only"]  # no update: nominal ratios, dead reckoning
-    assert cal[1] < 0.7 * median(s, "beams", 1, "beam-updates")  # measured 0.051 and 0.096
+    assert cal[1] < 0.7 * median(s, "beams", 1, "beam-updates-untuned")  # measured 0.051 and 0.096
     assert cal[3] < 0.015  # measured 0.010

@@ -40,6 +40,21 @@ chunk = 4
 path = "sensor.miss_probability"
 values = [0.0, 0.5]
 """
+#: A tuning sweep on it (its name ends in -tuning: the report adds the rule's table).
+TUNING = """
+name = "tiny-tuning"
+description = "the pose-only filter's heading random walk on the tiny e-puck world"
+base = "fig6.toml"
+seeds = 4
+chunk = 4
+conditions = ["beam-updates"]
+[set]
+"simulation.duration" = 8.0
+[[axes]]
+name = "heading_variance"
+path = "estimator.heading_variance"
+values = [0.0, 0.03]
+"""
 DATASET = REPO / "scenarios" / "datasets" / "forward_x_minus_slow_1.toml"
 
 
@@ -57,11 +72,13 @@ def full(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     (root / "fig6.toml").write_text(FIG6)
     (root / "small.toml").write_text(SMALL)
     (root / "tiny-misses.toml").write_text(SWEEP)
+    (root / "tiny-tuning.toml").write_text(TUNING)
     results = root / "results"
     invoke(results, "simulate", str(root / "small.toml"))
     invoke(results, "simulate", str(root / "fig6.toml"))
     invoke(results, "filtering", "--trials", "10")
     invoke(results, "sweep", str(root / "tiny-misses.toml"), "--executor", "serial")
+    invoke(results, "sweep", str(root / "tiny-tuning.toml"), "--executor", "serial")
     invoke(results, "replay", str(DATASET))
     invoke(results, "report", "--docs", str(root / "docs"))
     return results, root / "docs"
@@ -162,6 +179,7 @@ def test_every_number_of_the_prose_equals_its_table(full: tuple[Path, Path]) -> 
 ALLOWED = re.compile(
     r"eqs?\. \(\d+\)(-\(\d+\))?|\(\d+\)|fig\d|χ²₁?|95 %|DARS 2016|LGPL v3|\(k − 1\)|k_[lrb]"
     r"|\(3N\)|Lemma \d|Corollary \d|Cor\. \d|IV-C|sec\. [IVX]+|ψ|_95|nis_above_95|SCENARIO"
+    r"|\([A-Z]\.\d+[a-z]?\)|fig\d-[a-z]+"
 )
 
 
