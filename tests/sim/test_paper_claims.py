@@ -84,8 +84,10 @@ def run_all(
 def run_both(
     name: str, seq: list[str], dwell: float, seeds: int = 4, systematic: float = 1.0
 ) -> tuple[EpuckRun, EpuckRun, float]:
-    """odometry-only and beam-updates (see :func:`run_all`)."""
-    runs, period = run_all(name, seq, dwell, seeds, systematic, ("odometry-only", "beam-updates-untuned"))
+    """odometry-only and the untuned beam-updates-untuned (see :func:`run_all`)."""
+    runs, period = run_all(
+        name, seq, dwell, seeds, systematic, ("odometry-only", "beam-updates-untuned")
+    )
     return runs["odometry-only"], runs["beam-updates-untuned"], period
 
 

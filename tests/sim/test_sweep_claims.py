@@ -95,7 +95,9 @@ def test_noise_sweep_conclusions(tmp_path: Path) -> None:
     lost = s.set_index(["noise_level", "condition"])["fraction_lost"]
     assert lost[(0.0, "odometry-only")] == 0.0
     assert median(s, "noise_level", 0.0, "odometry-only") < 0.02
-    odo1, kf1 = (median(s, "noise_level", 1.0, c) for c in ("odometry-only", "beam-updates-untuned"))
+    odo1, kf1 = (
+        median(s, "noise_level", 1.0, c) for c in ("odometry-only", "beam-updates-untuned")
+    )
     assert kf1 < odo1 / 3  # a large gain at the cited noise (measured 0.050 against 0.171)
     assert kf1 < 0.057
     kf = [median(s, "noise_level", x, "beam-updates-untuned") for x in (0.0, 1.0, 2.0)]
@@ -121,8 +123,12 @@ def test_beams_sweep_conclusions(tmp_path: Path) -> None:
     none = s[s["beams"] == 0].set_index("condition")["estimate_rms_m_median"]
     assert none["odometry-only"] == none["beam-updates-untuned"]
     assert median(s, "beams", 3, "beam-updates-untuned") < 0.057  # the base world: measured 0.050
-    assert median(s, "beams", 3, "beam-updates-untuned") < median(s, "beams", 1, "beam-updates-untuned")
-    assert median(s, "beams", 1, "beam-updates-untuned") < median(s, "beams", 0, "beam-updates-untuned")
+    assert median(s, "beams", 3, "beam-updates-untuned") < median(
+        s, "beams", 1, "beam-updates-untuned"
+    )
+    assert median(s, "beams", 1, "beam-updates-untuned") < median(
+        s, "beams", 0, "beam-updates-untuned"
+    )
     cal = {b: median(s, "beams", b, "self-calibrating") for b in (0, 1, 3)}
     assert cal[0] == none["odometry-only"]  # no update: nominal ratios, dead reckoning
     assert cal[1] < 0.7 * median(s, "beams", 1, "beam-updates-untuned")  # measured 0.051 and 0.096
