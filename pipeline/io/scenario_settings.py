@@ -202,6 +202,12 @@ def read_estimator(t: TableReader) -> EstimatorSpec:
             "wheel_scale_sigma", d.wheel_scale_sigma, positive=True, high=0.5
         ),
         axle_scale_sigma=t.number("axle_scale_sigma", d.axle_scale_sigma, positive=True, high=0.5),
+        heading_variance=t.number(
+            "heading_variance", d.heading_variance, nonnegative=True, high=1.0
+        ),
+        untuned_wheel_sigma=t.number(
+            "untuned_wheel_sigma", d.untuned_wheel_sigma, nonnegative=True, high=1.0
+        ),
     )
     return t.finish(spec)
 

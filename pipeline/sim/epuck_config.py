@@ -124,6 +124,11 @@ class EpuckConfig:
         The estimator's model: the per-wheel travel variance per distance the pose-only
         filters assume (m² per metre, the same model as the world's random error), and the χ²
         gate for associating anonymous detections.
+    filter_heading_variance
+        The pose-only filters' heading random walk (rad² per metre of mean wheel travel;
+        eq. (C.7b) of docs/method/crossings.md).
+    untuned_wheel_variance
+        The wheel term of the untuned, paper-like ``beam-updates-untuned`` (m² per metre).
     lost_threshold
         Estimate position error (m) above which a run counts as lost.
     conditions
@@ -177,6 +182,8 @@ class EpuckConfig:
     replan: ReplanSpec | None
     goal_within: float = 0.05
     goal_fraction: float = 0.9
+    filter_heading_variance: float = 0.0
+    untuned_wheel_variance: float = 0.0
 
     def entry_thresholds(self, normals: NDArray[np.float64]) -> NDArray[np.float64]:
         """Half widths (m) at which entries with entry normals ``normals`` are detected.
@@ -206,6 +213,8 @@ class EpuckConfig:
             calibrating_wheel_variance=self.calibrating_wheel_variance,
             wheel_scale_sigma=self.wheel_scale_sigma,
             axle_scale_sigma=self.axle_scale_sigma,
+            heading_variance=self.filter_heading_variance,
+            untuned_wheel_variance=self.untuned_wheel_variance,
         )
 
     @property

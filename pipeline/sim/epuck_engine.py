@@ -169,10 +169,14 @@ def odometry_noise(
     The filter's wheel model is the world's, with its own ``q_f = cfg.filter_wheel_variance``
     (m² per metre): independent wheel errors of variance ``q_l = q_f |d_l|``,
     ``q_r = q_f |d_r|``, so ``Var Δs = (q_l + q_r)/4``, ``Var Δθ = (q_l + q_r)/L²`` and
-    ``Cov(Δs, Δθ) = (q_r − q_l)/(2L)``
-    (:func:`pipeline.estimation.pose_filters.wheel_noise_covariance`).
+    ``Cov(Δs, Δθ) = (q_r − q_l)/(2L)``, plus the heading random walk
+    ``q_θ (|d_l| + |d_r|)/2`` on ``Var Δθ`` (``q_θ = cfg.filter_heading_variance``, rad² per
+    metre; eqs. (C.7)-(C.7b) of docs/method/crossings.md,
+    :func:`pipeline.estimation.pose_filters.wheel_noise_covariance`).
     """
-    return wheel_noise_covariance(dl, dr, cfg.params.axle_length, cfg.filter_wheel_variance)
+    return wheel_noise_covariance(
+        dl, dr, cfg.params.axle_length, cfg.filter_wheel_variance, cfg.filter_heading_variance
+    )
 
 
 class InitialEstimate(NamedTuple):
@@ -198,6 +202,28 @@ def initial_estimate(cfg: EpuckConfig, initial: NDArray[np.float64]) -> InitialE
 def replanner(cfg: EpuckConfig, seeds: int) -> Replanner:
     """The re-planning controller of ``seeds`` seeds (the ``replanning`` condition)."""
     return Replanner(cfg, seeds)
+
+
+def plan_state(
+    plan_ratios: str, state: NDArray[np.float64], ratios: RobotRatios
+) -> NDArray[np.float64]:
+    """The state a re-plan starts from and predicts with (:class:`Replanner` reads the ratios
+    ``(k_l, k_r, k_b)`` from columns 3-5 when there are six): the estimator's state
+    (``"estimated"``), its pose alone (``"nominal"``: eq. (1)'s kinematics), or its pose with
+    each seed's true ratios (``"true"``). ``state`` (S, n), ``ratios`` (S,) each.
+
+    Raises
+    ------
+    ValueError
+        For another ``plan_ratios``.
+    """
+    if plan_ratios == "estimated":
+        return state
+    if plan_ratios == "nominal":
+        return state[:, :3]
+    if plan_ratios == "true":
+        return np.concatenate([state[:, :3], np.stack(ratios, axis=1)], axis=1)
+    raise ValueError(f"plan_ratios is 'estimated', 'nominal' or 'true', not {plan_ratios!r}")
 
 
 def run_epuck(
@@ -231,6 +257,7 @@ def run_epuck(
     est0, p0 = initial_estimate(cfg, streams.initial)
     filt = entry.batched(cfg.estimator_model(), est0, p0)
     planner = replanner(cfg, S) if entry.batched.replans else None
+    once = planner.once_step() if planner is not None and entry.batched.replan_once else -1
     # the true pose as three contiguous arrays (the hot path reads and writes them every step)
     tx, ty, tth = (np.full(S, float(v)) for v in cfg.x0)
     speeds = Speeds(np.full(S, cfg.v0), np.full(S, cfg.w0))
@@ -252,8 +279,13 @@ def run_epuck(
         filt.predict(command.dl, command.dr)
         events = sensors.sense((k + 1) * cfg.dt, tx, ty, tth, uni)
         updated = updates.apply(events, k)
-        if planner is not None and updated:
-            planner.after_updates(np.concatenate(updated), k, filt.state, *speeds)
+        if planner is not None and entry.batched.replan_once:
+            if k == once:
+                state = plan_state(entry.batched.plan_ratios, filt.state, ratios)
+                planner.replan_once(k, state, *speeds)
+        elif planner is not None and updated:
+            state = plan_state(entry.batched.plan_ratios, filt.state, ratios)
+            planner.after_updates(np.concatenate(updated), k, state, *speeds)
         rec.log(k + 1, tx, ty, tth)
     rec.flush()
     return _result(condition, cfg, filt, rec, sensors, updates, planner, ratios)

@@ -40,6 +40,7 @@ RENAMED = {
     "right_wheel_scale": "right_scale",
     "initial_position_sigma": "init_position_sigma",
     "initial_heading_sigma": "init_heading_sigma",
+    "heading_variance": "filter_heading_variance",
 }
 #: The per-step multiplicative wheel σ of the specs, which the config holds as variances per
 #: metre (:func:`pipeline.specs.wheel_variance`): ``{spec field: config field}``.
@@ -47,6 +48,7 @@ AS_VARIANCE = {
     "wheel_speed_sigma": "wheel_variance",
     "wheel_sigma": "filter_wheel_variance",
     "calibrating_wheel_sigma": "calibrating_wheel_variance",
+    "untuned_wheel_sigma": "untuned_wheel_variance",
 }
 
 
@@ -126,6 +128,7 @@ def epuck_config(
             weight=np.array(scenario.optimize.weight),
             t=t.astype(np.float64),
             desired=desired.sample(t),
+            once_at=loop_period(scenario),
         ),
         goal_within=scenario.goals.within,
         goal_fraction=scenario.goals.fraction,

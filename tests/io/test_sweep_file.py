@@ -15,8 +15,27 @@ from ..conftest import SCENARIOS
 
 #: The default conditions, as sec. V runs them.
 DEFAULT = ("odometry-only", "beam-updates", "self-calibrating")
-#: The re-planning conditions of the registry.
-REPLANNING = tuple(e.name for e in ESTIMATORS.values() if e.batched.replans)
+#: The re-planning conditions of the registry that re-plan at crossings on the ratios their
+#: estimator holds (the ablation's variants, on nominal or true ratios or re-optimizing once,
+#: run in fig6-ablation only).
+REPLANNING = tuple(
+    e.name
+    for e in ESTIMATORS.values()
+    if e.batched.replans and e.batched.plan_ratios == "estimated" and not e.batched.replan_once
+)
+#: The shipped sweeps that declare their own conditions: the tuning sweeps (the tuned filter
+#: alone), the misspecification sweep and the re-planning ablation.
+OWN_CONDITIONS = {
+    "fig6-tuning": ("beam-updates",),
+    "fig7-tuning": ("beam-updates",),
+    "fig6-misspecification": ("beam-updates", "self-calibrating"),
+    "fig6-ablation": tuple(
+        ordered(
+            ["beam-updates", "self-calibrating"]
+            + [e.name for e in ESTIMATORS.values() if e.batched.replans]
+        )
+    ),
+}
 
 
 def write(d: Path, text: str, name: str = "s.toml") -> Path:
@@ -205,6 +224,7 @@ def test_the_shipped_sweeps_run_the_default_or_the_paired_replanning_conditions(
     for path in sorted((SCENARIOS / "sweeps").glob("*.toml")):
         sw = load_sweep(path, SCENARIOS)
         expected = paired if sw.name.endswith("-replanning") else DEFAULT
+        expected = OWN_CONDITIONS.get(sw.name, expected)
         if sw.name.endswith("-replanning"):
             replanning.add(sw.name)
         for p in sw.points:
@@ -231,3 +251,28 @@ def test_sweep_name_rule(tmp_path: Path, bad: str) -> None:
         load_sweep(p, SCENARIOS)
     assert info.value.field == "name"
     assert info.value.message == "use letters, digits, '-', '_' or '.' only"
+
+
+def test_the_baseline_sweeps_parse() -> None:
+    """The tuning, misspecification and ablation sweeps: robots from the prior in every point,
+    tuning seeds disjoint from the evaluation ones."""
+    from pipeline.io.scenario import load_scenario
+    from pipeline.io.sweep_file import load_sweep
+
+    for name, points in (
+        ("fig6-tuning", 9),
+        ("fig7-tuning", 9),
+        ("fig6-misspecification", 5),
+        ("fig6-ablation", 1),
+    ):
+        sw = load_sweep(SCENARIOS / "sweeps" / f"{name}.toml", SCENARIOS)
+        assert len(sw.points) == points, name
+        for p in sw.points:
+            noise = p.scenario.noise
+            assert noise.population and noise.left_wheel_scale == 1.0 == noise.axle_scale
+            assert noise.wheel_scale_spread == 0.0146 and noise.axle_scale_spread == 0.0566
+            assert p.scenario.simulation.seeds >= 30
+        if name.endswith("-tuning"):
+            base = load_scenario(SCENARIOS / f"{name.removesuffix('-tuning')}.toml")
+            assert sw.points[0].scenario.simulation.seed != base.simulation.seed
+            assert sw.points[0].scenario.estimator.heading_variance == 0.0
