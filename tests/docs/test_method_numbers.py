@@ -73,26 +73,24 @@ def test_fig6_noise_sweep(sweeps: pd.DataFrame) -> None:
     """Points 0-6 of fig6-noise are 0, 0.25, 0.5, 0.75, 1, 1.5, 2 times the cited noise."""
     text = flat(DIFFERENCES)
     assert "loses no seed of fig6 up to half the cited odometry noise" in text
+    assert "and every seed from the cited noise on" in text
     lost = [sweeps.loc[("fig6-noise", p, "beam-updates"), "fraction_lost"] for p in range(7)]
-    assert lost == [0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0]
-    assert "at twice the cited noise its estimate is no better than dead reckoning" in text
+    assert lost[:3] == [0.0, 0.0, 0.0] and 0.0 < lost[3] < 1.0 and lost[4:] == [1.0, 1.0, 1.0]
+    assert "at twice the cited noise its estimate is still better than dead reckoning's" in text
     ekf = sweeps.loc[("fig6-noise", 6, "beam-updates"), "estimate_rms_m_median"]
     dead = sweeps.loc[("fig6-noise", 6, "odometry-only"), "estimate_rms_m_median"]
-    assert ekf >= dead
+    assert ekf < dead
 
 
 def test_fig7_vertical_marking_alone(sweeps: pd.DataFrame) -> None:
     """fig7-markings point 0 is the vertical marking v_mid alone."""
-    assert "With fig7's vertical marking alone its tracking is worse than with no marking" in flat(
-        DIFFERENCES
+    assert (
+        "With fig7's vertical marking alone the self-calibrating filter estimates worse than the"
+        " tuned pose-only filter" in flat(DIFFERENCES)
     )
     row = ("fig7-markings", 0)
-    dead = sweeps.loc[(*row, "odometry-only")]
-    assert (
-        sweeps.loc[(*row, "beam-updates"), "tracking_rms_m_median"] > dead["tracking_rms_m_median"]
-    )
     calibrating = sweeps.loc[(*row, "self-calibrating"), "estimate_rms_m_median"]
-    assert calibrating > 2.0 * dead["estimate_rms_m_median"]
+    assert calibrating > sweeps.loc[(*row, "beam-updates"), "estimate_rms_m_median"]
 
 
 def test_replanning_at_the_cited_noise(sweeps: pd.DataFrame) -> None:

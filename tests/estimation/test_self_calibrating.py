@@ -102,6 +102,7 @@ def test_conditions_are_picked_by_name_in_the_scenario() -> None:
     assert parse_scenario(data, "s").estimator.conditions == (
         "odometry-only",
         "beam-updates",
+        "beam-updates-untuned",
         "self-calibrating",
     )
     data.pop("estimator")

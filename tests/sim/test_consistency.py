@@ -51,14 +51,16 @@ def test_the_self_calibrating_filter_is_consistent(three_loops: dict[str, EpuckR
     assert np.all(nis["nis_mean"] < 2.0) and np.all(nis["nis_mean"] > 0.5)
 
 
-def test_the_pose_only_filters_are_overconfident(three_loops: dict[str, EpuckRun]) -> None:
-    """Their white-noise odometry cannot represent the cited systematic errors. Measured:
-    beam-updates NEES 84, NIS 43; odometry-only NEES 640 (against a band up to 4.06)."""
+def test_the_untuned_pose_only_filters_are_overconfident(three_loops: dict[str, EpuckRun]) -> None:
+    """Without the tuned heading random walk their white-noise odometry cannot represent the
+    robots' systematic errors. Measured on the cited robot: beam-updates-untuned NEES 84, NIS
+    43; odometry-only NEES 78 with fig6's tuned heading random walk (640 without it), against a
+    band up to 4.06: dead reckoning stays overconfident whatever the tuning."""
     _, hi = chi2_band(dof=3, samples=24)
-    kf = consistency_summary(three_loops["beam-updates"], "loops")
+    kf = consistency_summary(three_loops["beam-updates-untuned"], "loops")
     odo = consistency_summary(three_loops["odometry-only"], "loops")
     assert kf["nees_mean"] > 10 * hi and kf["nis_mean"] > 10
-    assert odo["nees_mean"] > 50 * hi and odo["updates"] == 0
+    assert odo["nees_mean"] > 10 * hi and odo["updates"] == 0
     assert kf["nees_time_above"] > 0.9 and odo["nees_time_above"] > 0.9
 
 

@@ -253,14 +253,14 @@ def assert_identical(a: EpuckRun, b: EpuckRun) -> None:
 #: seeds in Python) before the seeds ran on threads. A change of the model (or of its draws)
 #: changes them: recompute them then, and say why in the commit.
 DIGESTS = {
-    ("labelled", "odometry-only"): "ec797392b0d91e6e",
-    ("labelled", "beam-updates"): "d6f2f43484f810cc",
+    ("labelled", "odometry-only"): "8728241aa6b7bb4c",
+    ("labelled", "beam-updates"): "c3484c9c13e9cb8d",
     ("labelled", "self-calibrating"): "27c447b381d6741c",
-    ("anonymous", "odometry-only"): "0c2044bbf05a69d6",
-    ("anonymous", "beam-updates"): "be8123975a90a3be",
+    ("anonymous", "odometry-only"): "c641c12809dcea98",
+    ("anonymous", "beam-updates"): "40e0834e91365822",
     ("anonymous", "self-calibrating"): "6127a54eb3096c06",
-    ("population", "odometry-only"): "6c999dc868338957",
-    ("population", "beam-updates"): "fb60399d4bb36ec8",
+    ("population", "odometry-only"): "702f048dcd6952a4",
+    ("population", "beam-updates"): "2aa906166b4db63d",
     ("population", "self-calibrating"): "c1f30f94b0615638",
 }
 DIGEST_CASES: dict[str, dict[str, Any]] = {

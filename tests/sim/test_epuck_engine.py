@@ -95,8 +95,16 @@ def test_batched_engine_agrees_with_the_single_run_form(condition: str) -> None:
         )
 
 
+#: Left out of the anonymous-markings run: its schedule is re-optimized from the estimate, and
+#: on seed 3 of these four the two engines' estimates agree to 2e-15 m for 1176 steps, then a
+#: switch of the re-optimized schedule falls on either side of a control step (the optimizer
+#: amplifies rounding into a switching time). The labelled whole-run agreement covers it.
+REOPTIMIZED = {"reoptimized-calibrating"}
+
+
 @pytest.mark.parametrize(
-    "condition", [n for n in AGREEMENT if ESTIMATORS[n].batched.uses_detections]
+    "condition",
+    [n for n in AGREEMENT if ESTIMATORS[n].batched.uses_detections and n not in REOPTIMIZED],
 )
 def test_anonymous_markings_agree_too_and_count_associations(condition: str) -> None:
     cfg = loop_config(steps=1200, labelled=False, false_rate=0.2, miss_probability=0.1)

@@ -35,7 +35,7 @@ def test_planned_scenarios_then_replays_then_the_rest_largest_first() -> None:
     jobs += [replay_job(f) for f in sorted((SCENARIOS / "datasets").glob("*.toml"))]
     jobs.append(Job("filtering", "", 0.0))
     order = [j.describe() for j in ordered_jobs(jobs)]
-    assert order[:2] == ["planned fig6", "planned fig7"]  # the heuristic's two long plans
+    assert set(order[:2]) == {"planned fig6", "planned fig7"}  # the heuristic's two long plans
     replays = [d for d in order if d.startswith("replay")]
     assert replays[0] == "replay random_long"  # its particle searches
     assert order[-1] == "filtering"
