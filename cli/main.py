@@ -1,7 +1,8 @@
-"""Entry point: ``beamtrack [--results DIR] [--scenarios DIR] [--debug] COMMAND``."""
+"""Entry point: ``beamtrack [--results DIR] [--scenarios DIR] [--threads N] [--debug] COMMAND``."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Annotated
 
@@ -46,8 +47,23 @@ def root(
         ),
     ] = Path("scenarios"),
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks of failures.")] = False,
+    threads: Annotated[
+        int | None,
+        typer.Option(
+            "--threads",
+            min=1,
+            help="Threads of each Monte Carlo run, in this process and the worker processes it "
+            "starts (default: the BEAMTRACK_THREADS environment variable, else every core, one "
+            "per worker process of a sweep). The results do not depend on it.",
+        ),
+    ] = None,
 ) -> None:
     """Global options."""
+    if threads is not None:
+        from pipeline.sim.threads import THREADS_ENV
+
+        # the engine reads it (pipeline.sim.threads.threads), and worker processes inherit it
+        os.environ[THREADS_ENV] = str(threads)
     ctx.obj = Settings(results=results, scenarios=scenarios, debug=debug)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 from pathlib import Path
 
@@ -162,3 +163,19 @@ def test_parallel_reproduce_reports_a_bad_scenario_as_exit_2(tmp_path: Path) -> 
     assert res.exit_code == 2
     assert "bad.toml: simulation.duration: missing required field" in res.stderr
     assert not (tmp_path / "r").exists()
+
+
+def test_threads_option_sets_the_engines_threads_here_and_in_workers(
+    small_scenario: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``--threads N`` is what every Monte Carlo run of the command uses, in this process and
+    (through the environment they inherit) in the worker processes it starts; below one it is a
+    usage error."""
+    from pipeline.sim.threads import THREADS_ENV, threads
+
+    monkeypatch.delenv(THREADS_ENV, raising=False)  # restored after the test
+    res = run("--threads", "3", "scenario", "validate", str(small_scenario))
+    assert res.exit_code == 0, res.output
+    assert os.environ[THREADS_ENV] == "3" and threads() == 3
+    res = run("--threads", "0", "scenario", "validate", str(small_scenario))
+    assert res.exit_code == 2 and "--threads" in res.output
