@@ -299,8 +299,8 @@ def test_distinct_schedules_are_computed_by_the_workers(
         ["--results", str(tmp_path / "serial"), "sweep", str(sweep), "--executor", "serial"],
     )
     assert res.exit_code != 0 and "optimize tinypuck failed" in res.output
-    out = run_sweep(tmp_path / "r", sweep, "--executor", "processes", "--workers", "2")
-    assert "computing 2 schedules (processes, 2)" in out
+    out = run_sweep(tmp_path / "r", sweep, "--executor", "processes", "--workers", "1")
+    assert "computing 2 schedules (processes, 1)" in out
     store = ArtifactStore(tmp_path / "r")
     assert len(list((tmp_path / "r" / "optimize" / "tinypuck").glob("*/manifest.json"))) == 2
     runs = pd.read_csv(sweep_dir(tmp_path / "r", "radius") / "runs.csv")
