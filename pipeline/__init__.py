@@ -28,6 +28,7 @@ COMPILED_MODULES = (
     "switching/user_modes.py",
     "estimation/kernel_formulas.py",
     "estimation/kernels.py",
+    "estimation/markov_kernels.py",
     "sim/epuck/formulas.py",
     "sim/epuck/compiled_step.py",
 )

@@ -5,7 +5,7 @@ workers; on a warm cache they only load it):
 ``python -m tests.warm_numba_cache switching``: the switching-cost kernels (forward pass,
 costates, derivatives) through the optimize stage, heuristic and given schedules;
 ``python -m tests.warm_numba_cache engine``: the compiled e-puck implementation and the estimators'
-kernels, both conditions it compiles differently for.
+kernels, both conditions it compiles differently for, and the Markov grid's loops.
 """
 
 from __future__ import annotations
@@ -48,6 +48,17 @@ def warm_engine() -> None:
     cfg = loop_config(steps=10)
     for condition in ("beam-updates", "self-calibrating"):
         run_epuck_compiled(cfg, np.random.SeedSequence(0).spawn(1), condition)
+    warm_grid()
+
+
+def warm_grid() -> None:
+    """One motion and one sensor update of a small Markov grid."""
+    from pipeline.estimation import markov_grid as mg
+
+    model = mg.MarkovModel(headings=4)
+    tables = mg.sensor_tables(np.eye(3), np.array([[0.01, 0.0]]), model)
+    moved = mg.move(mg.uniform(model, (3, 3)), 0.01, 0.0, 0.1, model)
+    mg.observe(moved, tables, np.array([0.5]), model)
 
 
 def main(part: str) -> None:

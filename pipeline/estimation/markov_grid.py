@@ -13,7 +13,10 @@ uniform weight (W.6). The estimate is the centre of the grid's most probable cel
 near it (W.7).
 
 Frames: the map frame (m), x along the image's first index; a sensor at ``(f, l)`` in the robot
-frame (f forward, l to the left, m). Pure numpy: arrays in, arrays and frozen dataclasses out.
+frame (f forward, l to the left, m). Arrays in, arrays and frozen dataclasses out; the motion and
+sensor updates run in compiled loops (:mod:`pipeline.estimation.markov_kernels`, numba, imported
+on the first update) that add the same terms in the same order as the scipy and numpy forms they
+replaced, so the grid's numbers are those forms' to the last bit (checked on x86-64).
 """
 
 from __future__ import annotations
@@ -23,7 +26,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 Array = NDArray[np.float64]
 
@@ -198,38 +200,114 @@ def observe(P: Array, tables: SensorTables, readings: Array, model: MarkovModel)
 
     ``P`` (H, nx, ny), ``tables`` from :func:`sensor_tables`, ``readings`` (K,).
     """
+    from . import markov_kernels  # compiled: numba is imported on the first update only
+
     least = float(_gauss(np.asarray(tables.high), tables.low, model.sigma_obs))
     joint = np.ones(1)
     for z in np.asarray(readings, dtype=float):
         per_level = np.append(_gauss(tables.levels, float(z), model.sigma_obs), least)
         joint = np.outer(per_level, joint).ravel()  # index Σ c_s (L + 1)^s, sensor 0 fastest
-    out = P * joint[tables.index]
-    total = float(out.sum())
+    src = np.ascontiguousarray(P, dtype=float)
+    out = np.empty_like(src)
+    markov_kernels.weigh(src, joint, np.ascontiguousarray(tables.index), out)
+    total = float(out.sum())  # numpy's pairwise sum
     u = model.prob_uniform
-    return np.asarray(out * ((1.0 - u) / total) + u / out.size)
+    markov_kernels.scale_shift(out, (1.0 - u) / total, u / out.size)
+    return out
 
 
 def kernel(shift: float, sigma: float, max_prob_error: float) -> tuple[int, Array]:
     """A motion kernel in cells (W.3): the integer part ``n = round(shift)`` and weights at
     ``n + m`` for ``m = −r..r``, proportional to ``N(m; shift − n, σ)`` and summing to 1;
     ``r`` is the least ``m ≥ 1`` where ``N(m; 0, σ)`` falls below ``max_prob_error`` of its
-    peak (the authors' truncation)."""
-    n = int(np.round(shift))
-    frac = shift - n
+    peak (the authors' truncation). Returns the first offset ``n − r`` and the weights."""
+    starts, weights = kernels(np.array([shift]), sigma, max_prob_error)
+    return int(starts[0]), weights[0]
+
+
+def kernels(shifts: Array, sigma: float, max_prob_error: float) -> tuple[NDArray[np.int64], Array]:
+    """:func:`kernel` for each of the (S,) ``shifts`` (cells) with one σ (cells): (S,) first
+    offsets and (S, 2r + 1) weights, row ``s`` that of ``shifts[s]`` (each row evaluated and
+    summed alone, so every row is the same number as one :func:`kernel`)."""
+    shifts = np.asarray(shifts, dtype=float)
+    n = np.round(shifts)
+    frac = shifts - n
     r = math.floor(sigma * math.sqrt(-2.0 * math.log(max_prob_error))) + 1
     m = np.arange(-r, r + 1, dtype=float)
-    w = np.exp(-0.5 * ((m - frac) / sigma) ** 2)
-    return n - r, w / w.sum()
+    w = np.exp(-0.5 * ((m - frac[:, None]) / sigma) ** 2)
+    return n.astype(np.int64) - r, w / w.sum(axis=1, keepdims=True)
 
 
-def _shift_add(src: Array, start: int, w: Array, axis: int) -> Array:
-    """``out[u] = Σ_m w[m] src[u − start − m]`` along ``axis``, zero where the source index is
-    off the grid (mass moved off the map is lost, as in the authors' code): one centred
-    convolution with the kernel placed at offsets ``start .. start + len(w) − 1``."""
-    reach = max(abs(start), abs(start + len(w) - 1))
-    full = np.zeros(2 * reach + 1)
-    full[start + reach : start + reach + len(w)] = w
-    return np.asarray(ndimage.convolve1d(src, full, axis=axis, mode="constant", cval=0.0))
+@dataclass(frozen=True)
+class CorrelationTerms:
+    """One-dimensional kernels as ordered sums (:func:`correlation_terms`): output cell ``u``
+    of row ``s`` is ``Σ_t w[s, t] src[u + offset[s, t]]`` over ``t < count[s]``, added in
+    order of ``t`` from zero, source cells off the grid zero. When ``symmetric[s]``, term 0 is
+    the centre (offset 0; the sum starts at it) and every further term the pair of cells
+    ``u ± offset[s, t]``, added before they are weighted.
+
+    Attributes
+    ----------
+    offset
+        (S, T) int source offsets (cells).
+    weight
+        (S, T) weights.
+    count
+        (S,) int terms in use.
+    symmetric
+        (S,) bool, see above.
+    reach
+        The largest ``|offset|`` in use (cells).
+    """
+
+    offset: NDArray[np.int64]
+    weight: Array
+    count: NDArray[np.int64]
+    symmetric: NDArray[np.bool_]
+    reach: int
+
+
+def correlation_terms(starts: NDArray[np.int64], weights: Array) -> CorrelationTerms:
+    """The shift-and-blur ``out[u] = Σ_m w[m] src[u − n₀ − m]`` of each row of :func:`kernels`
+    (first offset ``n₀``, weights ``w``, ``m = 0..2r``) as the ordered sums of
+    :class:`CorrelationTerms`, in the order ``scipy.ndimage.convolve1d`` adds the same terms
+    (mode ``"constant"``, the kernel centred in ``2R + 1`` taps, ``R = max(|n₀|, |n₀ + 2r|)``),
+    so that the compiled loops round as it does and the grid's numbers are those of the
+    scipy form it replaced.
+
+    scipy's ``correlate1d`` of the reversed taps sums ``src[u + j]`` over ``j = −R..R``: when
+    the taps are symmetric (each pair within ``DBL_EPSILON``; here when ``n₀ = −r`` and the
+    fraction of the shift is nil or nearly so: a robot standing still), the centre first and
+    then the pairs ``u ± j`` for ``j = −R..−1``; otherwise the term ``j = R`` first and then
+    ``j = −R..R − 1``. Tap ``j`` weighs ``w[m]`` with ``m = −n₀ − j``; the zero taps add exact
+    zeros and are left out. (Its third case, antisymmetric taps, needs weights of opposite
+    signs: these are all positive.)
+    """
+    L = weights.shape[1]
+    r = (L - 1) // 2
+    starts = np.asarray(starts, dtype=np.int64)
+    reach = np.maximum(np.abs(starts), np.abs(starts + L - 1))
+    descending = np.arange(L - 1, -1, -1)
+    # j = R first when it is a tap (R = −n₀: the kernel's m = 0), then ascending j: descending m
+    order = np.where(
+        (reach == -starts)[:, None], np.concatenate(([0], descending[:-1])), descending
+    )
+    left = weights[:, r - 1 :: -1]  # w[r − l], l = 1..r (r ≥ 1)
+    right = weights[:, r + 1 :]  # w[r + l]
+    symmetric = (starts == -r) & np.all(np.abs(left - right) <= np.finfo(float).eps, axis=1)
+    # symmetric: the centre m = r, then the pairs j = −r..−1, m = r − j = 2r..r + 1
+    pairs = np.concatenate(([r], np.arange(2 * r, r, -1), np.arange(r)))
+    order = np.where(symmetric[:, None], pairs, order)
+    count = np.where(symmetric, r + 1, L).astype(np.int64)
+    offset = -starts[:, None] - order
+    used = np.arange(L) < count[:, None]
+    return CorrelationTerms(
+        offset,
+        np.take_along_axis(weights, order, axis=1),
+        count,
+        symmetric,
+        int(np.max(np.abs(offset[used]))),
+    )
 
 
 def move(P: Array, dx: float, dy: float, dtheta: float, model: MarkovModel) -> Array:
@@ -240,25 +318,42 @@ def move(P: Array, dx: float, dy: float, dtheta: float, model: MarkovModel) -> A
     "Motion model") and blurred by an isotropic Gaussian of σ_xy = α_xy ‖(dx, dy)‖ + h/2; the
     heading by ``dtheta`` with σ_θ = α_θ |dθ| + Δθ/2 (half a cell each, the authors' code adds
     it "for sampling issues"). Mass moved off the map is dropped; headings wrap.
+
+    The kernels are separable: layer ``i`` is blurred along x and then along y, and then layer
+    ``o`` of the result is ``Σ_m κ_m`` times the blurred layer ``(o − n_θ − m) mod H`` (the
+    heading kernel ``κ`` from offset ``n_θ``, (W.3)), by the compiled loops of
+    :mod:`pipeline.estimation.markov_kernels` (the sums in the order of
+    :func:`correlation_terms`). ``P`` (H, nx, ny); returns a new array.
     """
+    from . import markov_kernels  # compiled: numba is imported on the first update only
+
     h = model.resolution
     H = model.headings
     e_xy = (model.alpha_xy * math.hypot(dx, dy) + h / 2.0) / h
     e_th = (model.alpha_theta * abs(dtheta) + model.heading_step / 2.0) / model.heading_step
-    moved = np.empty_like(P)
-    for i, t in enumerate(headings_of(model)):
-        wx = (math.cos(t) * dx - math.sin(t) * dy) / h
-        wy = (math.sin(t) * dx + math.cos(t) * dy) / h
-        sx, kx = kernel(wx, e_xy, model.max_prob_error)
-        sy, ky = kernel(wy, e_xy, model.max_prob_error)
-        moved[i] = _shift_add(_shift_add(P[i], sx, kx, 0), sy, ky, 1)
+    cs = [(math.cos(t), math.sin(t)) for t in headings_of(model)]
+    wx = np.array([(c * dx - s * dy) / h for c, s in cs])
+    wy = np.array([(s * dx + c * dy) / h for c, s in cs])
+    ex = correlation_terms(*kernels(wx, e_xy, model.max_prob_error))
+    ey = correlation_terms(*kernels(wy, e_xy, model.max_prob_error))
     st, kt = kernel(dtheta / model.heading_step, e_th, model.max_prob_error)
-    out = np.zeros_like(P)
-    for m, wm in enumerate(kt):
-        sh = (st + m) % H  # out[(i + sh) mod H] += wm · moved[i]
-        out[sh:] += wm * moved[: H - sh]
-        if sh:
-            out[:sh] += wm * moved[H - sh :]
+    src = np.ascontiguousarray(P, dtype=float)
+    out = np.empty_like(src)
+    markov_kernels.move_grid(
+        src,
+        ex.offset,
+        ex.weight,
+        ex.count,
+        ex.symmetric,
+        ey.offset,
+        ey.weight,
+        ey.count,
+        ey.symmetric,
+        ey.reach,
+        (st + np.arange(len(kt), dtype=np.int64)) % H,
+        kt,
+        out,
+    )
     return out
 
 

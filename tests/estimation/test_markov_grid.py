@@ -1,5 +1,6 @@
-"""The Markov grid: motion update against the closed form, sensor update against Bayes' rule,
-normalization and mass conservation, and convergence on a synthetic run."""
+"""The Markov grid: motion update against the closed form and against its scipy form, sensor
+update against Bayes' rule and its numpy form, normalization and mass conservation, and
+convergence on a synthetic run."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import math
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy import ndimage
 
 from pipeline.estimation import markov_grid as mg
 
@@ -156,3 +158,122 @@ def test_two_sensors_multiply_their_likelihoods() -> None:
         )
     expected = prior * like / (prior * like).sum()
     np.testing.assert_allclose(mg.observe(prior, tables, z, model), expected, rtol=1e-12)
+
+
+# The scipy and numpy forms the compiled loops replaced, as reference: one convolve1d per
+# heading and axis, the heading blur by shifted slices, the sensor update by fancy indexing.
+
+
+def _kernel_reference(shift: float, sigma: float, max_prob_error: float) -> tuple[int, np.ndarray]:
+    n = int(np.round(shift))
+    r = math.floor(sigma * math.sqrt(-2.0 * math.log(max_prob_error))) + 1
+    m = np.arange(-r, r + 1, dtype=float)
+    w = np.exp(-0.5 * ((m - (shift - n)) / sigma) ** 2)
+    return n - r, w / w.sum()
+
+
+def _shift_add_reference(src: np.ndarray, start: int, w: np.ndarray, axis: int) -> np.ndarray:
+    reach = max(abs(start), abs(start + len(w) - 1))
+    full = np.zeros(2 * reach + 1)
+    full[start + reach : start + reach + len(w)] = w
+    return np.asarray(ndimage.convolve1d(src, full, axis=axis, mode="constant", cval=0.0))
+
+
+def move_reference(
+    P: np.ndarray, dx: float, dy: float, dtheta: float, model: mg.MarkovModel
+) -> np.ndarray:
+    h, H = model.resolution, model.headings
+    e_xy = (model.alpha_xy * math.hypot(dx, dy) + h / 2.0) / h
+    e_th = (model.alpha_theta * abs(dtheta) + model.heading_step / 2.0) / model.heading_step
+    moved = np.empty_like(P)
+    for i, t in enumerate(mg.headings_of(model)):
+        wx = (math.cos(t) * dx - math.sin(t) * dy) / h
+        wy = (math.sin(t) * dx + math.cos(t) * dy) / h
+        sx, kx = _kernel_reference(wx, e_xy, model.max_prob_error)
+        sy, ky = _kernel_reference(wy, e_xy, model.max_prob_error)
+        moved[i] = _shift_add_reference(_shift_add_reference(P[i], sx, kx, 0), sy, ky, 1)
+    st_, kt = _kernel_reference(dtheta / model.heading_step, e_th, model.max_prob_error)
+    out = np.zeros_like(P)
+    for m, wm in enumerate(kt):
+        sh = (st_ + m) % H
+        out[sh:] += wm * moved[: H - sh]
+        if sh:
+            out[:sh] += wm * moved[H - sh :]
+    return out
+
+
+def observe_reference(
+    P: np.ndarray, tables: mg.SensorTables, readings: np.ndarray, model: mg.MarkovModel
+) -> np.ndarray:
+    least = float(mg._gauss(np.asarray(tables.high), tables.low, model.sigma_obs))
+    joint = np.ones(1)
+    for z in readings:
+        per_level = np.append(mg._gauss(tables.levels, float(z), model.sigma_obs), least)
+        joint = np.outer(per_level, joint).ravel()
+    out = P * joint[tables.index]
+    u = model.prob_uniform
+    return np.asarray(out * ((1.0 - u) / float(out.sum())) + u / out.size)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    headings=st.sampled_from([1, 2, 3, 4, 8, 36]),
+    nx=st.integers(1, 30),
+    ny=st.integers(1, 30),
+    dx=st.floats(-0.15, 0.15) | st.just(0.0),
+    dy=st.floats(-0.15, 0.15) | st.just(0.0),
+    dth=st.floats(-7.0, 7.0) | st.just(0.0),
+    alpha=st.floats(0.0, 0.5),
+    seed=st.integers(0, 10_000),
+)
+def test_the_motion_update_is_its_scipy_form(
+    headings: int, nx: int, ny: int, dx: float, dy: float, dth: float, alpha: float, seed: int
+) -> None:
+    """Random grids and increments: shifts off the map (their mass dropped), still robots (the
+    symmetric kernels), turns of several heading cells either way and past 2π (the wrap)."""
+    model = mg.MarkovModel(headings=headings, alpha_xy=alpha, alpha_theta=alpha)
+    P = np.random.default_rng(seed).random((headings, nx, ny))
+    expected = move_reference(P, dx, dy, dth, model)
+    np.testing.assert_allclose(mg.move(P, dx, dy, dth, model), expected, rtol=1e-12, atol=0)
+
+
+def test_a_peak_at_the_edge_loses_the_mass_moved_off_the_map() -> None:
+    model = mg.MarkovModel(headings=4)
+    P = _peak(model, (12, 12), 1, 11, 6)  # θ = 135°: +x of the robot is (−1, 1)/√2 on the map
+    out = mg.move(P, -0.05, 0.0, 0.0, model)  # backwards: towards +x of the map, off it
+    np.testing.assert_allclose(out, move_reference(P, -0.05, 0.0, 0.0, model), rtol=1e-12)
+    assert 0.0 < out.sum() < 0.1
+
+
+def test_a_still_robot_only_blurs() -> None:
+    """No motion: every kernel is centred and symmetric (scipy's symmetric sums)."""
+    model = mg.MarkovModel(headings=8)
+    P = np.random.default_rng(2).random((8, 9, 13))
+    terms = mg.correlation_terms(*mg.kernels(np.zeros(8), 0.5, model.max_prob_error))
+    assert terms.symmetric.all() and (terms.count == 3).all()  # r = 2: the centre and 2 pairs
+    np.testing.assert_allclose(
+        mg.move(P, 0.0, 0.0, 0.0, model), move_reference(P, 0.0, 0.0, 0.0, model), rtol=1e-12
+    )
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    headings=st.sampled_from([1, 4, 36]),
+    nx=st.integers(1, 20),
+    ny=st.integers(1, 20),
+    sensors=st.integers(1, 3),
+    prob_uniform=st.sampled_from([0.0, 0.1, 0.5]),
+    seed=st.integers(0, 10_000),
+)
+def test_the_sensor_update_is_its_numpy_form(
+    headings: int, nx: int, ny: int, sensors: int, prob_uniform: float, seed: int
+) -> None:
+    rng = np.random.default_rng(seed)
+    model = mg.MarkovModel(headings=headings, sigma_obs=0.4, prob_uniform=prob_uniform)
+    grey = np.round(rng.random((nx, ny)), 1)
+    tables = mg.sensor_tables(grey, rng.uniform(-0.04, 0.04, (sensors, 2)), model)
+    P = rng.random((headings, nx, ny))
+    z = rng.random(sensors)
+    np.testing.assert_allclose(
+        mg.observe(P, tables, z, model), observe_reference(P, tables, z, model), rtol=1e-12
+    )
