@@ -67,15 +67,22 @@ def _x_row(
                 for k in range(ny):
                     dst[k] += src[k] * f
     else:
-        for k in range(ny):
-            dst[k] = 0.0
+        first = True  # the sum starts from zero: 0 + f x for the first term on the grid
         for t in range(count):
             a = j + off[t]
             if 0 <= a < nx:
                 f = w[t]
                 src = layer[a]
-                for k in range(ny):
-                    dst[k] += f * src[k]
+                if first:
+                    for k in range(ny):
+                        dst[k] = 0.0 + f * src[k]
+                    first = False
+                else:
+                    for k in range(ny):
+                        dst[k] += f * src[k]
+        if first:  # every term off the grid
+            for k in range(ny):
+                dst[k] = 0.0
 
 
 @_inline
@@ -99,14 +106,16 @@ def _y_row(
             for k in range(ny):
                 dst[k] += (lo[k] + hi[k]) * f
     else:
-        for k in range(ny):
-            dst[k] = 0.0
         for t in range(count):
             o = off[t]
             f = w[t]
             src = row[pad + o : pad + o + ny]
-            for k in range(ny):
-                dst[k] += f * src[k]
+            if t == 0:  # the sum starts from zero
+                for k in range(ny):
+                    dst[k] = 0.0 + f * src[k]
+            else:
+                for k in range(ny):
+                    dst[k] += f * src[k]
 
 
 @numba.njit(cache=True, error_model="numpy")

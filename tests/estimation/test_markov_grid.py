@@ -243,6 +243,8 @@ def test_a_peak_at_the_edge_loses_the_mass_moved_off_the_map() -> None:
     out = mg.move(P, -0.05, 0.0, 0.0, model)  # backwards: towards +x of the map, off it
     np.testing.assert_allclose(out, move_reference(P, -0.05, 0.0, 0.0, model), rtol=1e-12)
     assert 0.0 < out.sum() < 0.1
+    gone = mg.move(P, -0.3, 0.0, 0.0, model)  # 30 cm: every term of every row off the map
+    assert not gone.any() and not move_reference(P, -0.3, 0.0, 0.0, model).any()
 
 
 def test_a_still_robot_only_blurs() -> None:
