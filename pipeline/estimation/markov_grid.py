@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -141,16 +142,18 @@ class SensorTables:
     levels
         (L,) the map's distinct grey levels.
     index
-        (H, nx, ny) int index of the sensors' joint reading: ``Σ_s c_s (L + 1)^s`` with ``c_s``
+        (H, nx, ny) index of the sensors' joint reading, ``Σ_s c_s (L + 1)^s`` with ``c_s``
         the level index under sensor ``s`` (``L``: off the map), so one table lookup gives the
-        product of the sensors' likelihoods (the same numbers as evaluating them per cell).
+        product of the sensors' likelihoods (the same numbers as evaluating them per cell); in
+        the least unsigned integer type that holds ``(L + 1)^K − 1`` (uint8 for two sensors
+        over a black-and-white map: less to read in each update).
     """
 
     grey: Array
     low: float
     high: float
     levels: Array
-    index: NDArray[np.int64]
+    index: NDArray[np.unsignedinteger[Any]]
 
 
 def sensor_tables(grey: Array, offsets: Array, model: MarkovModel) -> SensorTables:
@@ -180,7 +183,8 @@ def sensor_tables(grey: Array, offsets: Array, model: MarkovModel) -> SensorTabl
         code = np.full(out.shape[1:], len(levels), dtype=np.int64)
         code[on] = np.searchsorted(levels, out[s][on])
         index += code * base**s
-    return SensorTables(out, float(np.min(grey)), float(np.max(grey)), levels, index)
+    compact = index.astype(np.min_scalar_type(base ** len(out) - 1))  # fewer bytes to read
+    return SensorTables(out, float(np.min(grey)), float(np.max(grey)), levels, compact)
 
 
 def normalized_reading(raw: Array) -> Array:

@@ -17,6 +17,8 @@ contract them unless asked to).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba
 import numpy as np
 from numpy.typing import NDArray
@@ -177,7 +179,7 @@ def move_grid(
 
 
 @numba.njit(cache=True, error_model="numpy")
-def weigh(P: Array, joint: Array, index: Index, out: Array) -> None:
+def weigh(P: Array, joint: Array, index: NDArray[np.unsignedinteger[Any]], out: Array) -> None:
     """``out = P · joint[index]`` elementwise (all (H, nx, ny), C-contiguous): the grid times
     the sensors' joint likelihood of each cell (W.5)."""
     p = P.ravel()
