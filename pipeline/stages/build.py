@@ -17,11 +17,12 @@ from ..scenario_numerics import desired_trajectory
 from ..specs import Scenario
 from ..switching.simulate import time_grid
 from ..trajectories import SampledTrajectory
+from . import names
 from .context import StageContext, StageResult, claim, done
 from .graph import StageStep, StepCall
 from .tables import read_artifact_json, read_table, table_bytes
 
-STAGE = "build"
+STAGE = names.BUILD
 SCENARIO_FILE = "scenario.json"
 DESIRED_FILE = "desired.csv"
 

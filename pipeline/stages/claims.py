@@ -18,13 +18,14 @@ import pandas as pd
 
 from ..artifacts import ArtifactStore
 from ..claims import section3 as fc
+from . import names
 from .context import StageContext, StageResult, claim, done
 from .defaults import DEFAULT_SEED as DEFAULT_SEED
 from .defaults import DEFAULT_TRIALS as DEFAULT_TRIALS
 from .tables import read_table, table_bytes, table_path, write_table
 
-STAGE = "claims"
-GROUP = "sec3"
+STAGE = names.CLAIMS
+GROUP = names.CLAIMS_GROUP
 #: The tables (file stems) of the claims artifact.
 CLAIMS_TABLES = (
     "claims",

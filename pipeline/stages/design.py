@@ -39,6 +39,7 @@ from ..robots.registry import ROBOTS, robot_model
 from ..sim.epuck.config import EpuckConfig
 from ..specs import Scenario
 from ..trajectories import SampledTrajectory
+from . import names
 from .build import STAGE as BUILD
 from .build import read_desired_trajectory
 from .context import StageContext, StageResult, claim, done
@@ -47,8 +48,8 @@ from .optimize import read_schedule
 from .runner import run_through
 from .tables import table_bytes
 
-STAGE = "design"
-SWEEP_STAGE = "design-sweep"
+STAGE = names.DESIGN
+SWEEP_STAGE = names.DESIGN_SWEEP
 #: Margin (m) of the default floor around the planned path and the landmarks.
 FLOOR_MARGIN = 0.1
 

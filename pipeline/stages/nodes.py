@@ -12,19 +12,19 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ..io.dataset_file import DATASET_DIR, list_datasets, load_dataset
-from ..io.design_file import load_design
-from ..io.names import list_toml
-from ..io.scenario import find_scenario, list_scenarios, load_scenario
-from ..io.sweep_file import list_sweeps, load_sweep
-from ..specs import Scenario
-from . import build, claims, design, optimize, replay, simulate, sweep
-from . import report as report_stage
+from . import names
 from .context import StageContext, StageResult
 from .defaults import DEFAULT_SEED, DEFAULT_TRIALS
 from .graph import Job, Node, NodeRun, RunEnv, Shipped, node_order
-from .runner import run_through
+
+if TYPE_CHECKING:
+    from ..specs import Scenario
+
+# The stages, and the readers of the files they take, are imported by the functions that run
+# or enumerate them: a command loads only what it runs (``beamtrack simulate`` neither the
+# report's figures nor the replay's readers).
 
 #: The sweep executor's name for "in this process".
 SERIAL = "serial"
@@ -47,17 +47,19 @@ def scenario_job(path: Path, scenario: Scenario) -> Job:
     conditions = len(scenario.estimator.conditions) if scenario.estimator else 1
     size = sim.duration * max(sim.seeds, 1) * max(conditions, 1)
     kind = "planned" if scenario.optimize.method == "heuristic" else "scenario"
-    writes = _chain(scenario.name, simulate.STAGE)
-    return Job(kind, str(path), size, node=simulate.STAGE, writes=writes)
+    writes = _chain(scenario.name, names.SIMULATE)
+    return Job(kind, str(path), size, node=names.SIMULATE, writes=writes)
 
 
 def replay_job(path: Path) -> Job:
     """The job of a dataset file: its log's length times its estimators (the searching
     estimators of kidnapped runs count ten times: a particle search is the costliest part)."""
+    from ..io.dataset_file import load_dataset
+
     ds = load_dataset(path)
     weight = sum(10.0 if e.recovery is not None else 1.0 for e in ds.estimators)
     size = float(path.stat().st_size) * weight
-    return Job(replay.STAGE, str(path), size, writes=_every(replay.STAGE, ds.name))
+    return Job(names.REPLAY, str(path), size, writes=_every(names.REPLAY, ds.name))
 
 
 def _no_jobs(shipped: Shipped, before: Sequence[Job]) -> list[Job]:
@@ -66,37 +68,47 @@ def _no_jobs(shipped: Shipped, before: Sequence[Job]) -> list[Job]:
 
 
 def _simulate_jobs(shipped: Shipped, before: Sequence[Job]) -> list[Job]:
+    from ..io.scenario import list_scenarios, load_scenario
+
     return [scenario_job(f, load_scenario(f)) for f in list_scenarios(shipped.scenarios)]
 
 
 def _sweep_jobs(shipped: Shipped, before: Sequence[Job]) -> list[Job]:
+    from ..io.sweep_file import list_sweeps, load_sweep
+
     jobs = []
     for f in list_sweeps(shipped.scenarios):
         sw = load_sweep(f, shipped.scenarios)
-        base = _chain(sw.base.name, optimize.STAGE)
-        writes = base | {f"{sweep.STAGE}/{sw.name}", f"{sweep.CHUNKS}/{sw.name}"}
-        jobs.append(Job(sweep.STAGE, str(f), 0.0, reads=base, writes=writes))
+        base = _chain(sw.base.name, names.OPTIMIZE)
+        writes = base | {f"{names.SWEEP}/{sw.name}", f"{names.SWEEP_CHUNKS}/{sw.name}"}
+        jobs.append(Job(names.SWEEP, str(f), 0.0, reads=base, writes=writes))
     return jobs
 
 
 def _design_jobs(shipped: Shipped, before: Sequence[Job]) -> list[Job]:
+    from ..io.design_file import load_design
+    from ..io.names import list_toml
+    from ..io.scenario import find_scenario, load_scenario
+
     jobs = []
     for f in list_toml(shipped.scenarios / "designs"):
         spec = load_design(f)
         name = load_scenario(find_scenario(spec.scenario, shipped.scenarios)).name
-        base = _chain(name, optimize.STAGE)
-        writes = base | {f"{design.STAGE}/{name}", f"{design.SWEEP_STAGE}/{name}"}
-        jobs.append(Job(design.STAGE, str(f), 0.0, reads=base, writes=writes))
+        base = _chain(name, names.OPTIMIZE)
+        writes = base | {f"{names.DESIGN}/{name}", f"{names.DESIGN_SWEEP}/{name}"}
+        jobs.append(Job(names.DESIGN, str(f), 0.0, reads=base, writes=writes))
     return jobs
 
 
 def _replay_jobs(shipped: Shipped, before: Sequence[Job]) -> list[Job]:
+    from ..io.dataset_file import DATASET_DIR, list_datasets
+
     return [replay_job(f) for f in list_datasets(shipped.scenarios / DATASET_DIR)]
 
 
 def _claims_jobs(shipped: Shipped, before: Sequence[Job]) -> list[Job]:
-    writes = _every(claims.STAGE, claims.GROUP)
-    return [Job(claims.STAGE, "", 0.0, params={"trials": shipped.trials}, writes=writes)]
+    writes = _every(names.CLAIMS, names.CLAIMS_GROUP)
+    return [Job(names.CLAIMS, "", 0.0, params={"trials": shipped.trials}, writes=writes)]
 
 
 def _written(jobs: Sequence[Job], stage: str) -> list[str]:
@@ -110,18 +122,20 @@ def _written(jobs: Sequence[Job], stage: str) -> list[str]:
 def _report_jobs(shipped: Shipped, before: Sequence[Job]) -> list[Job]:
     """One report over every scenario and sweep the jobs before it write."""
     params = {
-        "names": sorted(_written(before, simulate.STAGE)),
-        "sweeps": _written(before, sweep.STAGE),
+        "names": sorted(_written(before, names.SIMULATE)),
+        "sweeps": _written(before, names.SWEEP),
         "group": "all",
     }
     reads = frozenset(f"{s}/*" for s in REPORT_READS)
-    return [Job(report_stage.STAGE, "", 0.0, params=params, reads=reads)]
+    return [Job(names.REPORT, "", 0.0, params=params, reads=reads)]
 
 
 def _run_chain(upto: str) -> NodeRun:
     """Run a scenario file through the chain up to ``upto`` (``params``: ``seeds``, ``seed``)."""
 
     def run(ctx: StageContext, job: Job, env: RunEnv) -> list[StageResult]:
+        from .runner import run_through
+
         seeds, seed = job.params.get("seeds"), job.params.get("seed")
         return run_through(ctx, Path(job.path), upto, seeds=seeds, seed=seed)
 
@@ -131,7 +145,9 @@ def _run_chain(upto: str) -> NodeRun:
 def _run_sweep(ctx: StageContext, job: Job, env: RunEnv) -> list[StageResult]:
     import dataclasses
 
+    from ..io.sweep_file import load_sweep
     from ..sweeps.executors import ExecutorSpec
+    from . import sweep
 
     sw = load_sweep(Path(job.path), env.scenarios)
     chunk = job.params.get("chunk")
@@ -144,6 +160,10 @@ def _run_sweep(ctx: StageContext, job: Job, env: RunEnv) -> list[StageResult]:
 def _run_design(ctx: StageContext, job: Job, env: RunEnv) -> list[StageResult]:
     """A design file's K values (or, from the command line, ``params`` ``scenario_file`` and
     ``request``): on the executor unless it is ``serial``."""
+    from ..io.design_file import load_design
+    from ..io.scenario import find_scenario
+    from . import design
+
     if "request" in job.params:
         scenario_file, request = Path(job.params["scenario_file"]), job.params["request"]
     else:
@@ -155,25 +175,32 @@ def _run_design(ctx: StageContext, job: Job, env: RunEnv) -> list[StageResult]:
 
 
 def _run_replay(ctx: StageContext, job: Job, env: RunEnv) -> list[StageResult]:
+    from ..io.dataset_file import load_dataset
+    from . import replay
+
     return [replay.run_replay(ctx, load_dataset(Path(job.path)))]
 
 
 def _run_claims(ctx: StageContext, job: Job, env: RunEnv) -> list[StageResult]:
+    from . import claims
+
     trials = job.params.get("trials", DEFAULT_TRIALS)
     seed = job.params.get("seed", DEFAULT_SEED)
     return [claims.run_claims(ctx, trials=trials, seed=seed)]
 
 
 def _run_report(ctx: StageContext, job: Job, env: RunEnv) -> list[StageResult]:
+    from . import report
+
     prm = job.params
-    names, group, sweeps = list(prm["names"]), prm.get("group", "all"), prm.get("sweeps")
-    return [report_stage.run_report(ctx, names, group=group, sweeps=sweeps)]
+    scenarios, group, sweeps = list(prm["names"]), prm.get("group", "all"), prm.get("sweeps")
+    return [report.run_report(ctx, scenarios, group=group, sweeps=sweeps)]
 
 
 #: The artifact kinds the report reads (the newest of each name).
-REPORT_READS = (simulate.STAGE, sweep.STAGE, claims.STAGE, replay.STAGE)
+REPORT_READS = (names.SIMULATE, names.SWEEP, names.CLAIMS, names.REPLAY)
 #: The scenario chain's stages, in order.
-CHAIN = (build.STAGE, optimize.STAGE, simulate.STAGE)
+CHAIN = (names.BUILD, names.OPTIMIZE, names.SIMULATE)
 #: What the scenario stages read.
 SCENARIO = ("scenario",)
 
@@ -183,22 +210,22 @@ SCENARIO = ("scenario",)
 NODES: dict[str, Node] = {
     n.name: n
     for n in (
-        Node(build.STAGE, ("scenario build",), SCENARIO, (), CHAIN[:1], _no_jobs,
-             _run_chain(build.STAGE)),
-        Node(optimize.STAGE, ("optimize",), SCENARIO, CHAIN[:1], CHAIN[:2], _no_jobs,
-             _run_chain(optimize.STAGE)),
-        Node(simulate.STAGE, ("simulate",), SCENARIO, CHAIN[:2], CHAIN, _simulate_jobs,
-             _run_chain(simulate.STAGE)),
-        Node(sweep.STAGE, ("sweep",), ("sweep", "scenario"), CHAIN[:2],
-             (sweep.CHUNKS, sweep.STAGE, *CHAIN[:2]), _sweep_jobs, _run_sweep, here=True),
-        Node(design.STAGE, ("design",), ("design", "scenario"), CHAIN[:2],
-             (design.STAGE, design.SWEEP_STAGE, *CHAIN[:2]), _design_jobs, _run_design,
+        Node(names.BUILD, ("scenario build",), SCENARIO, (), CHAIN[:1], _no_jobs,
+             _run_chain(names.BUILD)),
+        Node(names.OPTIMIZE, ("optimize",), SCENARIO, CHAIN[:1], CHAIN[:2], _no_jobs,
+             _run_chain(names.OPTIMIZE)),
+        Node(names.SIMULATE, ("simulate",), SCENARIO, CHAIN[:2], CHAIN, _simulate_jobs,
+             _run_chain(names.SIMULATE)),
+        Node(names.SWEEP, ("sweep",), ("sweep", "scenario"), CHAIN[:2],
+             (names.SWEEP_CHUNKS, names.SWEEP, *CHAIN[:2]), _sweep_jobs, _run_sweep, here=True),
+        Node(names.DESIGN, ("design",), ("design", "scenario"), CHAIN[:2],
+             (names.DESIGN, names.DESIGN_SWEEP, *CHAIN[:2]), _design_jobs, _run_design,
              here=True),
-        Node(replay.STAGE, ("replay",), ("dataset",), (), (replay.STAGE,), _replay_jobs,
+        Node(names.REPLAY, ("replay",), ("dataset",), (), (names.REPLAY,), _replay_jobs,
              _run_replay),
-        Node(claims.STAGE, ("claims",), (), (), (claims.STAGE,), _claims_jobs,
+        Node(names.CLAIMS, ("claims",), (), (), (names.CLAIMS,), _claims_jobs,
              _run_claims),
-        Node(report_stage.STAGE, ("report",), (), REPORT_READS, (report_stage.STAGE,),
+        Node(names.REPORT, ("report",), (), REPORT_READS, (names.REPORT,),
              _report_jobs, _run_report, here=True),
     )
 }  # fmt: skip

@@ -28,13 +28,14 @@ from ..jsonable import jsonable
 from ..planning import plan_schedule, simulate_plan
 from ..specs import Scenario, ScheduleSpec
 from ..trajectories import SampledTrajectory
+from . import names
 from .build import STAGE as BUILD
 from .build import desired_inputs, read_desired_trajectory
 from .context import StageContext, StageResult, claim, done
 from .graph import StageStep, StepCall
 from .tables import read_artifact_json, read_optional_table, read_table, table_bytes, table_path
 
-STAGE = "optimize"
+STAGE = names.OPTIMIZE
 SCHEDULE_FILE = "schedule.json"
 #: The path tables: ``final`` always, ``initial`` when there is an initial schedule to draw.
 PATH_TABLES = ("initial", "final")

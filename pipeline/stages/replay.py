@@ -66,10 +66,11 @@ from ..replay.tables import (
     summary_table,
     tum_files,
 )
+from . import names
 from .context import StageContext, StageResult, claim, done
 from .tables import read_table, table_bytes, write_table
 
-STAGE = "replay"
+STAGE = names.REPLAY
 #: How the replay runs its estimators (recorded in its parameters): one recorded run, one step
 #: at a time (:mod:`pipeline.replay.estimator`).
 METHOD = "single-run"

@@ -16,6 +16,7 @@ import pandas as pd
 from ..artifacts import ArtifactStore
 from ..robots.registry import engine_for
 from ..specs import Scenario
+from . import names
 from .build import STAGE as BUILD
 from .build import read_desired_trajectory
 from .context import StageContext, StageResult, claim, done
@@ -25,7 +26,7 @@ from .optimize import STAGE as OPTIMIZE
 from .optimize import read_schedule
 from .tables import read_optional_table, read_table, table_path
 
-STAGE = "simulate"
+STAGE = names.SIMULATE
 
 #: The tables (file stems) a simulate artifact may hold: ``runs`` always; ``trajectory`` and
 #: ``crossings`` from the unicycle engine; the others from the e-puck engine (``loops`` for a

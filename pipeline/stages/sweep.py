@@ -39,6 +39,7 @@ from ..sweeps.chunks import ChunkTask, chunk_ranges, run_chunk
 from ..sweeps.executors import ExecutorSpec, Pools, run_tasks
 from ..sweeps.summary import paired_summary, point_summary
 from ..trajectories import SampledTrajectory
+from . import names
 from .build import read_desired_trajectory, run_build
 from .context import StageContext, StageResult, claim, done
 from .optimize import STAGE as OPTIMIZE
@@ -54,8 +55,8 @@ from .optimize import (
 )
 from .tables import read_artifact_json, read_table, table_bytes, table_path, write_table
 
-STAGE = "sweep"
-CHUNKS = "sweep-chunks"
+STAGE = names.SWEEP
+CHUNKS = names.SWEEP_CHUNKS
 SPEC_FILE = "sweep.json"
 RUNS_FILE = "runs.csv"
 #: The tables (file stems) of a sweep artifact.

@@ -63,3 +63,50 @@ def test_the_shipped_jobs_read_and_write_what_their_nodes_declare() -> None:
         assert {w.split("/", 1)[0] for w in job.writes} <= set(node.writes), job.describe()
         upstream = {kind for a in node.after for kind in NODES[a].writes}
         assert {r.split("/", 1)[0] for r in job.reads} <= upstream, job.describe()
+
+
+#: Loads ``pipeline.stages.nodes`` (then, with an argument, runs that node's claims job) in a
+#: fresh interpreter and prints the stage modules and heavy libraries loaded, as JSON.
+LOADED_AFTER = """
+import json, sys
+from pathlib import Path
+import pipeline.stages.nodes as nodes
+watched = json.loads(sys.argv[1])
+if len(sys.argv) > 2:
+    from pipeline.artifacts import ArtifactStore
+    from pipeline.stages.context import StageContext
+    from pipeline.stages.graph import Job, RunEnv
+    ctx = StageContext(ArtifactStore(Path(sys.argv[2])), echo=lambda m: None)
+    nodes.run_node(ctx, Job("claims", "", 0.0, params={"trials": 2}), RunEnv(Path(".")))
+print(json.dumps(sorted(m for m in watched if m in sys.modules)))
+"""
+STAGE_MODULES = [
+    f"pipeline.stages.{m}"
+    for m in ("build", "optimize", "simulate", "sweep", "design", "replay", "claims", "report")
+]
+
+
+def test_the_graph_loads_no_stage_until_a_node_runs(tmp_path: Any) -> None:
+    """Naming every node needs only the stages' names: a command loads the stages it runs and
+    no others (the report's figures, the replay's readers and the design's planner stay
+    unloaded for ``beamtrack simulate``); running the claims node loads the claims stage."""
+    import json
+    import subprocess
+    import sys
+
+    from ..conftest import REPO
+
+    watched = json.dumps([*STAGE_MODULES, "matplotlib", "numba", "scipy"])
+
+    def loaded(*args: str) -> list[str]:
+        out = subprocess.run(
+            [sys.executable, "-c", LOADED_AFTER, watched, *args],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        return list(json.loads(out.splitlines()[-1]))
+
+    assert loaded() == []
+    assert "pipeline.stages.claims" in loaded(str(tmp_path / "results"))

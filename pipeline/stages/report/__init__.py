@@ -20,6 +20,7 @@ from __future__ import annotations
 import matplotlib
 
 from ...errors import StageError
+from .. import names
 from ..context import StageContext, StageResult, claim, done
 from . import registry
 from .claims import claims_section
@@ -57,7 +58,7 @@ __all__ = [
     "write_index",
 ]
 
-STAGE = "report"
+STAGE = names.REPORT
 matplotlib.rcParams["figure.max_open_warning"] = 0  # the report closes all its figures itself
 
 
