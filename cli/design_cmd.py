@@ -77,7 +77,10 @@ def design(
     ] = None,
     filter_name: Annotated[
         str | None,
-        typer.Option("--filter", help="Filter whose expected covariance is minimized."),
+        typer.Option(
+            "--filter",
+            help="Filter(s) to design for, comma-separated; default: each validated filter.",
+        ),
     ] = None,
     floor: Annotated[
         str | None,
@@ -120,10 +123,13 @@ def design(
 ) -> None:
     """Design where to put the markings for a scenario's planned path.
 
-    Minimizes the filter's expected RMS position error along the path (its covariance
-    propagated without sampling), searches layouts with CMA-ES, and validates the result by
-    Monte Carlo against the scenario's layout and random ones on robots drawn from the prior.
-    Writes results/design/NAME/KEY/ (layout.toml to paste into a scenario, tables, figures);
+    For each filter designed for (default: the tuned pose-only beam-updates and the
+    self-calibrating filter), minimizes that filter's expected RMS position error along the
+    path (its covariance propagated without sampling) with CMA-ES, and validates every designed
+    layout with every filter by Monte Carlo against the scenario's layout and random ones on
+    robots drawn from the prior.
+    Writes results/design/NAME/KEY/ (layout-FILTER.toml to paste into a scenario, tables,
+    figures);
     with several K also results/design-sweep/NAME/KEY/ (the K needed for each goal)."""
     import dataclasses
 
@@ -155,7 +161,7 @@ def design(
     if kind is not None:
         changes["kind"] = kind.value
     if filter_name is not None:
-        changes["condition"] = filter_name
+        changes["filters"] = tuple(dict.fromkeys(f.strip() for f in filter_name.split(",")))
     if floor is not None:
         changes["floor"] = Box(*parse_box(floor, "--floor"))
     if max_length is not None:

@@ -27,6 +27,15 @@ squared position error at ``t``, so the score is the expected RMS position error
 run, the quantity the Monte Carlo validation measures (``estimate_rms_m``); it weighs every
 instant alike (a layout that is good late but poor early scores by its whole run).
 
+**Per filter.** The objective is the covariance of the filter ``condition`` names, through its
+registry entry (its prediction, update and state): the same code scores a layout for the
+pose-only ``beam-updates`` (3 states, its heading random walk) and for ``self-calibrating``.
+Grazing is decided by that filter's own heading variance before the crossing, so a filter with
+a large heading random walk (fig7's q_θ = 0.3 rad²/m) has more crossings whose side it cannot
+tell, each a weak update. For a filter whose model is not the world's (the pose-only filter on
+robots with ratio errors) the covariance is the filter's belief, not its error's: see
+docs/method/layout-design.md.
+
 Many layouts are scored in one pass: the batch dimension of the estimator is the layout, and
 all layouts' markings are sensed together along the one path.
 """

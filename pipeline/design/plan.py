@@ -57,30 +57,36 @@ class ValidationOptions:
             raise InputError("command line", "--random-layouts", "must not be negative")
 
 
+def designed_label(name: str) -> str:
+    """The validation's label of the layout designed for the filter ``name``."""
+    return f"designed-{name}"
+
+
 @dataclass(frozen=True)
 class Design:
     """What a design gives.
 
     Attributes
     ----------
-    search
-        The search's result (layout, score, history).
-    candidates
-        The validated layouts (``designed``, ``scenario`` when it has markings, ``random-NN``).
+    searches
+        Per filter designed for, the search's result (layout, score, history), in the
+        request's order.
     runs, layouts, paired, ranking
-        The Monte Carlo runs, per-layout summary, paired differences of ``designed`` against
-        the others and the objective-vs-Monte-Carlo rank correlation
+        The Monte Carlo runs of the validated layouts (``designed-FILTER`` for each filter
+        designed for, ``scenario`` when it has markings, ``random-NN``), per-layout summary
+        (with ``designed_for``: the filter a layout was designed for, empty for the others),
+        paired differences of each designed layout against every other one, and the
+        objective-vs-Monte-Carlo rank correlation per filter
         (:mod:`pipeline.design.validation`).
     series
-        The design filter's expected position σ (``sqrt(tr P_xy)``, m) along the path for the
-        designed and the scenario's layout (columns ``t``, ``layout``, ``position_sigma_m``,
-        ``heading_sigma_rad``).
+        Each design filter's expected position σ (``sqrt(tr P_xy)``, m) along the path for the
+        layout designed for it and the scenario's (columns ``filter``, ``t``, ``layout``,
+        ``position_sigma_m``, ``heading_sigma_rad``).
     path
         The nominal path.
     """
 
-    search: SearchResult
-    candidates: tuple[Candidate, ...]
+    searches: dict[str, SearchResult]
     runs: pd.DataFrame
     layouts: pd.DataFrame
     paired: pd.DataFrame
@@ -89,10 +95,17 @@ class Design:
     path: NominalPath
 
 
+def validated_filters(filters: Sequence[str], validation: ValidationOptions) -> tuple[str, ...]:
+    """The filters the layouts are run with: the validation's, then any filter designed for
+    that is not among them (a layout is always validated with the filter it was designed
+    for)."""
+    return tuple(dict.fromkeys([*validation.conditions, *filters]))
+
+
 def run_design(
     cfg: EpuckConfig,
     space: LayoutSpace,
-    condition: str,
+    filters: Sequence[str],
     search: SearchOptions,
     validation: ValidationOptions,
     *,
@@ -101,50 +114,65 @@ def run_design(
     progress: Progress | None = None,
     echo: Callable[[str], None] | None = None,
 ) -> Design:
-    """Design ``space.markings`` markings for ``cfg``'s planned path with the filter
-    ``condition``, then validate (see the module docstrings of :mod:`pipeline.design`)."""
+    """Design ``space.markings`` markings for ``cfg``'s planned path once per filter of
+    ``filters``, each with that filter's own objective (:class:`LayoutObjective` of the
+    filter: the same code, another registry entry), then validate every designed layout with
+    every filter (see the module docstrings of :mod:`pipeline.design`)."""
     say = echo or (lambda _m: None)
     path = nominal_path(cfg)
-    objectives = {condition: LayoutObjective(cfg, path, condition)}
-    result = chained_search(objectives[condition].scores, space, search, scenario_layout, progress)
-    say(f"design: best {result.score * 1000:.2f} mm after {result.evaluations} evaluations")
+    conditions = validated_filters(filters, validation)
+    objectives = {c: LayoutObjective(cfg, path, c) for c in dict.fromkeys([*filters, *conditions])}
+    searches: dict[str, SearchResult] = {}
+    for f in filters:
+        searches[f] = chained_search(objectives[f].scores, space, search, scenario_layout, progress)
+        res = searches[f]
+        say(f"design for {f}: best {res.score * 1000:.2f} mm after {res.evaluations} evaluations")
     rng = np.random.default_rng(np.random.SeedSequence(validation.seed, spawn_key=(1,)))
-    layouts: list[tuple[str, Layout]] = [("designed", result.layout)]
+    layouts: list[tuple[str, Layout, str]] = [
+        (designed_label(f), res.layout, f) for f, res in searches.items()
+    ]
     if scenario_layout is not None and scenario_layout.lines.shape[0] > 0:
-        layouts.append(("scenario", scenario_layout))
+        layouts.append(("scenario", scenario_layout, ""))
     layouts += [
-        (f"random-{i:02d}", lay)
+        (f"random-{i:02d}", lay, "")
         for i, lay in enumerate(random_layouts(space, validation.random_layouts, rng))
     ]
-    for cond in validation.conditions:
-        if cond not in objectives:
-            objectives[cond] = LayoutObjective(cfg, path, cond)
-    runs_parts, candidates = [], []
-    for cond in validation.conditions:
-        scores = objectives[cond].scores([lay for _, lay in layouts])
+    runs_parts = []
+    for cond in conditions:
+        scores = objectives[cond].scores([lay for _, lay, _ in layouts])
         cands = [
-            Candidate(lab, lay, float(s)) for (lab, lay), s in zip(layouts, scores, strict=True)
+            Candidate(lab, lay, float(s), f)
+            for (lab, lay, f), s in zip(layouts, scores, strict=True)
         ]
-        if cond == condition:
-            candidates = cands
         say(f"design: validating {len(cands)} layouts with {cond} on {validation.seeds} robots")
         runs_parts.append(
             run_candidates(
                 cfg, cands, [cond], seeds=validation.seeds, seed=validation.seed, scenario=scenario
             )
         )
-    if not candidates:
-        scores = objectives[condition].scores([lay for _, lay in layouts])
-        candidates = [
-            Candidate(lab, lay, float(s)) for (lab, lay), s in zip(layouts, scores, strict=True)
-        ]
     runs = pd.concat(runs_parts, ignore_index=True)
     summary = layout_table(runs)
-    others = [lab for lab, _ in layouts if lab != "designed"]
-    paired = paired_table(runs, "designed", others)
+    labels = [lab for lab, _, _ in layouts]
+    paired = pd.concat(
+        [
+            paired_table(
+                runs, designed_label(f), [x for x in labels if x != designed_label(f)]
+            ).assign(designed_for=f)
+            for f in filters
+        ],
+        ignore_index=True,
+    )
     ranking = ranking_table(summary)
-    series = _series(cfg, path, condition, layouts[:2])
-    return Design(result, tuple(candidates), runs, summary, paired, ranking, series, path)
+    own = [(lab, lay) for lab, lay, _ in layouts if lab == "scenario"]
+    series = pd.concat(
+        [
+            _series(cfg, path, f, [(designed_label(f), searches[f].layout), *own]).assign(filter=f)
+            for f in filters
+        ],
+        ignore_index=True,
+    )
+    series = series[["filter", *[c for c in series.columns if c != "filter"]]]
+    return Design(searches, runs, summary, paired, ranking, series, path)
 
 
 def chained_search(

@@ -11,7 +11,7 @@ from typing import Any
 from ..errors import InputError
 from ..estimation.registry import estimator
 from .layouts import Box
-from .plan import ValidationOptions
+from .plan import VALIDATION_CONDITIONS, ValidationOptions
 from .search import SearchOptions
 
 
@@ -25,8 +25,10 @@ class DesignRequest:
         The numbers of markings K to design (one artifact each).
     kind
         ``line`` or ``segment``.
-    condition
-        The filter whose expected covariance is minimized (a registry name).
+    filters
+        The filters a layout is designed for (registry names that use detections): one search
+        per filter, each minimizing that filter's own expected covariance; every designed layout
+        is validated with every filter (:class:`~pipeline.design.plan.ValidationOptions`).
     floor
         The floor's bounds (m; None: the planned path's and landmarks' bounding box with
         :data:`FLOOR_MARGIN`).
@@ -40,7 +42,7 @@ class DesignRequest:
 
     markings: tuple[int, ...]
     kind: str = "line"
-    condition: str = "self-calibrating"
+    filters: tuple[str, ...] = VALIDATION_CONDITIONS
     floor: Box | None = None
     max_length: float = math.inf
     keep_out: tuple[Box, ...] = ()
@@ -53,11 +55,11 @@ class DesignRequest:
     def __post_init__(self) -> None:
         if not self.markings or min(self.markings) < 1:
             raise InputError("command line", "--markings", "must be at least 1")
-        entry = _condition(self.condition)
-        if not entry:
-            raise InputError(
-                "command line", "--filter", f"{self.condition!r} does not use detections"
-            )
+        if not self.filters:
+            raise InputError("command line", "--filter", "names no filter")
+        for name in self.filters:
+            if not _condition(name):
+                raise InputError("command line", "--filter", f"{name!r} does not use detections")
 
     def one(self, k: int) -> DesignRequest:
         """This request for K = ``k`` alone."""
@@ -68,7 +70,7 @@ class DesignRequest:
         return {
             "markings": list(self.markings),
             "kind": self.kind,
-            "condition": self.condition,
+            "filters": list(self.filters),
             "floor": None if self.floor is None else dataclasses.asdict(self.floor),
             "max_length": None if math.isinf(self.max_length) else self.max_length,
             "keep_out": [dataclasses.asdict(b) for b in self.keep_out],

@@ -40,12 +40,14 @@ LEVEL = 0.95
 
 @dataclass(frozen=True)
 class Candidate:
-    """A layout to validate: its label (``designed``, ``scenario``, ``random-NN``), the layout
-    and the objective's score for it (m)."""
+    """A layout to validate: its label (``designed-FILTER``, ``scenario``, ``random-NN``), the
+    layout, the objective's score for it (m; the objective of the filter it is run with) and
+    the filter it was designed for (empty: not designed)."""
 
     label: str
     layout: Layout
     score: float
+    designed_for: str = ""
 
 
 def prior_robots(cfg: EpuckConfig) -> EpuckConfig:
@@ -71,7 +73,8 @@ def run_candidates(
     scenario: str,
 ) -> pd.DataFrame:
     """One row per candidate, condition and seed (the Monte Carlo runs table, with the
-    candidate's ``layout`` label and ``objective_m``), on robots from the prior."""
+    candidate's ``layout`` label, ``designed_for`` and ``objective_m``), on robots from the
+    prior."""
     world = prior_robots(cfg)
     trial = [np.random.SeedSequence(seed, spawn_key=(i,)) for i in range(seeds)]
     ids = np.arange(seeds, dtype=np.int64)
@@ -81,7 +84,8 @@ def run_candidates(
         mc = run_monte_carlo(marked, trial, ids, scenario, conditions=list(conditions))
         runs = mc.runs
         runs.insert(1, "layout", cand.label)
-        runs.insert(2, "objective_m", cand.score)
+        runs.insert(2, "designed_for", cand.designed_for)
+        runs.insert(3, "objective_m", cand.score)
         tables.append(runs)
     return pd.concat(tables, ignore_index=True)
 
@@ -101,15 +105,18 @@ def layout_table(runs: pd.DataFrame) -> pd.DataFrame:
     """Per layout and condition: the objective's score, mean RMS error with its t interval,
     median largest error, and the fraction of robots within the lost threshold over the whole
     run (``within``: never lost) with its Wilson interval; ``robots`` is the number of distinct
-    robots (seeds) each number describes."""
+    robots (seeds) each number describes; ``designed_for`` the filter the layout was designed
+    for (empty: not designed, or a runs table without the column)."""
     rows = []
     for (label, cond), g in runs.groupby(["layout", "condition"], sort=False):
         mean, lo, hi = t_interval(g["estimate_rms_m"].to_numpy())
         within = int((~g["lost"]).sum())
         w_lo, w_hi = wilson_interval(within, len(g))
+        designed = str(g["designed_for"].iloc[0]) if "designed_for" in g else ""
         rows.append(
             {
                 "layout": label,
+                "designed_for": designed,
                 "condition": cond,
                 "robots": len(g),
                 "objective_m": float(g["objective_m"].iloc[0]),

@@ -4,7 +4,8 @@ rerun as written (``beamtrack design designs/NAME``, and ``make reproduce``).
     scenario = "fig6"              # a scenario name in the scenarios directory, or a file
     markings = [1, 2, 3, 4, 5, 6]  # K values: one design each, and a design-sweep over them
     kind = "line"                  # or "segment" (with max_length, m)
-    filter = "self-calibrating"    # the filter whose expected covariance is minimized
+    filter = ["beam-updates"]      # the filter(s) designed for, each with its own expected
+                                   # covariance (default: every validated filter)
     floor = [-0.4, 0.4, -0.4, 0.4] # x_min, x_max, y_min, y_max (m); default: the path's box
     keep_out = [[0.0, 0.1, 0.0, 0.1]]  # boxes no marking may enter (m)
     min_angle = 20.0               # degrees between any two markings
@@ -29,7 +30,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from ..design.layouts import KINDS, Box, LayoutSpace
-from ..design.plan import ValidationOptions
+from ..design.plan import VALIDATION_CONDITIONS, ValidationOptions
 from ..design.request import DesignRequest
 from ..design.search import SearchOptions
 from ..errors import InputError
@@ -109,7 +110,7 @@ def _read(t: TableReader) -> DesignFile:
     req = DesignRequest(
         markings=tuple(int(k) for k in raw),
         kind=t.string("kind", "line", choices=KINDS),
-        condition=t.string("filter", "self-calibrating"),
+        filters=_filters(t),
         floor=None if floor is None else box(floor, t, "floor"),
         max_length=t.number("max_length", positive=True) if t.has("max_length") else math.inf,
         keep_out=keep_out,
@@ -121,6 +122,15 @@ def _read(t: TableReader) -> DesignFile:
     )
     check_request(req)
     return DesignFile(scenario, req)
+
+
+def _filters(t: TableReader) -> tuple[str, ...]:
+    """The ``filter`` field: a name or an array of names (default: every validated filter)."""
+    if not t.has("filter"):
+        return VALIDATION_CONDITIONS
+    if isinstance(t.raw("filter"), str):
+        return (t.string("filter"),)
+    return tuple(dict.fromkeys(t.strings("filter", min_length=1)))
 
 
 def _options(t: TableReader, cls: Any) -> Any:

@@ -50,11 +50,13 @@ def layout_figure(
     path: NDArray[np.float64],
     landmarks: NDArray[np.float64],
     scores_mm: tuple[float, float | None],
+    title: str = "designed",
 ) -> Figure:
-    """The designed layout over the planned path, beside the scenario's layout."""
+    """The designed layout over the planned path, beside the scenario's layout; ``scores_mm``
+    are the objective's σ̄ (mm) of both under the filter designed for, ``title`` names it."""
     extent = 1.15 * float(max(np.abs(path[:, :2]).max(), np.abs(landmarks).max()))
     fig, axes = plt.subplots(1, 2, figsize=(9.5, 4.6), sharey=True)
-    _draw(axes[0], designed, path, f"designed: σ̄ = {scores_mm[0]:.2f} mm", extent, landmarks)
+    _draw(axes[0], designed, path, f"{title}: σ̄ = {scores_mm[0]:.2f} mm", extent, landmarks)
     if scenario:
         s = scores_mm[1]
         title = "scenario's layout" + ("" if s is None else f": σ̄ = {s:.2f} mm")
@@ -68,10 +70,14 @@ def layout_figure(
 
 
 def covariance_figure(series: pd.DataFrame) -> Figure:
-    """Expected position σ along the path (``sqrt tr P_xy``) of each layout in ``series``."""
+    """Expected position σ along the path (``sqrt tr P_xy``) of each layout in ``series``, under
+    each filter of its ``filter`` column (when it has one)."""
     fig, ax = plt.subplots(figsize=(7.5, 3.4))
-    for label, g in series.groupby("layout", sort=False):
-        ax.plot(g["t"], 1000 * g["position_sigma_m"], lw=1.0, label=str(label))
+    keys = ["filter", "layout"] if "filter" in series else ["layout"]
+    for key, g in series.groupby(keys, sort=False):
+        parts = key if isinstance(key, tuple) else (key,)
+        label = " · ".join(str(x) for x in reversed(parts))
+        ax.plot(g["t"], 1000 * g["position_sigma_m"], lw=1.0, label=label)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("expected position σ (mm)")
     ax.set_yscale("log")
@@ -106,16 +112,24 @@ def history_figure(history: pd.DataFrame) -> Figure:
 
 
 def markings_figure(table: pd.DataFrame, goals_m: tuple[float, ...]) -> Figure:
-    """Mean RMS error of the designed layout (Monte Carlo, with its interval) against the
-    number of markings, one line per scenario and filter, with the goals as lines."""
+    """Mean RMS error of the designed layouts (Monte Carlo, with its interval) against the
+    number of markings, one line per scenario, filter designed for and filter run (solid: the
+    filter on the layout designed for it), with the goals as lines."""
     fig, ax = plt.subplots(figsize=(6.5, 3.8))
-    for (scen, cond), g in table.groupby(["scenario", "condition"], sort=False):
+    groups = table.groupby(["scenario", "designed_for", "condition"], sort=False)
+    for (scen, made_for, cond), g in groups:
         g = g.sort_values("markings")
         y = 1000 * g["estimate_rms_mean_m"].to_numpy()
         lo = 1000 * g["estimate_rms_low_m"].to_numpy()
         hi = 1000 * g["estimate_rms_high_m"].to_numpy()
         ax.errorbar(
-            g["markings"], y, yerr=[y - lo, hi - y], marker="o", capsize=3, label=f"{scen} · {cond}"
+            g["markings"],
+            y,
+            yerr=[y - lo, hi - y],
+            marker="o",
+            capsize=3,
+            ls="-" if made_for == cond else "--",
+            label=f"{scen} · {cond} on the layout for {made_for}",
         )
     for goal in goals_m:
         ax.axhline(1000 * goal, color="0.5", ls=":", lw=1.0)

@@ -1,19 +1,22 @@
 """The ``design`` stage: where to put K markings for a scenario's planned path (beyond the
 paper; :mod:`pipeline.design`).
 
-It reads the scenario's build (x_d) and optimize (schedule) artifacts, searches the layout
-that minimizes the filter's expected position error along the planned path, validates it by
-Monte Carlo against the scenario's own layout and random layouts on robots drawn from the
-prior, and writes ``layout.toml`` (the layout as ``[[beams]]``, ready to paste into a scenario
-file), ``design.json`` (the numbers), ``history.csv`` (the search), ``layouts.csv`` (per layout
-and filter: objective, Monte Carlo RMS, largest error, fraction within the lost threshold),
-``paired.csv`` (designed against each other layout, robot by robot), ``ranking.csv``
-(Spearman's rank correlation of objective and Monte Carlo), ``runs.csv`` (every run),
-``series.csv`` (expected σ along the path) and figures.
+It reads the scenario's build (x_d) and optimize (schedule) artifacts and, for each filter of
+the request (``--filter``; default both validated filters), searches the layout that minimizes
+that filter's own expected position error along the planned path. It validates every designed
+layout with every filter by Monte Carlo against the scenario's own layout and random layouts on
+robots drawn from the prior, and writes ``layout-FILTER.toml`` (the layout designed for FILTER
+as ``[[beams]]``, ready to paste into a scenario file), ``design.json`` (the numbers),
+``history.csv`` (the searches), ``layouts.csv`` (per layout and filter run: the filter it was
+designed for, objective, Monte Carlo RMS, largest error, fraction within the lost threshold),
+``paired.csv`` (each designed layout against each other layout, robot by robot),
+``ranking.csv`` (per filter, Spearman's rank correlation of objective and Monte Carlo),
+``runs.csv`` (every run), ``series.csv`` (expected σ along the path) and figures.
 
 A design over several K (``--markings 1-6``) runs one design artifact per K on the sweep
-executors, then writes a ``design-sweep`` artifact: ``markings.csv`` (per K and filter, the
-designed layout's Monte Carlo RMS), the K needed for each goal, and ``figures/markings.png``.
+executors, then writes a ``design-sweep`` artifact: ``markings.csv`` (per K, filter designed
+for and filter run, the designed layout's Monte Carlo RMS), the K needed for each goal, and
+``figures/markings.png``.
 """
 
 from __future__ import annotations
@@ -158,7 +161,7 @@ def _design(
     design = run_design(
         cfg,
         space,
-        req.condition,
+        req.filters,
         req.search,
         req.validation,
         scenario=scenario.name,
@@ -167,16 +170,36 @@ def _design(
         echo=ctx.echo,
     )
     summary = design_summary(design, req, floor)
-    beams = design.search.layout.beams(prefix="design")
-    comment = (
-        f"{k} {req.kind} marking(s) designed for {scenario.name} with {req.condition}: "
-        f"expected RMS {design.search.score * 1000:.3f} mm (beamtrack design)"
-    )
+    scen_beams = tuple(scenario.beams)
+    objective = _objectives(design)
     with ctx.store.open(STAGE, scenario.name, key) as w:
-        w.write_text("layout.toml", layout_toml(beams, comment))
+        for f, res in design.searches.items():
+            beams = res.layout.beams(prefix="design")
+            comment = (
+                f"{k} {req.kind} marking(s) designed for {scenario.name} with {f}: "
+                f"expected RMS {res.score * 1000:.3f} mm (beamtrack design)"
+            )
+            w.write_text(f"layout-{f}.toml", layout_toml(beams, comment))
+            mine = objective.get((f, "scenario"))
+            w.write_figure(
+                f"figures/layout-{f}.png",
+                layout_figure(
+                    beams,
+                    scen_beams,
+                    design.path.pose,
+                    cfg.landmarks,
+                    (res.score * 1000, None if mine is None else mine * 1000),
+                    title=f"designed for {f}",
+                ),
+            )
+            w.write_figure(f"figures/history-{f}.png", history_figure(res.history))
         w.write_json("design.json", summary)
+        history = pd.concat(
+            [r.history.assign(designed_for=f) for f, r in design.searches.items()],
+            ignore_index=True,
+        )
         for name, df in (
-            ("history", design.search.history),
+            ("history", history),
             ("layouts", design.layouts),
             ("paired", design.paired),
             ("ranking", design.ranking),
@@ -184,37 +207,41 @@ def _design(
             ("series", design.series),
         ):
             w.write_bytes(f"{name}.csv", table_bytes(df))
-        scen_beams = tuple(scenario.beams)
-        scores = {c.label: c.score for c in design.candidates}
-        w.write_figure(
-            "figures/layout.png",
-            layout_figure(
-                beams,
-                scen_beams,
-                design.path.pose,
-                cfg.landmarks,
-                (scores["designed"] * 1000, scores.get("scenario", math.nan) * 1000),
-            ),
-        )
         w.write_figure("figures/covariance.png", covariance_figure(design.series))
-        w.write_figure("figures/history.png", history_figure(design.search.history))
         path = ctx.store.commit(w, params=params, inputs=inputs, seed=req.validation.seed)
     return done(ctx, STAGE, scenario.name, key, path)
 
 
+def _objectives(design: Design) -> dict[tuple[str, str], float]:
+    """The objective's score (m) per (filter, layout label) of the validated layouts."""
+    t = design.layouts
+    return {
+        (str(r["condition"]), str(r["layout"])): float(r["objective_m"])
+        for r in t.to_dict("records")
+    }
+
+
 def design_summary(design: Design, req: DesignRequest, floor: Box) -> dict[str, Any]:
-    """The numbers of ``design.json``."""
-    scores = {c.label: c.score for c in design.candidates}
+    """The numbers of ``design.json``: per filter designed for, the objective of its layout and
+    of the scenario's under that filter, the search's evaluations, and the paired Monte Carlo
+    differences of each designed layout against the scenario's with every filter."""
+    objective = _objectives(design)
     paired = design.paired
     scen = paired[paired["against"] == "scenario"] if not paired.empty else paired
     return {
         "markings": req.markings[0],
         "kind": req.kind,
-        "condition": req.condition,
+        "filters": list(req.filters),
         "floor": dataclasses.asdict(floor),
         "path_length_m": design.path.length,
-        "objective_m": {"designed": scores.get("designed"), "scenario": scores.get("scenario")},
-        "evaluations": design.search.evaluations,
+        "objective_m": {
+            f: {
+                "designed": res.score,
+                "scenario": objective.get((f, "scenario")),
+            }
+            for f, res in design.searches.items()
+        },
+        "evaluations": {f: res.evaluations for f, res in design.searches.items()},
         "spearman": {
             str(r["condition"]): {
                 "rho": float(r["spearman"]),
@@ -225,6 +252,7 @@ def design_summary(design: Design, req: DesignRequest, floor: Box) -> dict[str, 
         },
         "designed_vs_scenario": [
             {
+                "designed_for": str(r["designed_for"]),
                 "condition": str(r["condition"]),
                 "robots": int(r["robots"]),
                 "rms_gain_mean_m": float(r["rms_gain_mean_m"]),
@@ -251,13 +279,14 @@ def design_scenario(ctx: StageContext, path: Path, req: DesignRequest) -> list[S
 
 
 def markings_table(store: ArtifactStore, results: Sequence[StageResult]) -> pd.DataFrame:
-    """Per design artifact and validation filter: K and the designed layout's Monte Carlo
-    RMS, largest error and fraction within the lost threshold (with intervals)."""
+    """Per design artifact, filter designed for and validation filter: K and the designed
+    layout's Monte Carlo RMS, largest error and fraction within the lost threshold (with
+    intervals)."""
     rows = []
     for res in results:
-        layouts = pd.read_csv(res.path / "layouts.csv")
+        layouts = pd.read_csv(res.path / "layouts.csv", keep_default_na=False)
         summary = pd.read_json(res.path / "design.json", typ="series")
-        d = layouts[layouts["layout"] == "designed"].copy()
+        d = layouts[layouts["designed_for"] != ""].copy()
         d.insert(0, "scenario", res.scenario)
         d.insert(1, "markings", int(summary["markings"]))
         rows.append(d)
@@ -265,17 +294,19 @@ def markings_table(store: ArtifactStore, results: Sequence[StageResult]) -> pd.D
 
 
 def needed_markings(table: pd.DataFrame, goals: Sequence[float]) -> pd.DataFrame:
-    """Per scenario, filter and goal, the smallest K whose designed layout's Monte Carlo mean
-    RMS (its interval's upper end, so the goal holds at 95 %) is within the goal (NaN: no K
-    of the sweep reaches it)."""
+    """Per scenario, filter designed for, validation filter and goal, the smallest K whose
+    designed layout's Monte Carlo mean RMS (its interval's upper end, so the goal holds at
+    95 %) is within the goal (NaN: no K of the sweep reaches it)."""
     rows = []
-    for (scen, cond), g in table.groupby(["scenario", "condition"], sort=False):
+    groups = table.groupby(["scenario", "designed_for", "condition"], sort=False)
+    for (scen, made_for, cond), g in groups:
         g = g.sort_values("markings")
         for goal in goals:
             ok = g[g["estimate_rms_high_m"] <= goal]
             rows.append(
                 {
                     "scenario": scen,
+                    "designed_for": made_for,
                     "condition": cond,
                     "goal_m": goal,
                     "markings_needed": int(ok["markings"].iloc[0]) if len(ok) else math.nan,

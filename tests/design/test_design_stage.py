@@ -7,6 +7,7 @@ import json
 import pickle
 from pathlib import Path
 
+import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
@@ -46,28 +47,56 @@ def test_design_writes_a_layout_to_paste_and_a_sweep(tiny_world: Path, tmp_path:
     for d in designs:
         art = d.parent
         for name in (
-            "layout.toml",
+            "layout-beam-updates.toml",
+            "layout-self-calibrating.toml",
+            "figures/layout-beam-updates.png",
+            "figures/history-self-calibrating.png",
             "history.csv",
             "layouts.csv",
             "paired.csv",
             "ranking.csv",
             "runs.csv",
             "series.csv",
-            "figures/layout.png",
             "figures/covariance.png",
         ):
             assert (art / name).is_file(), name
         summary = json.loads(d.read_text())
         k = summary["markings"]
+        # one layout per filter designed for, each validated with both filters
+        assert summary["filters"] == ["beam-updates", "self-calibrating"]
+        table = pd.read_csv(art / "layouts.csv", keep_default_na=False)
+        made = table[table["designed_for"] != ""]
+        assert sorted(
+            zip(made["layout"], made["designed_for"], made["condition"], strict=True)
+        ) == [
+            ("designed-beam-updates", "beam-updates", "beam-updates"),
+            ("designed-beam-updates", "beam-updates", "self-calibrating"),
+            ("designed-self-calibrating", "self-calibrating", "beam-updates"),
+            ("designed-self-calibrating", "self-calibrating", "self-calibrating"),
+        ]
+        # a layout's objective under its own filter is the search's score
+        own = made[made["designed_for"] == made["condition"]].set_index("designed_for")
+        for f, obj in summary["objective_m"].items():
+            assert own.loc[f, "objective_m"] == pytest.approx(obj["designed"], rel=1e-9)
+        pairs = {(r["designed_for"], r["condition"]) for r in summary["designed_vs_scenario"]}
+        assert len(pairs) == 4
+        assert set(summary["spearman"]) == {"beam-updates", "self-calibrating"}
         # the layout pastes into a scenario file: the scenario with these beams reads back
         text = (tiny_world / "tinypuck.toml").read_text().split("beams = [")[0]
         rest = (tiny_world / "tinypuck.toml").read_text().split("]\n[robot]", 1)[1]
         pasted = tmp_path / f"pasted{k}.toml"
-        pasted.write_text(text + "\n[robot]" + rest + "\n" + (art / "layout.toml").read_text())
+        layout = (art / "layout-beam-updates.toml").read_text()
+        pasted.write_text(text + "\n[robot]" + rest + "\n" + layout)
         beams = load_scenario(pasted).beams
         assert len(beams) == k
     sweep = list((results / "design-sweep" / "tinypuck").glob("*/needed.csv"))
     assert len(sweep) == 1 and (sweep[0].parent / "figures" / "markings.png").is_file()
+    needed = pd.read_csv(sweep[0])
+    assert set(zip(needed["designed_for"], needed["condition"], strict=True)) == {
+        (f, c)
+        for f in ("beam-updates", "self-calibrating")
+        for c in ("beam-updates", "self-calibrating")
+    }
     again = run(
         "--results",
         str(results),
@@ -148,3 +177,14 @@ def test_design_tasks_cross_process_boundaries(tmp_path: Path) -> None:
     task = DesignTask(tmp_path, SCENARIOS / "fig6.toml", DesignRequest(markings=(2,)), ("x",))
     assert pickle.loads(pickle.dumps(task)) == task
     assert task.describe() == "design fig6 K=2"
+
+
+def test_the_filter_field_takes_a_name_or_names(tmp_path: Path) -> None:
+    path = tmp_path / "designs" / "one.toml"
+    path.parent.mkdir()
+    path.write_text('scenario = "fig6"\nmarkings = [3]\nfilter = "beam-updates"\n')
+    assert load_design(path).request.filters == ("beam-updates",)
+    path.write_text('scenario = "fig6"\nmarkings = [3]\nfilter = ["self-calibrating"]\n')
+    assert load_design(path).request.filters == ("self-calibrating",)
+    path.write_text('scenario = "fig6"\nmarkings = [3]\n')
+    assert load_design(path).request.filters == ("beam-updates", "self-calibrating")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from pipeline.design.layouts import Box, Layout, LayoutSpace
-from pipeline.design.nominal import NominalPath
+from pipeline.design.nominal import NominalPath, nominal_path
 from pipeline.design.objective import LayoutObjective, expected_covariance_stepwise
 from pipeline.sim.epuck.batched import run_epuck
 from pipeline.sim.epuck.config import EpuckConfig
@@ -41,6 +41,29 @@ def test_closed_form_equals_the_stepwise_recursion(
     assert [s.updates for s in fast] == step.updates.tolist()
     assert [s.grazing for s in fast] == step.grazing.tolist()
     np.testing.assert_allclose([s.score for s in fast], step.score, rtol=1e-9)
+
+
+def test_grazing_crossings_of_the_pose_only_filter(
+    short_run: tuple[EpuckConfig, NominalPath],
+) -> None:
+    """With fig7's heading random walk (q_θ = 0.3 rad²/m) the pose-only filter's heading
+    variance is large enough that some crossing's side is unknown to it: the objective counts
+    it as grazing (the weak update of variance R + w²/4) exactly as the stepwise recursion does,
+    and a grazing crossing is the filter's own: the self-calibrating filter, whose heading
+    variance stays small, has none on the same layouts."""
+    import dataclasses
+
+    cfg, _ = short_run
+    loose = dataclasses.replace(cfg, filter_heading_variance=0.3)
+    path = nominal_path(loose)
+    layouts = some_layouts(loose)
+    step = expected_covariance_stepwise(loose, path, layouts, "beam-updates")
+    fast = LayoutObjective(loose, path, "beam-updates").evaluate_many(layouts)
+    assert step.grazing.sum() > 0
+    assert [s.grazing for s in fast] == step.grazing.tolist()
+    np.testing.assert_allclose([s.score for s in fast], step.score, rtol=1e-9)
+    calib = LayoutObjective(loose, path, "self-calibrating").evaluate_many(layouts)
+    assert sum(s.grazing for s in calib) == 0
 
 
 def test_batched_scores_equal_one_by_one(short_run: tuple[EpuckConfig, NominalPath]) -> None:
