@@ -16,7 +16,8 @@ designed for, objective, Monte Carlo RMS, largest error, fraction within the los
 A design over several K (``--markings 1-6``) runs one design artifact per K on the sweep
 executors, then writes a ``design-sweep`` artifact: ``markings.csv`` (per K, filter designed
 for and filter run, the designed layout's Monte Carlo RMS), the K needed for each goal, and
-``figures/markings.png``.
+``figures/markings.png``; ``design/NAME/latest`` is then the largest K's design
+(:func:`mark_latest_in_order`).
 """
 
 from __future__ import annotations
@@ -385,5 +386,17 @@ def design_over_markings(
 
         run_tasks(tasks, run_design_task, executor, deliver, describe=DesignTask.describe)
     ordered = [results[k] for k in req.markings]
+    mark_latest_in_order(ctx.store, scenario.name, results)
     sweep = write_sweep(ctx, scenario.name, ordered, req) if len(ordered) > 1 else None
     return ordered, sweep
+
+
+def mark_latest_in_order(
+    store: ArtifactStore, scenario: str, results: dict[int, StageResult]
+) -> None:
+    """Point ``design/SCENARIO/latest`` at the design of the largest K of ``results`` (K →
+    its design), once all are done: each artifact's commit marks itself latest, so K values
+    run in parallel would otherwise leave it at whichever finished last. The designs are
+    marked in increasing K; the last one marked is the one kept."""
+    for k in sorted(results):
+        store.mark_latest(STAGE, scenario, results[k].key)

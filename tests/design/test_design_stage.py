@@ -97,6 +97,9 @@ def test_design_writes_a_layout_to_paste_and_a_sweep(tiny_world: Path, tmp_path:
         for f in ("beam-updates", "self-calibrating")
         for c in ("beam-updates", "self-calibrating")
     }
+    # latest names the largest K, whichever finished last
+    by_k = {json.loads(d.read_text())["markings"]: d.parent.name for d in designs}
+    assert (results / "design" / "tinypuck" / "latest").read_text().strip() == by_k[2]
     again = run(
         "--results",
         str(results),
@@ -177,6 +180,40 @@ def test_design_tasks_cross_process_boundaries(tmp_path: Path) -> None:
     task = DesignTask(tmp_path, SCENARIOS / "fig6.toml", DesignRequest(markings=(2,)), ("x",))
     assert pickle.loads(pickle.dumps(task)) == task
     assert task.describe() == "design fig6 K=2"
+
+
+def test_latest_is_the_largest_k_whichever_finished_last(
+    tiny_world: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """K values on an executor finish in any order; ``design/NAME/latest`` is the largest K's
+    design once all are done (here the executor delivers them in reverse)."""
+    from pipeline.artifacts import ArtifactStore
+    from pipeline.stages import design as stage
+    from pipeline.stages.context import StageContext, StageResult
+    from pipeline.sweeps import executors
+
+    ctx = StageContext(ArtifactStore(tmp_path / "results", []))
+
+    def stand_in(task: DesignTask) -> StageResult:  # an artifact for the task's K, at once
+        k = task.request.markings[0]
+        key = f"{k:064x}"
+        with ctx.store.open(stage.STAGE, "tinypuck", key) as w:
+            w.write_json("design.json", {"markings": k})
+            path = ctx.store.commit(w, params={"k": k}, inputs={}, seed=0)
+        return StageResult(stage.STAGE, "tinypuck", key, path, False)
+
+    def in_reverse(tasks, run, executor, deliver, describe):  # type: ignore[no-untyped-def]
+        for task in reversed(tasks):
+            deliver(task, run(task))
+
+    monkeypatch.setattr(stage, "run_design_task", stand_in)
+    monkeypatch.setattr(executors, "run_tasks", in_reverse)
+    monkeypatch.setattr(stage, "write_sweep", lambda *a: None)
+    results, _ = stage.design_over_markings(
+        ctx, tiny_world / "tinypuck.toml", DesignRequest(markings=(1, 3, 2)), executor=object()
+    )
+    assert [r.key for r in results] == [f"{k:064x}" for k in (1, 3, 2)]
+    assert ctx.store.latest(stage.STAGE, "tinypuck") == f"{3:064x}"
 
 
 def test_the_filter_field_takes_a_name_or_names(tmp_path: Path) -> None:
