@@ -285,7 +285,8 @@ def markings_table(store: ArtifactStore, results: Sequence[StageResult]) -> pd.D
     intervals)."""
     rows = []
     for res in results:
-        layouts = pd.read_csv(res.path / "layouts.csv", keep_default_na=False)
+        layouts = pd.read_csv(res.path / "layouts.csv", dtype={"designed_for": str})
+        layouts["designed_for"] = layouts["designed_for"].fillna("")
         summary = pd.read_json(res.path / "design.json", typ="series")
         d = layouts[layouts["designed_for"] != ""].copy()
         d.insert(0, "scenario", res.scenario)
