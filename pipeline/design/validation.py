@@ -135,7 +135,9 @@ def layout_table(runs: pd.DataFrame) -> pd.DataFrame:
 def paired_table(runs: pd.DataFrame, base: str, against: Sequence[str]) -> pd.DataFrame:
     """Per condition, the paired difference ``RMS(base) − RMS(other)`` over the same robots for
     each layout ``other`` in ``against`` (m; positive: ``base`` is better), mean and t interval,
-    and whether the interval excludes zero."""
+    whether the interval excludes zero, the median difference and the fraction of robots on
+    which ``base`` is better (``base_better``). The mean is the validation's measure; the
+    median and the fraction show when a few diverging robots set it (heavy tails)."""
     rows = []
     for cond, g in runs.groupby("condition", sort=False):
         b = g[g["layout"] == base].set_index("seed")["estimate_rms_m"]
@@ -155,6 +157,8 @@ def paired_table(runs: pd.DataFrame, base: str, against: Sequence[str]) -> pd.Da
                     "rms_gain_low_m": lo,
                     "rms_gain_high_m": hi,
                     "excludes_zero": bool(lo > 0.0 or hi < 0.0),
+                    "rms_gain_median_m": float(np.median(d)) if d.size else float("nan"),
+                    "base_better": float(np.mean(d > 0.0)) if d.size else float("nan"),
                 }
             )
     return pd.DataFrame(rows)

@@ -260,6 +260,8 @@ def design_summary(design: Design, req: DesignRequest, floor: Box) -> dict[str, 
                 "rms_gain_low_m": float(r["rms_gain_low_m"]),
                 "rms_gain_high_m": float(r["rms_gain_high_m"]),
                 "excludes_zero": bool(r["excludes_zero"]),
+                "rms_gain_median_m": float(r["rms_gain_median_m"]),
+                "designed_better": float(r["base_better"]),
             }
             for r in scen.to_dict("records")
         ],

@@ -59,6 +59,8 @@ def test_paired_differences_are_other_minus_designed() -> None:
     )
     assert p.loc["scenario", "rms_gain_mean_m"] == pytest.approx(d.mean())
     assert bool(p.loc["scenario", "excludes_zero"]) and p.loc["scenario", "rms_gain_low_m"] > 0
+    assert p.loc["scenario", "rms_gain_median_m"] == pytest.approx(d.median())
+    assert p.loc["scenario", "base_better"] == pytest.approx((d > 0).mean())
 
 
 def test_layout_table_and_ranking() -> None:
