@@ -20,7 +20,6 @@ IMPORT_ORDER = (
     "pipeline.switching.kernels",
     "pipeline.switching.forward_pass",
     "pipeline.switching.adjoint",
-    "pipeline.estimation.kernels",
     "pipeline.sim.epuck.formulas",
     "pipeline.sim.epuck.compiled_step",
 )
@@ -74,10 +73,15 @@ def test_every_module_with_compiled_code_names_the_cache() -> None:
         if any(s in p.read_text(encoding="utf-8") for s in ("import numba", "@formula"))
     }
     assert using == set(COMPILED_MODULES)
-    # kernel_formulas compiles on first use; user_modes compiles (and caches) the user's kernels
-    # when asked: neither has a cached function at import
+    # kernel_formulas and the filters' modules compile their formulas on first use; kernels
+    # compiles the filters' definitions; user_modes compiles (and caches) the user's kernels
+    # when asked: none has a cached function of its own at import
     assert {m.removeprefix("pipeline.").replace(".", "/") + ".py" for m in IMPORT_ORDER} | {
         "estimation/kernel_formulas.py",
+        "estimation/filter_definition.py",
+        "estimation/pose_filters.py",
+        "estimation/self_calibrating.py",
+        "estimation/kernels.py",
         "switching/user_modes.py",
     } == set(COMPILED_MODULES)
 

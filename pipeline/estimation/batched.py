@@ -33,7 +33,7 @@ from typing import ClassVar, NamedTuple, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .kernel_formulas import nees_adjugate
+from .kernel_formulas import joseph_update, nees_adjugate
 from .odometry_filters import Travel
 
 Array = NDArray[np.float64]
@@ -231,19 +231,6 @@ class SingleEstimator(Protocol):
         ``z`` with variance ``r``. Returns the innovation and its variance."""
 
 
-def _batched_matmul(A: Array, B: Array) -> Array:
-    """``A @ B`` for stacks (k, n, m) and (k, m, p), summed term by term in a fixed order.
-
-    ``np.matmul`` and ``np.einsum`` may sum in an order that depends on the memory alignment of
-    each matrix, so a seed's result could change in the last bit with the batch it is in; this
-    product does not (each entry is ``((A₀B₀ + A₁B₁) + A₂B₂) + …`` elementwise over the stack).
-    """
-    out = A[:, :, 0, None] * B[:, None, 0, :]
-    for j in range(1, A.shape[2]):
-        out = out + A[:, :, j, None] * B[:, None, j, :]
-    return out
-
-
 class KalmanUpdate(NamedTuple):
     """The outcome of :func:`kalman_update` for a batch (k,)."""
 
@@ -274,23 +261,15 @@ def kalman_update(est: Array, P: Array, z: Array, h: Array, H: Array, R: Array) 
     -------
     KalmanUpdate
         ``x + K ν`` with ``K = P Hᵀ / S``; ``(I − K H) P (I − K H)ᵀ + R K Kᵀ``; ``ν = z − h``;
-        ``S = H P Hᵀ + R``. Every sum runs in a fixed order, so a seed's update does not depend
-        on the other seeds of the batch (:func:`_batched_matmul`).
+        ``S = H P Hᵀ + R``: :func:`~pipeline.estimation.kernel_formulas.joseph_update` on the
+        batch (the seeds as the trailing axis), whose sums run in a fixed order, so a seed's
+        update does not depend on the other seeds of the batch.
     """
-    n = est.shape[1]
-    PH = _batched_matmul(P, H[:, :, None])[:, :, 0]
-    S = H[:, 0] * PH[:, 0]
-    for j in range(1, n):
-        S = S + H[:, j] * PH[:, j]
-    S = S + R
-    K = PH / S[:, None]
-    nu = z - h
-    new = est + K * nu[:, None]
-    IKH = np.eye(n)[None] - K[:, :, None] * H[:, None, :]
-    P_new = _batched_matmul(_batched_matmul(IKH, P), IKH.transpose(0, 2, 1)) + R[:, None, None] * (
-        K[:, :, None] * K[:, None, :]
-    )
-    return KalmanUpdate(new, P_new, nu, S)
+    k, n = est.shape
+    x = np.array(est, dtype=float).T.copy()
+    Pt = np.array(P, dtype=float).transpose(1, 2, 0).copy()
+    nu, S = joseph_update(x, Pt, np.empty((3, n, n, k)), z, h, np.asarray(H).T, R)
+    return KalmanUpdate(x.T, Pt.transpose(2, 0, 1), np.asarray(nu), np.asarray(S))
 
 
 _FULL = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]])

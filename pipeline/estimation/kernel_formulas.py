@@ -1,10 +1,11 @@
 """Formulas written once for the numpy estimators and engine (arrays) and the compiled kernels
 (scalars).
 
-Each function uses only ``+ − × /``, ``abs``, ``np.cos``, ``np.sin``, ``np.sqrt``, ``np.arctan2``
-and tuples, which numpy evaluates elementwise on arrays and numba on scalars with the same
-IEEE operations in the same order, so both give the same bits. The numpy code calls the plain
-functions; the compiled code calls their ``*_jit`` forms (:func:`compiled`:
+Each function uses only ``+ − × /``, ``abs``, ``np.cos``, ``np.sin``, ``np.sqrt``, ``np.arctan2``,
+tuples, and arrays indexed by constants and loop counters (a state's entries: numpy's arrays carry
+the seeds as a trailing axis), which numpy evaluates elementwise on arrays and numba on scalars
+with the same IEEE operations in the same order, so both give the same bits. The numpy code calls
+the plain functions; the compiled code calls their ``*_jit`` forms (:func:`compiled`:
 ``numba.njit(cache=True, inline="always", error_model="numpy")`` of the same function), which
 numba inlines into its loops. Each formula is also registered with numba
 (:func:`numba.extending.register_jitable`), so that one formula can call another in both.
@@ -159,6 +160,50 @@ def midpoint_covariance(
     )
 
 
+@formula
+def joseph_update(x: Any, P: Any, work: Any, z: T, h: T, H: Any, R: T) -> tuple[T, T]:
+    """Scalar-measurement EKF update in place, Joseph form (eq. 7 generalized; eq. (C.12) of
+    docs/method/crossings.md), every sum in a fixed order (so a seed's update does not depend
+    on the other seeds of a batch).
+
+    ``K = P Hᵀ / S``, ``S = H P Hᵀ + R``, ``x⁺ = x + K ν`` with ``ν = z − h`` (m),
+    ``P⁺ = (I − K H) P (I − K H)ᵀ + R K Kᵀ`` (left unsymmetrized: the definition's
+    :attr:`~FilterDefinition.settle` follows). ``H`` (n,) is ``∂h/∂x`` padded with zeros beyond
+    the pose; ``R`` in m². Returns ``(ν, S)``.
+    """
+    n = x.shape[0]
+    PH, K, IKH, A = work[0, 0], work[0, 1], work[1], work[2]
+    for i in range(n):
+        acc = P[i, 0] * H[0]
+        for j in range(1, n):
+            acc = acc + P[i, j] * H[j]
+        PH[i] = acc
+    S = H[0] * PH[0]
+    for j in range(1, n):
+        S = S + H[j] * PH[j]
+    S = S + R
+    nu = z - h
+    for i in range(n):
+        K[i] = PH[i] / S
+        x[i] = x[i] + K[i] * nu
+    for i in range(n):
+        for j in range(n):
+            IKH[i, j] = (1.0 if i == j else 0.0) - K[i] * H[j]
+    for i in range(n):
+        for j in range(n):
+            acc = IKH[i, 0] * P[0, j]
+            for m in range(1, n):
+                acc = acc + IKH[i, m] * P[m, j]
+            A[i, j] = acc
+    for i in range(n):
+        for j in range(n):
+            acc = A[i, 0] * IKH[j, 0]
+            for m in range(1, n):
+                acc = acc + A[i, m] * IKH[j, m]
+            P[i, j] = acc + R * (K[i] * K[j])
+    return nu, S
+
+
 #: The formulas whose compiled form is the module attribute ``NAME_jit`` (:func:`__getattr__`).
 JIT_FORMS = (
     "sensor_position",
@@ -167,6 +212,7 @@ JIT_FORMS = (
     "nees_adjugate",
     "wheel_noise_entries",
     "midpoint_covariance",
+    "joseph_update",
 )
 
 

@@ -1,293 +1,196 @@
-"""Compiled per-seed forms (numba) of the registered estimators: the optional fast path of the
-e-puck engine (:mod:`pipeline.sim.epuck.compiled`).
+"""Compiled per-seed forms (numba) of the registered filters, derived from their definitions:
+the optional fast path of the e-puck engine (:mod:`pipeline.sim.epuck.compiled`).
 
-Every batched estimator (:class:`~pipeline.estimation.batched.BatchEstimator`) stays the
-extension point; an estimator *may* in addition have an :class:`EstimatorKernel` here, the same
-equations written on one seed's arrays, which the compiled implementation fuses into its step loop.
-A kernel changes one seed's :class:`KernelArrays` in place: the state ``x`` (n,) (the pose
-``(x, y, θ)`` first: m, m, rad, world frame) and the full covariance ``P`` (n, n). It provides
+A filter is written once, as a :class:`~pipeline.estimation.filter_definition.FilterDefinition`
+(its prediction and its covariance's settling after the Joseph update, formulas on one seed's
+:class:`KernelArrays`). Its compiled form is that definition compiled: the prediction as it is
+(``numba.njit(inline="always")``, :func:`~pipeline.estimation.kernel_formulas.compiled`), the
+update as :func:`~pipeline.estimation.kernel_formulas.joseph_update` followed by the settling.
+Nothing here is written per filter.
 
-* ``predict`` from the commanded wheel travels ``d_l, d_r`` (m), leaving the step's
-  ``(Δs, Δθ)`` as estimated (m, rad) in ``motion`` (:meth:`BatchEstimator.motion`);
-* ``update`` by a scalar measurement of the pose (eq. 7 generalized, Joseph form: eq. (C.12) of
-  docs/method/crossings.md), returning the innovation and its variance.
+The engine's step loop calls one prediction and one update, :data:`predict` and :data:`update`,
+which pick a definition by its code (its position in the tuple the dispatchers were made for,
+:func:`dispatchers`). numba caches a function on disk only when it takes no function
+arguments, so the loop cannot take the kernels as arguments; the dispatchers are made from the
+definitions instead: a chain of compiled closures, one test of the code each, inlined into the
+loop. :data:`BUILT_IN` are the filters shipped with the engine; the step loop compiled with their
+dispatchers is cached on disk (the filters' modules are
+among :data:`pipeline.COMPILED_MODULES`, so an edit of one starts a fresh cache); a filter
+defined in another module gets a step loop of its own, compiled once and cached on disk under
+a key of its definitions' code (:func:`pipeline.sim.epuck.compiled_step.advance_for`).
 
-The update uses the scratch array ``work`` (3, n, n) the engine allocates: the kernels allocate
-nothing, so the engine's step loop runs without numba's runtime (NRT); they are inlined
-into it (``inline="always"``) and follow numpy's floating-point error model.
-
-The pose covariance, the packed covariance, the state and its variance are read off ``x`` and
-``P`` by the engine. Each kernel has a code; :func:`predict` and :func:`update` dispatch on it
-(numba caches functions on disk only when they take no function arguments, so the engine calls
-these two dispatchers rather than taking the kernels as arguments: a new kernel adds a code and a
-branch in both). The sums run in the order of the batched numpy forms, so both agree to rounding.
+The kernels allocate nothing, so the engine's step loop runs without numba's runtime (NRT), and
+follow numpy's floating-point error model; numpy runs the same formulas on every seed at once
+(:class:`~pipeline.estimation.filter_definition.DefinedFilter`), so both agree to the bit.
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from pathlib import Path
+from typing import Any
 
 import numba
-import numpy as np
-from numpy.typing import NDArray
 
 from ..numba_cache import use_numba_cache
 from .batched import Array, BatchEstimator, EstimatorModel
-from .kernel_formulas import midpoint_covariance_jit as midpoint_covariance
-from .kernel_formulas import wheel_noise_entries_jit as wheel_noise_entries
-from .pose_filters import BeamEKF, DeadReckoning, UntunedBeamEKF
-from .self_calibrating import SelfCalibratingEKF, initial_state
+from .filter_definition import (
+    MODEL_AXLE,
+    MODEL_CALIBRATING_VARIANCE,
+    MODEL_HEADING_VARIANCE,
+    MODEL_WHEEL_VARIANCE,
+    DefinedFilter,
+    FilterDefinition,
+    KernelArrays,
+    model_array,
+)
+from .kernel_formulas import compiled, joseph_update
+from .pose_filters import POSE_FILTER
+from .registry import ENTRIES, Entry, estimator
+from .self_calibrating import SELF_CALIBRATING
 
 use_numba_cache()  # before the first cached compiled function (pipeline.numba_cache)
 
-#: Kernel codes (:attr:`EstimatorKernel.code`).
-POSE = 0
-CALIBRATING = 1
+__all__ = [
+    "BUILT_IN",
+    "KERNELS",
+    "MODEL_AXLE",
+    "MODEL_CALIBRATING_VARIANCE",
+    "MODEL_HEADING_VARIANCE",
+    "MODEL_WHEEL_VARIANCE",
+    "EstimatorKernel",
+    "KernelArrays",
+    "definition_of",
+    "definitions_key",
+    "dispatchers",
+    "kernel_of",
+    "model_array",
+    "predict",
+    "update",
+]
 
-#: Entries of the model array (:func:`model_array`).
-MODEL_AXLE, MODEL_WHEEL_VARIANCE, MODEL_CALIBRATING_VARIANCE, MODEL_HEADING_VARIANCE = 0, 1, 2, 3
+#: How the dispatchers and the compiled update are made: inlined into the step loop, not cached
+#: themselves (the loop that inlines them is).
+_inline = numba.njit(inline="always", error_model="numpy")
 
 
-def model_array(model: EstimatorModel) -> NDArray[np.float64]:
-    """The estimator model as the kernels read it: ``(L (m), q_f, q_c (m² per metre),
-    q_θ (rad² per metre))``."""
-    return np.array(
-        [
-            model.axle_length,
-            model.wheel_variance,
-            model.calibrating_wheel_variance,
-            model.heading_variance,
-        ]
+@functools.cache
+def compiled_predict(definition: FilterDefinition) -> Any:
+    """The compiled prediction ``predict(arrays, d_l, d_r)`` of ``definition``."""
+    return compiled(definition.predict)
+
+
+@functools.cache
+def compiled_update(definition: FilterDefinition) -> Any:
+    """The compiled update ``update(arrays, z, h, H, R) → (ν, S)`` of ``definition``: the
+    Joseph update, then the definition's settling of the covariance."""
+    joseph, settle = compiled(joseph_update), compiled(definition.settle)
+
+    @_inline
+    def update(arrays: KernelArrays, z: float, h: float, H: Array, R: float) -> tuple[float, float]:
+        nu, S = joseph(arrays.x, arrays.P, arrays.work, z, h, H, R)
+        settle(arrays.P)
+        return nu, S
+
+    return update
+
+
+def _predict_chain(kernels: list[Any], first: int) -> Any:
+    """``predict(code, arrays, d_l, d_r)``: kernel ``code − first`` of ``kernels``."""
+    head = kernels[0]
+    if len(kernels) == 1:
+
+        @_inline
+        def last(code: int, arrays: KernelArrays, dl: float, dr: float) -> None:
+            head(arrays, dl, dr)
+
+        return last
+    rest = _predict_chain(kernels[1:], first + 1)
+
+    @_inline
+    def predict(code: int, arrays: KernelArrays, dl: float, dr: float) -> None:
+        if code == first:
+            head(arrays, dl, dr)
+        else:
+            rest(code, arrays, dl, dr)
+
+    return predict
+
+
+def _update_chain(kernels: list[Any], first: int) -> Any:
+    """``update(code, arrays, z, h, H, R)``: kernel ``code − first`` of ``kernels``."""
+    head = kernels[0]
+    if len(kernels) == 1:
+
+        @_inline
+        def last(
+            code: int, arrays: KernelArrays, z: float, h: float, H: Array, R: float
+        ) -> tuple[float, float]:
+            return head(arrays, z, h, H, R)  # type: ignore[no-any-return]
+
+        return last
+    rest = _update_chain(kernels[1:], first + 1)
+
+    @_inline
+    def update(
+        code: int, arrays: KernelArrays, z: float, h: float, H: Array, R: float
+    ) -> tuple[float, float]:
+        if code == first:
+            return head(arrays, z, h, H, R)  # type: ignore[no-any-return]
+        return rest(code, arrays, z, h, H, R)  # type: ignore[no-any-return]
+
+    return update
+
+
+@functools.cache
+def dispatchers(definitions: tuple[FilterDefinition, ...]) -> tuple[Any, Any]:
+    """``(predict, update)`` for ``definitions``: ``predict(code, arrays, d_l, d_r)`` and
+    ``update(code, arrays, z, h, H, R) → (ν, S)`` run the definition at position ``code``."""
+    return (
+        _predict_chain([compiled_predict(d) for d in definitions], 0),
+        _update_chain([compiled_update(d) for d in definitions], 0),
     )
 
 
-class KernelArrays(NamedTuple):
-    """One seed's arrays of a kernel; :func:`predict` and :func:`update` change them in place.
-
-    Attributes
-    ----------
-    model
-        The estimator model (:func:`model_array`).
-    x
-        The state (n,), the pose ``(x, y, θ)`` first (m, m, rad, world frame).
-    P
-        Its covariance (n, n).
-    motion
-        The step's estimated ``(Δs, Δθ)`` (m, rad), set by :func:`predict`.
-    work
-        Scratch (3, n, n) of :func:`update`.
-    """
-
-    model: NDArray[np.float64]
-    x: NDArray[np.float64]
-    P: NDArray[np.float64]
-    motion: NDArray[np.float64]
-    work: NDArray[np.float64]
+def definitions_key(definitions: tuple[FilterDefinition, ...]) -> str:
+    """A digest (24 hex digits) of the code of ``definitions``, in order: each one's name and,
+    for its prediction and settling, the qualified name and the bytes of the source file. (What
+    it cannot see: a helper of another file that is not among
+    :data:`pipeline.COMPILED_MODULES`, whose content names the whole cache.)"""
+    out = hashlib.sha256()
+    for d in definitions:
+        out.update(d.name.encode())
+        for fn in (d.predict, d.settle):
+            out.update(f"{fn.__module__}.{fn.__qualname__}".encode())
+            source = inspect.getsourcefile(fn)
+            out.update(Path(source).read_bytes() if source else fn.__code__.co_code)
+    return out.hexdigest()[:24]
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def move(
-    x: NDArray[np.float64], motion: NDArray[np.float64], ds: float, dth: float, c: float, s: float
-) -> None:
-    """The pose ``x[:3]`` moved by ``Δs`` (m) along the midpoint heading of cosine ``c`` and sine
-    ``s`` and turned by ``Δθ`` (rad), in place; ``motion`` receives (Δs, Δθ)."""
-    x[0] = x[0] + ds * c
-    x[1] = x[1] + ds * s
-    x[2] = x[2] + dth
-    motion[0], motion[1] = ds, dth
+def definition_of(entry: Entry) -> FilterDefinition | None:
+    """The definition the compiled engine runs for ``entry``: the one its batched class names
+    in its own body (not one it inherits), when that has a compiled form and the entry runs on
+    numpy for no declared reason; else None."""
+    cls = entry.batched
+    if entry.numpy_only or not issubclass(cls, DefinedFilter) or "definition" not in vars(cls):
+        return None
+    definition = cls.definition
+    return definition if definition.compiled else None
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def pose_predict(arrays: KernelArrays, dl: float, dr: float) -> None:
-    """The midpoint odometry prediction of the pose-only filters, in place (module docstring of
-    :mod:`pipeline.estimation.pose_filters`).
+#: The definitions the step loop :func:`pipeline.sim.epuck.compiled_step.advance` is compiled for,
+#: their codes their positions: the filters of the modules named in
+#: :data:`pipeline.COMPILED_MODULES`, so that the cache directory, named by those modules, changes
+#: with them. A definition elsewhere (a new module, or a test's) runs on a step loop compiled for
+#: it and cached under a key of its own (:func:`pipeline.sim.epuck.compiled_step.advance_for`).
+BUILT_IN: tuple[FilterDefinition, ...] = (POSE_FILTER, SELF_CALIBRATING)
 
-    ``Δs = (d_l + d_r)/2``, ``Δθ = (d_r − d_l)/L``, ``x⁺ = x + Δs cos θ_m``,
-    ``y⁺ = y + Δs sin θ_m``, ``θ⁺ = θ + Δθ`` with ``θ_m = θ + Δθ/2``, and
-    ``P⁺ = F P Fᵀ + G Σ Gᵀ`` (:func:`~pipeline.estimation.pose_filters.predict_covariance6`),
-    Σ the covariance of (Δs, Δθ) from independent wheel errors of variance ``q_f |d|``
-    (m² per metre) and the heading random walk ``q_θ (|d_l| + |d_r|)/2`` (rad² per metre;
-    eqs. (C.7)-(C.7b) of docs/method/crossings.md). ``x`` (3,), ``P`` (3, 3) symmetric;
-    ``motion`` receives (Δs, Δθ).
-    """
-    model, x, P = arrays.model, arrays.x, arrays.P
-    L, q, qh = model[MODEL_AXLE], model[MODEL_WHEEL_VARIANCE], model[MODEL_HEADING_VARIANCE]
-    ds, dth = 0.5 * (dl + dr), (dr - dl) / L
-    th_m = x[2] + 0.5 * dth
-    c, s = np.cos(th_m), np.sin(th_m)
-    sss, sst, stt = wheel_noise_entries(dl, dr, L, q, qh)
-    p00, p01, p02, p11, p12, p22 = midpoint_covariance(
-        P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2], c, s, ds, sss, sst, stt
-    )
-    P[0, 0], P[1, 1], P[2, 2] = p00, p11, p22
-    P[0, 1] = P[1, 0] = p01
-    P[0, 2] = P[2, 0] = p02
-    P[1, 2] = P[2, 1] = p12
-    move(x, arrays.motion, ds, dth, c, s)
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def calibrating_predict(arrays: KernelArrays, dl: float, dr: float) -> None:
-    """The self-calibrating filter's prediction, in place (module docstring of
-    :mod:`pipeline.estimation.self_calibrating`).
-
-    State ``(x, y, θ, k_l, k_r, k_b)``: ``Δs = (k_l d_l + k_r d_r)/2``,
-    ``Δθ = (k_r d_r − k_l d_l)/(k_b L)``, the midpoint rule for the pose, ratios constant;
-    ``P⁺ = F P Fᵀ + (M D_w) diag(q|d_l|, q|d_r|) (M D_w)ᵀ`` on the pose block, with
-    ``F = [[F_pp, M D_k], [0, I]]`` applied term by term as ``F = I + E`` (E's entries in the
-    batched form's order), then symmetrized. ``q = q_c`` (m² per metre); ``motion`` receives
-    (Δs, Δθ) (m, rad).
-
-    ``F P`` and then ``(F P) Fᵀ`` are formed in place, a column (row) at a time: E's rows are 0-2
-    and its columns 2-5, and the entries that read row (column) 2 come before those that change
-    it, so every entry receives the batched form's terms, in its order.
-    """
-    model, x, P = arrays.model, arrays.x, arrays.P
-    L, q = model[MODEL_AXLE], model[MODEL_CALIBRATING_VARIANCE]
-    kl, kr, kb = x[3], x[4], x[5]
-    kbL = kb * L
-    ds = 0.5 * (kl * dl + kr * dr)
-    dth = (kr * dr - kl * dl) / kbL
-    th_m = x[2] + 0.5 * dth
-    c, sn = np.cos(th_m), np.sin(th_m)
-    hs, hc = 0.5 * ds * sn, 0.5 * ds * c  # M = [[c, −hs], [sn, hc], [0, 1]]
-    t_l, t_r, t_b = -dl / kbL, dr / kbL, -dth / kb  # D_k's second row
-    e02, e12 = -ds * sn, ds * c
-    e03, e04, e05 = c * 0.5 * dl - hs * t_l, c * 0.5 * dr - hs * t_r, -hs * t_b
-    e13, e14, e15 = sn * 0.5 * dl + hc * t_l, sn * 0.5 * dr + hc * t_r, hc * t_b
-    for col in range(6):  # F P: rows 0-2 change (E's entries in the batched form's order)
-        P[0, col] += e02 * P[2, col]
-        P[1, col] += e12 * P[2, col]
-        P[0, col] += e03 * P[3, col]
-        P[0, col] += e04 * P[4, col]
-        P[0, col] += e05 * P[5, col]
-        P[1, col] += e13 * P[3, col]
-        P[1, col] += e14 * P[4, col]
-        P[1, col] += e15 * P[5, col]
-        P[2, col] += t_l * P[3, col]
-        P[2, col] += t_r * P[4, col]
-        P[2, col] += t_b * P[5, col]
-    for row in range(6):  # (F P) Fᵀ: columns 0-2 change
-        P[row, 0] += e02 * P[row, 2]
-        P[row, 1] += e12 * P[row, 2]
-        P[row, 0] += e03 * P[row, 3]
-        P[row, 0] += e04 * P[row, 4]
-        P[row, 0] += e05 * P[row, 5]
-        P[row, 1] += e13 * P[row, 3]
-        P[row, 1] += e14 * P[row, 4]
-        P[row, 1] += e15 * P[row, 5]
-        P[row, 2] += t_l * P[row, 3]
-        P[row, 2] += t_r * P[row, 4]
-        P[row, 2] += t_b * P[row, 5]
-    wl, wr = q * abs(dl), q * abs(dr)
-    a_l, a_r = -kl / kbL, kr / kbL
-    g0 = (c * 0.5 * kl - hs * a_l, sn * 0.5 * kl + hc * a_l, a_l)  # G = M D_w, by columns
-    g1 = (c * 0.5 * kr - hs * a_r, sn * 0.5 * kr + hc * a_r, a_r)
-    for i in range(3):
-        for j in range(3):
-            P[i, j] += g0[i] * g0[j] * wl + g1[i] * g1[j] * wr
-    symmetrize(P, 6)
-    move(x, arrays.motion, ds, dth, c, sn)
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def joseph_update(
-    arrays: KernelArrays, z: float, h: float, H: NDArray[np.float64], R: float
-) -> tuple[float, float]:
-    """Scalar-measurement EKF update in place, Joseph form, as
-    :func:`~pipeline.estimation.batched.kalman_update` sums it (eq. 7 generalized).
-
-    ``K = P Hᵀ / S``, ``S = H P Hᵀ + R``, ``x⁺ = x + K ν`` with ``ν = z − h`` (m),
-    ``P⁺ = (I − K H) P (I − K H)ᵀ + R K Kᵀ`` (left unsymmetrized). ``H`` (n,) is ``∂h/∂x``
-    padded with zeros beyond the pose; ``R`` in m². Returns ``(ν, S)``.
-    """
-    x, P, work = arrays.x, arrays.P, arrays.work
-    n = x.size
-    PH, K, IKH, A = work[0, 0], work[0, 1], work[1], work[2]
-    for i in range(n):
-        acc = P[i, 0] * H[0]
-        for j in range(1, n):
-            acc = acc + P[i, j] * H[j]
-        PH[i] = acc
-    S = H[0] * PH[0]
-    for j in range(1, n):
-        S = S + H[j] * PH[j]
-    S = S + R
-    nu = z - h
-    for i in range(n):
-        K[i] = PH[i] / S
-        x[i] = x[i] + K[i] * nu
-    for i in range(n):
-        for j in range(n):
-            IKH[i, j] = (1.0 if i == j else 0.0) - K[i] * H[j]
-    for i in range(n):
-        for j in range(n):
-            acc = IKH[i, 0] * P[0, j]
-            for m in range(1, n):
-                acc = acc + IKH[i, m] * P[m, j]
-            A[i, j] = acc
-    for i in range(n):
-        for j in range(n):
-            acc = A[i, 0] * IKH[j, 0]
-            for m in range(1, n):
-                acc = acc + A[i, m] * IKH[j, m]
-            P[i, j] = acc + R * (K[i] * K[j])
-    return nu, S
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def symmetrize(P: NDArray[np.float64], n: int) -> None:
-    """``P ← (P + Pᵀ)/2`` in place, ``P`` (n, n) (as the self-calibrating filter symmetrizes;
-    ``n`` a constant of the caller, so that the loops unroll)."""
-    for i in range(n):
-        for j in range(i):
-            m = 0.5 * (P[i, j] + P[j, i])
-            P[i, j] = m
-            P[j, i] = m
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def copy_upper(P: NDArray[np.float64], n: int) -> None:
-    """``P``'s lower triangle set from its upper one, in place, ``P`` (n, n) (as the pose
-    filters' six packed entries keep the covariance; ``n`` a constant of the caller)."""
-    for i in range(n):
-        for j in range(i):
-            P[i, j] = P[j, i]
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def predict(code: int, arrays: KernelArrays, dl: float, dr: float) -> None:
-    """The prediction of kernel ``code`` (commanded wheel travels ``dl``, ``dr``, m)."""
-    if code == CALIBRATING:
-        calibrating_predict(arrays, dl, dr)
-    else:
-        pose_predict(arrays, dl, dr)
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def update(
-    code: int, arrays: KernelArrays, z: float, h: float, H: NDArray[np.float64], R: float
-) -> tuple[float, float]:
-    """The update of kernel ``code``: :func:`joseph_update`, then the covariance made symmetric
-    as the batched filter keeps it: ``beam-updates`` by its upper triangle (:func:`copy_upper`),
-    ``self-calibrating`` as ``(P + Pᵀ)/2`` (:func:`symmetrize`; ``H`` zero on the ratios: they
-    move through their correlation with the pose). Returns the innovation (m) and its variance
-    (m²)."""
-    nu, S = joseph_update(arrays, z, h, H, R)
-    if code == CALIBRATING:
-        symmetrize(arrays.P, 6)
-    else:
-        copy_upper(arrays.P, 3)
-    return nu, S
-
-
-def _pose_initial(
-    model: EstimatorModel, pose: Array, pose_covariance: Array
-) -> tuple[Array, Array]:
-    """The pose-only filters' initial state: the pose estimates (S, 3) and their covariance."""
-    return np.array(pose, dtype=float).reshape(-1, 3), np.array(pose_covariance, dtype=float)
+#: The dispatchers of :data:`BUILT_IN` (:func:`dispatchers`), which the cached step loop inlines.
+predict, update = dispatchers(BUILT_IN)
 
 
 @dataclass(frozen=True)
@@ -298,33 +201,57 @@ class EstimatorKernel:
     ----------
     estimator
         The batched class it compiles (the registry must still name this class).
-    code
-        The branch of :func:`predict` and :func:`update`.
-    initial
-        ``(model, poses (S, 3), pose covariance (3, 3)) → (states (S, n), covariance (n, n))``.
-    model
-        The estimator's own model from the scenario's (as the batched class's constructor
-        derives it: :meth:`EstimatorModel.untuned` for ``beam-updates-untuned``).
+    definition
+        Its definition.
+    definitions
+        The definitions of the step loop that runs it (:data:`BUILT_IN`, and its own after them
+        when it is not among them).
     """
 
     estimator: type[BatchEstimator]
-    code: int
-    initial: Callable[[EstimatorModel, Array, Array], tuple[Array, Array]]
-    model: Callable[[EstimatorModel], EstimatorModel] = lambda m: m
+    definition: FilterDefinition
+    definitions: tuple[FilterDefinition, ...]
 
     @property
     def name(self) -> str:
         """The condition's name."""
         return self.estimator.name
 
+    @property
+    def code(self) -> int:
+        """The definition's position in :attr:`definitions` (the dispatchers' code)."""
+        return self.definitions.index(self.definition)
 
-#: Condition name → its compiled kernel (conditions without one run on the numpy implementation).
+    def initial(self, model: EstimatorModel, pose: Array, pose_covariance: Array) -> Any:
+        """``(states (S, n), covariance (n, n))`` from the pose prior (the definition's)."""
+        return self.definition.initial(model, pose, pose_covariance)
+
+    @property
+    def model(self) -> Callable[[EstimatorModel], EstimatorModel]:
+        """The estimator's own model from the scenario's (the batched class's)."""
+        own: Callable[[EstimatorModel], EstimatorModel] = self.estimator.own_model  # type: ignore[attr-defined]
+        return own
+
+
+def kernel_of(condition: str) -> EstimatorKernel | None:
+    """The compiled form of the registered ``condition`` (None without one: see
+    :func:`definition_of`).
+
+    Raises
+    ------
+    ValueError
+        For an unknown condition.
+    """
+    entry = estimator(condition)
+    definition = definition_of(entry)
+    if definition is None:
+        return None
+    definitions = BUILT_IN if definition in BUILT_IN else (*BUILT_IN, definition)
+    return EstimatorKernel(entry.batched, definition, definitions)
+
+
+#: Condition name → its compiled kernel, for the registry's own entries (conditions without one
+#: run on the numpy implementation).
 KERNELS: dict[str, EstimatorKernel] = {
-    k.name: k
-    for k in (
-        EstimatorKernel(DeadReckoning, POSE, _pose_initial),
-        EstimatorKernel(BeamEKF, POSE, _pose_initial),
-        EstimatorKernel(UntunedBeamEKF, POSE, _pose_initial, EstimatorModel.untuned),
-        EstimatorKernel(SelfCalibratingEKF, CALIBRATING, initial_state),
-    )
+    e.name: k for e in ENTRIES if (k := kernel_of(e.name)) is not None
 }

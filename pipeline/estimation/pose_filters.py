@@ -20,36 +20,40 @@ docs/method/crossings.md). Dead reckoning propagates the covariance too (it is w
 is measured against) and never updates.
 
 **Update** (``beam-updates``): the scalar extended Kalman update of eq. (7) generalized
-(:func:`pipeline.estimation.batched.kalman_update`, Joseph form, eq. (C.12) of
+(:func:`pipeline.estimation.filter_definition.joseph_update`, Joseph form, eq. (C.12) of
 docs/method/crossings.md) by the measurement the engine
 gives: that the detecting sensor is on the edge of the marking it entered (eqs. 5-6 moved to the
 sensor, :func:`pipeline.sim.epuck.batched.edge_measurement`).
 
-The batched filters keep each covariance as its six distinct entries (rows of a (6, S) array) and
-write the prediction out element by element: several times faster than batched 3 × 3 products.
+Both are written once, as the formulas of :data:`POSE_FILTER` (:func:`pose_predict`, the
+Joseph update of :mod:`pipeline.estimation.filter_definition`): numpy runs them on every seed at
+once (:class:`~pipeline.estimation.filter_definition.DefinedFilter`), the compiled engine on one
+seed (:mod:`pipeline.estimation.kernels`), with the same bits.
+
 The single-run form (:class:`FilterpyPoseFilter`) runs filterpy's
 ``ExtendedKalmanFilter`` (:class:`pipeline.estimation.ekf.FilterpyBeamEKF`).
 """
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .batched import (
-    Array,
-    BatchEstimator,
-    EstimatorModel,
-    Index,
-    full_covariance,
-    kalman_update,
-    packed_covariance,
-)
+from .batched import POSE_NAMES, Array, EstimatorModel, Index
 from .ekf import FilterpyBeamEKF
-from .kernel_formulas import midpoint_covariance, wheel_noise_entries
-from .odometry_filters import Travel
+from .filter_definition import (
+    MODEL_AXLE,
+    MODEL_HEADING_VARIANCE,
+    MODEL_WHEEL_VARIANCE,
+    DefinedFilter,
+    FilterDefinition,
+    KernelArrays,
+    copy_upper,
+    move,
+)
+from .kernel_formulas import T, formula, midpoint_covariance, wheel_noise_entries
 
 
 def wheel_noise_covariance(dl: Array, dr: Array, axle: float, q: float, qh: float = 0.0) -> Array:
@@ -84,76 +88,65 @@ def predict_covariance6(
     return out
 
 
-class _PoseFilter(BatchEstimator):
-    """The midpoint prediction and the packed covariance shared by both pose-only filters."""
+@formula
+def pose_predict(arrays: KernelArrays, dl: T, dr: T) -> None:
+    """The midpoint odometry prediction of the pose-only filters, in place (module docstring).
 
-    def __init__(self, model: EstimatorModel, pose: Array, pose_covariance: Array) -> None:
-        self.model = model
-        self._pose = np.array(pose, dtype=float).reshape(-1, 3)
-        n = self._pose.shape[0]
-        self.P6 = np.tile(packed_covariance(np.asarray(pose_covariance)[None]), (1, n))
-        self._ds = np.zeros(n)
-        self._dth = np.zeros(n)
-
-    def predict(self, dl: Array, dr: Array) -> None:
-        L, q = self.model.axle_length, self.model.wheel_variance
-        qh = self.model.heading_variance
-        ds, dth = 0.5 * (dl + dr), (dr - dl) / L
-        est = self._pose
-        th_m = est[:, 2] + 0.5 * dth
-        cm, sm = np.cos(th_m), np.sin(th_m)
-        sigma = wheel_noise_entries(dl, dr, L, q, qh)
-        self.P6 = predict_covariance6(self.P6, cm, sm, ds, *sigma)
-        self._pose = np.stack([est[:, 0] + ds * cm, est[:, 1] + ds * sm, est[:, 2] + dth], axis=1)
-        self._ds, self._dth = ds, dth
-
-    @property
-    def pose(self) -> Array:
-        return self._pose
-
-    def pose_covariance(self, idx: Index | None = None) -> Array:
-        return full_covariance(self.P6 if idx is None else self.P6[:, idx])
-
-    def packed_pose_covariance(self) -> Array:
-        return self.P6
-
-    def motion(self, idx: Index) -> Travel:
-        return Travel(self._ds[idx], self._dth[idx])
-
-    def update(self, idx: Index, z: Array, h: Array, H: Array, R: Array) -> tuple[Array, Array]:
-        new, P, nu, S = kalman_update(self._pose[idx], full_covariance(self.P6[:, idx]), z, h, H, R)
-        self._pose[idx] = new
-        self.P6[:, idx] = packed_covariance(P)
-        return nu, S
-
-    @property
-    def state_variance(self) -> Array:
-        return np.stack([self.P6[0], self.P6[3], self.P6[5]], axis=1)
-
-    @property
-    def covariance(self) -> Array:
-        return full_covariance(self.P6)
-
-    def set_covariance(self, P: Array) -> None:
-        self.P6 = packed_covariance(np.asarray(P, dtype=float))
+    ``Δs = (d_l + d_r)/2``, ``Δθ = (d_r − d_l)/L``, ``x⁺ = x + Δs cos θ_m``,
+    ``y⁺ = y + Δs sin θ_m``, ``θ⁺ = θ + Δθ`` with ``θ_m = θ + Δθ/2``, and
+    ``P⁺ = F P Fᵀ + G Σ Gᵀ`` (:func:`predict_covariance6`), Σ the covariance of (Δs, Δθ) from
+    independent wheel errors of variance ``q_f |d|`` (m² per metre) and the heading random walk
+    ``q_θ (|d_l| + |d_r|)/2`` (rad² per metre; eqs. (C.7)-(C.7b) of docs/method/crossings.md).
+    ``x`` the pose, ``P`` its symmetric covariance; ``motion`` receives (Δs, Δθ).
+    """
+    model, x, P = arrays.model, arrays.x, arrays.P
+    L, q, qh = model[MODEL_AXLE], model[MODEL_WHEEL_VARIANCE], model[MODEL_HEADING_VARIANCE]
+    ds, dth = 0.5 * (dl + dr), (dr - dl) / L
+    th_m = x[2] + 0.5 * dth
+    c, s = np.cos(th_m), np.sin(th_m)
+    sss, sst, stt = wheel_noise_entries(dl, dr, L, q, qh)
+    p00, p01, p02, p11, p12, p22 = midpoint_covariance(
+        P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2], c, s, ds, sss, sst, stt
+    )
+    P[0, 0], P[1, 1], P[2, 2] = p00, p11, p22
+    P[0, 1] = p01
+    P[1, 0] = p01
+    P[0, 2] = p02
+    P[2, 0] = p02
+    P[1, 2] = p12
+    P[2, 1] = p12
+    move(x, arrays.motion, ds, dth, c, s)
 
 
-class DeadReckoning(_PoseFilter):
+@formula
+def pose_settle(P: Any) -> None:
+    """The pose covariance after an update: its lower triangle from its upper one (the six
+    distinct entries the prediction reads)."""
+    copy_upper(P, 3)
+
+
+#: The pose-only filter: the midpoint prediction and the Joseph update by every crossing.
+POSE_FILTER = FilterDefinition("pose", POSE_NAMES, pose_predict, pose_settle)
+
+
+class DeadReckoning(DefinedFilter):
     """``odometry-only``: the midpoint odometry of every seed, its covariance propagated by the
     filter's wheel model; detections are ignored."""
 
     name: ClassVar[str] = "odometry-only"
     uses_detections: ClassVar[bool] = False
+    definition = POSE_FILTER
 
     def update(self, idx: Index, z: Array, h: Array, H: Array, R: Array) -> tuple[Array, Array]:
         raise TypeError("odometry-only does not use detections")
 
 
-class BeamEKF(_PoseFilter):
+class BeamEKF(DefinedFilter):
     """``beam-updates``: the extended Kalman filter over ``(x, y, θ)`` with an update at every
     detection (see the module docstring)."""
 
     name: ClassVar[str] = "beam-updates"
+    definition = POSE_FILTER
 
 
 class UntunedBeamEKF(BeamEKF):
@@ -164,9 +157,11 @@ class UntunedBeamEKF(BeamEKF):
 
     name: ClassVar[str] = "beam-updates-untuned"
     by_default: ClassVar[bool] = False
+    definition = POSE_FILTER
 
-    def __init__(self, model: EstimatorModel, pose: Array, pose_covariance: Array) -> None:
-        super().__init__(model.untuned(), pose, pose_covariance)
+    @staticmethod
+    def own_model(model: EstimatorModel) -> EstimatorModel:
+        return model.untuned()
 
 
 class FilterpyPoseFilter:

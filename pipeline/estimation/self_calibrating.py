@@ -45,14 +45,23 @@ combinations of the three ratios affect the motion at all (docs/method/self-cali
 
 from __future__ import annotations
 
-from typing import ClassVar, NamedTuple
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .batched import POSE_NAMES, Array, BatchEstimator, EstimatorModel, Index, kalman_update
+from .batched import POSE_NAMES, Array, EstimatorModel
 from .ekf import beam_measurement
-from .odometry_filters import Travel
+from .filter_definition import (
+    MODEL_AXLE,
+    MODEL_CALIBRATING_VARIANCE,
+    DefinedFilter,
+    FilterDefinition,
+    KernelArrays,
+    move,
+    symmetrize,
+)
+from .kernel_formulas import T, formula
 
 RATIO_NAMES = ("k_l", "k_r", "k_b")
 
@@ -76,112 +85,94 @@ def initial_state(model: EstimatorModel, pose: Array, pose_covariance: Array) ->
     return InitialState(s0, P0)
 
 
-class SelfCalibratingEKF(BatchEstimator):
-    """The six-state filter of the module docstring for a batch of seeds (full (S, 6, 6)
-    covariances; the prediction's products written with the Jacobian's structure)."""
+@formula
+def calibrating_predict(arrays: KernelArrays, dl: T, dr: T) -> None:
+    """The prediction of the module docstring, in place on one seed's arrays or every seed's
+    (:mod:`pipeline.estimation.filter_definition`).
+
+    ``F P Fᵀ`` with ``F = I + E`` is applied term by term: ``F P`` a column at a time and then
+    ``(F P) Fᵀ`` a row at a time, in place. E's rows are 0-2 and its columns 2-5, and the
+    entries that read row (column) 2 come before those that change it, so every entry receives
+    the terms of ``E P`` and ``(F P) Eᵀ`` in one fixed order. The process noise
+    ``(M D_w) diag(q|d_l|, q|d_r|) (M D_w)ᵀ`` (``q = q_c``, m² per metre) is added to the pose
+    block and the covariance symmetrized; ``motion`` receives (Δs, Δθ) (m, rad).
+    """
+    model, x, P = arrays.model, arrays.x, arrays.P
+    L, q = model[MODEL_AXLE], model[MODEL_CALIBRATING_VARIANCE]
+    kl, kr, kb = x[3], x[4], x[5]
+    kbL = kb * L
+    ds = 0.5 * (kl * dl + kr * dr)
+    dth = (kr * dr - kl * dl) / kbL
+    th_m = x[2] + 0.5 * dth
+    c, sn = np.cos(th_m), np.sin(th_m)
+    hs, hc = 0.5 * ds * sn, 0.5 * ds * c  # M = [[c, −hs], [sn, hc], [0, 1]]
+    t_l, t_r, t_b = -dl / kbL, dr / kbL, -dth / kb  # D_k's second row
+    e02, e12 = -ds * sn, ds * c
+    e03, e04, e05 = c * 0.5 * dl - hs * t_l, c * 0.5 * dr - hs * t_r, -hs * t_b
+    e13, e14, e15 = sn * 0.5 * dl + hc * t_l, sn * 0.5 * dr + hc * t_r, hc * t_b
+    for col in range(6):  # F P: rows 0-2 change
+        P[0, col] += e02 * P[2, col]
+        P[1, col] += e12 * P[2, col]
+        P[0, col] += e03 * P[3, col]
+        P[0, col] += e04 * P[4, col]
+        P[0, col] += e05 * P[5, col]
+        P[1, col] += e13 * P[3, col]
+        P[1, col] += e14 * P[4, col]
+        P[1, col] += e15 * P[5, col]
+        P[2, col] += t_l * P[3, col]
+        P[2, col] += t_r * P[4, col]
+        P[2, col] += t_b * P[5, col]
+    for row in range(6):  # (F P) Fᵀ: columns 0-2 change
+        P[row, 0] += e02 * P[row, 2]
+        P[row, 1] += e12 * P[row, 2]
+        P[row, 0] += e03 * P[row, 3]
+        P[row, 0] += e04 * P[row, 4]
+        P[row, 0] += e05 * P[row, 5]
+        P[row, 1] += e13 * P[row, 3]
+        P[row, 1] += e14 * P[row, 4]
+        P[row, 1] += e15 * P[row, 5]
+        P[row, 2] += t_l * P[row, 3]
+        P[row, 2] += t_r * P[row, 4]
+        P[row, 2] += t_b * P[row, 5]
+    wl, wr = q * abs(dl), q * abs(dr)
+    a_l, a_r = -kl / kbL, kr / kbL
+    g0 = (c * 0.5 * kl - hs * a_l, sn * 0.5 * kl + hc * a_l, a_l)  # G = M D_w, by columns
+    g1 = (c * 0.5 * kr - hs * a_r, sn * 0.5 * kr + hc * a_r, a_r)
+    for i in range(3):
+        for j in range(3):
+            P[i, j] += g0[i] * g0[j] * wl + g1[i] * g1[j] * wr
+    symmetrize(P, 6)
+    move(x, arrays.motion, ds, dth, c, sn)
+
+
+@formula
+def calibrating_settle(P: Any) -> None:
+    """The covariance after an update made symmetric as ``(P + Pᵀ)/2`` (``H`` is zero on the
+    ratios: they move through their correlation with the pose)."""
+    symmetrize(P, 6)
+
+
+#: The six-state filter of the module docstring.
+SELF_CALIBRATING = FilterDefinition(
+    "self-calibrating",
+    POSE_NAMES + RATIO_NAMES,
+    calibrating_predict,
+    calibrating_settle,
+    initial_state,
+)
+
+
+class SelfCalibratingEKF(DefinedFilter):
+    """The six-state filter of the module docstring for a batch of seeds
+    (:data:`SELF_CALIBRATING`)."""
 
     name: ClassVar[str] = "self-calibrating"
-    state_names: ClassVar[tuple[str, ...]] = POSE_NAMES + RATIO_NAMES
-
-    def __init__(self, model: EstimatorModel, pose: Array, pose_covariance: Array) -> None:
-        self.model = model
-        self.s, P0 = initial_state(model, pose, pose_covariance)
-        n = self.s.shape[0]
-        self.P = np.tile(P0, (n, 1, 1))
-        self._ds = np.zeros(n)
-        self._dth = np.zeros(n)
-
-    def predict(self, dl: Array, dr: Array) -> None:
-        L, q = self.model.axle_length, self.model.calibrating_wheel_variance
-        s = self.s
-        kl, kr, kb = s[:, 3], s[:, 4], s[:, 5]
-        kbL = kb * L
-        ds = 0.5 * (kl * dl + kr * dr)
-        dth = (kr * dr - kl * dl) / kbL
-        th_m = s[:, 2] + 0.5 * dth
-        c, sn = np.cos(th_m), np.sin(th_m)
-        hs, hc = 0.5 * ds * sn, 0.5 * ds * c  # M = [[c, −hs], [sn, hc], [0, 1]]
-        # D_k rows: ∂Δs/∂k = (dl/2, dr/2, 0), ∂Δθ/∂k = (−dl, dr, −Δθ L)/(k_b L)
-        t_l, t_r, t_b = -dl / kbL, dr / kbL, -dth / kb
-        # F = I + E, E's non-zero entries: (0, 2), (1, 2), and columns 3-5 of rows 0-2
-        E = {
-            (0, 2): -ds * sn,
-            (1, 2): ds * c,
-            (0, 3): c * 0.5 * dl - hs * t_l,
-            (0, 4): c * 0.5 * dr - hs * t_r,
-            (0, 5): -hs * t_b,
-            (1, 3): sn * 0.5 * dl + hc * t_l,
-            (1, 4): sn * 0.5 * dr + hc * t_r,
-            (1, 5): hc * t_b,
-            (2, 3): t_l,
-            (2, 4): t_r,
-            (2, 5): t_b,
-        }
-        # F P Fᵀ term by term in a fixed order (no alignment-dependent sums: a seed's result
-        # does not depend on its batch), first F P by rows, then (F P) Fᵀ by columns
-        P0 = self.P
-        FP = P0.copy()
-        for (i, j), e in E.items():
-            FP[:, i, :] += e[:, None] * P0[:, j, :]
-        P = FP.copy()
-        for (i, j), e in E.items():
-            P[:, :, i] += e[:, None] * FP[:, :, j]
-        # process noise on the pose block: G = M D_w, D_w = [[kl/2, kr/2], [−kl, kr]/(k_b L)]
-        wl, wr = q * np.abs(dl), q * np.abs(dr)
-        a_l, a_r = -kl / kbL, kr / kbL
-        G = (
-            (c * 0.5 * kl - hs * a_l, c * 0.5 * kr - hs * a_r),
-            (sn * 0.5 * kl + hc * a_l, sn * 0.5 * kr + hc * a_r),
-            (a_l, a_r),
-        )
-        for i in range(3):
-            for j in range(3):
-                P[:, i, j] += G[i][0] * G[j][0] * wl + G[i][1] * G[j][1] * wr
-        self.P = 0.5 * (P + P.transpose(0, 2, 1))  # exactly symmetric (rounding apart)
-        new = s.copy()
-        new[:, 0] += ds * c
-        new[:, 1] += ds * sn
-        new[:, 2] += dth
-        self.s = new
-        self._ds, self._dth = ds, dth
+    definition = SELF_CALIBRATING
 
     @property
-    def pose(self) -> Array:
-        return self.s[:, :3]
-
-    def pose_covariance(self, idx: Index | None = None) -> Array:
-        P = self.P if idx is None else self.P[idx]
-        return np.asarray(P[:, :3, :3])
-
-    def packed_pose_covariance(self) -> Array:
-        P = self.P
-        return np.stack([P[:, 0, 0], P[:, 0, 1], P[:, 0, 2], P[:, 1, 1], P[:, 1, 2], P[:, 2, 2]])
-
-    def motion(self, idx: Index) -> Travel:
-        return Travel(self._ds[idx], self._dth[idx])
-
-    def update(self, idx: Index, z: Array, h: Array, H: Array, R: Array) -> tuple[Array, Array]:
-        H6 = np.zeros((idx.size, 6))
-        H6[:, :3] = H
-        new, P, nu, S = kalman_update(self.s[idx], self.P[idx], z, h, H6, R)
-        self.s[idx] = new
-        self.P[idx] = 0.5 * (P + P.transpose(0, 2, 1))
-        return nu, S
-
-    @property
-    def state(self) -> Array:
-        return self.s
-
-    @property
-    def state_variance(self) -> Array:
-        return np.asarray(np.diagonal(self.P, axis1=1, axis2=2))
-
-    @property
-    def covariance(self) -> Array:
-        return np.array(self.P)
-
-    def set_covariance(self, P: Array) -> None:
-        self.P = np.array(P, dtype=float)
+    def s(self) -> Array:
+        """The states (S, 6), a view (the ratios may be set through it)."""
+        return np.asarray(self.x.T)
 
 
 class FilterpySelfCalibrating:

@@ -47,7 +47,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ...estimation.kernels import KERNELS, EstimatorKernel, KernelArrays, model_array
+from ...estimation.kernels import KERNELS, EstimatorKernel, KernelArrays, kernel_of, model_array
 from ...estimation.registry import estimator
 from ..threads import available_threads
 from . import compiled_step as step
@@ -116,8 +116,7 @@ class _SeedDraws:
 def has_kernel(condition: str) -> bool:
     """Whether ``condition`` (a registry name) has a compiled kernel for the estimator the
     registry names (a condition registered anew with another class has none)."""
-    kernel = KERNELS.get(condition)
-    return kernel is not None and estimator(condition).batched is kernel.estimator
+    return kernel_of(condition) is not None
 
 
 def _parameters(cfg: EpuckConfig) -> NDArray[np.float64]:
@@ -323,6 +322,12 @@ class _Job:
     ratios: NDArray[np.float64]
     wanted: frozenset[int]
 
+    @property
+    def advance(self) -> Any:
+        """The step loop of the kernel's definitions
+        (:func:`~pipeline.sim.epuck.compiled_step.advance_for`)."""
+        return step.advance_for(self.kernel.definitions)
+
     def workspace(self) -> _Workspace:
         """Fresh scratch arrays for one thread."""
         cfg, n = self.cfg, self.n_state
@@ -376,7 +381,7 @@ class _Job:
                 outs,
                 ws.scratch,
             )
-            _run_seed(loop, start.draws[bi], si, N, out.logs)
+            _run_seed(self.advance, loop, start.draws[bi], si, N, out.logs)
             if rec:
                 out.recorded[si] = dict(
                     zip(("truth", "estimate", "covariance"), rec_arrays, strict=True)
@@ -392,9 +397,12 @@ class _Block(NamedTuple):
     recorded: dict[int, dict[str, Any]]
 
 
-def _run_seed(loop: step.Loop, streams: _SeedDraws, si: int, N: int, logs: list[EventLog]) -> None:
-    """Advance seed ``si`` (its draws from ``streams``) over all ``N`` steps, appending its
-    drained event logs to ``logs``."""
+def _run_seed(
+    advance: Any, loop: step.Loop, streams: _SeedDraws, si: int, N: int, logs: list[EventLog]
+) -> None:
+    """Advance seed ``si`` (its draws from ``streams``) over all ``N`` steps by the step loop
+    ``advance`` (:func:`~pipeline.sim.epuck.compiled_step.advance_for`), appending its drained
+    event logs to ``logs``."""
     normals, uniforms = loop.draws[1], loop.draws[2]
     ev_i, ev_f, ev_n = loop.log
     chunk = normals.shape[0]
@@ -403,7 +411,7 @@ def _run_seed(loop: step.Loop, streams: _SeedDraws, si: int, N: int, logs: list[
         if k == end and k < N:  # the next chunk of the seed's step draws
             c0, end = k, min(k + chunk, N)
             streams.steps(normals[: end - k], uniforms[: end - k])
-        k, why = step.advance(k, end, c0, loop)
+        k, why = advance(k, end, c0, loop)
         if why & step.REFILL:  # the loop used the block drawn ahead: draw the next one
             loop.seed[6][:] = streams.entry_block()
         if ev_n[0] and (why & step.LOG_FULL or k >= N):
@@ -475,7 +483,8 @@ def run_epuck_compiled(
     n_threads = available_threads() if threads is None else threads
     if n_threads < 1:
         raise ValueError(f"threads must be at least 1, not {n_threads}")
-    kernel: EstimatorKernel = KERNELS[condition]
+    kernel = kernel_of(condition)
+    assert kernel is not None
     S, N = len(seeds), cfg.n_steps
     names = entry.batched.state_names
     res = _Outputs.empty(seeds=S, n_steps=N, dt=cfg.dt, n_state=len(names))

@@ -6,20 +6,23 @@ and :mod:`pipeline.estimation.kernel_formulas`.
 
 from __future__ import annotations
 
+import functools
 import math
+import types
 from typing import Any, NamedTuple
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from ...estimation.filter_definition import FilterDefinition, KernelArrays
 from ...estimation.kernel_formulas import (
     edge_geometry_jit,
     grazing_test_jit,
     nees_adjugate_jit,
     sensor_position_jit,
 )
-from ...estimation.kernels import KernelArrays, predict, update
+from ...estimation.kernels import BUILT_IN, definitions_key, dispatchers, predict, update
 from ...numba_cache import use_numba_cache
 from .formulas import chase_features_jit, chase_law_jit, midpoint_step_jit, wheel_travel_jit
 
@@ -366,3 +369,30 @@ def advance(k0: int, k1: int, c0: int, loop: Loop) -> tuple[int, int]:
             return k + 1, status
     dyn[TX], dyn[TY], dyn[TTH], dyn[VC], dyn[WC] = tx, ty, tth, vc, wc
     return k1, 0
+
+
+#: The functions that call a filter's kernels (:func:`advance_for` compiles them anew).
+_CALLERS = ("_apply_events", "advance")
+
+
+@functools.cache
+def advance_for(definitions: tuple[FilterDefinition, ...]) -> Any:
+    """:func:`advance` for the filters ``definitions`` (a seed's kernel code is a position in
+    it): :func:`advance` itself for :data:`~pipeline.estimation.kernels.BUILT_IN`; else the
+    kernels' callers compiled anew with its dispatchers, the loop cached on disk under a name
+    carrying :func:`~pipeline.estimation.kernels.definitions_key` (numba files a cached
+    function by source file and qualified name, which it shares with :func:`advance`)."""
+    if definitions == BUILT_IN:
+        return advance
+    names = dict(globals())
+    names["predict"], names["update"] = dispatchers(definitions)
+    key = definitions_key(definitions)
+    for name in _CALLERS:
+        original = globals()[name]
+        rebuilt = types.FunctionType(original.py_func.__code__, names, name)
+        options = {k: v for k, v in original.targetoptions.items() if k != "nopython"}
+        if name == "advance":  # the loop (its callees are inlined into it)
+            rebuilt.__qualname__ = f"{name}_{key}"
+            options["cache"] = True
+        names[name] = numba.njit(**options)(rebuilt)
+    return names["advance"]
