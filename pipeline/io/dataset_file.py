@@ -37,6 +37,7 @@ from ..replay.dataset_spec import (
     RegistrationSpec,
     RobotGeometry,
 )
+from ..replay.estimator_kinds import MARKOV_GRID, always_unknown, has_alarms
 from .names import list_toml, read_name, valid_name
 from .reader import TableReader, find_toml, read_toml
 
@@ -273,7 +274,7 @@ def _estimators(top: TableReader) -> tuple[EstimatorConfig, ...]:
             unknown_start=t.boolean("unknown_start", d.unknown_start),
             markov=_markov(t.table("markov")) if t.has("markov") else None,
         )
-        if spec.recovery is not None and kind in ("odometry-only", "markov-grid"):
+        if spec.recovery is not None and not has_alarms(kind):
             raise InputError(
                 top.source,
                 f"estimators[{i}].recovery",
@@ -284,11 +285,11 @@ def _estimators(top: TableReader) -> tuple[EstimatorConfig, ...]:
                 top.source,
                 f"estimators[{i}].unknown_start",
                 "an unknown start needs the [estimators.recovery] search"
-                + (" (markov-grid always starts unknown)" if kind == "markov-grid" else ""),
+                + (f" ({kind} always starts unknown)" if always_unknown(kind) else ""),
             )
-        if spec.markov is not None and kind != "markov-grid":
+        if spec.markov is not None and kind != MARKOV_GRID:
             raise InputError(
-                top.source, f"estimators[{i}].markov", f"only a markov-grid has one, not {kind}"
+                top.source, f"estimators[{i}].markov", f"only a {MARKOV_GRID} has one, not {kind}"
             )
         t.done()
         out.append(spec)

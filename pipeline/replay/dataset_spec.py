@@ -16,16 +16,13 @@ from ..estimation.markov_grid import MarkovModel
 from ..estimation.particle_filter import ParticleModel
 from ..fields import FieldDoc, documented, required
 from ..jsonable import jsonable
+from .estimator_kinds import estimator_kinds
 
 LOG_FORMATS: tuple[str, ...] = ("thymio-text", "ros2-mcap")
-#: The estimators a dataset file may run: the filters by the names the e-puck experiments give
-#: them (:data:`pipeline.estimation.registry.ESTIMATORS`), and the dataset authors' Markov grid.
-ESTIMATOR_KINDS: tuple[str, ...] = (
-    "odometry-only",
-    "beam-updates",
-    "self-calibrating",
-    "markov-grid",
-)
+#: The estimators a dataset file may run: the filters by their registry names
+#: (:data:`pipeline.estimation.registry.ESTIMATORS`), and replay's own (the dataset authors'
+#: Markov grid): :func:`pipeline.replay.estimator_kinds.estimator_kinds`.
+ESTIMATOR_KINDS: tuple[str, ...] = estimator_kinds()
 #: The kinds of earlier dataset files and their names now (read as an error naming the new one).
 RENAMED_KINDS: dict[str, str] = {
     "odometry": "odometry-only",
@@ -373,8 +370,10 @@ class EstimatorConfig:
     name
         Label of the estimator in tables and logs.
     kind
-        ``odometry-only`` (dead reckoning), ``beam-updates`` (x, y, θ with beam updates, eqs.
-        5-7 at the sensor) or ``self-calibrating`` (adds the left/right wheel and axle scales).
+        A registry name (:data:`ESTIMATOR_KINDS`): ``odometry-only`` (dead reckoning),
+        ``beam-updates`` (x, y, θ with beam updates, eqs. 5-7 at the sensor) or
+        ``self-calibrating`` (adds the left/right wheel and axle scales); or one of replay's own
+        (:data:`pipeline.replay.estimator_kinds.REPLAY_ONLY`: ``markov-grid``).
     wheel_variance_per_metre
         Variance (m² per metre of the wheel's travel) of each wheel's travel error.
     wheel_variance_per_second
@@ -418,8 +417,9 @@ class EstimatorConfig:
     name: str = required("", "label in tables and logs (letters, digits, `-_.`)")
     kind: str = required(
         "",
-        "`odometry-only`, `beam-updates` (x, y, θ), `self-calibrating` (adds k_l, k_r, k_b) or"
-        " `markov-grid` (the dataset authors' Markov localization)",
+        "an estimator registry name, `odometry-only`, `beam-updates` (x, y, θ) or"
+        " `self-calibrating` (adds k_l, k_r, k_b), or replay's own `markov-grid` (the dataset"
+        " authors' Markov localization)",
     )
     wheel_variance_per_metre: float = documented(
         1e-4, "m²/m", "variance of each wheel's travel error per metre it travels"

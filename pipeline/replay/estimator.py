@@ -40,6 +40,7 @@ from ..estimation.particle_filter import CellMap, body_velocity
 from .association import ACCEPTED, CHI2_1_99, NO_CANDIDATE, associate, segment_runs
 from .dataset_spec import EstimatorConfig
 from .detections import Detections
+from .estimator_kinds import REPLAY_ONLY, state_size, uses_detections
 from .recovery import AlarmMonitor, RecoveryEvent, Search
 
 Array = NDArray[np.float64]
@@ -211,7 +212,8 @@ class _Estimator:
         if rec is not None and inp.cells is None:
             raise ValueError(f"estimator {cfg.name} recovers but the inputs have no cell map")
         self.cfg, self.inp = cfg, inp
-        self.dim = dim = 6 if cfg.kind == "self-calibrating" else 3
+        self.dim = dim = state_size(cfg.kind)
+        self.updates = uses_detections(cfg.kind)
         self.s = np.zeros(dim)
         self.s[:3] = inp.start
         if dim == 6:
@@ -274,7 +276,7 @@ class _Estimator:
         j = int(det.sensor[i])
         white = bool(det.white[i])
         self.colour[j] = 1 if white else 0
-        if self.cfg.kind == "odometry-only":
+        if not self.updates:
             return
         off = inp.offsets[j]
         s = self.s
@@ -413,17 +415,19 @@ def run_estimator(cfg: EstimatorConfig, inp: ReplayInputs) -> EstimatorRun:
     """Run the estimator ``cfg`` over the run ``inp`` (deterministic: a recovering estimator
     draws from ``numpy.random.default_rng(SeedSequence(seed))`` of its dataset entry).
 
-    A ``markov-grid`` estimator is not run here but by its own loop
-    (:func:`pipeline.replay.markov_replay.run_markov_grid`; :func:`pipeline.replay.run.replay`
-    picks it).
+    Replay's own estimators (:data:`pipeline.replay.estimator_kinds.REPLAY_ONLY`, the
+    ``markov-grid``) are not run here but by their own loops
+    (:func:`pipeline.replay.estimator_kinds.runner`; :func:`pipeline.replay.run.replay` picks
+    them).
 
     Raises
     ------
     ValueError
-        When ``cfg`` recovers but ``inp`` has no cell map, or is a ``markov-grid``.
+        When ``cfg`` recovers but ``inp`` has no cell map, or is one of replay's own.
     """
-    if cfg.kind == "markov-grid":
-        raise ValueError("a markov-grid estimator runs in pipeline.replay.markov_replay")
+    own = REPLAY_ONLY.get(cfg.kind)
+    if own is not None:
+        raise ValueError(f"a {cfg.kind} estimator runs in {own.runner}")
     est = _Estimator(cfg, inp)
     t, d_l, d_r = inp.t, inp.travels.d_l, inp.travels.d_r
     det_time = inp.detections.time

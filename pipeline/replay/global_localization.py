@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from .estimator_kinds import uses_detections
 from .run import ReplayResult, is_global
 
 Array = NDArray[np.float64]
@@ -204,7 +205,7 @@ def global_table(r: ReplayResult) -> pd.DataFrame:
     rows = []
     globals_ = {c.name for c in r.dataset.estimators if is_global(c)}
     for e in r.estimators:
-        if e.run.kind == "odometry-only":
+        if not uses_detections(e.run.kind):
             continue
         flag = e.run.converged if e.run.converged is not None else np.ones(n, dtype=bool)
         for i, (a, b) in enumerate(segs):

@@ -29,9 +29,9 @@ from .analysis import (
 from .dataset_spec import Dataset, EstimatorConfig
 from .detections import Detections, detect_all, hysteresis_colour
 from .estimator import STATUS_CODES, EstimatorRun, ReplayInputs, run_estimator
+from .estimator_kinds import always_unknown, runner, uses_detections
 from .groundmap import GroundMap
 from .log import RobotLog
-from .markov_replay import run_markov_grid
 from .recovery_judging import (
     KidnapRecovery,
     RecoveryOutcome,
@@ -141,7 +141,7 @@ class ReplayResult:
     @property
     def beam_estimators(self) -> tuple[EstimatorResult, ...]:
         """The estimators with beam updates (all but the odometry-only ones)."""
-        return tuple(e for e in self.estimators if e.run.kind != "odometry-only")
+        return tuple(e for e in self.estimators if uses_detections(e.run.kind))
 
     @property
     def whole(self) -> NDArray[np.bool_]:
@@ -278,7 +278,7 @@ class _Scored(NamedTuple):
 def is_global(cfg: EstimatorConfig) -> bool:
     """Whether ``cfg`` localizes from an unknown start (the Markov grid, or an EKF with
     ``unknown_start``)."""
-    return cfg.kind == "markov-grid" or cfg.unknown_start
+    return always_unknown(cfg.kind) or cfg.unknown_start
 
 
 def _score(
@@ -327,7 +327,7 @@ def _score(
         if not global_estimators and is_global(cfg):
             continue
         with threadpool_limits(limits=1, user_api="blas"):  # small matrices: threads only cost
-            run = (run_markov_grid if cfg.kind == "markov-grid" else run_estimator)(cfg, inputs)
+            run = (runner(cfg.kind) or run_estimator)(cfg, inputs)
         results.append(judge(cfg, run))
     return _Scored(inputs, det_time, tseg, tdist, tuple(results))
 

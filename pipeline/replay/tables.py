@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from .estimator import STATUS_NAMES
+from .estimator_kinds import uses_detections
 from .recovery_judging import follows_kidnap
 from .run import EstimatorResult, ReplayResult
 from .tum import evo_errors, tum_text
@@ -28,7 +29,7 @@ def summary_table(r: ReplayResult) -> pd.DataFrame:
     rows = []
     for e in r.estimators:
         a, wh = e.after, e.whole
-        used = e.run.kind != "odometry-only"
+        used = uses_detections(e.run.kind)
         final = e.run.states[-1]
         evo = evo_errors(t, truth, e.run.states[whole])
         rows.append(

@@ -1,0 +1,113 @@
+"""The estimators a dataset file may run, by their ``[[estimators]] kind``: the filters of the
+estimator registry (:mod:`pipeline.estimation.registry`) by their names, and the estimators
+replay has of its own, one line each of :data:`REPLAY_ONLY`.
+
+A registry filter is replayed by the single-run filter of its state
+(:func:`pipeline.estimation.odometry_filters.predict` and ``line_update``: the pose, or the
+pose and the wheel and axle ratios), with the dataset's own noise model; the replayed filters
+are the registry's default conditions (:data:`~pipeline.estimation.registry.DEFAULT_CONDITIONS`:
+the re-planning filters need a planner and ``beam-updates-untuned`` differs from
+``beam-updates`` only by the e-puck noise a dataset replaces).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from ..estimation import registry
+
+
+@dataclass(frozen=True)
+class ReplayOnly:
+    """An estimator replay runs by a loop of its own.
+
+    Attributes
+    ----------
+    name
+        Its kind in dataset files.
+    runner
+        ``"module:function"``: ``function(cfg, inputs) → EstimatorRun`` (imported when first
+        run: the loop's module imports the replay's).
+    summary
+        What it is, for the dataset files' field documentation.
+    detections
+        Whether it uses the detections.
+    alarms
+        Whether it raises divergence alarms (that a recovery search could answer).
+    unknown_start
+        Whether it always starts from an unknown pose.
+    """
+
+    name: str
+    runner: str
+    summary: str
+    detections: bool = True
+    alarms: bool = False
+    unknown_start: bool = False
+
+    def load(self) -> Callable[..., Any]:
+        """The runner function."""
+        module, function = self.runner.split(":")
+        fn: Callable[..., Any] = getattr(importlib.import_module(module), function)
+        return fn
+
+
+#: The kind of the dataset authors' Markov localization.
+MARKOV_GRID = "markov-grid"
+
+#: Replay's own estimators by kind.
+REPLAY_ONLY: dict[str, ReplayOnly] = {
+    e.name: e
+    for e in (
+        ReplayOnly(
+            MARKOV_GRID,
+            "pipeline.replay.markov_replay:run_markov_grid",
+            "the dataset authors' Markov localization",
+            unknown_start=True,
+        ),
+    )
+}
+
+
+def replayed_filters() -> tuple[str, ...]:
+    """The registry's filters a dataset file may name (see the module docstring)."""
+    return registry.DEFAULT_CONDITIONS
+
+
+def estimator_kinds() -> tuple[str, ...]:
+    """Every kind a dataset file may name: the replayed filters, then replay's own."""
+    return (*replayed_filters(), *REPLAY_ONLY)
+
+
+def state_size(kind: str) -> int:
+    """The state size of the replayed filter ``kind`` (3: the pose; 6: with the ratios)."""
+    return len(registry.estimator(kind).batched.state_names)
+
+
+def uses_detections(kind: str) -> bool:
+    """Whether the estimator ``kind`` uses the detections (False: dead reckoning)."""
+    own = REPLAY_ONLY.get(kind)
+    return own.detections if own is not None else registry.estimator(kind).batched.uses_detections
+
+
+def has_alarms(kind: str) -> bool:
+    """Whether the estimator ``kind`` raises divergence alarms (a filter that updates does)."""
+    own = REPLAY_ONLY.get(kind)
+    return own.alarms if own is not None else uses_detections(kind)
+
+
+def always_unknown(kind: str) -> bool:
+    """Whether the estimator ``kind`` always starts from an unknown pose (replay's own that do;
+    a filter starts unknown when its dataset entry says ``unknown_start``)."""
+    own = REPLAY_ONLY.get(kind)
+    return own is not None and own.unknown_start
+
+
+def runner(kind: str) -> Callable[..., Any] | None:
+    """The loop of replay's own estimator ``kind`` (None for a registry filter, which
+    :func:`pipeline.replay.estimator.run_estimator` runs)."""
+    own = REPLAY_ONLY.get(kind)
+    return own.load() if own is not None else None
