@@ -1,10 +1,14 @@
 """The estimators of the e-puck experiments by name: the conditions scenarios and sweeps pick.
 
 Each entry pairs a batched estimator (:class:`~pipeline.estimation.batched.BatchEstimator`)
-with its single-run form (:class:`~pipeline.estimation.batched.SingleEstimator`); the
-condition's name is the batched class's ``name``. To add an estimator, write one module with
-both classes and add one line to :data:`ENTRIES`: the scenario parser, the engines, the Monte
-Carlo driver, the sweeps, the tables and the implementation-agreement test pick it up from here.
+with its single-run form (:class:`~pipeline.estimation.batched.SingleEstimator`, the independent
+cross-check); the condition's name is the batched class's ``name``. To add an estimator, write
+one module with its :class:`~pipeline.estimation.filter_definition.FilterDefinition`, a
+:class:`~pipeline.estimation.filter_definition.DefinedFilter` naming it (the batched form, and
+through it the compiled kernel: :mod:`pipeline.estimation.kernels`) and the single-run form, and
+add one line to :data:`ENTRIES`: the scenario parser, the engines, the Monte Carlo driver, the
+sweeps, the tables, the dataset files (:mod:`pipeline.replay.estimator_kinds`) and the
+implementation-agreement test pick it up from here.
 """
 
 from __future__ import annotations
@@ -46,7 +50,8 @@ class Entry:
     numpy_only
         Why the estimator has no compiled kernel, when it is meant to run on the numpy
         implementation only ("" when it has a kernel, or should have one: an estimator with
-        neither a kernel nor a reason warns when the engine falls back to numpy).
+        neither a kernel nor a reason warns when the engine falls back to numpy). A reason
+        also keeps a definition the batched class names from being compiled.
     """
 
     batched: type[BatchEstimator]
