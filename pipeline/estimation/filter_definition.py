@@ -165,7 +165,9 @@ class DefinedFilter(BatchEstimator):
     covariance (n, n, S), the seeds as the trailing axis, advanced by the definition's own
     formulas.
 
-    A subclass names its :attr:`definition` in its own body; it is then the filter the compiled
+    ``x`` (n, S) and ``cov`` (n, n, S) hold them; :attr:`P` and :attr:`state` are views of
+    them in the seeds-first layout (S, n, n) and (S, n). A subclass names its
+    :attr:`definition` in its own body; it is then the filter the compiled
     engine runs too (:func:`pipeline.estimation.kernels.kernel_of`). A subclass that inherits
     the definition without naming it (a re-planning estimator, say, which adds Python between the
     steps) is another filter: it has no compiled form unless it names the definition itself.
@@ -196,13 +198,18 @@ class DefinedFilter(BatchEstimator):
         s0, P0 = d.initial(self.model, pose, pose_covariance)
         S = s0.shape[0]
         self.x = np.ascontiguousarray(np.asarray(s0, dtype=float).T)
-        self.P = np.ascontiguousarray(np.repeat(np.asarray(P0, dtype=float)[:, :, None], S, 2))
+        self.cov = np.ascontiguousarray(np.repeat(np.asarray(P0, dtype=float)[:, :, None], S, 2))
         self._motion = np.zeros((2, S))
         self._model_row = model_array(self.model)
 
     def predict(self, dl: Array, dr: Array) -> None:
-        arrays = KernelArrays(self._model_row, self.x, self.P, self._motion, None)
+        arrays = KernelArrays(self._model_row, self.x, self.cov, self._motion, None)
         self.definition.predict(arrays, np.asarray(dl, dtype=float), np.asarray(dr, dtype=float))
+
+    @property
+    def P(self) -> Array:
+        """Every seed's covariance (S, n, n), a view of :attr:`cov` (n, n, S)."""
+        return np.asarray(self.cov.transpose(2, 0, 1))
 
     @property
     def pose(self) -> Array:
@@ -213,12 +220,12 @@ class DefinedFilter(BatchEstimator):
         return np.asarray(self.x.T)
 
     def pose_covariance(self, idx: Index | None = None) -> Array:
-        P = self.P[:3, :3] if idx is None else self.P[:3, :3, idx]
+        P = self.cov[:3, :3] if idx is None else self.cov[:3, :3, idx]
         return np.ascontiguousarray(P.transpose(2, 0, 1))
 
     def packed_pose_covariance(self) -> Array:
-        P = self.P
-        return np.stack([P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2]])
+        C = self.cov
+        return np.stack([C[0, 0], C[0, 1], C[0, 2], C[1, 1], C[1, 2], C[2, 2]])
 
     def motion(self, idx: Index) -> Travel:
         return Travel(self._motion[0, idx], self._motion[1, idx])
@@ -227,19 +234,19 @@ class DefinedFilter(BatchEstimator):
         n, k = self.x.shape[0], idx.size
         Hn = np.zeros((n, k))
         Hn[:3] = np.asarray(H).T
-        x, P = self.x[:, idx], self.P[:, :, idx]
+        x, P = self.x[:, idx], self.cov[:, :, idx]
         arrays = KernelArrays(self._model_row, x, P, None, np.empty((3, n, n, k)))
         nu, S = self.definition.update(arrays, z, h, Hn, R)
-        self.x[:, idx], self.P[:, :, idx] = x, P
+        self.x[:, idx], self.cov[:, :, idx] = x, P
         return nu, S
 
     @property
     def state_variance(self) -> Array:
-        return np.stack([self.P[i, i] for i in range(self.x.shape[0])], axis=1)
+        return np.stack([self.cov[i, i] for i in range(self.x.shape[0])], axis=1)
 
     @property
     def covariance(self) -> Array:
-        return np.array(self.P.transpose(2, 0, 1))
+        return np.array(self.cov.transpose(2, 0, 1))
 
     def set_covariance(self, P: Array) -> None:
-        self.P = np.ascontiguousarray(np.asarray(P, dtype=float).transpose(1, 2, 0))
+        self.cov = np.ascontiguousarray(np.asarray(P, dtype=float).transpose(1, 2, 0))
