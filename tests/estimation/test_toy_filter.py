@@ -33,7 +33,12 @@ from .toy_filter import TOY, ToyEKF, registered
 
 NAME = ToyEKF.name
 
+#: The first compilation of a filter's own step loop (tens of seconds), as for user-written
+#: modes: these runs are left to ``make test-slow``.
+first_compilation = pytest.mark.slow
 
+
+@first_compilation
 def test_the_toy_filter_runs_compiled_as_on_numpy(monkeypatch: pytest.MonkeyPatch) -> None:
     """Its compiled form comes from its definition (a step loop of its own, after the shipped
     filters' codes); the compiled run is the numpy run to rounding, both are its filterpy
@@ -56,6 +61,7 @@ def test_the_toy_filter_runs_compiled_as_on_numpy(monkeypatch: pytest.MonkeyPatc
         assert not np.allclose(plain.state_variance, ref.state_variance)
 
 
+@first_compilation
 def test_the_toy_filter_runs_in_the_simulate_stage(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -90,6 +96,7 @@ print(len(loop.stats.cache_hits), len(loop.stats.cache_misses))
 """
 
 
+@first_compilation
 def test_a_second_process_loads_the_toy_filters_step_loop_from_the_cache() -> None:
     """The step loop compiled for a filter outside the shipped ones is cached on disk too."""
     root = Path(__file__).resolve().parents[2]
