@@ -26,16 +26,11 @@ from .switching import (
     simulate_schedule,
 )
 from .switching.heuristic import HeuristicOptions
-from .switching.relaxed import (
-    RelaxedBound,
-    RelaxedProblem,
-    chase_bearings,
-    chase_guard,
-    relaxed_bound,
-    schedule_start,
-    symbolic_fields,
-)
+from .switching.relaxed import relaxed_bound
+from .switching.relaxed_collocation import schedule_start
+from .switching.relaxed_problem import RelaxedBound, RelaxedProblem
 from .switching.rounding import rounded_schedule
+from .switching.symbolic_chase import chase_bearings, chase_guard, symbolic_fields
 from .switching.windowed import run_windowed_heuristic
 from .trajectories import SampledTrajectory
 
@@ -77,7 +72,7 @@ class PlanResult:
         J of the relaxed optimum's weights simulated with the true fields; the bound is
         trustworthy only where it agrees with the optimum (``bound_validated``).
     bound_validated
-        Whether it does (:attr:`pipeline.switching.relaxed.RelaxedBound.validated`).
+        Whether it does (:attr:`pipeline.switching.relaxed_problem.RelaxedBound.validated`).
     """
 
     method: str

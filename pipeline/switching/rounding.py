@@ -99,7 +99,7 @@ def rounded_schedule(
     problem
         The tracking problem the weights relax (its modes, horizon, start and cost).
     weights, grid
-        The relaxed optimum's weights and mesh (:class:`~.relaxed.RelaxedSolution`).
+        The relaxed optimum's weights and mesh (:class:`~.relaxed_problem.RelaxedSolution`).
     step
         The rounding grid's step (s), a multiple of the mesh step (rounded to the nearest).
     options

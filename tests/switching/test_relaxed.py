@@ -18,14 +18,10 @@ from pipeline.planning import plan_schedule
 from pipeline.scenario_numerics import desired_trajectory
 from pipeline.stages.optimize import given_schedule
 from pipeline.switching import QuadraticTracking, SwitchingProblem, optimize_switching_times
-from pipeline.switching.relaxed import (
-    RelaxedProblem,
-    chase_bearings,
-    relaxed_bound,
-    schedule_start,
-    solve_relaxed,
-    symbolic_fields,
-)
+from pipeline.switching.relaxed import relaxed_bound
+from pipeline.switching.relaxed_collocation import schedule_start, solve_relaxed
+from pipeline.switching.relaxed_problem import RelaxedProblem
+from pipeline.switching.symbolic_chase import chase_bearings, symbolic_fields
 
 from ..conftest import SMALL
 from .test_cost import fishing_modes

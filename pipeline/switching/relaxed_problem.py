@@ -1,0 +1,164 @@
+"""The relaxed switching problem and its solutions as data (:mod:`pipeline.switching.relaxed`).
+
+The problem is the m mode fields as CasADi expressions with the start, the horizon and the
+cost of eq. (16), squared; a field that is discontinuous along a surface (the chase field's
+bearing at φ = ±π) carries its branch values and a guard (:mod:`.symbolic_chase`). A solution
+is the discretized optimum on one mesh (:func:`~.relaxed_collocation.solve_relaxed`), a bound
+the sequence of them over refined meshes (:func:`~.relaxed.relaxed_bound`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .problem import QuadraticTracking
+
+#: A mode's vector field as a CasADi expression: (state x (n,), branch b) → ẋ (n,). The scalar
+#: b picks the branch of a field that is discontinuous along a surface (the chase field's
+#: bearing at φ = ±π): the field is the smooth continuation, around b, of the branch there;
+#: fields without such a surface ignore it.
+SymbolicField = Callable[[Any, Any], Any]
+
+
+#: (state x (n,), branches b (m,)) → (m,) CasADi expression, ≤ 0 where each field's continuation
+#: around its branch is the true field (the chase fields: φ² − π² of the continued bearing).
+Guard = Callable[[Any, Any], Any]
+
+
+#: The branch values of the m fields at states (P, n): (m, P) (the chase fields' bearings).
+Branches = Callable[[NDArray[np.float64]], NDArray[np.float64]]
+
+
+@dataclass(frozen=True)
+class RelaxedProblem:
+    """The relaxed problem: the m mode fields, the start and the horizon, the cost.
+
+    Attributes
+    ----------
+    fields
+        The m mode fields as CasADi expressions (:data:`SymbolicField`), in mode order.
+    x0
+        State at ``t0``, shape (n,).
+    t0, tf
+        The horizon (s).
+    cost
+        The tracking cost of eq. (16), squared (W and x_d).
+    branches
+        The fields' branch values at given states (:data:`Branches`); None for fields that
+        are smooth everywhere.
+    guard
+        Where each field's continuation around its branch is the true field
+        (:data:`Guard`): a field may carry weight only where its guard is ≤ 0, imposed as
+        ``w_i · guard_i ≤ 0`` at every collocation point; None for smooth fields.
+    """
+
+    fields: tuple[SymbolicField, ...]
+    x0: NDArray[np.float64]
+    t0: float
+    tf: float
+    cost: QuadraticTracking
+    branches: Branches | None = None
+    guard: Guard | None = None
+
+    def branch_values(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The branch of each field at ``states`` (P, n): (m, P); zeros without branches."""
+        if self.branches is None:
+            return np.zeros((len(self.fields), states.shape[0]))
+        return np.asarray(self.branches(states), dtype=float)
+
+    def __post_init__(self) -> None:
+        if not self.fields:
+            raise ValueError("the relaxed problem needs at least one mode")
+        if self.tf <= self.t0:
+            raise ValueError(f"the horizon must end after it starts, got [{self.t0}, {self.tf}]")
+        object.__setattr__(self, "fields", tuple(self.fields))
+        object.__setattr__(self, "x0", np.ascontiguousarray(self.x0, dtype=float).reshape(-1))
+        object.__setattr__(self, "t0", float(self.t0))
+        object.__setattr__(self, "tf", float(self.tf))
+
+
+@dataclass(frozen=True)
+class RelaxedSolution:
+    """The discretized relaxed optimum on one mesh.
+
+    Attributes
+    ----------
+    cost
+        ``J_N``, the discretized optimum (units of J).
+    grid
+        Interval boundaries (N + 1,), s.
+    weights
+        w on each interval (N, m), rows on the simplex.
+    states
+        x at the interval boundaries (N + 1, n).
+    iterations
+        IPOPT iterations.
+    status
+        IPOPT's return status.
+    success
+        Whether IPOPT reports a (locally) optimal point.
+    wall_time
+        Seconds spent (building and solving).
+    """
+
+    cost: float
+    grid: NDArray[np.float64]
+    weights: NDArray[np.float64]
+    states: NDArray[np.float64]
+    iterations: int
+    status: str
+    success: bool
+    wall_time: float
+
+    @property
+    def intervals(self) -> int:
+        """N, the number of mesh intervals."""
+        return int(self.weights.shape[0])
+
+
+@dataclass(frozen=True)
+class RelaxedBound:
+    """The lower bound on J with its accuracy, from a sequence of refined meshes.
+
+    Attributes
+    ----------
+    bound
+        The reported bound: the finest optimum less the last change between meshes (units
+        of J).
+    accuracy
+        ``|J_{2N} − J_N|`` of the last refinement: the estimated discretization error.
+    converged
+        Whether the last change met the relative tolerance.
+    solutions
+        The optimum on each mesh, coarsest first; the last is the finest.
+    wall_time
+        Seconds spent over all meshes.
+    simulated
+        J of the finest optimum's weights simulated with the true fields
+        (:func:`~.relaxed.simulate_relaxed`): the a-posteriori check that the collocation
+        optimum is a trajectory of the relaxed system.
+    """
+
+    bound: float
+    accuracy: float
+    converged: bool
+    solutions: list[RelaxedSolution] = field(default_factory=list)
+    wall_time: float = 0.0
+    simulated: float = float("nan")
+
+    @property
+    def validated(self) -> bool:
+        """Whether the simulated J agrees with the finest optimum to within the accuracy
+        (at least 1 % of it): only then is the collocation optimum a relaxed trajectory."""
+        fine = self.finest.cost
+        return bool(abs(self.simulated - fine) <= max(self.accuracy, 0.01 * abs(fine)))
+
+    @property
+    def finest(self) -> RelaxedSolution:
+        """The solution on the finest mesh."""
+        return self.solutions[-1]
