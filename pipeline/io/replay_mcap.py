@@ -14,8 +14,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..replay.estimator import STATUS_NAMES
+from ..replay.registration_tables import black_cells
 from ..replay.run import ReplayResult
-from ..replay.tables import black_cells
 from .mcap_json import (
     JsonMcapWriter,
     log_line,

@@ -46,26 +46,20 @@ from ..plots.replay import (
 )
 from ..replay.analysis import CHI2_1_99
 from ..replay.dataset_spec import Dataset
+from ..replay.detection_tables import associations_table, detections_table
 from ..replay.global_localization import global_table, step_times
 from ..replay.groundmap import GroundMap
-from ..replay.registration import agreement_grid, pooled_registration, search_grid
-from ..replay.run import Calibration, ReplayResult, is_global, registration_problem, replay
-from ..replay.tables import (
+from ..replay.recovery_tables import (
     alarms_table,
-    associations_table,
-    detections_table,
-    errors_table,
     kidnap_recoveries_table,
     kidnaps_table,
-    paths_table,
-    per_run_fit_table,
-    ratios_table,
     recoveries_table,
-    registration_grid,
-    registration_record,
-    summary_table,
-    tum_files,
 )
+from ..replay.registration import agreement_grid, pooled_registration, search_grid
+from ..replay.registration_tables import registration_grid, registration_record
+from ..replay.run import Calibration, ReplayResult, is_global, registration_problem, replay
+from ..replay.summary_tables import per_run_fit_table, ratios_table, summary_table
+from ..replay.trajectory_tables import errors_table, paths_table, tum_files
 from . import names
 from .context import StageContext, StageResult, claim, done
 from .tables import read_table, table_bytes, write_table

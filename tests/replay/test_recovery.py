@@ -20,7 +20,8 @@ from pipeline.replay.dataset_spec import RECOVERY_PARTICLES, RecoveryConfig
 from pipeline.replay.groundmap import grid_from_cells
 from pipeline.replay.recovery import AlarmMonitor, Search
 from pipeline.replay.recovery_judging import RecoveryOutcome, judge_recoveries, kidnap_recoveries
-from pipeline.replay.tables import errors_table, kidnap_recoveries_table, recoveries_table
+from pipeline.replay.recovery_tables import kidnap_recoveries_table, recoveries_table
+from pipeline.replay.trajectory_tables import errors_table
 
 from .conftest import load
 

@@ -26,7 +26,7 @@ from pipeline.replay.run import (
     registration_problem,
     replay,
 )
-from pipeline.replay.tables import per_run_fit_table
+from pipeline.replay.summary_tables import per_run_fit_table
 from pipeline.stages import StageContext
 from pipeline.stages.replay import calibration_of, run_replay
 

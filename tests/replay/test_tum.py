@@ -16,7 +16,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.replay.run import ReplayResult
-from pipeline.replay.tables import summary_table, tum_files
+from pipeline.replay.summary_tables import summary_table
+from pipeline.replay.trajectory_tables import tum_files
 from pipeline.replay.tum import evo_errors, tum_quaternions, tum_text
 
 EVO_APE = Path(sys.executable).parent / "evo_ape"

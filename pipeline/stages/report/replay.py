@@ -8,7 +8,7 @@ import pandas as pd
 
 from ...plots.replay import errors_figure as replay_errors_figure
 from ...replay.global_localization import global_summary
-from ...replay.tables import split_summary
+from ...replay.summary_tables import split_summary
 from ..context import StageContext
 from ..replay import STAGE as REPLAY
 from ..replay import read_registration, read_replay_table
