@@ -30,9 +30,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.sim.epuck import compiled as epuck_compiled
 from pipeline.sim.epuck.batched import run_epuck
 from pipeline.sim.epuck.compiled import run_epuck_compiled
+from pipeline.sim.epuck.compiled_blocks import _Job
 from pipeline.sim.epuck.filterpy_form import run_filterpy_form
 from pipeline.sim.threads import available_threads
 
@@ -196,7 +196,7 @@ def test_bench_epuck_threads(monkeypatch: pytest.MonkeyPatch) -> None:
     ss = np.random.SeedSequence(1).spawn(THREAD_SEEDS)
     run_epuck_compiled(loop_config(steps=10), ss[:1], CONDITIONS[0], threads=1)
     clock = ThreadClock()
-    monkeypatch.setattr(epuck_compiled._Job, "run_block", clock.wrap(epuck_compiled._Job.run_block))
+    monkeypatch.setattr(_Job, "run_block", clock.wrap(_Job.run_block))
     load_before = os.getloadavg()
     rows = []
     for condition in CONDITIONS:

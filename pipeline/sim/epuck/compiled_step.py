@@ -28,7 +28,7 @@ from .formulas import chase_features_jit, chase_law_jit, midpoint_step_jit, whee
 
 use_numba_cache()  # before the first cached compiled function (pipeline.numba_cache)
 
-# entries of the parameter array (compiled._parameters)
+# entries of the parameter array (compiled_layout._parameters)
 DT, AXLE, VMAX, WHEEL_VAR, COS_POWER, FADE, WIDTH, DEBOUNCE = range(8)
 MISS, FALSE_RATE, SIGMA, REACH, GATE, GRAZING, CLIP, DEPTH_MAX = range(8, 16)
 # entries of the flag array

@@ -24,11 +24,11 @@ from pipeline.sim.epuck import config as epuck_config
 from pipeline.sim.epuck.batched import EpuckRun, run_epuck
 from pipeline.sim.epuck.compiled import (
     BLOCK_SEEDS,
-    _SeedDraws,
     available_threads,
     has_kernel,
     run_epuck_compiled,
 )
+from pipeline.sim.epuck.compiled_draws import _SeedDraws
 from pipeline.sim.epuck.config import MarkingSet
 from pipeline.sim.montecarlo import NoCompiledFormWarning, implementation_for, run_monte_carlo
 
