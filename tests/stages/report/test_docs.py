@@ -14,7 +14,8 @@ from typer.testing import CliRunner
 
 from cli.main import app
 from pipeline.artifacts import ArtifactStore
-from pipeline.stages.report.docs import PAGES, TEMPLATES, render_pages, report_artifact
+from pipeline.stages.report.docs import TEMPLATES, render_pages, report_artifact
+from pipeline.stages.report.page_specs import PAGES
 from pipeline.stages.report.quoting import Quote, Source
 
 from ...conftest import REPO, SMALL, TINYPUCK
