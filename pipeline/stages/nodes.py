@@ -162,7 +162,7 @@ def _run_design(ctx: StageContext, job: Job, env: RunEnv) -> list[StageResult]:
     ``request``): on the executor unless it is ``serial``."""
     from ..io.design_file import load_design
     from ..io.scenario import find_scenario
-    from . import design
+    from . import design_sweep
 
     if "request" in job.params:
         scenario_file, request = Path(job.params["scenario_file"]), job.params["request"]
@@ -170,7 +170,7 @@ def _run_design(ctx: StageContext, job: Job, env: RunEnv) -> list[StageResult]:
         spec = load_design(Path(job.path))
         scenario_file, request = find_scenario(spec.scenario, env.scenarios), spec.request
     executor = env.executor if env.executor and env.executor.kind != SERIAL else None
-    results, over = design.design_over_markings(ctx, scenario_file, request, executor)
+    results, over = design_sweep.design_over_markings(ctx, scenario_file, request, executor)
     return [*results, *([over] if over is not None else [])]
 
 

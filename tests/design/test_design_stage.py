@@ -15,7 +15,7 @@ from cli.main import app
 from pipeline.design.request import DesignRequest
 from pipeline.io.design_file import load_design
 from pipeline.io.scenario import load_scenario
-from pipeline.stages.design import DesignTask
+from pipeline.stages.design_sweep import DesignTask
 
 from ..conftest import SCENARIOS, SMALL
 
@@ -188,7 +188,7 @@ def test_latest_is_the_largest_k_whichever_finished_last(
     """K values on an executor finish in any order; ``design/NAME/latest`` is the largest K's
     design once all are done (here the executor delivers them in reverse)."""
     from pipeline.artifacts import ArtifactStore
-    from pipeline.stages import design as stage
+    from pipeline.stages import design_sweep as stage
     from pipeline.stages.context import StageContext, StageResult
     from pipeline.sweeps import executors
 
