@@ -3,7 +3,8 @@
 The core is the domain model (``pipeline.specs``) and the packages that compute; the shell reads
 and writes files (``io``, ``artifacts``), runs stages (``stages``), draws (``plots``) and talks
 to the user (``cli``). A core module that imports from the shell fails here, naming the line;
-so does a package or top-level module of ``pipeline`` that is in neither list.
+so does a package or top-level module of ``pipeline`` that is in neither list, and a module
+of ``pipeline`` or ``cli`` over 400 lines (one job per module).
 """
 
 from __future__ import annotations
@@ -100,3 +101,34 @@ def test_every_package_and_module_of_pipeline_is_core_or_shell() -> None:
     assert sorted(found - set(listed)) == []
     assert sorted(set(listed) - found) == []
     assert len(listed) == len(set(listed))
+
+
+#: Lines a module of ``pipeline`` or ``cli`` may have at most: more is a module with more than one
+#: job, to be split by what its parts do.
+MAX_MODULE_LINES = 400
+#: Modules over the limit for now, relative to the repository: being split.
+LONG_MODULES_BEING_SPLIT = (
+    "pipeline/replay/dataset_spec.py",
+    "pipeline/replay/estimator.py",
+    "pipeline/replay/run.py",
+)
+
+
+def _line_counts() -> dict[str, int]:
+    """Lines of every module of ``pipeline`` and ``cli``, by path relative to the repository."""
+    repo = ROOT.parent
+    return {
+        path.relative_to(repo).as_posix(): len(path.read_text(encoding="utf-8").splitlines())
+        for package in (ROOT, repo / "cli")
+        for path in sorted(package.rglob("*.py"))
+    }
+
+
+def test_no_module_is_over_the_line_limit() -> None:
+    """Every module of ``pipeline`` and ``cli`` has at most :data:`MAX_MODULE_LINES` lines, but
+    those being split (each of which is still over it: the list only shrinks)."""
+    counts = _line_counts()
+    assert any(p.startswith("cli/") for p in counts)  # the rule sees both packages
+    over = sorted(p for p, n in counts.items() if n > MAX_MODULE_LINES)
+    assert sorted(p for p in over if p not in LONG_MODULES_BEING_SPLIT) == []
+    assert sorted(set(LONG_MODULES_BEING_SPLIT) - set(over)) == []
