@@ -69,6 +69,15 @@ class EstimatorModel:
     wheel_scale_sigma, axle_scale_sigma
         Prior standard deviations of the self-calibrating filter's wheel and axle ratios about
         their nominal value 1 (ratios, dimensionless).
+    wheel_variance_per_second
+        ``q_t`` (m² per second): a variance of each wheel's travel error that grows with time
+        whatever the motion (odometry drift of a standing robot). Replay's noise models have it
+        (``wheel_variance_per_second`` of a dataset's estimator); 0 in the simulation, whose
+        wheel errors grow with the distance travelled only.
+    scale_variance
+        ``q_k`` (per metre of ``|Δs|``): the random walk of each of the self-calibrating
+        filter's ratios (``scale_variance_per_metre`` of a dataset's estimator); 0 in the
+        simulation, whose ratios are constants of the robot.
     """
 
     axle_length: float
@@ -78,6 +87,8 @@ class EstimatorModel:
     axle_scale_sigma: float = 0.0
     heading_variance: float = 0.0
     untuned_wheel_variance: float = 0.0
+    wheel_variance_per_second: float = 0.0
+    scale_variance: float = 0.0
 
     def untuned(self) -> EstimatorModel:
         """The paper-like pose-only model of ``beam-updates-untuned``: the wheel term

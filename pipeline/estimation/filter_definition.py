@@ -36,19 +36,35 @@ from .odometry_filters import Travel
 
 #: Entries of the model array (:func:`model_array`).
 MODEL_AXLE, MODEL_WHEEL_VARIANCE, MODEL_CALIBRATING_VARIANCE, MODEL_HEADING_VARIANCE = 0, 1, 2, 3
+#: Entries of the model array for the noise of recorded runs (zero in the simulation): the
+#: per-second wheel variance ``q_t``, the ratios' random walk ``q_k`` and the duration ``Δt`` of
+#: the step being predicted (set before each prediction by a caller whose noise has ``q_t``).
+MODEL_WHEEL_TIME_VARIANCE, MODEL_SCALE_VARIANCE, MODEL_STEP_SECONDS = 4, 5, 6
 
 
 def model_array(model: EstimatorModel) -> Array:
     """The estimator model as the formulas read it: ``(L (m), q_f, q_c (m² per metre),
-    q_θ (rad² per metre))``."""
+    q_θ (rad² per metre), q_t (m² per second), q_k (per metre), Δt (s))``, ``Δt = 0`` (a
+    caller whose wheel noise has a per-second term sets it at each prediction)."""
     return np.array(
         [
             model.axle_length,
             model.wheel_variance,
             model.calibrating_wheel_variance,
             model.heading_variance,
+            model.wheel_variance_per_second,
+            model.scale_variance,
+            0.0,
         ]
     )
+
+
+@formula
+def time_variance(model: Any) -> T:
+    """The variance (m²) each wheel's travel gains over the step being predicted whatever the
+    motion, ``q_t Δt`` (:data:`MODEL_WHEEL_TIME_VARIANCE` × :data:`MODEL_STEP_SECONDS`; zero in
+    the simulation, whose wheel errors grow with the distance only)."""
+    return model[MODEL_WHEEL_TIME_VARIANCE] * model[MODEL_STEP_SECONDS]
 
 
 class KernelArrays(NamedTuple):

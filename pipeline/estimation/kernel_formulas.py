@@ -122,15 +122,19 @@ def nees_adjugate(ex: T, ey: T, et: T, a: T, b: T, c: T, d: T, e: T, f: T) -> T:
 
 
 @formula
-def wheel_noise_entries(dl: T, dr: T, axle: float, q: float, qh: float = 0.0) -> tuple[T, T, T]:
+def wheel_noise_entries(
+    dl: T, dr: T, axle: float, q: float, qh: float = 0.0, w: T = 0.0
+) -> tuple[T, T, T]:
     """``(Var Δs, Cov(Δs, Δθ), Var Δθ)`` (m², m·rad, rad²) for wheel travels ``dl``, ``dr`` (m)
-    with independent wheel errors of variance ``q |d|`` (``q`` in m² per metre, ``axle`` in m;
-    eq. (C.7) of docs/method/crossings.md) and a heading random walk of ``qh`` rad² per metre
-    of the mean wheel travel ``(|d_l| + |d_r|)/2`` (eq. (C.7b)). Both terms grow with the
-    distance travelled, never with the step's duration, so the covariance a filter gains per
-    metre does not depend on the simulation step. ``qh = 0`` leaves ``Var Δθ`` bit-identical
-    to the wheel term alone."""
-    ql, qr = q * abs(dl), q * abs(dr)
+    with independent wheel errors of variance ``q |d| + w`` (``q`` in m² per metre, ``axle`` in
+    m; eq. (C.7) of docs/method/crossings.md) and a heading random walk of ``qh`` rad² per metre
+    of the mean wheel travel ``(|d_l| + |d_r|)/2`` (eq. (C.7b)). In the simulation both terms
+    grow with the distance travelled, never with the step's duration, so the covariance a
+    filter gains per metre does not depend on the simulation step; ``w`` (m²) is the
+    time-driven part ``q_t Δt`` of a recorded run's wheel model (eq. (C.7c)), 0 in the
+    simulation. ``qh = 0`` and ``w = 0`` leave the entries bit-identical to the distance term
+    alone (``x + 0 = x``)."""
+    ql, qr = q * abs(dl) + w, q * abs(dr) + w
     stt = (ql + qr) / (axle * axle) + qh * (0.5 * (abs(dl) + abs(dr)))
     return 0.25 * (ql + qr), 0.5 * (qr - ql) / axle, stt
 

@@ -52,6 +52,7 @@ from .filter_definition import (
     KernelArrays,
     copy_upper,
     move,
+    time_variance,
 )
 from .kernel_formulas import T, formula, midpoint_covariance, wheel_noise_entries
 
@@ -96,15 +97,17 @@ def pose_predict(arrays: KernelArrays, dl: T, dr: T) -> None:
     ``y⁺ = y + Δs sin θ_m``, ``θ⁺ = θ + Δθ`` with ``θ_m = θ + Δθ/2``, and
     ``P⁺ = F P Fᵀ + G Σ Gᵀ`` (:func:`predict_covariance6`), Σ the covariance of (Δs, Δθ) from
     independent wheel errors of variance ``q_f |d|`` (m² per metre) and the heading random walk
-    ``q_θ (|d_l| + |d_r|)/2`` (rad² per metre; eqs. (C.7)-(C.7b) of docs/method/crossings.md).
-    ``x`` the pose, ``P`` its symmetric covariance; ``motion`` receives (Δs, Δθ).
+    ``q_θ (|d_l| + |d_r|)/2`` (rad² per metre; eqs. (C.7)-(C.7b) of docs/method/crossings.md),
+    plus a recorded run's time-driven wheel variance ``q_t Δt`` (m², eq. (C.7c); 0 in the
+    simulation: :func:`~pipeline.estimation.filter_definition.time_variance`). ``x`` the pose,
+    ``P`` its symmetric covariance; ``motion`` receives (Δs, Δθ).
     """
     model, x, P = arrays.model, arrays.x, arrays.P
     L, q, qh = model[MODEL_AXLE], model[MODEL_WHEEL_VARIANCE], model[MODEL_HEADING_VARIANCE]
     ds, dth = 0.5 * (dl + dr), (dr - dl) / L
     th_m = x[2] + 0.5 * dth
     c, s = np.cos(th_m), np.sin(th_m)
-    sss, sst, stt = wheel_noise_entries(dl, dr, L, q, qh)
+    sss, sst, stt = wheel_noise_entries(dl, dr, L, q, qh, time_variance(model))
     p00, p01, p02, p11, p12, p22 = midpoint_covariance(
         P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2], c, s, ds, sss, sst, stt
     )

@@ -5,7 +5,9 @@ docs/method/self-calibrating.md), batched and single-run.
 
 **State** ``s = (x, y, θ, k_l, k_r, k_b)``: the pose (m, m, rad; world frame) and the ratios of
 the true to the nominal left and right wheel travel and axle length (dimensionless), which the
-step counter cannot see. The ratios are constants of the robot (no process noise).
+step counter cannot see. The ratios are constants of the robot (no process noise in the
+simulation; a recorded run's noise model may give them a random walk,
+:data:`~pipeline.estimation.filter_definition.MODEL_SCALE_VARIANCE`).
 
 **Prior.** The pose's as for the other filters; the ratios start at their nominal value 1 with
 standard deviations from the cited calibration's spread (:class:`EstimatorModel`; eq. (S.8) of
@@ -55,11 +57,13 @@ from .ekf import beam_measurement
 from .filter_definition import (
     MODEL_AXLE,
     MODEL_CALIBRATING_VARIANCE,
+    MODEL_SCALE_VARIANCE,
     DefinedFilter,
     FilterDefinition,
     KernelArrays,
     move,
     symmetrize,
+    time_variance,
 )
 from .kernel_formulas import T, formula
 
@@ -95,7 +99,11 @@ def calibrating_predict(arrays: KernelArrays, dl: T, dr: T) -> None:
     entries that read row (column) 2 come before those that change it, so every entry receives
     the terms of ``E P`` and ``(F P) Eᵀ`` in one fixed order. The process noise
     ``(M D_w) diag(q|d_l|, q|d_r|) (M D_w)ᵀ`` (``q = q_c``, m² per metre) is added to the pose
-    block and the covariance symmetrized; ``motion`` receives (Δs, Δθ) (m, rad).
+    block and the covariance symmetrized; ``motion`` receives (Δs, Δθ) (m, rad). A recorded
+    run's noise model adds ``q_t Δt`` to each wheel's variance and a random walk ``q_k |Δs|`` to
+    each ratio's (:data:`~pipeline.estimation.filter_definition.MODEL_WHEEL_TIME_VARIANCE`,
+    :data:`~pipeline.estimation.filter_definition.MODEL_SCALE_VARIANCE`; both 0 in the
+    simulation, where adding them leaves every bit as it was).
     """
     model, x, P = arrays.model, arrays.x, arrays.P
     L, q = model[MODEL_AXLE], model[MODEL_CALIBRATING_VARIANCE]
@@ -134,13 +142,17 @@ def calibrating_predict(arrays: KernelArrays, dl: T, dr: T) -> None:
         P[row, 2] += t_l * P[row, 3]
         P[row, 2] += t_r * P[row, 4]
         P[row, 2] += t_b * P[row, 5]
-    wl, wr = q * abs(dl), q * abs(dr)
+    w = time_variance(model)
+    wl, wr = q * abs(dl) + w, q * abs(dr) + w
     a_l, a_r = -kl / kbL, kr / kbL
     g0 = (c * 0.5 * kl - hs * a_l, sn * 0.5 * kl + hc * a_l, a_l)  # G = M D_w, by columns
     g1 = (c * 0.5 * kr - hs * a_r, sn * 0.5 * kr + hc * a_r, a_r)
     for i in range(3):
         for j in range(3):
             P[i, j] += g0[i] * g0[j] * wl + g1[i] * g1[j] * wr
+    qk = model[MODEL_SCALE_VARIANCE] * abs(ds)  # the ratios' random walk (0 in the simulation)
+    for i in range(3, 6):
+        P[i, i] += qk
     symmetrize(P, 6)
     move(x, arrays.motion, ds, dth, c, sn)
 
