@@ -16,10 +16,14 @@ docs/method/crossings.md), written there once.
 (:mod:`pipeline.estimation.kernels`); numpy evaluates the same function on arrays with the seeds
 as a trailing axis, ``x`` (n, S) and ``P`` (n, n, S), where ``x[i]`` and ``P[i, j]`` are the
 (S,) rows of every seed (:class:`DefinedFilter`, the batched form). Both run the same IEEE
-operations in the same order, so the two forms give the same bits.
+operations in the same order, so the two forms give the same bits. Replay calls the same
+functions on one recorded run's ``x`` (n,) and ``P`` (n, n) (:class:`SingleRun`), with the
+terms of a recorded run's noise model (:data:`MODEL_WHEEL_TIME_VARIANCE`,
+:data:`MODEL_SCALE_VARIANCE`) that are zero in the simulation.
 
 Adding a filter is one module (its definition and a :class:`DefinedFilter` subclass naming it,
-with its single-run cross-check) and one line of :data:`pipeline.estimation.registry.ENTRIES`.
+with its single-run cross-check) and one line of :data:`pipeline.estimation.registry.ENTRIES`:
+the simulation's engines and replay's recorded runs are then all advanced by its formulas.
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ from .odometry_filters import Travel
 MODEL_AXLE, MODEL_WHEEL_VARIANCE, MODEL_CALIBRATING_VARIANCE, MODEL_HEADING_VARIANCE = 0, 1, 2, 3
 #: Entries of the model array for the noise of recorded runs (zero in the simulation): the
 #: per-second wheel variance ``q_t``, the ratios' random walk ``q_k`` and the duration ``Δt`` of
-#: the step being predicted (set before each prediction by a caller whose noise has ``q_t``).
+#: the step being predicted (set before each prediction by :class:`SingleRun`).
 MODEL_WHEEL_TIME_VARIANCE, MODEL_SCALE_VARIANCE, MODEL_STEP_SECONDS = 4, 5, 6
 
 
@@ -266,3 +270,67 @@ class DefinedFilter(BatchEstimator):
 
     def set_covariance(self, P: Array) -> None:
         self.cov = np.ascontiguousarray(np.asarray(P, dtype=float).transpose(1, 2, 0))
+
+
+class SingleRun:
+    """One recorded run through a :class:`FilterDefinition`: the form replay runs.
+
+    The state ``x`` (n,) and covariance ``P`` (n, n) of the one run are one seed's arrays, the
+    layout the compiled kernel gives its formulas; the definition's own
+    :attr:`~FilterDefinition.predict` and :meth:`~FilterDefinition.update` change them in
+    place, called on them directly (numpy evaluates the formulas on the entries one at a time),
+    so a recorded run is advanced by the same formulas as the simulation's seeds, in the same
+    order. The model may carry the terms of a recorded run's noise (``q_t``, ``q_k``:
+    :class:`~pipeline.estimation.batched.EstimatorModel`), which are zero in the simulation.
+
+    Parameters
+    ----------
+    definition
+        The filter's formulas.
+    model
+        Its model (the wheel variances, the axle, ...).
+    state, covariance
+        The initial state (n,) (pose first: m, m, rad, world frame) and covariance (n, n).
+    """
+
+    def __init__(
+        self, definition: FilterDefinition, model: EstimatorModel, state: Array, covariance: Array
+    ) -> None:
+        n = definition.n
+        self.definition = definition
+        self.model = model_array(model)
+        self.x = np.array(state, dtype=float).reshape(n)
+        self.P = np.array(covariance, dtype=float).reshape(n, n)
+        self.motion = np.zeros(2)
+        self._work = np.empty((3, n, n))
+        self._H = np.zeros(n)
+
+    @classmethod
+    def initial(
+        cls, definition: FilterDefinition, model: EstimatorModel, pose: Array, pose_cov: Array
+    ) -> SingleRun:
+        """The run from the definition's initial state for the pose prior ``pose`` (3,) and
+        ``pose_cov`` (3, 3) (:attr:`FilterDefinition.initial`)."""
+        s0, P0 = definition.initial(model, np.asarray(pose, dtype=float)[None], pose_cov)
+        return cls(definition, model, s0[0], P0)
+
+    def predict(self, dl: float, dr: float, dt: float = 0.0) -> None:
+        """The prediction by the wheel travels ``dl``, ``dr`` (m) over ``dt`` seconds (the
+        duration only the per-second wheel variance reads), in place; :attr:`motion`
+        receives the step's estimated ``(Δs, Δθ)`` (m, rad)."""
+        self.model[MODEL_STEP_SECONDS] = dt
+        arrays = KernelArrays(self.model, self.x, self.P, self.motion, None)
+        self.definition.predict(arrays, float(dl), float(dr))
+
+    def update(self, z: float, h: float, H: Array, R: float) -> tuple[float, float]:
+        """The definition's update (the Joseph form, then its settling) by the scalar
+        measurement ``z`` (m) of prediction ``h`` and Jacobian ``H`` (its first entries; zeros
+        beyond), variance ``R`` (m²), in place; the innovation ``ν = z − h`` (m) and its
+        variance ``S`` (m²)."""
+        Hn = self._H
+        Hn[:] = 0.0
+        Hv = np.asarray(H, dtype=float).reshape(-1)
+        Hn[: Hv.shape[0]] = Hv
+        arrays = KernelArrays(self.model, self.x, self.P, None, self._work)
+        nu, S = self.definition.update(arrays, float(z), float(h), Hn, float(R))
+        return float(nu), float(S)

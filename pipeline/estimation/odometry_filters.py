@@ -1,26 +1,14 @@
-"""Single-run pose estimators from wheel odometry and anonymous beam crossings.
+"""What replay's single runs need around their filters: wheel travels from odometry poses,
+the beam measurement of a recorded crossing, and the pseudo-measurement of a segment's extent.
 
-These are the single-run implementations (plain numpy, one run, one step at a time) of three
-estimators, written so that a batched implementation can later be checked against them:
-
-- **odometry-only**: dead reckoning, :func:`predict` without updates (its covariance is still
-  propagated, for the record);
-- **EKF** on ``s = (x, y, θ)`` (m, m, rad, world frame) with a beam update at each crossing;
-- **self-calibrating EKF** on ``s = (x, y, θ, k_l, k_r, k_b)``: the ratios of the true to the
-  nominal left and right wheel travel and axle length (Martinelli et al., "Simultaneous
-  localization and odometry self calibration"; eqs. (S.3)-(S.7) of docs/method/self-calibrating.md).
-
-**Prediction.** The odometry gives per step the wheel travels ``d_l, d_r`` (m, from the
-driver's pose increments and the nominal axle ``L``). The true motion is
-
-    Δs = (k_l d_l + k_r d_r) / 2,    Δθ = (k_r d_r − k_l d_l) / (k_b L),
-    x⁺ = x + Δs cos θ_m,  y⁺ = y + Δs sin θ_m,  θ⁺ = θ + Δθ,   θ_m = θ + Δθ / 2,
-
-with ``k = (1, 1, 1)`` for the three-state filter. Each wheel's travel has a zero-mean error
-of variance ``q_d |d| + q_t Δt`` (m²; ``q_d`` per metre of its own travel, ``q_t`` per second
-whatever the motion), independent between wheels and steps, propagated through the Jacobian,
-and the turn ``Δθ`` a heading random walk of ``q_θ (|d_l| + |d_r|)/2`` (eq. (C.7b));
-the scales of the six-state filter take a random walk of variance ``q_k |Δs|`` each.
+The filters themselves are not here: each is written once as a
+:class:`~pipeline.estimation.filter_definition.FilterDefinition` (its prediction, its Joseph
+update), and a recorded run is advanced by those formulas
+(:class:`~pipeline.estimation.filter_definition.SingleRun`), the noise model of the dataset
+in the definition's model: each wheel's travel has a zero-mean error of variance
+``q_d |d| + q_t Δt`` (m²; ``q_d`` per metre of its own travel, ``q_t`` per second whatever the
+motion), the turn a heading random walk ``q_θ (|d_l| + |d_r|)/2`` (eq. (C.7b)), and the ratios
+of the self-calibrating filter a random walk of variance ``q_k |Δs|`` each.
 
 **Beam update** (eqs. 5-7 generalized to a sensor off the robot's centre). A boundary segment
 lies on the line ``n · p = c`` (unit normal ``n``, m). A crossing detected by the sensor at
@@ -31,44 +19,20 @@ lies on the line ``n · p = c`` (unit normal ``n``, m). A crossing detected by t
 lies on that line: the measurement ``h(s) = n · p_s − c`` with value ``z = 0`` and variance
 ``r`` (m²). For a sensor at the centre, ``f = l = 0``, this is eq. (5)-(6) with ``H = [a b]``
 (z = −c, see docs/differences.md) and the update below is eq. (7); elsewhere ``H`` gains the
-heading column ``∂h/∂θ``. The extended Kalman update uses the Joseph form. Eqs. (C.9)-(C.10) and
-(C.12) of docs/method/crossings.md, with ``c`` of the opposite sign.
+heading column ``∂h/∂θ`` (:func:`line_measurement`). The filter's Joseph update uses it. Eqs.
+(C.9)-(C.10) and (C.12) of docs/method/crossings.md, with ``c`` of the opposite sign.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .kernel_formulas import sensor_position
+from .kernel_formulas import edge_geometry, joseph_update, sensor_position
 
 Array = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class OdometryNoise:
-    """The filter's model of the odometry error.
-
-    Attributes
-    ----------
-    per_metre
-        ``q_d``: variance of a wheel's travel error per metre of its travel (m² per m).
-    per_second
-        ``q_t``: variance of a wheel's travel error per second (m² per s).
-    scale_per_metre
-        ``q_k``: random-walk variance of each scale ratio per metre travelled (1/m).
-    heading_per_metre
-        ``q_θ``: heading random walk per metre of mean wheel travel (rad² per m), added to
-        ``Var Δθ`` (eq. (C.7b) of docs/method/crossings.md).
-    """
-
-    per_metre: float
-    per_second: float = 0.0
-    scale_per_metre: float = 0.0
-    heading_per_metre: float = 0.0
 
 
 class Travel(NamedTuple):
@@ -113,74 +77,6 @@ def wheel_travels(odometry: ArrayLike, axle: float) -> WheelTravels:
     return WheelTravels(ds - 0.5 * axle * dth, ds + 0.5 * axle * dth, dth)
 
 
-def predict(
-    s: Array, P: Array, d_l: float, d_r: float, dt: float, axle: float, noise: OdometryNoise
-) -> tuple[Array, Array]:
-    """One odometry step of the three- or six-state filter (see the module docstring).
-
-    Parameters
-    ----------
-    s, P
-        State (3,) or (6,) and its covariance.
-    d_l, d_r
-        Odometry wheel travels of the step (m).
-    dt
-        Duration of the step (s).
-    axle
-        Nominal axle length (m).
-    noise
-        The filter's odometry noise model.
-
-    Returns
-    -------
-    s, P
-        The predicted state and covariance (new arrays).
-    """
-    n = s.shape[0]
-    calibrating = n == 6
-    kl, kr, kb = (s[3], s[4], s[5]) if calibrating else (1.0, 1.0, 1.0)
-    ds = 0.5 * (kl * d_l + kr * d_r)
-    dth = (kr * d_r - kl * d_l) / (kb * axle)
-    th_m = s[2] + 0.5 * dth
-    c, sn = np.cos(th_m), np.sin(th_m)
-    new = s.copy()
-    new[0] += ds * c
-    new[1] += ds * sn
-    new[2] += dth
-    # ∂(x, y, θ)/∂(Δs, Δθ)
-    M = np.array([[c, -0.5 * ds * sn], [sn, 0.5 * ds * c], [0.0, 1.0]])
-    F = np.eye(n)
-    F[0, 2] = -ds * sn
-    F[1, 2] = ds * c
-    if calibrating:
-        # ∂(Δs, Δθ)/∂(k_l, k_r, k_b)
-        dk = np.array(
-            [
-                [0.5 * d_l, 0.5 * d_r, 0.0],
-                [-d_l / (kb * axle), d_r / (kb * axle), -dth / kb],
-            ]
-        )
-        F[:3, 3:] = M @ dk
-    # ∂(Δs, Δθ)/∂(d_l, d_r)
-    dw = np.array([[0.5 * kl, 0.5 * kr], [-kl / (kb * axle), kr / (kb * axle)]])
-    G = M @ dw
-    wheel = np.diag(
-        [
-            noise.per_metre * abs(d_l) + noise.per_second * dt,
-            noise.per_metre * abs(d_r) + noise.per_second * dt,
-        ]
-    )
-    Q = np.zeros((n, n))
-    Q[:3, :3] = G @ wheel @ G.T
-    # the heading random walk enters as noise on Δθ: M[:, 1] q_θ (|d_l| + |d_r|)/2 M[:, 1]ᵀ
-    Q[:3, :3] += np.outer(M[:, 1], M[:, 1]) * (
-        noise.heading_per_metre * 0.5 * (abs(d_l) + abs(d_r))
-    )
-    if calibrating:
-        Q[3:, 3:] = np.eye(3) * noise.scale_per_metre * abs(ds)
-    return new, F @ P @ F.T + Q
-
-
 class SensorPoint(NamedTuple):
     """A sensor's world ``position`` (2,) (m) and its ``jacobian`` (2, n) on the state."""
 
@@ -210,71 +106,32 @@ def sensor_velocity(s: Array, offset: ArrayLike, ds: float, dth: float) -> Array
     return np.array([ds * c - dth * (f * sn + lat * c), ds * sn + dth * (f * c - lat * sn)])
 
 
-@dataclass(frozen=True)
-class LineUpdate:
-    """The outcome of :func:`line_update`.
-
-    Attributes
-    ----------
-    s, P
-        Updated state and covariance.
-    innovation
-        ``z − h(s⁻) = −(n · p_s − c)`` (m), before the update.
-    variance
-        Its predicted variance ``S = H P Hᵀ + r`` (m²).
-    """
-
-    s: Array
-    P: Array
-    innovation: float
-    variance: float
-
-    @property
-    def nis(self) -> float:
-        """Normalized innovation squared ``ν² / S`` (χ² with 1 dof for a consistent filter)."""
-        return self.innovation * self.innovation / self.variance
-
-
-def line_update(
-    s: Array, P: Array, normal: ArrayLike, c: float, offset: ArrayLike, r: float
-) -> LineUpdate:
-    """Extended Kalman update for the sensor at ``offset`` on the line ``normal · p = c``
-    (eqs. 5-7 at the sensor; see the module docstring).
+def line_measurement(
+    s: Array, normal: ArrayLike, c: float, offset: ArrayLike
+) -> tuple[float, Array]:
+    """The beam measurement of the sensor at ``offset`` on the line ``normal · p = c`` (eqs.
+    5-7 at the sensor; see the module docstring): ``h(s) = n · p_s − c`` (m, measured value
+    ``z = 0``) and its Jacobian ``∂h/∂(x, y, θ)`` (3,), by the formula the simulation's edge
+    measurement uses (:func:`~pipeline.estimation.kernel_formulas.edge_geometry`, the line
+    ``a x + b y + cc = 0`` with ``cc = −c``).
 
     Parameters
     ----------
-    s, P
-        Prior state (3,) or (6,) and covariance.
+    s
+        The state (3,) or (6,), the pose first (m, m, rad).
     normal
         (2,) unit normal of the line.
     c
         Offset of the line (m): ``normal · p = c`` on it.
     offset
         ``(f, l)``: the sensor in the robot frame (m).
-    r
-        Measurement variance (m²).
     """
-    nrm = np.asarray(normal, dtype=float)
-    p, J = sensor_point(s, offset)
-    h = float(nrm @ p) - c
-    H = nrm @ J
-    PH = P @ H
-    S = float(H @ PH) + r
-    K = PH / S
-    nu = -h
-    new = s + K * nu
-    IKH = np.eye(s.shape[0]) - np.outer(K, H)
-    return LineUpdate(new, IKH @ P @ IKH.T + r * np.outer(K, K), nu, S)
-
-
-def initial_covariance(
-    n: int, position_sigma: float, heading_sigma: float, scale_sigma: float, axle_sigma: float
-) -> Array:
-    """Diagonal initial covariance of the three- or six-state filter (σ in m, rad, ratios)."""
-    diag = [position_sigma**2, position_sigma**2, heading_sigma**2]
-    if n == 6:
-        diag += [scale_sigma**2, scale_sigma**2, axle_sigma**2]
-    return np.diag(np.asarray(diag, dtype=float))
+    a, b = (float(v) for v in np.asarray(normal, dtype=float))
+    f, lat = (float(v) for v in np.asarray(offset, dtype=float))
+    h, H2, _, _ = edge_geometry(
+        float(s[0]), float(s[1]), float(s[2]), a, b, -float(c), f, lat, 0.0, 0.0
+    )
+    return float(h), np.array([a, b, float(H2)])
 
 
 def truncated_normal_moments(a: float, b: float) -> tuple[float, float]:
@@ -300,7 +157,16 @@ def truncated_normal_moments(a: float, b: float) -> tuple[float, float]:
     return mean, max(var, 1e-12)
 
 
-def extent_update(
+class ExtentMeasurement(NamedTuple):
+    """The pseudo-measurement of a segment's extent (:func:`extent_measurement`): the value
+    ``z`` (m; its prediction is 0), the Jacobian ``H`` (n,) and the variance ``R`` (m²)."""
+
+    z: float
+    H: Array
+    R: float
+
+
+def extent_measurement(
     s: Array,
     P: Array,
     tangent: ArrayLike,
@@ -308,19 +174,20 @@ def extent_update(
     hi: float,
     offset: ArrayLike,
     r: float,
-) -> tuple[Array, Array]:
-    """Use that a crossing point lies on its beam's extent: a truncated-Gaussian update
-    along the beam (eq. (C.13) of docs/method/crossings.md).
+) -> ExtentMeasurement | None:
+    """The pseudo-measurement by which a crossing point lies on its beam's extent: a
+    truncated-Gaussian update along the beam (eq. (C.13) of docs/method/crossings.md).
 
     The sensor point's coordinate along the beam, ``u = t · p_s`` (``t`` the unit tangent),
     has the predicted distribution ``N(û, σ²)`` with ``σ² = H P Hᵀ``, ``H = t · ∂p_s/∂s``.
     The crossing point lies in ``[lo, hi]``, and the sensor point is it plus a measurement
     error of variance ``r``, so the posterior of ``u`` is the Gaussian conditioned on
     ``u + ε ∈ [lo, hi]``, ``ε ~ N(0, r)``: its mean and variance ``(m, v)`` follow from the
-    truncated normal's moments. The update is the Kalman update with the one pseudo-
-    measurement that takes ``N(û, σ²)`` to ``N(m, v)``: variance ``R = 1 / (1/v − 1/σ²)`` and
-    innovation ``R (m − û) / v`` (Simon and Simon's truncation method, moment-matched). It
-    changes nothing when the extent is far from ``û`` on both sides.
+    truncated normal's moments. The update is the Kalman update (the filter's Joseph update,
+    eq. (C.12)) with the one pseudo-measurement that takes ``N(û, σ²)`` to ``N(m, v)``:
+    variance ``R = 1 / (1/v − 1/σ²)`` and innovation ``R (m − û) / v`` (Simon and Simon's
+    truncation method, moment-matched). There is none (None) when the extent is far from
+    ``û`` on both sides.
 
     Parameters
     ----------
@@ -334,11 +201,6 @@ def extent_update(
         ``(f, l)``: the sensor in the robot frame (m).
     r
         Variance of the sensor point about the crossing point (m²).
-
-    Returns
-    -------
-    s, P
-        The updated state and covariance (the inputs when nothing changes).
     """
     t = np.asarray(tangent, dtype=float)
     p, J = sensor_point(s, offset)
@@ -347,7 +209,7 @@ def extent_update(
     PH = P @ H
     var = float(H @ PH)
     if var <= 0.0:
-        return s, P
+        return None
     total = var + r
     sd = float(np.sqrt(total))
     m_std, v_std = truncated_normal_moments((lo - u) / sd, (hi - u) / sd)
@@ -355,10 +217,29 @@ def extent_update(
     m = u + gain * sd * m_std
     v = var - gain * var + gain * gain * total * v_std
     if not v < var * (1.0 - 1e-6):
-        return s, P
+        return None
     R = 1.0 / (1.0 / v - 1.0 / var)
-    nu = R * (m - u) / v
-    S = var + R
-    K = PH / S
-    IKH = np.eye(s.shape[0]) - np.outer(K, H)
-    return s + K * nu, IKH @ P @ IKH.T + R * np.outer(K, K)
+    return ExtentMeasurement(R * (m - u) / v, H, R)
+
+
+def extent_update(
+    s: Array,
+    P: Array,
+    tangent: ArrayLike,
+    lo: float,
+    hi: float,
+    offset: ArrayLike,
+    r: float,
+) -> tuple[Array, Array]:
+    """The update by :func:`extent_measurement` (same parameters) on copies of ``s`` and
+    ``P``, by the Joseph update of every filter
+    (:func:`~pipeline.estimation.kernel_formulas.joseph_update`); the inputs when there is no
+    pseudo-measurement. (Replay applies the measurement through its filter's definition, which
+    also settles the covariance's symmetry.)"""
+    em = extent_measurement(s, P, tangent, lo, hi, offset, r)
+    if em is None:
+        return s, P
+    n = s.shape[0]
+    x, Pn = np.array(s, dtype=float), np.array(P, dtype=float)
+    joseph_update(x, Pn, np.empty((3, n, n)), em.z, 0.0, em.H, em.R)
+    return x, Pn

@@ -14,8 +14,8 @@ that a systematic wheel error of a few per cent is carried by the particles that
 right instead of by extra noise.
 
 **Motion.** Each step's odometry wheel travels ``d_l, d_r`` (m) become ``k d + ε`` per wheel,
-``ε ~ N(0, q_d |d| + q_t Δt)``, drawn per particle, then the midpoint motion model of
-:func:`pipeline.estimation.odometry_filters.predict`.
+``ε ~ N(0, q_d |d| + q_t Δt)``, drawn per particle, then the midpoint motion model of the
+filters (:func:`pipeline.estimation.self_calibrating.calibrating_predict`).
 
 **Crossing likelihood.** A report "sensor j entered white (black)" weights each particle by
 

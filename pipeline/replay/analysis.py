@@ -188,12 +188,12 @@ def fit_ratios(
     """Least-squares ratios from the truth (the method of the replay's ratio table).
 
     The run is cut into windows of ``window`` samples; each starts at the truth pose,
-    integrates the odometry wheel travels through the motion model of
-    :func:`pipeline.estimation.odometry_filters.predict` with ratios ``(k_l, k_r, k_b)``, and
-    its end pose is compared with the truth (position in m, heading times 0.05 m/rad). A weak
-    prior, a residual of 1 mm per ``prior_sigma`` of ``k − 1``, keeps ratios that the path
-    does not observe (an axle ratio on a straight run) at 1. Windows overlapping ``exclude``
-    (kidnappings) are left out.
+    integrates the odometry wheel travels through the motion model of the self-calibrating
+    filter's prediction (:func:`pipeline.estimation.self_calibrating.calibrating_predict`) with
+    ratios ``(k_l, k_r, k_b)``, and its end pose is compared with the truth (position in m,
+    heading times 0.05 m/rad). A weak prior, a residual of 1 mm per ``prior_sigma`` of
+    ``k − 1``, keeps ratios that the path does not observe (an axle ratio on a straight run) at
+    1. Windows overlapping ``exclude`` (kidnappings) are left out.
     """
     n = len(d_l)
     starts = [

@@ -401,7 +401,7 @@ class EstimatorConfig:
     extent_update
         After each beam update, also use that the crossing point lies on the segment's extent
         (its run of collinear neighbours): a truncated-Gaussian update along the line
-        (:func:`pipeline.estimation.odometry_filters.extent_update`).
+        (:func:`pipeline.estimation.odometry_filters.extent_measurement`).
     recovery
         ``beam-updates`` and ``self-calibrating``: recover from divergence alarms by a global
         particle search (None: no recovery).

@@ -1,12 +1,16 @@
 """Replay one recorded run through one estimator (single run, one step at a time).
 
-The run's odometry gives the wheel travels of each sample step; the detections (already on
-the odometry's time line) fall inside steps. A step with detections is cut at each detection
-time, the fraction of the step's travel before it predicted, the detection associated to a
-segment (:mod:`pipeline.replay.association`) and, when accepted, used in a beam update (eqs.
-5-7 at the sensor, :func:`pipeline.estimation.odometry_filters.line_update`), followed, when
-the dataset asks for it, by the update from the segment's extent
-(:func:`pipeline.estimation.odometry_filters.extent_update`). The odometry-only estimator
+The estimator is a filter of the registry, advanced by its own definition's formulas on the
+one run (:class:`~pipeline.estimation.filter_definition.SingleRun`: the prediction and the
+Joseph update every simulated seed runs), with the dataset's noise model
+(:func:`replay_model`). The run's odometry gives the wheel travels of each sample step; the
+detections (already on the odometry's time line) fall inside steps. A step with detections is
+cut at each detection time, the fraction of the step's travel before it predicted, the
+detection associated to a segment (:mod:`pipeline.replay.association`) and, when accepted,
+used in the filter's update by the beam measurement (eqs. 5-7 at the sensor,
+:func:`pipeline.estimation.odometry_filters.line_measurement`), followed, when the dataset
+asks for it, by the update by the segment's extent
+(:func:`pipeline.estimation.odometry_filters.extent_measurement`). The odometry-only estimator
 predicts through the same cuts and uses no detection.
 
 Every estimator with beam updates runs the online divergence alarm of
@@ -26,13 +30,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..estimation.batched import EstimatorModel
+from ..estimation.filter_definition import SingleRun
 from ..estimation.odometry_filters import (
-    OdometryNoise,
     WheelTravels,
-    extent_update,
-    initial_covariance,
-    line_update,
-    predict,
+    extent_measurement,
+    line_measurement,
     sensor_point,
     sensor_velocity,
 )
@@ -40,7 +43,7 @@ from ..estimation.particle_filter import CellMap, body_velocity
 from .association import ACCEPTED, CHI2_1_99, NO_CANDIDATE, associate, segment_runs
 from .dataset_spec import EstimatorConfig
 from .detections import Detections
-from .estimator_kinds import REPLAY_ONLY, state_size, uses_detections
+from .estimator_kinds import REPLAY_ONLY, definition_of, state_size, uses_detections
 from .recovery import AlarmMonitor, RecoveryEvent, Search
 
 Array = NDArray[np.float64]
@@ -178,6 +181,24 @@ class EstimatorRun:
     step_seconds: Array | None = None
 
 
+def replay_model(cfg: EstimatorConfig, axle: float) -> EstimatorModel:
+    """The model a dataset's estimator ``cfg`` gives its filter's definition: its wheel
+    variance per metre ``q_d`` for the pose-only and the self-calibrating filters alike, its
+    per-second wheel variance ``q_t`` and ratio random walk ``q_k``, the prior of the ratios,
+    no heading random walk, and the nominal axle ``axle`` (m). The dataset's noise model
+    replaces the filter's own (``DefinedFilter.own_model`` is the simulation's)."""
+    q = cfg.wheel_variance_per_metre
+    return EstimatorModel(
+        axle_length=axle,
+        wheel_variance=q,
+        calibrating_wheel_variance=q,
+        wheel_scale_sigma=cfg.scale_sigma,
+        axle_scale_sigma=cfg.axle_sigma,
+        wheel_variance_per_second=cfg.wheel_variance_per_second,
+        scale_variance=cfg.scale_variance_per_metre,
+    )
+
+
 def _hand_back(s: Array, P: Array, pose: Array, cov: Array) -> tuple[Array, Array]:
     """The EKF state and covariance after taking a recovered ``pose`` (3,) with covariance
     ``cov`` (3, 3): the heading on the EKF's unwrapped branch; a six-state filter keeps its
@@ -212,23 +233,14 @@ class _Estimator:
         if rec is not None and inp.cells is None:
             raise ValueError(f"estimator {cfg.name} recovers but the inputs have no cell map")
         self.cfg, self.inp = cfg, inp
-        self.dim = dim = state_size(cfg.kind)
+        self.dim = state_size(cfg.kind)
         self.updates = uses_detections(cfg.kind)
-        self.s = np.zeros(dim)
-        self.s[:3] = inp.start
-        if dim == 6:
-            self.s[3:] = 1.0
-        self.P = initial_covariance(
-            dim,
-            cfg.initial_position_sigma,
-            cfg.initial_heading_sigma,
-            cfg.scale_sigma,
-            cfg.axle_sigma,
-        )
-        self.noise = OdometryNoise(
-            cfg.wheel_variance_per_metre,
-            cfg.wheel_variance_per_second,
-            cfg.scale_variance_per_metre,
+        pos, head = cfg.initial_position_sigma, cfg.initial_heading_sigma
+        self.filter = SingleRun.initial(
+            definition_of(cfg.kind),
+            replay_model(cfg, inp.axle),
+            np.asarray(inp.start, dtype=float),
+            np.diag([pos * pos, pos * pos, head * head]),
         )
         self.r = cfg.sensor_sigma**2
         self.out = DetectionOutcomes.unused(len(inp.detections))
@@ -260,12 +272,29 @@ class _Estimator:
         self.P[:2, :2] = np.diag(size**2 / 12.0)
         self.P[2, 2] = np.pi**2 / 3.0
 
+    @property
+    def s(self) -> Array:
+        """The filter's state (n,), the pose first (m, m, rad; changes in place)."""
+        return self.filter.x
+
+    @s.setter
+    def s(self, value: Array) -> None:
+        self.filter.x = np.array(value, dtype=float)
+
+    @property
+    def P(self) -> Array:
+        """The filter's covariance (n, n) (changes in place)."""
+        return self.filter.P
+
+    @P.setter
+    def P(self, value: Array) -> None:
+        self.filter.P = np.array(value, dtype=float)
+
     def advance(self, part: float, dl: float, dr: float, dt: float) -> None:
         """Predict through the fraction ``part`` of a step (wheel travels ``dl``, ``dr`` m,
-        duration ``dt`` s); a running search takes the same motion."""
-        self.s, self.P = predict(
-            self.s, self.P, part * dl, part * dr, part * dt, self.inp.axle, self.noise
-        )
+        duration ``dt`` s) by the filter's definition; a running search takes the same
+        motion."""
+        self.filter.predict(part * dl, part * dr, part * dt)
         if self.search is not None:
             self.search.add_motion(part * dl, part * dr, part * dt)
 
@@ -331,15 +360,16 @@ class _Estimator:
         if a.status == ACCEPTED:
             out.segment[i] = a.segment
             nrm = inp.normal[a.segment]
-            upd = line_update(s, P, nrm, float(nrm @ inp.p0[a.segment]), off, r)
-            s, P = upd.s, upd.P
-            out.innovation[i], out.innovation_var[i] = upd.innovation, upd.variance
-            nis = upd.nis
+            h, H = line_measurement(s, nrm, float(nrm @ inp.p0[a.segment]), off)
+            nu, S = self.filter.update(0.0, h, H, r)
+            out.innovation[i], out.innovation_var[i] = nu, S
+            nis = nu * nu / S
             if self.runs is not None:
                 tang, lo, hi = self.runs
                 b = a.segment
-                s, P = extent_update(s, P, tang[b], float(lo[b]), float(hi[b]), off, r)
-        self.s, self.P = s, P
+                em = extent_measurement(self.s, self.P, tang[b], float(lo[b]), float(hi[b]), off, r)
+                if em is not None:
+                    self.filter.update(em.z, 0.0, em.H, em.R)
         return self.monitor.add(a.status == NO_CANDIDATE or nis > CHI2_1_99)
 
     def _start_search(self, i: int, j: int, white: bool, off: Array, ds: float, dth: float) -> None:

@@ -2,9 +2,11 @@
 estimator registry (:mod:`pipeline.estimation.registry`) by their names, and the estimators
 replay has of its own, one line each of :data:`REPLAY_ONLY`.
 
-A registry filter is replayed by the single-run filter of its state
-(:func:`pipeline.estimation.odometry_filters.predict` and ``line_update``: the pose, or the
-pose and the wheel and axle ratios), with the dataset's own noise model; the replayed filters
+A registry filter is replayed by the formulas of its own
+:class:`~pipeline.estimation.filter_definition.FilterDefinition` (:func:`definition_of`), on the
+one recorded run (:class:`~pipeline.estimation.filter_definition.SingleRun`), with the
+dataset's own noise model; any filter of the registry with a definition can be replayed
+(:func:`pipeline.replay.estimator.run_estimator`), and the ones a dataset file may name
 are the registry's default conditions (:data:`~pipeline.estimation.registry.DEFAULT_CONDITIONS`:
 the re-planning filters need a planner and ``beam-updates-untuned`` differs from
 ``beam-updates`` only by the e-puck noise a dataset replaces).
@@ -18,6 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..estimation import registry
+from ..estimation.filter_definition import FilterDefinition
 
 
 @dataclass(frozen=True)
@@ -80,6 +83,21 @@ def replayed_filters() -> tuple[str, ...]:
 def estimator_kinds() -> tuple[str, ...]:
     """Every kind a dataset file may name: the replayed filters, then replay's own."""
     return (*replayed_filters(), *REPLAY_ONLY)
+
+
+def definition_of(kind: str) -> FilterDefinition:
+    """The definition of the registry filter ``kind``, whose formulas replay runs on the
+    recorded run (:class:`~pipeline.estimation.filter_definition.SingleRun`).
+
+    Raises
+    ------
+    ValueError
+        When ``kind`` is not a filter of the registry with a definition.
+    """
+    definition = getattr(registry.estimator(kind).batched, "definition", None)
+    if not isinstance(definition, FilterDefinition):
+        raise ValueError(f"estimator {kind!r} has no filter definition to replay")
+    return definition
 
 
 def state_size(kind: str) -> int:

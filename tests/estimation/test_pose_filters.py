@@ -12,9 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.estimation.batched import EstimatorModel
+from pipeline.estimation.filter_definition import SingleRun
 from pipeline.estimation.kernel_formulas import wheel_noise_entries
-from pipeline.estimation.odometry_filters import OdometryNoise, predict
-from pipeline.estimation.pose_filters import BeamEKF, FilterpyPoseFilter
+from pipeline.estimation.pose_filters import POSE_FILTER, BeamEKF, FilterpyPoseFilter
 from pipeline.sim.epuck.batched import run_epuck
 from pipeline.sim.epuck.compiled import run_epuck_compiled
 from pipeline.sim.epuck.filterpy_form import run_filterpy_form
@@ -40,8 +40,8 @@ def test_the_heading_term_adds_its_variance_per_metre_to_the_turn(dl: float, dr:
 
 
 def test_the_batched_single_run_and_replay_forms_predict_alike() -> None:
-    """One prediction step of the batched filter, the filterpy form and the replay filter
-    (``odometry_filters.predict``) from the same pose and covariance."""
+    """One prediction step of the batched filter, the filterpy form and the replay form (the
+    definition on one recorded run, :class:`SingleRun`) from the same pose and covariance."""
     model = EstimatorModel(axle_length=L, wheel_variance=QF, heading_variance=QH)
     pose = np.array([0.1, -0.2, 0.7])
     P0 = np.diag([1e-5, 2e-5, 3e-4])
@@ -50,7 +50,9 @@ def test_the_batched_single_run_and_replay_forms_predict_alike() -> None:
     dl, dr = 0.0013, 0.0019
     batched.predict(np.array([dl]), np.array([dr]))
     single.predict(dl, dr)
-    s, P = predict(pose, P0, dl, dr, 0.032, L, OdometryNoise(QF, heading_per_metre=QH))
+    replayed = SingleRun(POSE_FILTER, model, pose, P0)
+    replayed.predict(dl, dr, 0.032)
+    s, P = replayed.x, replayed.P
     assert np.allclose(batched.pose[0], single.pose, atol=1e-15)
     assert np.allclose(batched.covariance[0], single.pose_covariance, rtol=1e-12, atol=1e-18)
     assert np.allclose(batched.pose[0], s, atol=1e-15)

@@ -6,14 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pipeline.estimation.batched import EstimatorModel
+from pipeline.estimation.filter_definition import FilterDefinition, SingleRun
 from pipeline.estimation.kalman import eq7_update
-from pipeline.estimation.odometry_filters import (
-    OdometryNoise,
-    line_update,
-    predict,
-    sensor_point,
-    wheel_travels,
-)
+from pipeline.estimation.odometry_filters import line_measurement, sensor_point, wheel_travels
+from pipeline.estimation.pose_filters import POSE_FILTER
+from pipeline.estimation.self_calibrating import SELF_CALIBRATING
 from pipeline.replay.association import (
     ACCEPTED,
     AMBIGUOUS,
@@ -134,13 +132,28 @@ def test_the_pooled_registration_counts_each_run_once() -> None:
         pooled_registration([], offsets, lags)
 
 
+def _predicted(
+    definition: FilterDefinition,
+    s: np.ndarray,
+    P: np.ndarray,
+    dl: float,
+    dr: float,
+    dt: float,
+    model: EstimatorModel,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One prediction of a recorded run by ``definition`` (the replay's form), on copies."""
+    run = SingleRun(definition, model, s, P)
+    run.predict(dl, dr, dt)
+    return run.x, run.P
+
+
 def test_wheel_travels_invert_the_midpoint_prediction() -> None:
-    noise = OdometryNoise(0.0)
+    model = EstimatorModel(axle_length=0.095, wheel_variance=0.0)
     s, P = np.array([0.1, -0.2, 0.4]), np.zeros((3, 3))
     poses = [s]
     steps = [(0.01, 0.012), (-0.005, 0.004), (0.02, 0.02)]
     for dl, dr in steps:
-        s, P = predict(s, P, dl, dr, 0.1, 0.095, noise)
+        s, P = _predicted(POSE_FILTER, s, P, dl, dr, 0.1, model)
         poses.append(s)
     d_l, d_r, _ = wheel_travels(np.array(poses), 0.095)
     assert np.column_stack([d_l, d_r]) == pytest.approx(np.array(steps), abs=1e-12)
@@ -153,24 +166,37 @@ def test_wheel_travels_invert_the_midpoint_prediction() -> None:
 
 def test_calibrating_prediction_jacobian_matches_finite_differences() -> None:
     s = np.array([0.3, 0.2, 0.7, 0.98, 1.03, 1.05])
-    noise = OdometryNoise(1e-4, 1e-6, 1e-6)
+    noisy = EstimatorModel(0.095, 1e-4, 1e-4, wheel_variance_per_second=1e-6, scale_variance=1e-6)
+    quiet = EstimatorModel(0.095, 0.0)
     dl, dr = 0.012, 0.02
-    new, Pn = predict(s, np.eye(6) * 1e-12, dl, dr, 0.1, 0.095, noise)
+
+    def moved(state: np.ndarray) -> np.ndarray:
+        return _predicted(SELF_CALIBRATING, state, np.zeros((6, 6)), dl, dr, 0.1, quiet)[0]
+
+    new, Pn = _predicted(SELF_CALIBRATING, s, np.eye(6) * 1e-12, dl, dr, 0.1, noisy)
     F = np.zeros((6, 6))
     for j in range(6):
         e = np.zeros(6)
         e[j] = 1e-7
-        F[:, j] = (
-            predict(s + e, np.zeros((6, 6)), dl, dr, 0.1, 0.095, noise)[0]
-            - predict(s - e, np.zeros((6, 6)), dl, dr, 0.1, 0.095, noise)[0]
-        ) / 2e-7
+        F[:, j] = (moved(s + e) - moved(s - e)) / 2e-7
     P0 = np.diag([1e-4, 2e-4, 1e-3, 4e-4, 5e-4, 2e-3])
-    _, P1 = predict(s, P0, dl, dr, 0.1, 0.095, OdometryNoise(0.0))
+    _, P1 = _predicted(SELF_CALIBRATING, s, P0, dl, dr, 0.1, quiet)
     assert P1 == pytest.approx(F @ P0 @ F.T, rel=1e-6, abs=1e-14)
     # the true motion of the scaled wheels
     ds, dth = 0.5 * (0.98 * dl + 1.03 * dr), (1.03 * dr - 0.98 * dl) / (1.05 * 0.095)
     assert new[2] - s[2] == pytest.approx(dth) and np.hypot(*(new[:2] - s[:2])) == pytest.approx(ds)
     assert np.all(np.linalg.eigvalsh(Pn) > 0)
+
+
+def _line_updated(
+    s: np.ndarray, P: np.ndarray, nrm: np.ndarray, c: float, off: tuple[float, float], r: float
+) -> tuple[np.ndarray, float]:
+    """The pose filter's update of a recorded run by a crossing of the line ``nrm · p = c``:
+    the state after it and the innovation."""
+    run = SingleRun(POSE_FILTER, EstimatorModel(0.095, 0.0), s, P)
+    h, H = line_measurement(s, nrm, c, off)
+    nu, _ = run.update(0.0, h, H, r)
+    return run.x, nu
 
 
 def test_centre_sensor_update_is_eq7_and_offset_sensor_lands_on_the_line() -> None:
@@ -179,18 +205,18 @@ def test_centre_sensor_update_is_eq7_and_offset_sensor_lands_on_the_line() -> No
     P = np.diag([sp2, sp2, 1e-9])
     nrm = np.array([0.6, 0.8])
     c = 0.3
-    upd = line_update(q, P, nrm, c, (0.0, 0.0), sp2 * sr2)
+    after, nu = _line_updated(q, P, nrm, c, (0.0, 0.0), sp2 * sr2)
     # eq. (7) with the line a x + b y + c' = 0, c' = −c
     expect = eq7_update(q[:2], np.array([nrm[0], nrm[1], -c]), sr2)
-    assert upd.s[:2] == pytest.approx(expect, abs=1e-12)
-    assert upd.innovation == pytest.approx(c - nrm @ q[:2])
+    assert after[:2] == pytest.approx(expect, abs=1e-12)
+    assert nu == pytest.approx(c - nrm @ q[:2])
     off = (0.072, 0.011)
     s = np.array([0.2, 0.1, 0.5])
     P = np.diag([1e-4, 1e-4, 1e-4])
-    tight = line_update(s, P, nrm, c, off, 1e-12)
-    p, _ = sensor_point(tight.s, off)
+    tight, _ = _line_updated(s, P, nrm, c, off, 1e-12)
+    p, _ = sensor_point(tight, off)
     assert nrm @ p == pytest.approx(c, abs=1e-6)  # the sensor point is on the line (to 2nd order)
-    assert tight.s[2] != pytest.approx(s[2])  # and the heading moved too
+    assert tight[2] != pytest.approx(s[2])  # and the heading moved too
 
 
 def test_association_respects_the_colour_entered_and_the_gate() -> None:
