@@ -40,6 +40,7 @@ from ..estimation.odometry_filters import (
     sensor_velocity,
 )
 from ..estimation.particle_filter import CellMap, body_velocity
+from ..estimation.self_calibrating import RATIO_NAMES
 from .association import ACCEPTED, CHI2_1_99, NO_CANDIDATE, associate, segment_runs
 from .dataset_spec import EstimatorConfig
 from .detections import Detections
@@ -242,6 +243,8 @@ class _Estimator:
             np.asarray(inp.start, dtype=float),
             np.diag([pos * pos, pos * pos, head * head]),
         )
+        #: whether the state holds the wheel and axle ratios after the pose (self-calibrating)
+        self.ratios = self.filter.definition.state_names[3:] == RATIO_NAMES
         self.r = cfg.sensor_sigma**2
         self.out = DetectionOutcomes.unused(len(inp.detections))
         self.runs = segment_runs(inp.p0, inp.p1, inp.normal) if cfg.extent_update else None
@@ -309,7 +312,7 @@ class _Estimator:
             return
         off = inp.offsets[j]
         s = self.s
-        kl, kr, kb = (s[3], s[4], s[5]) if self.dim == 6 else (1.0, 1.0, 1.0)
+        kl, kr, kb = (s[3], s[4], s[5]) if self.ratios else (1.0, 1.0, 1.0)
         ds = 0.5 * (kl * dl + kr * dr)
         dth = (kr * dr - kl * dl) / (kb * inp.axle)
         if self.lost:
@@ -334,7 +337,7 @@ class _Estimator:
         sensor, then the extent); whether the alarm monitor raised an alarm on it."""
         inp, cfg = self.inp, self.cfg
         s, P, r = self.s, self.P, self.r
-        if self.dim == 6:
+        if self.ratios:
             self.history.append((s[3:].copy(), P[3:, 3:].copy()))
         p, J = sensor_point(s, off)
         vel = sensor_velocity(s, off, ds, dth)
@@ -376,7 +379,7 @@ class _Estimator:
         """Answer the alarm at detection ``i`` with a global search, started from it."""
         inp = self.inp
         assert self.cfg.recovery is not None and self.rng is not None and inp.cells is not None
-        if self.dim == 6 and self.history:
+        if self.ratios and self.history:
             # the scales as they were before the detections that raised the alarm (since the
             # loss they have been absorbing wrong updates)
             self.s, self.P = _restore_scales(self.s, self.P, *self.history[0])
