@@ -26,7 +26,7 @@ from .faces import (
     to_tau,
 )
 from .problem import SwitchingProblem
-from .trust_region import solve_trust_region
+from .trust_region import solve_trust_region, vector_norm
 
 
 class Evaluator:
@@ -141,7 +141,7 @@ class Search:
         release = np.flatnonzero(self.bound & (lam < -self.tol.gtol))
         Z = face_basis(free)
         gz = Z.T @ g
-        gnorm = float(np.linalg.norm(gz))
+        gnorm = vector_norm(gz)
         Hz = Z.T @ Hd @ Z
         return Face(g, Hd, free, lam, release, Z, gz, gnorm, Hz, newton_decrement(gz, Hz))
 
@@ -253,7 +253,7 @@ class Search:
         new = self.evaluate(trial, 2 if self.eager else 0)
         actual = self.ev.cost - new.cost
         ratio = actual / pred if pred > 0 else (1.0 if actual >= 0 else -1.0)
-        step_norm = alpha * float(np.linalg.norm(p))
+        step_norm = alpha * vector_norm(p)
         floor = tol.polish * abs(self.ev.cost)
         # an interior Newton step on a positive-definite face whose predicted decrease is below
         # what the discretized cost resolves: taken without the ratio test

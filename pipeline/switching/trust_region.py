@@ -8,6 +8,7 @@ to reach the boundary. Eqs. (N.5)-(N.8) of docs/method/trust-region.md.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -30,6 +31,15 @@ class TrustRegionStep:
 HARD_CASE = 1e-8
 
 
+def vector_norm(v: NDArray[np.float64]) -> float:
+    """The Euclidean norm of a real vector: ``np.linalg.norm(v)`` to the bit (the same ``v·v``
+    and a correctly rounded square root) without its dispatch, which is most of the time of the
+    subproblem's iteration on a few hundred variables or fewer."""
+    if not v.flags.c_contiguous:
+        v = v.ravel(order="K")
+    return math.sqrt(float(v.dot(v)))
+
+
 def _hard_direction(
     V: NDArray[np.float64], orient: NDArray[np.float64] | None
 ) -> NDArray[np.float64]:
@@ -38,8 +48,8 @@ def _hard_direction(
     else its first basis vector with its largest component positive."""
     if orient is not None:
         u = V @ (V.T @ orient)
-        nu = float(np.linalg.norm(u))
-        if nu > 1e-6 * float(np.linalg.norm(orient)):
+        nu = vector_norm(u)
+        if nu > 1e-6 * vector_norm(orient):
             return np.asarray(u / nu)
     v = V[:, 0]
     return np.asarray(v if v[int(np.argmax(np.abs(v)))] > 0 else -v)
@@ -86,11 +96,11 @@ def _hard_case(
     n = g.size
     lo = max(0.0, -sp.lmin)
     small = np.abs(sp.evals - sp.lmin) <= 1e-10 * sp.scale
-    g_on_min = float(np.linalg.norm(sp.gq[small]))
+    g_on_min = vector_norm(sp.gq[small])
     # the hard case, or as good as: g's share on that eigenspace is below HARD_CASE, or so small
     # that the multiplier it asks for, −λ_min + |g_min|/Δ, is −λ_min to rounding
     if not (
-        g_on_min <= HARD_CASE * max(float(np.linalg.norm(g)), 1e-300)
+        g_on_min <= HARD_CASE * max(vector_norm(g), 1e-300)
         or (g_on_min <= 1e-12 * sp.scale * radius)
     ):
         return None
@@ -98,15 +108,15 @@ def _hard_case(
     pq = np.zeros(n)
     rest = ~small
     pq[rest] = -sp.gq[rest] / (sp.evals[rest] + lo)
-    norm = float(np.linalg.norm(pq))
+    norm = vector_norm(pq)
     if norm > radius:
         return None
     tau = np.sqrt(max(radius**2 - norm**2, 0.0))
     V = sp.Q[:, small]
-    if g_on_min > HARD_CASE * float(np.linalg.norm(g)):
+    if g_on_min > HARD_CASE * vector_norm(g):
         # g's share there is no rounding noise (only tiny): it says which way is down
         down = -(V @ (V.T @ g))
-        direction = down / float(np.linalg.norm(down))
+        direction = down / vector_norm(down)
     else:
         direction = _hard_direction(V, orient)
     p = sp.Q @ pq + tau * direction
@@ -118,17 +128,19 @@ def _secular(g: NDArray[np.float64], sp: _Spectrum, radius: float) -> TrustRegio
     (lo, hi]: φ decreases from 1/Δ (or a positive value) to negative; safeguarded Newton
     (Moré-Sorensen) with bisection."""
     lo = max(0.0, -sp.lmin)
-    gnorm = float(np.linalg.norm(g))
+    gnorm = vector_norm(g)
     left = lo
     # hi > lo by more than rounding, so that p(λ) stays finite on (lo, hi] (a tiny gradient
     # with negative curvature would otherwise put hi on the pole at −λ_min)
     hi = lo + max(gnorm / radius, 1e-12 * sp.scale) + 1e-300
-    while float(np.linalg.norm(_step(sp, hi))) > radius:  # guarantee φ(hi) ≤ 0
+    while vector_norm(_step(sp, hi)) > radius:  # guarantee φ(hi) ≤ 0
         hi = 2.0 * hi + 1e-300
     lam = hi
+    gq2 = sp.gq**2
     for _ in range(200):
-        pq = _step(sp, lam)
-        norm = float(np.linalg.norm(pq))
+        shifted = sp.evals + lam
+        pq = -(sp.gq / shifted)  # _step(sp, lam)
+        norm = math.sqrt(float(pq.dot(pq)))
         phi = 1.0 / radius - 1.0 / norm
         if abs(norm - radius) <= 1e-12 * radius:
             break
@@ -136,7 +148,7 @@ def _secular(g: NDArray[np.float64], sp: _Spectrum, radius: float) -> TrustRegio
             left = lam
         else:
             hi = lam
-        dnorm = -float(np.sum(sp.gq**2 / (sp.evals + lam) ** 3)) / norm  # d‖p‖/dλ
+        dnorm = -float((gq2 / shifted**3).sum()) / norm  # d‖p‖/dλ
         dphi = dnorm / norm**2
         newton = lam - phi / dphi if dphi != 0 else np.inf
         lam = newton if left < newton < hi else 0.5 * (left + hi)
@@ -167,7 +179,7 @@ def solve_trust_region(
     sp = _spectrum(g, H)
     if sp.lmin > 1e-12 * sp.scale:
         pq = _step(sp, 0.0)
-        if np.linalg.norm(pq) <= radius:
+        if vector_norm(pq) <= radius:
             p = sp.Q @ pq
             return TrustRegionStep(p, 0.0, -_model(g, sp.Hs, p), False)
     hard = _hard_case(g, sp, radius, orient)

@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.switching import solve_trust_region
+from pipeline.switching.trust_region import vector_norm
 
 
 def check_optimality(g, H, radius, step) -> None:  # type: ignore[no-untyped-def]
@@ -64,3 +65,11 @@ def test_a_tiny_gradient_with_negative_curvature_gives_a_finite_step() -> None:
         assert np.all(np.isfinite(sub.p))
         assert np.linalg.norm(sub.p) == pytest.approx(0.5, rel=1e-6)
         assert sub.predicted > 0
+
+
+def test_vector_norm_is_numpys_norm_to_the_bit() -> None:
+    rng = np.random.default_rng(np.random.SeedSequence(11))
+    for n in (0, 1, 2, 7, 8, 9, 33, 300):
+        v = rng.standard_normal(2 * n) * 10.0 ** rng.integers(-150, 150)
+        for w in (v, v[::2], v[1::2].copy()):  # contiguous, strided, a copy
+            assert vector_norm(w) == float(np.linalg.norm(w))
