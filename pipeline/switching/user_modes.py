@@ -35,7 +35,11 @@ from typing import Any
 
 import numba
 import numpy as np
+from numba.core import ir
+from numba.core.compiler import CompilerBase, DefaultPassBuilder
+from numba.core.compiler_machinery import FunctionPass, register_pass
 from numba.core.registry import CPUDispatcher
+from numba.core.untyped_passes import InlineInlinables
 from numpy.typing import NDArray
 
 from ..numba_cache import use_numba_cache
@@ -177,9 +181,89 @@ def _tensor_into(value: Any, out: Array) -> None:
                 out[i, j, k] = value[i, j, k]
 
 
+#: numba's IR constructor of a tuple expression (untyped).
+build_tuple: Any = ir.Expr.build_tuple
+#: numba's nopython pipeline (untyped).
+nopython_pipeline: Any = DefaultPassBuilder.define_nopython_pipeline
+
+
+@register_pass(mutates_CFG=False, analysis_only=False)  # type: ignore[no-untyped-call]
+class ArrayLiteralsAsTuples(FunctionPass):
+    """Build the list literals that only feed ``np.array`` (``np.array([[a, b], [c, d]])``) as
+    tuples: the same array, without a heap-allocated list per row (numba builds a nested list
+    literal item by item; a Jacobian of 2 × 2 so built takes about 7 times as long as the one
+    built from tuples). Where the list form compiles, numba's ``np.array`` gives the same
+    values, dtype and shape for the tuple form (both unify the items' types)."""
+
+    _name = "array_literals_as_tuples"
+
+    def __init__(self) -> None:
+        FunctionPass.__init__(self)  # type: ignore[no-untyped-call]
+
+    def run_pass(self, state: Any) -> bool:
+        """Rewrite the function's IR in place; whether anything changed."""
+        assigns: dict[str, Any] = {}  # a name's one assignment (None for a name assigned twice)
+        uses: dict[str, int] = {}
+        for block in state.func_ir.blocks.values():
+            for stmt in block.body:
+                used = stmt.list_vars()
+                if isinstance(stmt, ir.Assign):
+                    name = stmt.target.name
+                    assigns[name] = None if name in assigns else stmt
+                    used = [var for var in used if var is not stmt.target]
+                for var in used:
+                    uses[var.name] = uses.get(var.name, 0) + 1
+
+        def value_of(var: Any) -> Any:
+            assign = assigns.get(var.name)
+            return None if assign is None else assign.value
+
+        def is_np_array(var: Any) -> bool:
+            value = value_of(var)
+            if isinstance(value, ir.Global | ir.FreeVar):
+                return value.value is np.array
+            if isinstance(value, ir.Expr) and value.op == "getattr" and value.attr == "array":
+                module = value_of(value.value)
+                return isinstance(module, ir.Global | ir.FreeVar) and module.value is np
+            return False
+
+        values = [assign.value for assign in assigns.values() if assign is not None]
+        rows = [
+            value.args[0]
+            for value in values
+            if isinstance(value, ir.Expr) and value.op == "call" and value.args
+            if is_np_array(value.func)
+        ]
+        changed = False
+        while rows:  # a list literal assigned once and used once, where np.array takes it
+            var = rows.pop()
+            value = value_of(var)
+            if not (isinstance(value, ir.Expr) and value.op == "build_list"):
+                continue
+            if uses.get(var.name, 0) != 1:
+                continue
+            assigns[var.name].value = build_tuple(value.items, value.loc)
+            rows.extend(value.items)
+            changed = True
+        return changed
+
+
+class _UserModeCompiler(CompilerBase):
+    """numba's nopython pipeline with :class:`ArrayLiteralsAsTuples` after inlining."""
+
+    def define_pipelines(self) -> list[Any]:
+        pm = nopython_pipeline(self.state)
+        pm.add_pass_after(ArrayLiteralsAsTuples, InlineInlinables)
+        pm.finalize()
+        return [pm]
+
+
 def _jit(fn: Callable[..., Any]) -> Any:
-    """``fn`` compiled by numba (lazily: at the first call of the cost kernel)."""
-    return fn if isinstance(fn, CPUDispatcher) else numba.njit(fn)
+    """``fn`` compiled by numba (lazily: at the first call of the cost kernel), its array
+    literals built from tuples (:class:`ArrayLiteralsAsTuples`); a compiled function as it is."""
+    if isinstance(fn, CPUDispatcher):
+        return fn
+    return numba.njit(fn, pipeline_class=_UserModeCompiler)
 
 
 def _mode_kernel(mode: Mode) -> Any:

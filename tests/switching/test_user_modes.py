@@ -1,16 +1,20 @@
 """Python modes on the costate route (pipeline.switching.user_modes): exact derivatives against
 finite differences, the forward sensitivities, the compiled family route and the closed form;
-the forward route with a warning where numba does not compile them; the on-disk cache key."""
+the forward route with a warning where numba does not compile them; the on-disk cache key; array
+literals built from tuples."""
 
 from __future__ import annotations
 
 import glob
 import os
+import types
 import warnings
 
 import numba
 import numpy as np
 import pytest
+from numba.core import ir
+from numba.core.compiler import run_frontend
 
 from pipeline.switching import (
     Mode,
@@ -20,7 +24,13 @@ from pipeline.switching import (
     linear_switching_cost,
 )
 from pipeline.switching.kernels import CompiledMode, kernel_callables
-from pipeline.switching.user_modes import UserModeWarning, cache_key, python_family
+from pipeline.switching.user_modes import (
+    ArrayLiteralsAsTuples,
+    UserModeWarning,
+    _jit,
+    cache_key,
+    python_family,
+)
 
 from .python_modes import python_linear_mode
 from .test_adjoint import fishing_kernel
@@ -182,3 +192,57 @@ def test_a_user_cost_kernel_is_cached_on_disk(python_fishing: SwitchingProblem) 
         recursive=True,
     )
     assert found or local
+
+
+def _ops(fn) -> list[str]:  # type: ignore[no-untyped-def]
+    """The expression ops of ``fn``'s numba IR after :class:`ArrayLiteralsAsTuples`, and
+    whether the pass changed it (appended)."""
+    state = types.SimpleNamespace(func_ir=run_frontend(fn))
+    changed = ArrayLiteralsAsTuples().run_pass(state)
+    ops = [
+        stmt.value.op
+        for block in state.func_ir.blocks.values()
+        for stmt in block.body
+        if isinstance(stmt, ir.Assign) and isinstance(stmt.value, ir.Expr)
+    ]
+    return [*ops, f"changed={changed}"]
+
+
+def _rows_twice(x: np.ndarray) -> np.ndarray:
+    rows = [x[0], 1.0] if x[0] > 0 else [2.0, x[1]]
+    return np.array(rows)
+
+
+def _list_appended(x: np.ndarray) -> np.ndarray:
+    rows = [x[0], 1]
+    rows.append(3.0)
+    return np.array(rows)
+
+
+def test_array_literals_are_built_from_tuples_where_only_np_array_takes_them() -> None:
+    nested = _ops(lambda x: np.array([[1 - x[1], -x[0]], [x[1], -1 + x[0]]]))
+    assert "build_list" not in nested and nested.count("build_tuple") == 3
+    assert nested[-1] == "changed=True"
+    # a list assigned in two places, or used again, stays a list
+    for fn in (_rows_twice, _list_appended):
+        ops = _ops(fn)
+        assert "build_list" in ops and "build_tuple" not in ops and ops[-1] == "changed=False"
+
+
+@pytest.mark.parametrize(
+    "fn",
+    [
+        lambda x: np.array([[1 - x[1] - 0.4 * x[0], -x[0]], [x[1], -1 + x[0]]]),
+        lambda x: np.array([[1, x[0]], [x[1], 2]]),  # ints and floats: float64
+        lambda x: np.array([1, 2]),  # ints: int64
+        lambda x: np.array([x[0] > 0, True]),
+        lambda x: np.array([x[0], 2], dtype=np.float32),
+        _rows_twice,
+        _list_appended,
+    ],
+)
+def test_compiled_callables_return_what_python_returns(fn) -> None:  # type: ignore[no-untyped-def]
+    x = np.array([0.5, -0.7])
+    got, want = _jit(fn)(x), fn(x)
+    assert got.dtype == want.dtype and got.shape == want.shape
+    assert np.array_equal(got, want)
