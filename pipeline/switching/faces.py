@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 def to_tau(delta: NDArray[np.float64], t0: float, tf: float) -> NDArray[np.float64]:
     """Switching times from durations (rounding of the cumulative sum kept inside [t0, tf])."""
     tau = np.maximum.accumulate(t0 + np.cumsum(delta)[:-1]) if delta.size > 1 else np.zeros(0)
-    return np.asarray(np.clip(tau, t0, tf))
+    return np.minimum(np.maximum(tau, t0), tf)  # np.clip, without its dispatch
 
 
 def face_basis(free: NDArray[np.bool_]) -> NDArray[np.float64]:
@@ -104,7 +104,7 @@ def feasible_fraction(
     so that whether a mode closes does not hang on the last bits of a step landing on the
     bound."""
     alpha, hit = 1.0, -1
-    for i in np.flatnonzero(free & (p < 0)):
+    for i in (free & (p < 0)).nonzero()[0]:
         a = -delta[i] / p[i]
         if a < alpha or (hit < 0 and delta[i] + p[i] <= tol):
             alpha, hit = float(min(a, 1.0)), int(i)

@@ -136,9 +136,9 @@ class Search:
         g, Hd = duration_derivatives(self.ev.gradient, self.ev.hessian)
         free = ~self.bound & ~self.pinned
         # multipliers of the active bounds: g = μ·1 + λ on the face, λ_i ≥ 0 at bound i
-        mu = float(np.mean(g[free])) if free.any() else 0.0
+        mu = float(g[free].mean()) if free.any() else 0.0
         lam = np.where(self.bound, g - mu, 0.0)
-        release = np.flatnonzero(self.bound & (lam < -self.tol.gtol))
+        release = (self.bound & (lam < -self.tol.gtol)).nonzero()[0]
         Z = face_basis(free)
         gz = Z.T @ g
         gnorm = vector_norm(gz)
@@ -158,7 +158,7 @@ class Search:
             "cost": self.ev.cost,
             "gradient_norm": face.gnorm,
             "radius": self.rad,
-            "active": [int(i) for i in np.flatnonzero(self.bound)],
+            "active": self.bound.nonzero()[0].tolist(),
             "newton_decrement": face.decrement,
         }
         tol = self.tol
@@ -241,7 +241,7 @@ class Search:
         T = tol.horizon
         sub = solve_trust_region(face.gz, face.Hz, self.rad, orient=face.Z.T @ self.orient)
         p = face.Z @ sub.p
-        if not np.all(np.isfinite(p)):  # a failed subproblem: no step, a smaller region
+        if not np.isfinite(p).all():  # a failed subproblem: no step, a smaller region
             self.rad *= 0.25
             self._no_step(record, "no finite step")
             return "trust region collapsed" if self.rad < 1e-14 * T else None
