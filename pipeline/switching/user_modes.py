@@ -31,7 +31,7 @@ import types
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numba
 import numpy as np
@@ -282,16 +282,27 @@ def _mode_kernel(mode: Mode) -> Any:
     return kernel
 
 
-def _pick(kernels: Sequence[Any], first: int) -> Any:
+#: Families of at most this many modes have their bisection and kernel wrapper inlined where
+#: the cost kernel calls them (a call of the wrapper, through the bisection, took 94 ns against
+#: 53 ns inlined for the fishing field and Jacobian); larger families keep the calls, so that
+#: each call site does not compile every mode's code.
+INLINE_MODES = 8
+
+#: numba's ``inline`` option.
+Inline = Literal["never", "always"]
+
+
+def _pick(kernels: Sequence[Any], first: int, inline: Inline = "never") -> Any:
     """``pick(k, x, order, f, A, H)``: mode k's kernel among ``kernels`` (modes ``first``,
-    ``first + 1``, …), by bisection (depth log₂ m)."""
+    ``first + 1``, …), by bisection (depth log₂ m), compiled with numba's ``inline``."""
     if len(kernels) == 1:
         return kernels[0]
     half = len(kernels) // 2
-    low, high = _pick(kernels[:half], first), _pick(kernels[half:], first + half)
+    low = _pick(kernels[:half], first, inline)
+    high = _pick(kernels[half:], first + half, inline)
     split = first + half
 
-    @numba.njit
+    @numba.njit(inline=inline)
     def pick(k: int, x: Array, order: int, f: Array, A: Array, H: Array) -> None:
         if k < split:
             low(k, x, order, f, A, H)
@@ -304,9 +315,10 @@ def _pick(kernels: Sequence[Any], first: int) -> Any:
 def python_field(modes: Sequence[Mode]) -> Any:
     """The family kernel ``field(p, x, order, f, A, H)`` of the modes' callables, mode k for the
     parameter row ``(k,)`` (see :mod:`pipeline.switching.kernels` for the signature)."""
-    pick = _pick([_mode_kernel(mode) for mode in modes], 0)
+    inline: Inline = "always" if len(modes) <= INLINE_MODES else "never"
+    pick = _pick([_mode_kernel(mode) for mode in modes], 0, inline)
 
-    @numba.njit
+    @numba.njit(inline=inline)
     def field(p: Array, x: Array, order: int, f: Array, A: Array, H: Array) -> None:
         pick(int(p[0]), x, order, f, A, H)
 
