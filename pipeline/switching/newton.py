@@ -26,7 +26,7 @@ from .faces import (
     to_tau,
 )
 from .problem import SwitchingProblem
-from .trust_region import solve_trust_region
+from .trust_region import solve_trust_region, vector_norm
 
 
 class Evaluator:
@@ -136,12 +136,12 @@ class Search:
         g, Hd = duration_derivatives(self.ev.gradient, self.ev.hessian)
         free = ~self.bound & ~self.pinned
         # multipliers of the active bounds: g = μ·1 + λ on the face, λ_i ≥ 0 at bound i
-        mu = float(np.mean(g[free])) if free.any() else 0.0
+        mu = float(g[free].mean()) if free.any() else 0.0
         lam = np.where(self.bound, g - mu, 0.0)
-        release = np.flatnonzero(self.bound & (lam < -self.tol.gtol))
+        release = (self.bound & (lam < -self.tol.gtol)).nonzero()[0]
         Z = face_basis(free)
         gz = Z.T @ g
-        gnorm = float(np.linalg.norm(gz))
+        gnorm = vector_norm(gz)
         Hz = Z.T @ Hd @ Z
         return Face(g, Hd, free, lam, release, Z, gz, gnorm, Hz, newton_decrement(gz, Hz))
 
@@ -158,7 +158,7 @@ class Search:
             "cost": self.ev.cost,
             "gradient_norm": face.gnorm,
             "radius": self.rad,
-            "active": [int(i) for i in np.flatnonzero(self.bound)],
+            "active": self.bound.nonzero()[0].tolist(),
             "newton_decrement": face.decrement,
         }
         tol = self.tol
@@ -241,7 +241,7 @@ class Search:
         T = tol.horizon
         sub = solve_trust_region(face.gz, face.Hz, self.rad, orient=face.Z.T @ self.orient)
         p = face.Z @ sub.p
-        if not np.all(np.isfinite(p)):  # a failed subproblem: no step, a smaller region
+        if not np.isfinite(p).all():  # a failed subproblem: no step, a smaller region
             self.rad *= 0.25
             self._no_step(record, "no finite step")
             return "trust region collapsed" if self.rad < 1e-14 * T else None
@@ -253,7 +253,7 @@ class Search:
         new = self.evaluate(trial, 2 if self.eager else 0)
         actual = self.ev.cost - new.cost
         ratio = actual / pred if pred > 0 else (1.0 if actual >= 0 else -1.0)
-        step_norm = alpha * float(np.linalg.norm(p))
+        step_norm = alpha * vector_norm(p)
         floor = tol.polish * abs(self.ev.cost)
         # an interior Newton step on a positive-definite face whose predicted decrease is below
         # what the discretized cost resolves: taken without the ratio test
