@@ -1,8 +1,9 @@
 """Per-field documentation of the input files: unit and meaning beside each default.
 
-The spec dataclasses (:mod:`pipeline.specs`, :mod:`pipeline.replay.dataset_spec`) declare
-their fields with :func:`documented`, so a field's default (which the file readers take from
-the dataclass), its unit and its meaning sit in one place. Keys of a file that are no field of
+The spec dataclasses (:mod:`pipeline.specs`, :mod:`pipeline.replay.dataset_spec`,
+:mod:`pipeline.replay.estimator_spec`) declare their fields with :func:`documented`, so a
+field's default (which the file readers take from the dataclass), its unit and its meaning sit
+in one place. Keys of a file that are no field of
 a dataclass (a beam's coefficients, the ``[initial]`` table, a sweep file's keys) are
 declared as :class:`FieldDoc` rows beside the reader that reads them. The reference tables of
 the documentation are generated from both (:mod:`pipeline.io.field_reference`).

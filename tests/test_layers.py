@@ -108,7 +108,6 @@ def test_every_package_and_module_of_pipeline_is_core_or_shell() -> None:
 MAX_MODULE_LINES = 400
 #: Modules over the limit for now, relative to the repository: being split.
 LONG_MODULES_BEING_SPLIT = (
-    "pipeline/replay/dataset_spec.py",
     "pipeline/replay/estimator.py",
     "pipeline/replay/run.py",
 )

@@ -5,10 +5,11 @@ A dataset file says where a recorded run is and how to read it (``[log]``), the 
 (``[map]``), the robot's geometry (``[robot]``), how ground-sensor traces become detections
 (``[sensor]``), how the map is registered to the motion-capture frame (``[registration]``),
 how the result is judged (``[evaluation]``) and which estimators run with which noise model
-(``[[estimators]]``); the objects are in :mod:`pipeline.replay.dataset_spec`. Paths are
-relative to the dataset file. Units: metres, seconds, radians; raw sensor values in the
-robot's own units. Every problem raises :class:`~pipeline.errors.InputError` naming the file
-and the field. Each key's default, unit and meaning sit in :mod:`pipeline.replay.dataset_spec`.
+(``[[estimators]]``); the objects are in :mod:`pipeline.replay.dataset_spec` and, the
+estimators', :mod:`pipeline.replay.estimator_spec`. Paths are relative to the dataset file.
+Units: metres, seconds, radians; raw sensor values in the robot's own units. Every problem
+raises :class:`~pipeline.errors.InputError` naming the file and the field. Each key's default,
+unit and meaning sit in those two modules.
 """
 
 from __future__ import annotations
@@ -19,25 +20,27 @@ from typing import Any
 from ..errors import InputError
 from ..estimation.particle_filter import ParticleModel
 from ..replay.dataset_spec import (
-    ASSOCIATION_RULES,
     CALIBRATION_METHODS,
-    ESTIMATOR_KINDS,
     LOG_FORMATS,
-    RENAMED_KINDS,
     SPLITS,
     CalibrationSpec,
     Dataset,
     DetectionSpec,
-    EstimatorConfig,
     EvaluationSpec,
     LogSpec,
     MapSpec,
-    MarkovConfig,
-    RecoveryConfig,
     RegistrationSpec,
     RobotGeometry,
 )
 from ..replay.estimator_kinds import MARKOV_GRID, always_unknown, has_alarms
+from ..replay.estimator_spec import (
+    ASSOCIATION_RULES,
+    ESTIMATOR_KINDS,
+    RENAMED_KINDS,
+    EstimatorConfig,
+    MarkovConfig,
+    RecoveryConfig,
+)
 from .names import list_toml, read_name, valid_name
 from .reader import TableReader, find_toml, read_toml
 

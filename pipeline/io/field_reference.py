@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 from .. import specs
 from ..fields import MEANING, SHOWN, UNIT, FieldDoc
 from ..replay import dataset_spec as ds
+from ..replay import estimator_spec as es
 from ..robots.drive import RobotSpec
 from ..robots.noise import NoiseSpec
 from ..robots.registry import ROBOTS
@@ -123,10 +124,10 @@ def dataclass_rows(
 
 
 def _recovery_model_rows() -> tuple[FieldDoc, ...]:
-    model = ds.RECOVERY_PARTICLES
+    model = es.RECOVERY_PARTICLES
     rows = []
     for f in dataclasses.fields(model):
-        unit, meaning = ds.RECOVERY_MODEL_DOCS[f.name]
+        unit, meaning = es.RECOVERY_MODEL_DOCS[f.name]
         value = getattr(model, f.name)
         rows.append(FieldDoc(f.name, _type_name(f.type), unit, format_value(value), meaning))
     return tuple(rows)
@@ -189,12 +190,12 @@ def dataset_tables() -> tuple[Table, ...]:
         Table("calibration", "[calibration]", dataclass_rows(ds.CalibrationSpec)),
         Table("registration", "[registration]", dataclass_rows(ds.RegistrationSpec)),
         Table("evaluation", "[evaluation]", dataclass_rows(ds.EvaluationSpec)),
-        Table("estimators", "[[estimators]]", dataclass_rows(ds.EstimatorConfig)),
-        Table("estimators.markov", "[estimators.markov]", dataclass_rows(ds.MarkovConfig)),
+        Table("estimators", "[[estimators]]", dataclass_rows(es.EstimatorConfig)),
+        Table("estimators.markov", "[estimators.markov]", dataclass_rows(es.MarkovConfig)),
         Table(
             "estimators.recovery",
             "[estimators.recovery]",
-            (*dataclass_rows(ds.RecoveryConfig, skip=("model",)), *_recovery_model_rows()),
+            (*dataclass_rows(es.RecoveryConfig, skip=("model",)), *_recovery_model_rows()),
         ),
     )
 

@@ -7,5 +7,5 @@ over the run (:mod:`.estimator`, associating detections with :mod:`.association`
 with :mod:`.recovery`), judged against the motion-capture truth (:mod:`.analysis`,
 :mod:`.recovery_judging`) and tabulated (:mod:`.summary_tables`, :mod:`.trajectory_tables`,
 :mod:`.detection_tables`, :mod:`.recovery_tables`, :mod:`.registration_tables`, :mod:`.tum`).
-What a dataset file says is :mod:`.dataset_spec`.
+What a dataset file says is :mod:`.dataset_spec`, its estimators' entries :mod:`.estimator_spec`.
 """

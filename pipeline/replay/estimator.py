@@ -42,9 +42,9 @@ from ..estimation.odometry_filters import (
 from ..estimation.particle_filter import CellMap, body_velocity
 from ..estimation.self_calibrating import RATIO_NAMES
 from .association import ACCEPTED, CHI2_1_99, NO_CANDIDATE, associate, segment_runs
-from .dataset_spec import EstimatorConfig
 from .detections import Detections
 from .estimator_kinds import REPLAY_ONLY, definition_of, state_size, uses_detections
+from .estimator_spec import EstimatorConfig
 from .recovery import AlarmMonitor, RecoveryEvent, Search
 
 Array = NDArray[np.float64]

@@ -18,8 +18,8 @@ import time
 import numpy as np
 
 from ..estimation import markov_grid as mg
-from .dataset_spec import EstimatorConfig, MarkovConfig
 from .estimator import DetectionOutcomes, EstimatorRun, ReplayInputs
+from .estimator_spec import EstimatorConfig, MarkovConfig
 
 Array = np.ndarray
 

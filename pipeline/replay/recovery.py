@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..estimation import particle_filter as pf
-from .dataset_spec import RecoveryConfig
+from .estimator_spec import RecoveryConfig
 
 Array = NDArray[np.float64]
 

@@ -26,10 +26,11 @@ from .analysis import (
     true_segments,
     wrap,
 )
-from .dataset_spec import Dataset, EstimatorConfig
+from .dataset_spec import Dataset
 from .detections import Detections, detect_all, hysteresis_colour
 from .estimator import STATUS_CODES, EstimatorRun, ReplayInputs, run_estimator
 from .estimator_kinds import always_unknown, runner, uses_detections
+from .estimator_spec import EstimatorConfig
 from .groundmap import GroundMap
 from .log import RobotLog
 from .recovery_judging import (

@@ -17,7 +17,7 @@ from pipeline.io.dataset_file import load_dataset
 from pipeline.io.reader import TableReader
 from pipeline.io.scenario import list_scenarios, load_scenario
 from pipeline.io.sweep_file import list_sweeps, load_sweep
-from pipeline.replay import dataset_spec
+from pipeline.replay import dataset_spec, estimator_spec
 
 from ..conftest import SCENARIOS
 
@@ -168,9 +168,9 @@ def test_every_spec_field_has_a_unit_and_meaning() -> None:
         dataset_spec.DetectionSpec,
         dataset_spec.RegistrationSpec,
         dataset_spec.EvaluationSpec,
-        dataset_spec.EstimatorConfig,
-        dataset_spec.RecoveryConfig,
-        dataset_spec.MarkovConfig,
+        estimator_spec.EstimatorConfig,
+        estimator_spec.RecoveryConfig,
+        estimator_spec.MarkovConfig,
     ]
     for cls in classes:
         for f in dataclasses.fields(cls):
@@ -187,7 +187,7 @@ def test_the_defaults_shown_are_the_readers_defaults() -> None:
     # simulated Thymio's the same, an assumption).
     assert noise["wheel_speed_sigma"].default == "unicycle `0`; epuck `0.0289`; thymio `0.0289`"
     recovery = {r.key: r for r in fr.reference("dataset")[-1].rows}
-    assert recovery["particles"].default == f"`{dataset_spec.RECOVERY_PARTICLES.particles}`"
+    assert recovery["particles"].default == f"`{estimator_spec.RECOVERY_PARTICLES.particles}`"
 
 
 def test_render_has_one_row_per_key() -> None:

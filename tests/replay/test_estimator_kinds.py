@@ -7,8 +7,8 @@ import pytest
 
 from pipeline.estimation import registry
 from pipeline.replay import estimator_kinds as kinds
-from pipeline.replay.dataset_spec import ESTIMATOR_KINDS, EstimatorConfig
 from pipeline.replay.estimator import run_estimator
+from pipeline.replay.estimator_spec import ESTIMATOR_KINDS, EstimatorConfig
 from pipeline.replay.markov_replay import run_markov_grid
 
 

@@ -16,7 +16,7 @@ from pipeline.plots.replay import recovery_figure
 from pipeline.replay import run as replay_run
 from pipeline.replay.analysis import divergence_alarms
 from pipeline.replay.association import direction_ok, nearest_on_segments
-from pipeline.replay.dataset_spec import RECOVERY_PARTICLES, RecoveryConfig
+from pipeline.replay.estimator_spec import RECOVERY_PARTICLES, RecoveryConfig
 from pipeline.replay.groundmap import grid_from_cells
 from pipeline.replay.recovery import AlarmMonitor, Search
 from pipeline.replay.recovery_judging import RecoveryOutcome, judge_recoveries, kidnap_recoveries
