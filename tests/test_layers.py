@@ -107,10 +107,7 @@ def test_every_package_and_module_of_pipeline_is_core_or_shell() -> None:
 #: job, to be split by what its parts do.
 MAX_MODULE_LINES = 400
 #: Modules over the limit for now, relative to the repository: being split.
-LONG_MODULES_BEING_SPLIT = (
-    "pipeline/replay/estimator.py",
-    "pipeline/replay/run.py",
-)
+LONG_MODULES_BEING_SPLIT = ("pipeline/replay/run.py",)
 
 
 def _line_counts() -> dict[str, int]:

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..replay.estimator import STATUS_NAMES
+from ..replay.estimator_records import STATUS_NAMES
 from ..replay.registration_tables import black_cells
 from ..replay.run import ReplayResult
 from .mcap_json import (

@@ -15,7 +15,7 @@ from scipy.optimize import least_squares
 from .association import CHI2_1_95 as CHI2_1_95
 from .association import CHI2_1_99 as CHI2_1_99
 from .association import direction_ok, nearest_on_segments
-from .estimator import ReplayInputs
+from .estimator_records import ReplayInputs
 from .registration import sensor_points
 
 Array = NDArray[np.float64]

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .estimator import STATUS_NAMES
+from .estimator_records import STATUS_NAMES
 from .run import ReplayResult
 
 

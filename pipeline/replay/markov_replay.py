@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from ..estimation import markov_grid as mg
-from .estimator import DetectionOutcomes, EstimatorRun, ReplayInputs
+from .estimator_records import DetectionOutcomes, EstimatorRun, ReplayInputs
 from .estimator_spec import EstimatorConfig, MarkovConfig
 
 Array = np.ndarray

@@ -28,8 +28,9 @@ from .analysis import (
 )
 from .dataset_spec import Dataset
 from .detections import Detections, detect_all, hysteresis_colour
-from .estimator import STATUS_CODES, EstimatorRun, ReplayInputs, run_estimator
+from .estimator import run_estimator
 from .estimator_kinds import always_unknown, runner, uses_detections
+from .estimator_records import STATUS_CODES, EstimatorRun, ReplayInputs
 from .estimator_spec import EstimatorConfig
 from .groundmap import GroundMap
 from .log import RobotLog
