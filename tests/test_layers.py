@@ -106,8 +106,6 @@ def test_every_package_and_module_of_pipeline_is_core_or_shell() -> None:
 #: Lines a module of ``pipeline`` or ``cli`` may have at most: more is a module with more than one
 #: job, to be split by what its parts do.
 MAX_MODULE_LINES = 400
-#: Modules over the limit for now, relative to the repository: being split.
-LONG_MODULES_BEING_SPLIT = ("pipeline/replay/run.py",)
 
 
 def _line_counts() -> dict[str, int]:
@@ -121,10 +119,8 @@ def _line_counts() -> dict[str, int]:
 
 
 def test_no_module_is_over_the_line_limit() -> None:
-    """Every module of ``pipeline`` and ``cli`` has at most :data:`MAX_MODULE_LINES` lines, but
-    those being split (each of which is still over it: the list only shrinks)."""
+    """Every module of ``pipeline`` and ``cli`` has at most :data:`MAX_MODULE_LINES` lines."""
     counts = _line_counts()
     assert any(p.startswith("cli/") for p in counts)  # the rule sees both packages
     over = sorted(p for p, n in counts.items() if n > MAX_MODULE_LINES)
-    assert sorted(p for p in over if p not in LONG_MODULES_BEING_SPLIT) == []
-    assert sorted(set(LONG_MODULES_BEING_SPLIT) - set(over)) == []
+    assert over == []

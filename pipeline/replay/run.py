@@ -1,10 +1,10 @@
 """A whole replay: registration, detections, every estimator, and how each did against the
-truth. Pure: a log, a map and a dataset in; frozen results out (the stage writes them)."""
+truth (judged by :mod:`pipeline.replay.scoring`). Pure: a log, a map and a dataset in; frozen
+results out (the stage writes them)."""
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -15,31 +15,15 @@ from threadpoolctl import threadpool_limits
 from ..errors import InputError
 from ..estimation.odometry_filters import wheel_travels
 from ..estimation.particle_filter import CellMap
-from .analysis import (
-    CHI2_1_95,
-    ErrorSummary,
-    FittedRatios,
-    distance_travelled,
-    error_summary,
-    fit_ratios,
-    kidnappings,
-    true_segments,
-    wrap,
-)
+from .analysis import FittedRatios, fit_ratios, kidnappings, true_segments
 from .dataset_spec import Dataset
 from .detections import Detections, detect_all, hysteresis_colour
 from .estimator import run_estimator
 from .estimator_kinds import always_unknown, runner, uses_detections
-from .estimator_records import STATUS_CODES, EstimatorRun, ReplayInputs
+from .estimator_records import ReplayInputs
 from .estimator_spec import EstimatorConfig
 from .groundmap import GroundMap
 from .log import RobotLog
-from .recovery_judging import (
-    KidnapRecovery,
-    RecoveryOutcome,
-    judge_recoveries,
-    kidnap_recoveries,
-)
 from .registration import (
     Registration,
     RegistrationProblem,
@@ -48,42 +32,13 @@ from .registration import (
     initial_pose,
     register_map,
 )
+from .scoring import EstimatorResult, _Judge, _judged, kidnap_times
 
 Array = NDArray[np.float64]
 
 #: Distance (m) within which the truth's sensor point must be of a segment to explain a
 #: detection (a third of a cell: registration and motion-capture error are a few mm).
 TRUTH_TOLERANCE = 0.01
-
-
-@dataclass(frozen=True)
-class EstimatorResult:
-    """One estimator on one run, judged against the truth.
-
-    ``position_error`` (n,) m and ``heading_error`` (n,) rad (signed) per sample; ``after``
-    and ``whole`` the error statistics after the skip distance and from the first sample
-    (both up to the first kidnapping, the whole run when there is none); the counts of
-    detections by status and of misassociations (accepted, truth-explained, different
-    segment) and of accepted detections the truth does not explain; the NIS statistics of
-    the accepted updates; divergence alarm times (s); for an estimator that recovers, each
-    search judged against the truth and, per kidnapping, how it came back.
-    """
-
-    run: EstimatorRun
-    position_error: Array
-    heading_error: Array
-    after: ErrorSummary
-    whole: ErrorSummary
-    accepted: int
-    no_candidate: int
-    ambiguous: int
-    misassociated: int
-    unexplained_accepted: int
-    nis_mean: float
-    nis_above_95: float
-    alarms: tuple[float, ...]
-    recoveries: tuple[RecoveryOutcome, ...] = ()
-    kidnap_recoveries: tuple[KidnapRecovery, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -158,25 +113,6 @@ class ReplayResult:
         return kidnap_times(self.log.t, self.kidnaps)
 
 
-def kidnap_times(t: Array, kidnaps: Sequence[tuple[int, int]]) -> list[tuple[float, float]]:
-    """(start, end) time (s) of each kidnapping given by sample indices (the end clipped to
-    the last sample)."""
-    return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in kidnaps]
-
-
-def same_line(
-    a: NDArray[np.int64], b: NDArray[np.int64], gmap: GroundMap, p0: Array
-) -> NDArray[np.bool_]:
-    """Whether segments ``a[i]`` and ``b[i]`` lie on one line with one normal (collinear
-    neighbours give the same measurement, so choosing one for the other is no error)."""
-    ia, ib = np.maximum(a, 0), np.maximum(b, 0)
-    na, nb = gmap.normal[ia], gmap.normal[ib]
-    ca = np.einsum("ij,ij->i", na, p0[ia])
-    cb = np.einsum("ij,ij->i", nb, p0[ib])
-    same = np.all(np.abs(na - nb) < 1e-9, axis=1) & (np.abs(ca - cb) < 1e-9)
-    return np.asarray(same & (a >= 0) & (b >= 0))
-
-
 def _checked_truth(ds: Dataset, log: RobotLog) -> Array:
     """The log's truth poses, once the log fits the dataset."""
     if log.truth is None:
@@ -200,71 +136,6 @@ def registration_problem(ds: Dataset, log: RobotLog, gmap: GroundMap) -> Registr
     )
     robot = ds.robot
     return RegistrationProblem(gmap, truth, white, robot.sensor_forward, robot.sensor_lateral)
-
-
-@dataclass(frozen=True)
-class _Judge:
-    """What an estimator run is judged against: sample times (s), truth poses, distance
-    travelled (m), the samples judged after the skip distance and from the first sample (both
-    up to the first kidnapping), the kidnappings' times (s), the segment the truth crossed at
-    each detection, the map and its segments' start points (world frame)."""
-
-    ds: Dataset
-    t: Array
-    truth: Array
-    distance: Array
-    judged: NDArray[np.bool_]
-    whole: NDArray[np.bool_]
-    kid_times: list[tuple[float, float]]
-    true_segment: NDArray[np.int64]
-    gmap: GroundMap
-    p0: Array
-
-    def __call__(self, cfg: EstimatorConfig, r: EstimatorRun) -> EstimatorResult:
-        """The run ``r`` of the estimator ``cfg`` against the truth."""
-        t, truth, ev, tseg = self.t, self.truth, self.ds.evaluation, self.true_segment
-        pos = np.hypot(*(r.states[:, :2] - truth[:, :2]).T)
-        head = wrap(r.states[:, 2] - truth[:, 2])
-        out = r.outcomes
-        acc = out.status == STATUS_CODES["accepted"]
-        nis = out.nis[acc]
-        explained = tseg >= 0
-        outcomes = judge_recoveries(
-            t,
-            truth,
-            self.distance,
-            [e.alarm_time for e in r.recoveries],
-            [e.handback_time for e in r.recoveries],
-            [e.pose for e in r.recoveries],
-            [e.covariance for e in r.recoveries],
-            [e.detections for e in r.recoveries],
-            [e.particles for e in r.recoveries],
-            self.kid_times,
-            ev.false_recovery,
-        )
-        per_kidnap = (
-            kidnap_recoveries(t, self.distance, pos, r.alarms, outcomes, self.kid_times, ev.goal)
-            if cfg.recovery is not None
-            else []
-        )
-        misassociated = acc & explained & ~same_line(out.segment, tseg, self.gmap, self.p0)
-        return EstimatorResult(
-            r,
-            pos,
-            head,
-            error_summary(pos, head, self.judged, goal=ev.goal),
-            error_summary(pos, head, self.whole, goal=ev.goal),
-            int(np.count_nonzero(acc)),
-            int(np.count_nonzero(out.status == STATUS_CODES["no-candidate"])),
-            int(np.count_nonzero(out.status == STATUS_CODES["ambiguous"])),
-            int(np.count_nonzero(misassociated)),
-            int(np.count_nonzero(acc & ~explained)),
-            float(np.mean(nis)) if len(nis) else float("nan"),
-            float(np.mean(nis > CHI2_1_95)) if len(nis) else float("nan"),
-            r.alarms,
-            tuple(outcomes),
-            tuple(per_kidnap),
-        )
 
 
 class _Scored(NamedTuple):
@@ -332,19 +203,6 @@ def _score(
             run = (runner(cfg.kind) or run_estimator)(cfg, inputs)
         results.append(judge(cfg, run))
     return _Scored(inputs, det_time, tseg, tdist, tuple(results))
-
-
-def _judged(
-    ds: Dataset, t: Array, truth: Array
-) -> tuple[Array, NDArray[np.bool_], NDArray[np.bool_], list[tuple[float, float]]]:
-    """Distance travelled (m), the samples judged after the skip distance and those judged
-    from the first sample (both up to the first kidnapping), and the kidnappings' times."""
-    distance = distance_travelled(truth)
-    ev = ds.evaluation
-    kid = kidnappings(t, truth, speed=ev.kidnap_speed)
-    first_kidnap = kid[0][0] if kid else len(t)
-    whole = np.arange(len(t)) < first_kidnap
-    return distance, (distance >= ev.skip_distance) & whole, whole, kidnap_times(t, kid)
 
 
 def replay(

@@ -10,7 +10,8 @@ import numpy as np
 import pandas as pd
 
 from .estimator_kinds import uses_detections
-from .run import EstimatorResult, ReplayResult
+from .run import ReplayResult
+from .scoring import EstimatorResult
 from .tum import evo_errors
 
 
