@@ -32,10 +32,9 @@ from ..replay.dataset_spec import (
     RegistrationSpec,
     RobotGeometry,
 )
-from ..replay.estimator_kinds import MARKOV_GRID, always_unknown, has_alarms
+from ..replay.estimator_kinds import MARKOV_GRID, always_unknown, estimator_kinds, has_alarms
 from ..replay.estimator_spec import (
     ASSOCIATION_RULES,
-    ESTIMATOR_KINDS,
     RENAMED_KINDS,
     EstimatorConfig,
     MarkovConfig,
@@ -244,7 +243,7 @@ def _estimators(top: TableReader) -> tuple[EstimatorConfig, ...]:
         old = t.raw("kind", None)
         if isinstance(old, str) and old in RENAMED_KINDS:
             raise t.error("kind", f"{old!r} is now called {RENAMED_KINDS[old]!r}")
-        kind = t.string("kind", choices=ESTIMATOR_KINDS)
+        kind = t.string("kind", choices=estimator_kinds())
         spec = EstimatorConfig(
             name=name,
             kind=kind,

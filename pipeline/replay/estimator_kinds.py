@@ -5,11 +5,11 @@ replay has of its own, one line each of :data:`REPLAY_ONLY`.
 A registry filter is replayed by the formulas of its own
 :class:`~pipeline.estimation.filter_definition.FilterDefinition` (:func:`definition_of`), on the
 one recorded run (:class:`~pipeline.estimation.filter_definition.SingleRun`), with the
-dataset's own noise model; any filter of the registry with a definition can be replayed
-(:func:`pipeline.replay.estimator.run_estimator`), and the ones a dataset file may name
-are the registry's default conditions (:data:`~pipeline.estimation.registry.DEFAULT_CONDITIONS`:
-the re-planning filters need a planner and ``beam-updates-untuned`` differs from
-``beam-updates`` only by the e-puck noise a dataset replaces).
+dataset's own noise model (:func:`pipeline.replay.estimator.run_estimator`). A dataset file may
+name every filter of the registry that has a definition and does not re-plan (the re-planning
+filters need a planner), read from the registry when the file is read: a filter added in one
+module and one registry line is replayed as it is simulated. ``beam-updates-untuned`` differs
+from ``beam-updates`` only by the e-puck noise, which a dataset file replaces by its own.
 """
 
 from __future__ import annotations
@@ -76,8 +76,15 @@ REPLAY_ONLY: dict[str, ReplayOnly] = {
 
 
 def replayed_filters() -> tuple[str, ...]:
-    """The registry's filters a dataset file may name (see the module docstring)."""
-    return registry.DEFAULT_CONDITIONS
+    """The registry's filters a dataset file may name, in registry order, as the registry is
+    now: those with a :class:`~pipeline.estimation.filter_definition.FilterDefinition` that do
+    not re-plan (see the module docstring)."""
+    return tuple(
+        e.name
+        for e in registry.ENTRIES
+        if not e.batched.replans
+        and isinstance(getattr(e.batched, "definition", None), FilterDefinition)
+    )
 
 
 def estimator_kinds() -> tuple[str, ...]:

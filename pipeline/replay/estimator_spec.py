@@ -167,7 +167,8 @@ class EstimatorConfig:
     name
         Label of the estimator in tables and logs.
     kind
-        A registry name (:data:`ESTIMATOR_KINDS`): ``odometry-only`` (dead reckoning),
+        A registry name (:func:`~pipeline.replay.estimator_kinds.estimator_kinds`; shipped:
+        :data:`ESTIMATOR_KINDS`): ``odometry-only`` (dead reckoning),
         ``beam-updates`` (x, y, θ with beam updates, eqs. 5-7 at the sensor) or
         ``self-calibrating`` (adds the left/right wheel and axle scales); or one of replay's own
         (:data:`pipeline.replay.estimator_kinds.REPLAY_ONLY`: ``markov-grid``).
