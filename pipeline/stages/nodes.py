@@ -198,7 +198,9 @@ def _run_report(ctx: StageContext, job: Job, env: RunEnv) -> list[StageResult]:
 
 
 #: The artifact kinds the report reads (the newest of each name).
-REPORT_READS = (names.SIMULATE, names.SWEEP, names.CLAIMS, names.REPLAY)
+REPORT_READS = (names.SIMULATE, names.SWEEP, names.CLAIMS, names.REPLAY, names.DESIGN_SWEEP)
+#: The nodes whose artifacts the report reads (the design node writes the design sweeps).
+REPORT_AFTER = (names.SIMULATE, names.SWEEP, names.CLAIMS, names.REPLAY, names.DESIGN)
 #: The scenario chain's stages, in order.
 CHAIN = (names.BUILD, names.OPTIMIZE, names.SIMULATE)
 #: What the scenario stages read.
@@ -225,7 +227,7 @@ NODES: dict[str, Node] = {
              _run_replay),
         Node(names.CLAIMS, ("claims",), (), (), (names.CLAIMS,), _claims_jobs,
              _run_claims),
-        Node(names.REPORT, ("report",), (), REPORT_READS, (names.REPORT,),
+        Node(names.REPORT, ("report",), (), REPORT_AFTER, (names.REPORT,),
              _report_jobs, _run_report, here=True),
     )
 }  # fmt: skip

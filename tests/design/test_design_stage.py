@@ -12,6 +12,7 @@ import pytest
 from typer.testing import CliRunner
 
 from cli.main import app
+from pipeline.artifacts import ArtifactStore
 from pipeline.design.request import DesignRequest
 from pipeline.io.design_file import load_design
 from pipeline.io.scenario import load_scenario
@@ -112,6 +113,21 @@ def test_design_writes_a_layout_to_paste_and_a_sweep(tiny_world: Path, tmp_path:
         *FAST,
     )
     assert again.exit_code == 0 and "up to date" in again.output
+    # the report's design section: the K needed, the RMS against K, every K's paired rows
+    sim = ("--results", str(results), "--scenarios", str(tiny_world), "simulate", "tinypuck")
+    assert run(*sim, "--seeds", "2").exit_code == 0  # a report is over scenarios
+    res = run("--results", str(results), "report")
+    assert res.exit_code == 0, res.output
+    text = (results / "report.md").read_text()
+    assert "## Where to put the markings" in text and "design_tinypuck_markings.png" in text
+    store = ArtifactStore(results)
+    key = store.latest("report", "all")
+    assert key is not None
+    report = store.directory("report", "all", key)
+    assert (report / "design_tinypuck_needed.csv").read_bytes() == sweep[0].read_bytes()
+    paired = pd.read_csv(report / "design_tinypuck_paired.csv")
+    assert sorted(set(paired["markings"])) == [1, 2] and (paired["against"] == "scenario").all()
+    assert len(paired) == 2 * 2 * 2  # per K: each filter's layout, run with each filter
 
 
 @pytest.mark.parametrize(

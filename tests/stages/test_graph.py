@@ -17,7 +17,7 @@ def test_the_graph_is_acyclic_and_each_node_comes_after_what_it_reads() -> None:
     for name in order:
         assert all(order.index(a) < order.index(name) for a in NODES[name].after)
     assert order[:3] == ["build", "optimize", "simulate"] and order[-1] == "report"
-    assert set(NODES["report"].after) == {"simulate", "sweep", "claims", "replay"}
+    assert set(NODES["report"].after) == {"simulate", "sweep", "claims", "replay", "design"}
 
 
 def test_node_order_rejects_a_cycle_and_an_unknown_node() -> None:

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from ...robots.registry import ReportSection, report_sections
 from ..context import StageContext
 from .claims import claims_section
+from .design import design_section
 from .loading import ScenarioResults
 from .replay import replay_section
 from .schedules import schedule_figures, schedules_section, tracking_section
@@ -72,7 +73,7 @@ def _model_section(section: ReportSection) -> SectionEntry:
 
 #: The report's sections, in order: the schedules and tracking of every scenario, the robot
 #: models' own sections (each once, in the order of :data:`pipeline.robots.registry.ROBOTS`),
-#: then the sweeps, claims and replays.
+#: then the sweeps, claims, replays and layout designs.
 SECTIONS: tuple[SectionEntry, ...] = (
     SectionEntry("schedules", _schedules),
     SectionEntry("tracking", lambda d: tracking_section(d.results)),
@@ -80,6 +81,7 @@ SECTIONS: tuple[SectionEntry, ...] = (
     SectionEntry("sweeps", lambda d: _found(sweeps_section(d.ctx, d.sweeps))),
     SectionEntry("claims", lambda d: _found(claims_section(d.ctx))),
     SectionEntry("replay", lambda d: _found(replay_section(d.ctx))),
+    SectionEntry("design", lambda d: _found(design_section(d.ctx))),
 )
 
 

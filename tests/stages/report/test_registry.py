@@ -17,7 +17,7 @@ from pipeline.stages.runner import run_through
 
 def test_the_sections_in_the_report_order() -> None:
     names = [e.name for e in registry.SECTIONS]
-    assert names == ["schedules", "tracking", "epuck", "sweeps", "claims", "replay"]
+    assert names == ["schedules", "tracking", "epuck", "sweeps", "claims", "replay", "design"]
 
 
 def _toy(data: ReportData) -> Section:
