@@ -9,7 +9,7 @@ import matplotlib.pyplot as plt
 from pipeline.artifacts import ArtifactStore
 from pipeline.stages import StageContext
 from pipeline.stages.replay import run_replay
-from pipeline.stages.report import render, replay_section
+from pipeline.stages.report import render, replay_section, run_report
 
 from .conftest import load_quick
 
@@ -59,3 +59,7 @@ def test_real_data_section_lists_every_replayed_dataset(tmp_path: Path) -> None:
     assert "## Real data" in text and "replay_forward_x_minus_slow_1_errors.png" in text
     for fig in sec.figures.values():
         plt.close(fig)
+    # A user who only replays their robot's logs gets a report of the replay alone.
+    report = (run_report(ctx, []).path / "report.md").read_text()
+    titles = [line for line in report.splitlines() if line.startswith("## ")]
+    assert titles == [f"## {sec.title}"]

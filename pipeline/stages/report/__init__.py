@@ -71,10 +71,15 @@ def run_report(
 ) -> StageResult:
     """Build the report over scenarios ``names`` and the newest artifacts of ``sweeps``, and
     write ``results/report.md``; the sections (:data:`.registry.SECTIONS`, in its order) are
-    read and drawn only when the report is not stored yet."""
-    if not names:
-        raise StageError("nothing to report: no scenarios given or found")
+    read and drawn only when the report is not stored yet. ``names`` may be empty when there is
+    something else to report (a sweep, the claims, a replay or a design): a user who only
+    replays their robot's logs gets the replay section alone."""
     inputs = report_inputs(ctx, names, sweeps)
+    if not inputs:
+        raise StageError(
+            "nothing to report: no simulated scenario, sweep, claims, replay or design in "
+            f"{ctx.store.root}: run 'beamtrack simulate SCENARIO' or 'make reproduce'"
+        )
     params = {"scenarios": list(names), "sweeps": sorted(sweeps or [])}
     with claim(ctx, STAGE, group, inputs, params) as (key, found):
         if found:

@@ -17,6 +17,7 @@ from ..claims import GROUP as CLAIMS_GROUP
 from ..claims import STAGE as CLAIMS
 from ..context import StageContext
 from ..engines import is_monte_carlo
+from ..names import DESIGN_SWEEP
 from ..optimize import STAGE as OPTIMIZE
 from ..optimize import read_path_table, read_schedule
 from ..replay import STAGE as REPLAY
@@ -125,19 +126,25 @@ def required(table: pd.DataFrame | None, what: str) -> pd.DataFrame:
     return table
 
 
+def newest_keys(ctx: StageContext, stage: str) -> dict[str, str]:
+    """``STAGE/NAME`` → the newest ``stage`` artifact's key, for every name with one."""
+    found = ((n, ctx.store.latest(stage, n)) for n in ctx.store.names(stage))
+    return {f"{stage}/{n}": k for n, k in found if k is not None}
+
+
 def replay_keys(ctx: StageContext) -> dict[str, str]:
     """``replay/NAME`` → the newest replay artifact's key, for every replayed dataset."""
-    names = ctx.store.names(REPLAY)
-    return {f"{REPLAY}/{n}": k for n in names if (k := ctx.store.latest(REPLAY, n)) is not None}
+    return newest_keys(ctx, REPLAY)
 
 
 def report_inputs(
     ctx: StageContext, names: list[str], sweeps: list[str] | None = None
 ) -> dict[str, str]:
     """The artifacts the report over ``names`` and ``sweeps`` is made from, by their keys: the
-    newest simulate artifact of every scenario and sweep, and the newest claims and replay
-    artifacts when there are any (read from the store alone, so that an up-to-date report is
-    found without reading a table or drawing a figure)."""
+    newest simulate artifact of every scenario and sweep, and the newest claims, replay and
+    design-sweep artifacts when there are any (read from the store alone, so that an up-to-date
+    report is found without reading a table or drawing a figure, and a new design or replay
+    makes it again)."""
     store = ctx.store
     inputs: dict[str, str] = {}
     for name in names:
@@ -148,4 +155,5 @@ def report_inputs(
     for name in sorted(sweeps or []):
         inputs[f"{SWEEP}/{name}"] = newest(store, SWEEP, name)
     inputs.update(replay_keys(ctx))
+    inputs.update(newest_keys(ctx, DESIGN_SWEEP))
     return inputs

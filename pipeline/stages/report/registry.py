@@ -58,8 +58,11 @@ def _found(found: FoundSection | None) -> Section | None:
     return None if found is None else found.section
 
 
-def _schedules(data: ReportData) -> Section:
-    """The schedules table with the desired and actual paths of every scenario."""
+def _schedules(data: ReportData) -> Section | None:
+    """The schedules table with the desired and actual paths of every scenario (None without
+    a scenario)."""
+    if not data.results:
+        return None
     sec = schedules_section(data.results)
     schedule_figures(sec, data.results)
     return sec
