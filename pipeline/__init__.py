@@ -32,6 +32,7 @@ COMPILED_MODULES = (
     "estimation/self_calibrating.py",
     "estimation/kernels.py",
     "estimation/markov_kernels.py",
+    "estimation/particle_kernels.py",
     "sim/epuck/formulas.py",
     "sim/epuck/compiled_step.py",
 )

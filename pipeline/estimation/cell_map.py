@@ -20,7 +20,7 @@ from .kernel_formulas import sensor_position
 Array = NDArray[np.float64]
 
 #: Cell padding of the colour grid (cells off the map read "outside").
-_PAD = 2
+PAD = 2
 
 
 @dataclass(frozen=True)
@@ -53,8 +53,8 @@ class CellMap:
 
     def __post_init__(self) -> None:
         nx, ny = self.white.shape
-        g = np.full((nx + 2 * _PAD, ny + 2 * _PAD), -1, dtype=np.int8)
-        g[_PAD : nx + _PAD, _PAD : ny + _PAD] = self.white
+        g = np.full((nx + 2 * PAD, ny + 2 * PAD), -1, dtype=np.int8)
+        g[PAD : nx + PAD, PAD : ny + PAD] = self.white
         v = np.zeros_like(g)
         h = np.zeros_like(g)
         lo, hi = g[:-1, :], g[1:, :]
@@ -76,8 +76,8 @@ class CellMap:
         fi = np.floor(qx)
         fj = np.floor(qy)
         nx, ny = self.grid.shape
-        i = fi.astype(np.int64) + _PAD
-        j = fj.astype(np.int64) + _PAD
+        i = fi.astype(np.int64) + PAD
+        j = fj.astype(np.int64) + PAD
         ic = np.clip(i, 1, nx - 2)
         jc = np.clip(j, 1, ny - 2)
         return ic * ny + jc, qx - fi, qy - fj, (ic != i) | (jc != j)

@@ -6,7 +6,9 @@ again from the crossings alone. The floor is a grid of black and white square ce
 normal points into the white cell. A ground sensor at ``(f, l)`` in the robot frame (f
 forward, l to the left, m) reports when it changes colour and which colour it entered. This
 module estimates the pose ``(x, y, θ)`` (m, m, rad, world frame) from those reports and the
-wheel odometry, with the particles in numpy arrays (no loop over particles).
+wheel odometry, with the particles in numpy arrays. The motion and weight updates run as one
+compiled pass over the particles each (:mod:`pipeline.estimation.particle_kernels`), or, with
+``compiled=False``, as the whole-array numpy operations they were checked against.
 
 **State.** Each particle is ``(x, y, θ, k_l, k_r)``: a pose and its own left and right wheel
 scale ratios (true over nominal travel), drawn once around 1 and kept through resampling, so
@@ -52,6 +54,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .cell_map import (
+    PAD,
     CellMap,
     body_velocity,
     boundary_distance,
@@ -227,17 +230,30 @@ def predict(
     d_r: float,
     dt: float,
     axle: float,
+    *,
+    compiled: bool = True,
 ) -> None:
     """Move every particle by one odometry step (in place; see the module docstring).
 
     ``d_l, d_r``: odometry wheel travels (m); ``dt``: duration (s); ``axle``: nominal axle (m).
+    ``compiled``: in one compiled pass (:mod:`pipeline.estimation.particle_kernels`), else with
+    numpy; the same noise either way.
     """
     n = len(pf)
     st = pf.state
     var_l = model.wheel_variance_per_metre * abs(d_l) + model.wheel_variance_per_second * dt
     var_r = model.wheel_variance_per_metre * abs(d_r) + model.wheel_variance_per_second * dt
-    wl = st[3] * d_l + np.sqrt(var_l) * rng.standard_normal(n)
-    wr = st[4] * d_r + np.sqrt(var_r) * rng.standard_normal(n)
+    noise_l = rng.standard_normal(n)
+    noise_r = rng.standard_normal(n)
+    if compiled:
+        from . import particle_kernels  # compiled: numba is imported on the first update only
+
+        particle_kernels.predict(
+            st, noise_l, noise_r, d_l, d_r, float(np.sqrt(var_l)), float(np.sqrt(var_r)), axle
+        )
+        return
+    wl = st[3] * d_l + np.sqrt(var_l) * noise_l
+    wr = st[4] * d_r + np.sqrt(var_r) * noise_r
     ds = 0.5 * (wl + wr)
     dth = (wr - wl) / axle
     th_m = st[2] + 0.5 * dth
@@ -253,9 +269,44 @@ def weigh_crossing(
     offset: tuple[float, float],
     velocity_body: Array,
     entered_white: bool,
+    *,
+    compiled: bool = True,
 ) -> float:
     """Weight the particles by one report (in place). Returns the log of the weighted mean
-    likelihood: how well the set as a whole explains the report."""
+    likelihood: how well the set as a whole explains the report. ``compiled``: the
+    likelihoods in one compiled pass (:mod:`pipeline.estimation.particle_kernels`), else with
+    numpy."""
+    if compiled:
+        from . import particle_kernels  # compiled: numba is imported on the first update only
+
+        vb = np.asarray(velocity_body, dtype=float)
+        speed = float(np.hypot(vb[0], vb[1]))
+        moving = speed >= 1e-12
+        u = vb / speed if moving else np.zeros(2)
+        nx, ny = cmap.grid.shape
+        return _weigh(
+            pf,
+            particle_kernels.crossing_log_likelihood(
+                pf.state,
+                cmap.vertical.ravel(),
+                cmap.horizontal.ravel(),
+                nx,
+                ny,
+                PAD,
+                cmap.cell,
+                float(cmap.offset[0]),
+                float(cmap.offset[1]),
+                float(offset[0]),
+                float(offset[1]),
+                float(u[0]),
+                float(u[1]),
+                moving,
+                entered_white,
+                model.direction_tolerance,
+                model.hit_sigma,
+                model.outlier,
+            ),
+        )
     pts = sensor_points(pf.state, offset)
     dirs = sensor_directions(pf.state, velocity_body)
     d = boundary_distance(cmap, pts, dirs, entered_white, model.direction_tolerance)
@@ -269,12 +320,35 @@ def weigh_colours(
     model: ParticleModel,
     offsets: Array,
     expected: NDArray[np.int8],
+    *,
+    compiled: bool = True,
 ) -> float:
     """Weight the particles by the colour each sensor is on (in place): ``expected[j]`` is 1
     (white) or 0 (black) for the sensor at ``offsets[j]``, or −1 (unknown, skipped). Returns
-    the log of the weighted mean likelihood."""
-    log_lik = np.zeros(len(pf))
+    the log of the weighted mean likelihood. ``compiled``: in one compiled pass
+    (:mod:`pipeline.estimation.particle_kernels`), else with numpy."""
     miss = float(np.log(model.colour_miss))
+    if compiled:
+        from . import particle_kernels  # compiled: numba is imported on the first update only
+
+        nx, ny = cmap.grid.shape
+        return _weigh(
+            pf,
+            particle_kernels.colour_log_likelihood(
+                pf.state,
+                cmap.grid.ravel(),
+                nx,
+                ny,
+                PAD,
+                cmap.cell,
+                float(cmap.offset[0]),
+                float(cmap.offset[1]),
+                np.ascontiguousarray(offsets, dtype=float),
+                np.asarray(expected, dtype=np.int8),
+                miss,
+            ),
+        )
+    log_lik = np.zeros(len(pf))
     for j, want in enumerate(expected):
         if want < 0:
             continue
@@ -301,7 +375,7 @@ def resample(pf: Particles, rng: np.random.Generator, model: ParticleModel) -> P
     ix = np.clip(np.floor(st[0] / BIN_POSITION).astype(np.int64) + 64, 0, 511)
     iy = np.clip(np.floor(st[1] / BIN_POSITION).astype(np.int64) + 64, 0, 511)
     ih = np.floor((st[2] + np.pi) / BIN_HEADING).astype(np.int64) % _HEADING_BINS
-    occupied = int(np.count_nonzero(np.bincount((ix * 512 + iy) * _HEADING_BINS + ih)))
+    occupied = len(np.unique((ix * 512 + iy) * _HEADING_BINS + ih))
     n = int(np.clip(occupied * model.per_bin, model.min_particles, model.particles))
     cum = np.cumsum(w)
     cum[-1] = 1.0
