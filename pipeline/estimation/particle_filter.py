@@ -149,6 +149,9 @@ class Particles:
 
     state: Array
     log_weight: Array
+    #: the effective sample size of ``log_weight``, when the last update computed it (None:
+    #: :meth:`ess` computes it)
+    ess_after: float | None = None
 
     def __len__(self) -> int:
         return int(self.state.shape[1])
@@ -160,6 +163,8 @@ class Particles:
 
     def ess(self) -> float:
         """Effective sample size ``1 / Σ w²``."""
+        if self.ess_after is not None:
+            return self.ess_after
         w = self.weights()
         return float(1.0 / np.sum(w * w))
 
@@ -311,7 +316,7 @@ def weigh_crossing(
     dirs = sensor_directions(pf.state, velocity_body)
     d = boundary_distance(cmap, pts, dirs, entered_white, model.direction_tolerance)
     lik = model.outlier + (1.0 - model.outlier) * np.exp(-0.5 * (d / model.hit_sigma) ** 2)
-    return _weigh(pf, np.log(lik))
+    return _weigh(pf, np.log(lik), compiled=False)
 
 
 def weigh_colours(
@@ -355,15 +360,27 @@ def weigh_colours(
         off = (float(offsets[j, 0]), float(offsets[j, 1]))
         col = colours(cmap, sensor_points(pf.state, off))
         log_lik += np.where(col == want, 0.0, miss)
-    return _weigh(pf, log_lik)
+    return _weigh(pf, log_lik, compiled=False)
 
 
-def _weigh(pf: Particles, log_lik: Array) -> float:
+def _weigh(pf: Particles, log_lik: Array, *, compiled: bool = True) -> float:
+    """Multiply the weights by ``exp(log_lik)`` (in place, the largest log weight shifted to
+    0); the log of the mean likelihood under the weights before. ``compiled``: in one compiled
+    pass, which also keeps the effective sample size (:attr:`Particles.ess_after`)."""
+    if compiled:
+        from . import particle_kernels  # compiled: numba is imported on the first update only
+
+        log_weight = np.array(pf.log_weight, dtype=float)  # a fresh array, as numpy's form
+        mean, ess = particle_kernels.reweigh(log_weight, np.asarray(log_lik, dtype=float))
+        pf.log_weight = log_weight
+        pf.ess_after = ess
+        return float(mean)
     w = pf.weights()
     m = float(log_lik.max())
     mean = float(np.log(np.sum(w * np.exp(log_lik - m)))) + m
     pf.log_weight = pf.log_weight + log_lik
     pf.log_weight -= pf.log_weight.max()
+    pf.ess_after = None
     return mean
 
 
@@ -404,8 +421,14 @@ class PoseEstimate:
         return float(np.sqrt(max(self.covariance[2, 2], 0.0)))
 
 
-def estimate(pf: Particles) -> PoseEstimate:
-    """Weighted mean and covariance of the particle poses."""
+def estimate(pf: Particles, *, compiled: bool = True) -> PoseEstimate:
+    """Weighted mean and covariance of the particle poses (``compiled``: in compiled passes,
+    :func:`pipeline.estimation.particle_kernels.moments`, else with numpy)."""
+    if compiled:
+        from . import particle_kernels  # compiled: numba is imported on the first update only
+
+        mean, cov, scales = particle_kernels.moments(pf.state, pf.log_weight)
+        return PoseEstimate(mean, cov, scales)
     w = pf.weights()
     st = pf.state
     th = float(np.arctan2(_wsum(w, np.sin(st[2])), _wsum(w, np.cos(st[2]))))

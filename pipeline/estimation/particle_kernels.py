@@ -192,3 +192,81 @@ def crossing_log_likelihood(
         d = math.sqrt(best) * cell
         out[i] = math.log(outlier + (1.0 - outlier) * math.exp(-0.5 * (d / sigma) ** 2))
     return out
+
+
+@_jit
+def reweigh(log_weight: Array, log_lik: Array) -> tuple[float, float]:
+    """Add ``log_lik`` to ``log_weight`` (both (N,)) and shift the result so that its largest
+    element is 0 (in place). Returns the log of the mean likelihood under the weights before
+    (``log Σ w_i L_i``, the ``w`` normalized) and the effective sample size ``1 / Σ w_i²`` of
+    the weights after."""
+    n = log_weight.shape[0]
+    w_max = -np.inf
+    l_max = -np.inf
+    for i in range(n):
+        w_max = max(w_max, log_weight[i])
+        l_max = max(l_max, log_lik[i])
+    w_sum = 0.0
+    wl_sum = 0.0
+    for i in range(n):
+        w = math.exp(log_weight[i] - w_max)
+        w_sum += w
+        wl_sum += w * math.exp(log_lik[i] - l_max)
+    mean = math.log(wl_sum / w_sum) + l_max
+    top = -np.inf
+    for i in range(n):
+        log_weight[i] += log_lik[i]
+        top = max(top, log_weight[i])
+    s1 = 0.0
+    s2 = 0.0
+    for i in range(n):
+        log_weight[i] -= top
+        w = math.exp(log_weight[i])
+        s1 += w
+        s2 += w * w
+    return mean, s1 * s1 / s2
+
+
+@_jit
+def moments(state: Array, log_weight: Array) -> tuple[Array, Array, Array]:
+    """The weighted mean pose ``(x, y, θ)`` (θ the circular mean), the (3, 3) covariance
+    about it (heading deviations wrapped to ``[−π, π)``) and the mean scale ratios, of the
+    particles ``state`` (5, N) with unnormalized ``log_weight`` (N,)."""
+    n = state.shape[1]
+    top = -np.inf
+    for i in range(n):
+        top = max(top, log_weight[i])
+    w = np.empty(n)
+    total = 0.0
+    for i in range(n):
+        w[i] = math.exp(log_weight[i] - top)
+        total += w[i]
+    sx = sy = ss = sc = sl = sr = 0.0
+    for i in range(n):
+        wi = w[i] / total
+        w[i] = wi
+        sx += wi * state[0, i]
+        sy += wi * state[1, i]
+        ss += wi * math.sin(state[2, i])
+        sc += wi * math.cos(state[2, i])
+        sl += wi * state[3, i]
+        sr += wi * state[4, i]
+    th = math.atan2(ss, sc)
+    mean = np.array([sx, sy, th])
+    cov = np.zeros((3, 3))
+    two_pi = 2.0 * math.pi
+    for i in range(n):
+        a = state[0, i] - sx
+        b = state[1, i] - sy
+        c = (state[2, i] - th + math.pi) % two_pi - math.pi
+        wi = w[i]
+        cov[0, 0] += wi * a * a
+        cov[0, 1] += wi * a * b
+        cov[0, 2] += wi * a * c
+        cov[1, 1] += wi * b * b
+        cov[1, 2] += wi * b * c
+        cov[2, 2] += wi * c * c
+    cov[1, 0] = cov[0, 1]
+    cov[2, 0] = cov[0, 2]
+    cov[2, 1] = cov[1, 2]
+    return mean, cov, np.array([sl, sr])

@@ -110,3 +110,23 @@ def test_crossing_likelihood_is_one_on_a_beam_and_the_outlier_far_from_every_bea
     assert got[4] == pytest.approx(eps)  # off the map by more than a cell
     assert lik(False, True)[3] == pytest.approx(1.0)  # moving -x: entered black
     assert lik(False, False)[0] == pytest.approx(1.0)  # standing: either way
+
+
+@pytest.mark.parametrize("seed", [7, 8])
+def test_compiled_estimate_and_weighing_are_the_numpy_ones(seed: int) -> None:
+    _, a = cloud(seed)
+    a.state[2, :100] = np.pi - 0.01  # headings across the ±π cut
+    a.state[2, 100:200] = -np.pi + 0.01
+    x, y = pf.estimate(a, compiled=True), pf.estimate(a, compiled=False)
+    np.testing.assert_allclose(x.mean, y.mean, rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(x.covariance, y.covariance, rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(x.scales, y.scales, rtol=0.0, atol=1e-12)
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    lik = np.log(rng.uniform(0.01, 1.0, len(a)))
+    b, c = twin(a), twin(a)
+    mb = pf._weigh(b, lik, compiled=True)
+    mc = pf._weigh(c, lik, compiled=False)
+    assert mb == pytest.approx(mc, abs=1e-12)
+    np.testing.assert_allclose(b.log_weight, c.log_weight, rtol=0.0, atol=1e-12)
+    assert b.ess() == pytest.approx(c.ess(), rel=1e-12)
+    assert 1.0 <= b.ess() <= len(b)
