@@ -295,7 +295,7 @@ class _Estimator:
         step_seconds: Array,
     ) -> EstimatorRun:
         """The run, given the states, variances, search and localized flags after each
-        sample and the wall time of each step."""
+        sample and the CPU time (s, of the replaying thread) of each step."""
         if self.search is not None:
             self.events.append(self.search.event(float(self.inp.t[-1]), None))
         return EstimatorRun(
@@ -346,7 +346,7 @@ def run_estimator(cfg: EstimatorConfig, inp: ReplayInputs) -> EstimatorRun:
     order = np.argsort(det_time, kind="stable")
     pos = 0
     for k in range(n - 1):
-        clock = time.perf_counter()
+        clock = time.thread_time()
         t0, t1 = t[k], t[k + 1]
         dt = t1 - t0
         dl, dr = d_l[k], d_r[k]
@@ -367,5 +367,5 @@ def run_estimator(cfg: EstimatorConfig, inp: ReplayInputs) -> EstimatorRun:
         states[k + 1], variances[k + 1] = est.s, np.diag(est.P)
         searching[k + 1] = est.search is not None
         converged[k + 1] = est.localized
-        seconds[k] = time.perf_counter() - clock
+        seconds[k] = time.thread_time() - clock
     return est.finish(states, variances, searching, converged, seconds)

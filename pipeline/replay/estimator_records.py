@@ -135,8 +135,8 @@ class EstimatorRun:
     confidence
         (n,) the self-confidence reported (1 or 0 for an EKF, (W.7) for the grid).
     step_seconds
-        Wall time (s) of each update of the estimator, measured in the run (machine- and
-        load-dependent: kept out of the tables).
+        CPU time (s, of the replaying thread) of each update of the estimator, measured in
+        the run (machine-dependent: kept out of the tables).
     """
 
     name: str

@@ -150,7 +150,8 @@ def segments(
 
 
 def step_ms(seconds: Array | None) -> dict[str, float]:
-    """Median and 95th percentile (ms) of an estimator's measured step times."""
+    """Median and 95th percentile (ms) of an estimator's measured step times (CPU time of
+    the replaying thread)."""
     if seconds is None or len(seconds) == 0:
         return {"median_ms": float("nan"), "p95_ms": float("nan"), "steps": 0}
     ms = 1e3 * np.asarray(seconds)

@@ -73,14 +73,14 @@ def run_markov_grid(cfg: EstimatorConfig, inp: ReplayInputs) -> EstimatorRun:
     last = 0
     for k in range(n):
         if k >= last + step:
-            clock = time.perf_counter()
+            clock = time.thread_time()
             dx, dy, dth = local_increment(
                 inp.travels.d_l[last:k], inp.travels.d_r[last:k], inp.axle
             )
             P = mg.move(P, dx, dy, dth, model)
             P = mg.observe(P, tables, readings[k], model)
             est = mg.estimate(P, model)
-            seconds.append(time.perf_counter() - clock)
+            seconds.append(time.thread_time() - clock)
             last = k
         states[k] = world(est)
         variances[k] = est.variance

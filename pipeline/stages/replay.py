@@ -206,7 +206,7 @@ def run_replay(ctx: StageContext, ds: Dataset) -> StageResult:
         result = replay(ds, read_log(ds.log), _ground_map(ds), calibration)
         with ctx.store.open(STAGE, ds.name, key) as w:
             write_replay(w, result)
-            # wall time per step: machine- and load-dependent, so in the manifest, not a table
+            # CPU time per step: machine-dependent, so in the manifest, not a table
             path = ctx.store.commit(
                 w, params=params, inputs={}, extra={"step_ms": step_times(result)}
             )

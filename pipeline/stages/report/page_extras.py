@@ -62,8 +62,8 @@ def _planning_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, p
 def _replay_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, pd.DataFrame]:
     """``replay_evaluation``: per dataset, the goal (m) and the travel skipped before errors
     count (m), from the replay's dataset parameters; ``replay_step_ms``: per dataset and
-    estimator, the median and 95th percentile wall time of an update (ms, ``step_ms`` of the
-    replay's manifest: the run that made the artifact, on whatever machine and load)."""
+    estimator, the median and 95th percentile CPU time of an update (ms, ``step_ms`` of the
+    replay's manifest: the run that made the artifact, on whatever machine)."""
     rows = []
     steps = []
     for art, key in inputs.items():
