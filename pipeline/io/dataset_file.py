@@ -331,6 +331,7 @@ def _recovery(t: TableReader) -> RecoveryConfig:
             "converged_heading_sigma", d.converged_heading_sigma, positive=True
         ),
         max_travel=t.number("max_travel", d.max_travel, positive=True),
+        track=t.boolean("track", d.track),
     )
     return t.finish(spec)
 

@@ -17,8 +17,10 @@ Every estimator with beam updates runs the online divergence alarm of
 :mod:`pipeline.replay.recovery`; one with a ``recovery`` section answers an alarm with a
 global particle search and takes the pose it finds (the only random numbers of a replay,
 drawn from a generator seeded by the dataset file). While the search runs the EKF only
-predicts. A self-calibrating EKF goes back, at the alarm, to the scale ratios it had before
-the detections that raised it.
+predicts and the estimator's output is the search's cloud; with ``track`` the cloud keeps
+running after the hand-back and stays the output (:mod:`pipeline.replay.recovery`). A
+self-calibrating EKF goes back, at the alarm, to the scale ratios it had before the detections
+that raised it.
 
 What the estimator sees of the run and what it makes of it are
 :mod:`pipeline.replay.estimator_records`.
@@ -124,6 +126,8 @@ class _Estimator:
         )
         self.colour = np.full(len(inp.offsets), -1, dtype=np.int8)  # colour last entered
         self.search: Search | None = None
+        #: with ``track``: the search that handed back, still following the robot
+        self.tracker: Search | None = None
         self.events: list[RecoveryEvent] = []
         self.history: deque[tuple[Array, Array]] = deque(maxlen=inp.alarm_window)
         #: an unknown start: no pose yet, the search starts at the first detection
@@ -167,8 +171,9 @@ class _Estimator:
         duration ``dt`` s) by the filter's definition; a running search takes the same
         motion."""
         self.filter.predict(part * dl, part * dr, part * dt)
-        if self.search is not None:
-            self.search.add_motion(part * dl, part * dr, part * dt)
+        for search in (self.search, self.tracker):
+            if search is not None:
+                search.add_motion(part * dl, part * dr, part * dt)
 
     def detect(self, i: int, dl: float, dr: float) -> None:
         """Detection ``i``, inside a step of wheel travels ``dl``, ``dr`` (m)."""
@@ -196,8 +201,11 @@ class _Estimator:
             self.out.status[i] = STATUS_CODES["searching"]
             self._search_report(i, j, white, off, ds, dth)
             return
+        if self.tracker is not None:
+            self.tracker.report(j, white, body_velocity((float(off[0]), float(off[1])), ds, dth))
         if self._update(i, white, off, ds, dth):
             self.alarms.append(float(det.time[i]))
+            self.tracker = None  # a new search replaces it
             if self.cfg.recovery is not None and self.rng is not None and inp.cells is not None:
                 self._start_search(i, j, white, off, ds, dth)
 
@@ -278,7 +286,25 @@ class _Estimator:
             self.s, self.P = _hand_back(self.s, self.P, est.mean, search.handback_covariance(est))
             self.events.append(search.event(float(self.inp.detections.time[i]), est))
             self.search = None
+            if search.cfg.track:
+                search.tracking = True
+                self.tracker = search
             self.monitor.clear()
+
+    def output(self) -> tuple[Array, Array]:
+        """The estimator's state (n,) and variances (n,) after a sample: the filter's, or,
+        while a search (or, with ``track``, the search that handed back) has particles, the
+        cloud's pose and variances (:meth:`~pipeline.replay.recovery.Search.current`; the
+        heading on the filter's unwrapped branch) with the rest of the filter's state."""
+        follow = self.search if self.search is not None else self.tracker
+        est = follow.current() if follow is not None else None
+        s, var = self.s.copy(), np.diag(self.P).copy()
+        if est is None:
+            return s, var
+        s[:2] = est.mean[:2]
+        s[2] += float(np.remainder(est.mean[2] - s[2] + np.pi, 2 * np.pi) - np.pi)
+        var[:3] = np.diag(est.covariance)
+        return s, var
 
     @property
     def localized(self) -> bool:
@@ -364,7 +390,7 @@ def run_estimator(cfg: EstimatorConfig, inp: ReplayInputs) -> EstimatorRun:
             est.detect(i, dl, dr)
         if done < 1.0:
             est.advance(1.0 - done, dl, dr, dt)
-        states[k + 1], variances[k + 1] = est.s, np.diag(est.P)
+        states[k + 1], variances[k + 1] = est.output()
         searching[k + 1] = est.search is not None
         converged[k + 1] = est.localized
         seconds[k] = time.thread_time() - clock

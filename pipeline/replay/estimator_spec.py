@@ -78,6 +78,10 @@ class RecoveryConfig:
         standard deviation (rad) are both below these.
     max_travel
         A search not handed back after this much odometry travel (m) starts over.
+    track
+        After the hand-back the particle filter keeps running on the same odometry and
+        detections and its cloud is the estimator's output; the EKF only watches for the
+        next alarm (which starts a new search).
     """
 
     seed: int = required("", "entropy of the `SeedSequence` of the estimator's generator")
@@ -93,6 +97,9 @@ class RecoveryConfig:
     )
     max_travel: float = documented(
         3.0, "m", "a search not converged after this much odometry travel starts over"
+    )
+    track: bool = documented(
+        False, "", "the particles keep running after the hand-back and are the output"
     )
 
     def to_dict(self) -> dict[str, Any]:

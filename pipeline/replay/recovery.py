@@ -30,6 +30,18 @@ converged on one cell corner), uncorrelated with the rest of the state. A self-c
 goes back at the alarm to the scale ratios and their covariance it had before the ``window``
 detections that raised it (between the loss and the alarm the ratios absorb wrong updates) and
 keeps them through the search and the hand-back (eq. (D.8) of docs/method/replay.md).
+
+**Output.** While a search has particles the estimator's pose is the cloud's weighted mean
+(moved by the odometry not yet applied to the particles) and its variances the cloud's: the
+EKF's own state during a search is a prediction from a pose it has lost (or, from an unknown
+start, the map's centre), while the cloud has all the search's evidence.
+
+**Tracking** (``track``). The search that handed back keeps running on the same odometry and
+detections, no longer restarted after ``max_travel``, and the estimator's pose stays the
+cloud's (D.9): its particles carry their own wheel ratios and a wheel noise wider than the
+EKF's, so it holds a heading the EKF, once confident, lets drift. The EKF still associates
+and updates as before, only to watch for the next alarm, which drops the tracking cloud and
+starts a new search.
 """
 
 from __future__ import annotations
@@ -170,6 +182,8 @@ class Search:
         self.travelled = 0.0
         self.since_start = 0.0
         self.restarts = 0
+        #: after a hand-back with ``track``: the cloud follows the robot and never restarts
+        self.tracking = False
 
     # ---------------------------------------------------------------- odometry
     def add_motion(self, d_l: float, d_r: float, dt: float) -> None:
@@ -182,7 +196,11 @@ class Search:
         self.since_colour += ds
         reach = np.hypot(self.offsets[:, 0], self.offsets[:, 1])
         self.sensor_moved += ds + dth * reach
-        if self.particles is not None and self.since_start > self.cfg.max_travel:
+        if (
+            self.particles is not None
+            and not self.tracking
+            and self.since_start > self.cfg.max_travel
+        ):
             self.particles = None
             self.used = 0
             self.restarts += 1
@@ -243,6 +261,24 @@ class Search:
         ):
             return est
         return None
+
+    def current(self) -> pf.PoseEstimate | None:
+        """The cloud's estimate now, without touching the particles: their weighted mean
+        (:func:`pipeline.estimation.particle_filter.estimate`) moved by the odometry not yet
+        applied to them, at the nominal wheel scales and by the midpoint rule; None before
+        the first detection."""
+        if self.particles is None:
+            return None
+        est = pf.estimate(self.particles)
+        d_l, d_r, _ = (float(v) for v in self.pending)
+        if d_l == 0.0 and d_r == 0.0:
+            return est
+        ds = 0.5 * (d_l + d_r)
+        dth = (d_r - d_l) / self.axle
+        x, y, th = (float(v) for v in est.mean)
+        mid = th + 0.5 * dth
+        mean = np.array([x + ds * np.cos(mid), y + ds * np.sin(mid), th + dth])
+        return pf.PoseEstimate(mean, est.covariance, est.scales)
 
     def handback_covariance(self, est: pf.PoseEstimate) -> Array:
         """The covariance handed to the EKF (see the module docstring)."""

@@ -117,6 +117,30 @@ def test_estimate_resample_and_weights() -> None:
     assert pf.estimate(new).mean[:2] == pytest.approx(est.mean[:2], abs=0.003)
 
 
+def test_the_current_estimate_is_the_cloud_moved_by_the_pending_odometry() -> None:
+    cmap, p0, p1, normal = small_map()
+    offsets = np.array([[0.072, 0.011], [0.072, -0.011]])
+    model = dataclasses.replace(RECOVERY_PARTICLES, particles=2000, min_particles=500)
+    cfg = RecoveryConfig(seed=3, model=model)
+    colour = np.array([1, 0], dtype=np.int8)
+    rng = np.random.default_rng(np.random.SeedSequence(cfg.seed))
+    sr = Search(cfg, rng, cmap, p0, p1, normal, offsets, axle=0.1, colour=colour, alarm_time=0.0)
+    assert sr.current() is None  # no particles before the first detection
+    sr.report(0, True, pf.body_velocity((0.072, 0.011), 0.004, 0.0))
+    assert sr.particles is not None
+    still = sr.current()
+    assert still is not None
+    np.testing.assert_array_equal(still.mean, pf.estimate(sr.particles).mean)
+    sr.add_motion(0.002, 0.004, 0.1)  # below the colour spacing: not applied to the particles
+    moved = sr.current()
+    assert moved is not None and sr.pending[0] == 0.002
+    ds, dth = 0.003, 0.002 / 0.1
+    mid = still.mean[2] + 0.5 * dth
+    want = still.mean + np.array([ds * np.cos(mid), ds * np.sin(mid), dth])
+    np.testing.assert_allclose(moved.mean, want, rtol=0.0, atol=1e-15)
+    np.testing.assert_array_equal(moved.covariance, still.covariance)
+
+
 def test_a_search_is_reproducible_from_its_seed_and_restarts_after_max_travel() -> None:
     cmap, p0, p1, normal = small_map()
     offsets = np.array([[0.072, 0.011], [0.072, -0.011]])
@@ -225,3 +249,27 @@ def test_a_replay_started_lost_finds_itself_from_the_crossings(
     fig = recovery_figure("random_1", errors_table(r), table, 0.03, [])
     assert len(fig.axes) == 1
     plt.close(fig)
+    # while it searches, the output is the cloud's pose: near the truth before the hand-back
+    last = int(np.flatnonzero(searching)[-1])
+    assert found.position_error[last] < 0.03 < lost.position_error[last]
+    # the same search, tracking: equal up to the hand-back, then its own (and still right)
+    tracking = dataclasses.replace(
+        recovering,
+        name="tracking",
+        recovery=dataclasses.replace(recovering.recovery, track=True),
+    )
+    rt = replay_run.replay(
+        dataclasses.replace(ds, estimators=(recovering, tracking)),
+        read_log(ds.log),
+        gmap,
+        cal,
+        per_run_diagnostic=False,
+    )
+    once, kept = rt.estimators
+    (ot,) = kept.recoveries
+    assert ot.handback_time == o.handback_time and ot.position_error == o.position_error
+    before = rt.log.t < o.handback_time
+    assert np.array_equal(kept.run.states[before], once.run.states[before])
+    assert not np.array_equal(kept.run.states[after, :3], once.run.states[after, :3])
+    assert float(np.sqrt(np.mean(kept.position_error[after] ** 2))) < 0.02
+    assert kept.run.converged is not None and kept.run.converged[after].all()
