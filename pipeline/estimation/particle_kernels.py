@@ -110,10 +110,14 @@ def colour_log_likelihood(
             px = state[0, i] + f * c - lat * s
             py = state[1, i] + f * s + lat * c
             idx, _, _, _ = _cell(px, py, ox, oy, cell, nx, ny, pad)
-            if grid[idx] != want:
-                acc += log_miss
+            acc += log_miss if grid[idx] != want else 0.0
         out[i] = acc
     return out
+
+
+#: Added to the squared distance of a beam the sensor cannot have crossed: larger than any
+#: real one (at most a few cells squared), so that ``min`` skips it without a branch.
+_EXCLUDED = 1e30
 
 
 @_inline
@@ -132,16 +136,16 @@ def _nearest_on(
 ) -> float:
     """``best`` lowered to the squared distance (in cells) to the nearest beam of ``table``
     on the cell's two lines across ``across``, over the three cells along them, that the
-    sensor moving with component ``d`` across them can have crossed the reported way."""
+    sensor moving with component ``d`` across them can have crossed the reported way (an
+    excluded beam adds :data:`_EXCLUDED`: no branch on the table's contents)."""
+    a2 = (across * across, (1.0 - across) ** 2)
+    b2 = (along * along, 0.0, (1.0 - along) ** 2)
     for la in range(2):
-        line = 0 if la == 0 else step_line
-        a2 = across * across if la == 0 else (1.0 - across) ** 2
+        line = la * step_line
         for lb in range(3):
-            shift = (lb - 1) * step_along
-            b2 = along * along if lb == 0 else (0.0 if lb == 1 else (1.0 - along) ** 2)
-            code = table[idx + (line + shift)]
-            if code != 0 and (sign * code * d >= lim or still):
-                best = min(best, a2 + b2)
+            code = table[idx + (line + (lb - 1) * step_along)]
+            ok = (code != 0) & ((sign * code * d >= lim) | still)
+            best = min(best, (a2[la] + b2[lb]) + (0.0 if ok else _EXCLUDED))
     return best
 
 
@@ -187,7 +191,7 @@ def crossing_log_likelihood(
         best = np.inf
         best = _nearest_on(vertical, idx, fx, fy, ny, 1, dx, sign, lim, still, best)
         best = _nearest_on(horizontal, idx, fy, fx, 1, ny, dy, sign, lim, still, best)
-        if far:
+        if far or best >= _EXCLUDED:
             best = np.inf
         d = math.sqrt(best) * cell
         out[i] = math.log(outlier + (1.0 - outlier) * math.exp(-0.5 * (d / sigma) ** 2))
