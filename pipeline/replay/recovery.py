@@ -184,6 +184,7 @@ class Search:
         self.restarts = 0
         #: after a hand-back with ``track``: the cloud follows the robot and never restarts
         self.tracking = False
+        self._estimate: pf.PoseEstimate | None = None  # of the particles as they are now
 
     # ---------------------------------------------------------------- odometry
     def add_motion(self, d_l: float, d_r: float, dt: float) -> None:
@@ -202,6 +203,7 @@ class Search:
             and self.since_start > self.cfg.max_travel
         ):
             self.particles = None
+            self._estimate = None
             self.used = 0
             self.restarts += 1
             self.pending[:] = 0.0
@@ -210,6 +212,7 @@ class Search:
             self._flush()
             self.since_colour = 0.0
             pf.weigh_colours(self.particles, self.cmap, self.model, self.offsets, self.colour)
+            self._estimate = None
             self._maybe_resample()
 
     def _flush(self) -> None:
@@ -219,6 +222,7 @@ class Search:
         d_l, d_r, dt = (float(v) for v in self.pending)
         if d_l != 0.0 or d_r != 0.0 or dt != 0.0:
             pf.predict(self.particles, self.rng, self.model, d_l, d_r, dt, self.axle)
+            self._estimate = None
         self.pending[:] = 0.0
 
     # ---------------------------------------------------------------- evidence
@@ -240,6 +244,7 @@ class Search:
                 self.particles, self.cmap, self.model, off, velocity_body, entered_white
             )
             self._maybe_resample()
+        self._estimate = None
         self.sensor_moved[sensor] = 0.0
         self.used += 1
 
@@ -247,6 +252,7 @@ class Search:
         assert self.particles is not None
         if self.particles.ess() < 0.5 * len(self.particles):
             self.particles = pf.resample(self.particles, self.rng, self.model)
+            self._estimate = None
 
     # ---------------------------------------------------------------- outcome
     def converged(self) -> pf.PoseEstimate | None:
@@ -254,13 +260,21 @@ class Search:
         if self.particles is None or self.used < self.cfg.min_detections:
             return None
         self._flush()
-        est = pf.estimate(self.particles)
+        est = self._cloud()
         if (
             est.position_sigma <= self.cfg.converged_position_sigma
             and est.heading_sigma <= self.cfg.converged_heading_sigma
         ):
             return est
         return None
+
+    def _cloud(self) -> pf.PoseEstimate:
+        """:func:`pipeline.estimation.particle_filter.estimate` of the particles, computed
+        once per change of them."""
+        assert self.particles is not None
+        if self._estimate is None:
+            self._estimate = pf.estimate(self.particles)
+        return self._estimate
 
     def current(self) -> pf.PoseEstimate | None:
         """The cloud's estimate now, without touching the particles: their weighted mean
@@ -269,7 +283,7 @@ class Search:
         the first detection."""
         if self.particles is None:
             return None
-        est = pf.estimate(self.particles)
+        est = self._cloud()
         d_l, d_r, _ = (float(v) for v in self.pending)
         if d_l == 0.0 and d_r == 0.0:
             return est
