@@ -239,7 +239,11 @@ def test_an_unknown_start_needs_the_search(tmp_path: Path) -> None:
 def test_the_shipped_global_estimators_parse() -> None:
     ds = load_dataset(DATASETS / "random_long.toml")
     by = {e.name: e for e in ds.estimators}
-    assert by["beam-updates-global"].unknown_start and by["beam-updates-global"].recovery
+    glob = by["beam-updates-global"]
+    assert glob.unknown_start and glob.recovery is not None
+    assert glob.recovery.track and glob.recovery.model.particles == 30000
+    recovering = by["beam-updates-recovery"].recovery
+    assert recovering is not None and not recovering.track  # the default
     grid = by["markov-grid"]
     assert grid.kind == "markov-grid" and grid.markov is not None
     assert grid.markov.headings == 36 and grid.markov.prob_uniform == 0.1
