@@ -30,6 +30,18 @@ converged on one cell corner), uncorrelated with the rest of the state. A self-c
 goes back at the alarm to the scale ratios and their covariance it had before the ``window``
 detections that raised it (between the loss and the alarm the ratios absorb wrong updates) and
 keeps them through the search and the hand-back (eq. (D.8) of docs/method/replay.md).
+
+**Output.** While a search has particles the estimator's pose is the cloud's weighted mean
+(moved by the odometry not yet applied to the particles) and its variances the cloud's: the
+EKF's own state during a search is a prediction from a pose it has lost (or, from an unknown
+start, the map's centre), while the cloud has all the search's evidence.
+
+**Tracking** (``track``). The search that handed back keeps running on the same odometry and
+detections, no longer restarted after ``max_travel``, and the estimator's pose stays the
+cloud's (D.9): its particles carry their own wheel ratios and a wheel noise wider than the
+EKF's, so it holds a heading the EKF, once confident, lets drift. The EKF still associates
+and updates as before, only to watch for the next alarm, which drops the tracking cloud and
+starts a new search.
 """
 
 from __future__ import annotations
@@ -170,6 +182,9 @@ class Search:
         self.travelled = 0.0
         self.since_start = 0.0
         self.restarts = 0
+        #: after a hand-back with ``track``: the cloud follows the robot and never restarts
+        self.tracking = False
+        self._estimate: pf.PoseEstimate | None = None  # of the particles as they are now
 
     # ---------------------------------------------------------------- odometry
     def add_motion(self, d_l: float, d_r: float, dt: float) -> None:
@@ -182,8 +197,13 @@ class Search:
         self.since_colour += ds
         reach = np.hypot(self.offsets[:, 0], self.offsets[:, 1])
         self.sensor_moved += ds + dth * reach
-        if self.particles is not None and self.since_start > self.cfg.max_travel:
+        if (
+            self.particles is not None
+            and not self.tracking
+            and self.since_start > self.cfg.max_travel
+        ):
             self.particles = None
+            self._estimate = None
             self.used = 0
             self.restarts += 1
             self.pending[:] = 0.0
@@ -192,6 +212,7 @@ class Search:
             self._flush()
             self.since_colour = 0.0
             pf.weigh_colours(self.particles, self.cmap, self.model, self.offsets, self.colour)
+            self._estimate = None
             self._maybe_resample()
 
     def _flush(self) -> None:
@@ -201,6 +222,7 @@ class Search:
         d_l, d_r, dt = (float(v) for v in self.pending)
         if d_l != 0.0 or d_r != 0.0 or dt != 0.0:
             pf.predict(self.particles, self.rng, self.model, d_l, d_r, dt, self.axle)
+            self._estimate = None
         self.pending[:] = 0.0
 
     # ---------------------------------------------------------------- evidence
@@ -222,6 +244,7 @@ class Search:
                 self.particles, self.cmap, self.model, off, velocity_body, entered_white
             )
             self._maybe_resample()
+        self._estimate = None
         self.sensor_moved[sensor] = 0.0
         self.used += 1
 
@@ -229,6 +252,7 @@ class Search:
         assert self.particles is not None
         if self.particles.ess() < 0.5 * len(self.particles):
             self.particles = pf.resample(self.particles, self.rng, self.model)
+            self._estimate = None
 
     # ---------------------------------------------------------------- outcome
     def converged(self) -> pf.PoseEstimate | None:
@@ -236,13 +260,39 @@ class Search:
         if self.particles is None or self.used < self.cfg.min_detections:
             return None
         self._flush()
-        est = pf.estimate(self.particles)
+        est = self._cloud()
         if (
             est.position_sigma <= self.cfg.converged_position_sigma
             and est.heading_sigma <= self.cfg.converged_heading_sigma
         ):
             return est
         return None
+
+    def _cloud(self) -> pf.PoseEstimate:
+        """:func:`pipeline.estimation.particle_filter.estimate` of the particles, computed
+        once per change of them."""
+        assert self.particles is not None
+        if self._estimate is None:
+            self._estimate = pf.estimate(self.particles)
+        return self._estimate
+
+    def current(self) -> pf.PoseEstimate | None:
+        """The cloud's estimate now, without touching the particles: their weighted mean
+        (:func:`pipeline.estimation.particle_filter.estimate`) moved by the odometry not yet
+        applied to them, at the nominal wheel scales and by the midpoint rule; None before
+        the first detection."""
+        if self.particles is None:
+            return None
+        est = self._cloud()
+        d_l, d_r, _ = (float(v) for v in self.pending)
+        if d_l == 0.0 and d_r == 0.0:
+            return est
+        ds = 0.5 * (d_l + d_r)
+        dth = (d_r - d_l) / self.axle
+        x, y, th = (float(v) for v in est.mean)
+        mid = th + 0.5 * dth
+        mean = np.array([x + ds * np.cos(mid), y + ds * np.sin(mid), th + dth])
+        return pf.PoseEstimate(mean, est.covariance, est.scales)
 
     def handback_covariance(self, est: pf.PoseEstimate) -> Array:
         """The covariance handed to the EKF (see the module docstring)."""
