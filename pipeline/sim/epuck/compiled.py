@@ -16,7 +16,8 @@ and NEES (:func:`~pipeline.estimation.batched.nees_of`) at the step. The loop is
 out the arrays and collects the result.
 
 The random numbers are the draws of :class:`~pipeline.sim.epuck.config.SeedStreams`, bit for bit:
-the same per-seed generators, drawn in Python a chunk of steps at a time
+the same per-seed generators (seeded from numpy's ``SeedSequence`` hash run on all seeds at once,
+:mod:`~pipeline.sim.epuck.seeding`), drawn in Python a chunk of steps at a time
 (:class:`~.compiled_draws._SeedDraws`).
 The entry normals are consumed as the run goes (a refill redraws all of a seed's columns); the
 next block is always drawn ahead, and the loop stops after a step that used it so that Python
@@ -49,12 +50,14 @@ from ...estimation.kernels import KERNELS, kernel_of
 from ...estimation.registry import estimator
 from ..threads import available_threads
 from .compiled_blocks import _Job, _run_blocks
+from .compiled_draws import CHILDREN
 from .compiled_events import EventLog, events_of, nis_of
 from .compiled_layout import _Outputs, _parameters, _world
 from .config import (
     EpuckConfig,
 )
 from .recording import EpuckRun
+from .seeding import child_states
 
 #: Seeds per block at most, the unit of work of a thread (any value gives the same runs).
 BLOCK_SEEDS = 16
@@ -116,7 +119,7 @@ def run_epuck_compiled(
     res = _Outputs.empty(seeds=S, n_steps=N, dt=cfg.dt, n_state=len(names))
     job = _Job(
         cfg,
-        list(seeds),
+        child_states(seeds, CHILDREN),
         kernel,
         entry.batched.uses_detections,
         len(names),

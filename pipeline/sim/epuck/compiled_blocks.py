@@ -48,10 +48,12 @@ class _Workspace(NamedTuple):
 @dataclass(frozen=True)
 class _Job:
     """What every block of seeds of one run shares (read only, except each seed's own rows of
-    ``res``): the configuration, the seeds, the kernel and the compiled loop's fixed arrays."""
+    ``res``): the configuration, the seeds' children's state words (S, 4, 4:
+    :func:`~pipeline.sim.epuck.seeding.child_states` of :data:`~.compiled_draws.CHILDREN`), the
+    kernel and the compiled loop's fixed arrays."""
 
     cfg: EpuckConfig
-    seeds: list[np.random.SeedSequence]
+    words: NDArray[np.uint64]
     kernel: EstimatorKernel
     updates: bool
     n_state: int
@@ -89,11 +91,11 @@ class _Job:
         )
 
     def run_block(self, block: range, ws: _Workspace) -> _Block:
-        """Run the seeds of ``block`` (positions in :attr:`seeds`) one after the other on the
+        """Run the seeds of ``block`` (positions in :attr:`words`) one after the other on the
         scratch ``ws``, writing their rows of :attr:`res` and :attr:`ratios`; returns their
         event logs (in seed order) and recorded trajectories."""
         cfg, res, N = self.cfg, self.res, self.cfg.n_steps
-        start = _start(cfg, self.seeds[block.start : block.stop], self.kernel, ws.work)
+        start = _start(cfg, self.words[block.start : block.stop], self.kernel, ws.work)
         self.ratios[block.start : block.stop] = start.ratios
         out = _Block([], {})
         no_rec = np.empty((0, 3)), np.empty((0, 3)), np.empty((0, 6))

@@ -9,9 +9,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import config as epuck_config
-from .config import (
-    substream,
-)
+from .seeding import generator
+
+#: The children of a seed whose generators :class:`_SeedDraws` makes, by position: motion,
+#: sensing, robot, entry (:func:`~pipeline.sim.epuck.seeding.child_states` of these).
+CHILDREN = (0, 1, 2, 3)
 
 
 class _SeedDraws:
@@ -20,20 +22,18 @@ class _SeedDraws:
     sensing stream (child 1: M + 3 uniforms per step), the robot stream (child 2: 3 ratio normals,
     for a population) and the entry stream (child 3: blocks of ``ENTRY_BLOCK × M`` normals, the
     first two drawn here). Without misses and false detections (``sensing`` False) the uniforms
-    are never read, and the sensing stream is not drawn at all."""
+    are never read, and the sensing stream is not drawn at all. ``words`` (4, 4) are the
+    children's ``PCG64`` state words (:func:`~pipeline.sim.epuck.seeding.child_states` of
+    :data:`CHILDREN`), so the generators are those of ``default_rng(substream(seed, i))``."""
 
     def __init__(
-        self, seed: np.random.SeedSequence, n_markings: int, population: bool, sensing: bool
+        self, words: NDArray[np.uint64], n_markings: int, population: bool, sensing: bool
     ) -> None:
-        self.motion = np.random.default_rng(substream(seed, 0))
-        self.sensing = np.random.default_rng(substream(seed, 1)) if sensing else None
+        self.motion = generator(words[0])
+        self.sensing = generator(words[1]) if sensing else None
         self.initial = self.motion.standard_normal(3)
-        self.ratio_normals = (
-            np.random.default_rng(substream(seed, 2)).standard_normal(3)
-            if population
-            else np.zeros(3)
-        )
-        self.entry = np.random.default_rng(substream(seed, 3))
+        self.ratio_normals = generator(words[2]).standard_normal(3) if population else np.zeros(3)
+        self.entry = generator(words[3])
         self.m = n_markings
         self.first_entries = self.entry_block()
         self.next_entries = self.entry_block()

@@ -168,16 +168,17 @@ class _Start(NamedTuple):
 
 def _start(
     cfg: EpuckConfig,
-    seeds: list[np.random.SeedSequence],
+    words: NDArray[np.uint64],
     kernel: EstimatorKernel,
     work: NDArray[np.float64],
 ) -> _Start:
-    """A block of seeds' streams, their first draws and initial state at once (as run_epuck
-    does: every formula here is elementwise, so a seed's values do not depend on the block);
-    the update's scratch ``work`` (3, n, n) is shared by the block's seeds."""
-    S, M = len(seeds), cfg.n_markings
+    """A block of seeds' streams (their children's state words ``words`` (S, 4, 4),
+    :class:`~.compiled_draws._SeedDraws`), their first draws and initial state at once (as
+    run_epuck does: every formula here is elementwise, so a seed's values do not depend on the
+    block); the update's scratch ``work`` (3, n, n) is shared by the block's seeds."""
+    S, M = len(words), cfg.n_markings
     sensing = cfg.miss_probability > 0.0 or cfg.false_rate > 0.0
-    draws = [_SeedDraws(seed, M, cfg.population, sensing) for seed in seeds]
+    draws = [_SeedDraws(w, M, cfg.population, sensing) for w in words]
     ratios = np.stack(cfg.robot_ratios(_rows([d.ratio_normals for d in draws], 3)), axis=1)
     est0, p0 = initial_estimate(cfg, _rows([d.initial for d in draws], 3))
     model = kernel.model(cfg.estimator_model())
