@@ -99,6 +99,10 @@ class _Job:
         self.ratios[block.start : block.stop] = start.ratios
         out = _Block([], {})
         no_rec = np.empty((0, 3)), np.empty((0, 3)), np.empty((0, 6))
+        flags = [
+            _flags(labelled=cfg.labelled, updates=self.updates, code=self.kernel.code, record=r)
+            for r in (False, True)
+        ]
         for bi, si in enumerate(block):
             rec = si in self.wanted
             rec_arrays = (
@@ -106,14 +110,11 @@ class _Job:
                 if rec
                 else no_rec
             )
-            flags = _flags(
-                labelled=cfg.labelled, updates=self.updates, code=self.kernel.code, record=rec
-            )
             draws = (start.ratios[bi], ws.normals, ws.uniforms)
-            seed, outs = start.seed(bi, cfg, res.counts[si]), res.of_seed(si, rec_arrays)
+            seed, outs = start.seed(bi, res.counts[si]), res.of_seed(si, rec_arrays)
             loop = step.Loop(
                 self.par,
-                flags,
+                flags[rec],
                 self.world,
                 draws,
                 start.kernels[bi],

@@ -141,27 +141,32 @@ class _Outputs:
 
 
 class _Start(NamedTuple):
-    """A block of seeds' draws, true ratios, initial estimator arrays and first entry blocks and
-    thresholds."""
+    """A block of seeds' draws, true ratios and initial estimator arrays, and the rest of their
+    state laid out for the block at once (a seed's rows are views: :meth:`seed`): true pose and
+    speeds (S, 5), passes (S, M), entry thresholds (S, M), last detections (S, M), first entry
+    blocks (S, ENTRY_BLOCK, M) and their next entries (S, M)."""
 
     draws: list[_SeedDraws]
     ratios: NDArray[np.float64]
     kernels: list[KernelArrays]
-    entries: NDArray[np.float64]
+    dynamics: NDArray[np.float64]
+    passing: NDArray[np.bool_]
     thresholds: NDArray[np.float64]
+    last_detection: NDArray[np.float64]
+    entries: NDArray[np.float64]
+    next_entry: NDArray[np.int64]
 
-    def seed(self, si: int, cfg: EpuckConfig, counts: NDArray[np.int64]) -> tuple[Any, ...]:
+    def seed(self, si: int, counts: NDArray[np.int64]) -> tuple[Any, ...]:
         """The ``seed`` tuple of :class:`~pipeline.sim.epuck.compiled_step.Loop` for seed
         ``si`` of the block, counting into ``counts`` (6,)."""
-        M = cfg.n_markings
         return (
-            np.array([*map(float, cfg.x0), cfg.v0, cfg.w0]),
-            np.zeros(M, dtype=np.bool_),
-            _f64(self.thresholds[si]),
-            np.full(M, -np.inf),
-            _f64(self.entries[si]),
-            np.ones(M, dtype=np.int64),
-            _f64(self.draws[si].next_entries),
+            self.dynamics[si],
+            self.passing[si],
+            self.thresholds[si],
+            self.last_detection[si],
+            self.entries[si],
+            self.next_entry[si],
+            self.draws[si].next_entries,
             counts,
         )
 
@@ -186,8 +191,20 @@ def _start(
     model_row = _f64(model_array(model))
     kernels = [KernelArrays(model_row, _f64(x), _f64(P0), np.zeros(2), work) for x in s0]
     first = np.array([d.first_entries for d in draws]).reshape(S, epuck_config.ENTRY_BLOCK, M)
-    thr0 = cfg.entry_thresholds(first[:, 0]).reshape(S, M)
-    return _Start(draws, ratios, kernels, first, thr0)
+    thr0 = _f64(cfg.entry_thresholds(first[:, 0]).reshape(S, M))
+    dynamics = np.empty((S, 5))
+    dynamics[:] = [*map(float, cfg.x0), cfg.v0, cfg.w0]
+    return _Start(
+        draws,
+        ratios,
+        kernels,
+        dynamics,
+        np.zeros((S, M), dtype=np.bool_),
+        thr0,
+        np.full((S, M), -np.inf),
+        first,
+        np.ones((S, M), dtype=np.int64),
+    )
 
 
 def _world(cfg: EpuckConfig) -> tuple[NDArray[Any], ...]:
