@@ -173,7 +173,8 @@ def _command(loop: Loop, k: int, vc: float, wc: float) -> tuple[float, float, fl
     vl = v - 0.5 * L * w
     vr = v + 0.5 * L * w
     scale = max(1.0, max(abs(vl), abs(vr)) / vmax)
-    vl, vr = vl / scale, vr / scale
+    if scale != 1.0:  # saturated (dividing by 1 changes no bit: skipped off the critical path)
+        vl, vr = vl / scale, vr / scale
     dl, dr = vl * dt, vr * dt
     return dl, dr, 0.5 * (vl + vr), (vr - vl) / L
 
