@@ -21,6 +21,7 @@ from pipeline.estimation import registry
 from pipeline.estimation.kernels import KERNELS
 from pipeline.geometry import Beam
 from pipeline.sim.epuck import config as epuck_config
+from pipeline.sim.epuck import seeding
 from pipeline.sim.epuck.batched import EpuckRun, run_epuck
 from pipeline.sim.epuck.compiled import (
     BLOCK_SEEDS,
@@ -297,13 +298,17 @@ DIGEST_CASES: dict[str, dict[str, Any]] = {
 
 @pytest.mark.parametrize(("case", "condition"), list(DIGESTS))
 def test_the_runs_are_those_of_the_single_threaded_implementation(
-    case: str, condition: str
+    case: str, condition: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    """On 1 and 2 threads, the generators seeded by numpy and by the engine's own run of
+    numpy's hash (:mod:`pipeline.sim.epuck.seeding`, from any number of seeds)."""
     cfg = loop_config(**DIGEST_CASES[case])
     seeds = np.random.SeedSequence(2024).spawn(5)
-    for threads in (1, 2):
-        run = run_epuck_compiled(cfg, seeds, condition, record=(0, 3), threads=threads)
-        assert run_digest(run) == DIGESTS[case, condition], threads
+    for hash_from in (len(seeds) + 1, 1):
+        monkeypatch.setattr(seeding, "HASH_SEEDS", hash_from)
+        for threads in (1, 2):
+            run = run_epuck_compiled(cfg, seeds, condition, record=(0, 3), threads=threads)
+            assert run_digest(run) == DIGESTS[case, condition], (threads, hash_from)
 
 
 @pytest.mark.parametrize("condition", ["beam-updates", "self-calibrating"])
