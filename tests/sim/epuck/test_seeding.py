@@ -10,12 +10,14 @@ from pipeline.sim.epuck.config import substream
 from pipeline.sim.epuck.seeding import HASH_SEEDS, child_states, generator
 
 #: Seed lists that take every path of the hash: spawned children (small keys), a fresh
-#: entropy of 128 bits, a larger pool, entropy 0, a sequence entropy with a key word above
-#: 2³², grandchildren, numpy integers, and mixed entropy lengths in one call.
+#: entropy of 128 bits, a larger pool, an entropy longer than the pool, entropy 0, a sequence
+#: entropy with a key word above 2³², grandchildren, numpy integers, and mixed entropy lengths
+#: in one call.
 CASES = {
     "spawned": np.random.SeedSequence(1).spawn(40),
     "os-entropy": np.random.SeedSequence().spawn(HASH_SEEDS + 3),
     "pool-8": np.random.SeedSequence(2**200 + 5, pool_size=8).spawn(HASH_SEEDS),
+    "long-entropy": np.random.SeedSequence(2**300 + 11).spawn(HASH_SEEDS),
     "zero": [np.random.SeedSequence(0)] * HASH_SEEDS,
     "sequence-entropy": [np.random.SeedSequence([1, 2, 3], spawn_key=(4, 2**40))] * HASH_SEEDS,
     "grandchildren": np.random.SeedSequence(5).spawn(3)[1].spawn(HASH_SEEDS + 1),
