@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 def to_tau(delta: NDArray[np.float64], t0: float, tf: float) -> NDArray[np.float64]:
     """Switching times from durations (rounding of the cumulative sum kept inside [t0, tf])."""
-    tau = np.maximum.accumulate(t0 + np.cumsum(delta)[:-1]) if delta.size > 1 else np.zeros(0)
+    tau = np.maximum.accumulate(t0 + delta.cumsum()[:-1]) if delta.size > 1 else np.zeros(0)
     return np.minimum(np.maximum(tau, t0), tf)  # np.clip, without its dispatch
 
 
@@ -71,8 +71,9 @@ def duration_derivatives(
     g = np.zeros(m)
     Hd = np.zeros((m, m))
     if m > 1:
-        g[:-1] = np.cumsum(grad[::-1])[::-1]
-        Hd[:-1, :-1] = np.cumsum(np.cumsum(hess[::-1, ::-1], axis=0), axis=1)[::-1, ::-1]
+        # the methods rather than np.cumsum (the same accumulation without its dispatch)
+        g[:-1] = grad[::-1].cumsum()[::-1]
+        Hd[:-1, :-1] = hess[::-1, ::-1].cumsum(axis=0).cumsum(axis=1)[::-1, ::-1]
     return DurationDerivatives(g, Hd)
 
 

@@ -136,7 +136,9 @@ class Search:
         g, Hd = duration_derivatives(self.ev.gradient, self.ev.hessian)
         free = ~self.bound & ~self.pinned
         # multipliers of the active bounds: g = μ·1 + λ on the face, λ_i ≥ 0 at bound i
-        mu = float(g[free].mean()) if free.any() else 0.0
+        # the mean as numpy's (its sum divided by the count) without its dispatch
+        n_free = int(np.count_nonzero(free))
+        mu = float(g[free].sum()) / n_free if n_free else 0.0
         lam = np.where(self.bound, g - mu, 0.0)
         release = (self.bound & (lam < -self.tol.gtol)).nonzero()[0]
         Z = face_basis(free)
