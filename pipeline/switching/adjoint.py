@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import sys
 import types
+import uuid
 from typing import Any, NamedTuple
 
 import numba
@@ -265,10 +266,15 @@ def build_cost_kernel(kernel: Any, key: str | None = None) -> Any:
 
     With a ``key`` (a digest of everything the kernel's compiled code depends on, see
     :mod:`pipeline.switching.user_modes`) the result is cached on disk as the built-in kernels
-    are, under a name that carries the key (numba names a cache entry by the function's source
-    file and qualified name, which the rebuilt functions share with the built-in ones); without
-    one it is compiled once per process.
+    are; without one it is compiled once per process.
+
+    Every rebuilt function is named ``NAME_TAG``, TAG the key (or, without one, a token unique
+    to this call). numba names a compiled function's symbol by its module, qualified name and a
+    counter of its process, so the rebuilt functions of two families compiled by two processes
+    in the same order would carry the same symbol, and a process loading both from the cache
+    would run the first one loaded for both; the tag keeps every family's symbols its own.
     """
+    tag = key if key is not None else uuid.uuid4().hex
     names: dict[str, Any] = {**vars(_forward_module), **globals()}
     names["builtin_field"] = kernel
     for module, core in _CORE:
@@ -276,9 +282,9 @@ def build_cost_kernel(kernel: Any, key: str | None = None) -> Any:
             original = getattr(module, name)
             py = original.py_func
             rebuilt = types.FunctionType(py.__code__, names, name)
+            rebuilt.__qualname__ = f"{name}_{tag}"
             options = {k: v for k, v in original.targetoptions.items() if k != "nopython"}
             if key is not None and name == "switching_cost_kernel":
-                rebuilt.__qualname__ = f"{name}_{key}"
                 options["cache"] = True
             names[name] = numba.njit(**options)(rebuilt)
     return names["switching_cost_kernel"]

@@ -20,6 +20,9 @@ compiled functions), the bytes of their source files, and this module's and the 
 sources. An edit of a mode's source file, of a closure value, or of the core starts a fresh entry.
 What the key cannot see, like numba's own cache: a change in a module the mode's functions reach
 only through an object other than a function, compiled function, array or number.
+
+Every function compiled for a family is named with its key (:func:`family_tag`), so that two
+families cached by two processes never share a compiled symbol (:func:`_tagged` says why).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import functools
 import hashlib
 import inspect
 import types
+import uuid
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -258,20 +262,47 @@ class _UserModeCompiler(CompilerBase):
         return [pm]
 
 
-def _jit(fn: Callable[..., Any]) -> Any:
-    """``fn`` compiled by numba (lazily: at the first call of the cost kernel), its array
-    literals built from tuples (:class:`ArrayLiteralsAsTuples`); a compiled function as it is."""
+def family_tag(key: str | None) -> str:
+    """The suffix of the names of a family's compiled functions: its cache key, or a token unique
+    to this call for a family compiled once per process (see :func:`_tagged`)."""
+    return key if key is not None else uuid.uuid4().hex
+
+
+def _tagged(fn: Callable[..., Any], tag: str) -> types.FunctionType:
+    """A copy of ``fn`` (the same code, globals, defaults and closure) named ``QUALNAME_TAG``.
+
+    numba names a compiled function's symbol by its module, qualified name and a counter of
+    the process that compiles it. Two families of modes made by one factory (closures of one
+    ``lambda``), each compiled and cached by its own process, would otherwise carry the same
+    symbols, and a process loading both from the cache would run the first one loaded for both
+    (the kernels of the second family computing the first family's fields)."""
+    if not isinstance(fn, types.FunctionType):
+        raise TypeError(f"not a Python function: {fn!r:.60}")
+    copy = types.FunctionType(
+        fn.__code__, fn.__globals__, fn.__name__, fn.__defaults__, fn.__closure__
+    )
+    copy.__qualname__ = f"{fn.__qualname__}_{tag}"
+    copy.__kwdefaults__ = fn.__kwdefaults__
+    copy.__module__ = fn.__module__
+    return copy
+
+
+def _jit(fn: Callable[..., Any], tag: str) -> Any:
+    """``fn`` compiled by numba (lazily: at the first call of the cost kernel) under its tagged
+    name (:func:`_tagged`), its array literals built from tuples
+    (:class:`ArrayLiteralsAsTuples`); a compiled function as it is."""
     if isinstance(fn, CPUDispatcher):
         return fn
-    return numba.njit(fn, pipeline_class=_UserModeCompiler)
+    if not isinstance(fn, types.FunctionType):
+        return numba.njit(fn, pipeline_class=_UserModeCompiler)
+    return numba.njit(_tagged(fn, tag), pipeline_class=_UserModeCompiler)
 
 
-def _mode_kernel(mode: Mode) -> Any:
+def _mode_kernel(mode: Mode, tag: str) -> Any:
     """One mode's field, Jacobian and second derivative as ``kernel(k, x, order, f, A, H)``
-    (k unused: the signature of :func:`_pick`)."""
-    field, jac, hess = _jit(mode.f), _jit(mode.jac), _jit(mode.hess)
+    (k unused: the signature of :func:`_pick`), its functions named with the family's ``tag``."""
+    field, jac, hess = _jit(mode.f, tag), _jit(mode.jac, tag), _jit(mode.hess, tag)
 
-    @numba.njit(inline="always")
     def kernel(k: int, x: Array, order: int, f: Array, A: Array, H: Array) -> None:
         _vector_into(field(x), f)
         if order >= 1:
@@ -279,7 +310,7 @@ def _mode_kernel(mode: Mode) -> Any:
         if order >= 2:
             _tensor_into(hess(x), H)
 
-    return kernel
+    return numba.njit(inline="always")(_tagged(kernel, tag))
 
 
 #: Families of at most this many modes have their bisection and kernel wrapper inlined where
@@ -292,37 +323,37 @@ INLINE_MODES = 8
 Inline = Literal["never", "always"]
 
 
-def _pick(kernels: Sequence[Any], first: int, inline: Inline = "never") -> Any:
+def _pick(kernels: Sequence[Any], first: int, tag: str, inline: Inline = "never") -> Any:
     """``pick(k, x, order, f, A, H)``: mode k's kernel among ``kernels`` (modes ``first``,
-    ``first + 1``, …), by bisection (depth log₂ m), compiled with numba's ``inline``."""
+    ``first + 1``, …), by bisection (depth log₂ m), compiled with numba's ``inline``, named with
+    the family's ``tag``."""
     if len(kernels) == 1:
         return kernels[0]
     half = len(kernels) // 2
-    low = _pick(kernels[:half], first, inline)
-    high = _pick(kernels[half:], first + half, inline)
+    low = _pick(kernels[:half], first, tag, inline)
+    high = _pick(kernels[half:], first + half, tag, inline)
     split = first + half
 
-    @numba.njit(inline=inline)
     def pick(k: int, x: Array, order: int, f: Array, A: Array, H: Array) -> None:
         if k < split:
             low(k, x, order, f, A, H)
         else:
             high(k, x, order, f, A, H)
 
-    return pick
+    return numba.njit(inline=inline)(_tagged(pick, tag))
 
 
-def python_field(modes: Sequence[Mode]) -> Any:
+def python_field(modes: Sequence[Mode], tag: str) -> Any:
     """The family kernel ``field(p, x, order, f, A, H)`` of the modes' callables, mode k for the
-    parameter row ``(k,)`` (see :mod:`pipeline.switching.kernels` for the signature)."""
+    parameter row ``(k,)`` (see :mod:`pipeline.switching.kernels` for the signature); every
+    compiled function is named with the family's ``tag`` (:func:`family_tag`)."""
     inline: Inline = "always" if len(modes) <= INLINE_MODES else "never"
-    pick = _pick([_mode_kernel(mode) for mode in modes], 0, inline)
+    pick = _pick([_mode_kernel(mode, tag) for mode in modes], 0, tag, inline)
 
-    @numba.njit(inline=inline)
     def field(p: Array, x: Array, order: int, f: Array, A: Array, H: Array) -> None:
         pick(int(p[0]), x, order, f, A, H)
 
-    return field
+    return numba.njit(inline=inline)(_tagged(field, tag))
 
 
 def user_cost_kernel(kernel: Any, parts: Sequence[Any]) -> Any:
@@ -359,7 +390,7 @@ def python_family(modes: tuple[Mode, ...], n: int) -> tuple[Any, Array] | None:
     compare by their callables), so an optimization compiles once."""
     table = np.arange(len(modes), dtype=float).reshape(-1, 1)
     parts = [(mode.f, mode.jac, mode.hess) for mode in modes]
-    kernel = user_cost_kernel(python_field(modes), parts)
+    kernel = user_cost_kernel(python_field(modes, family_tag(cache_key(parts))), parts)
     error = compile_check(kernel, table, n)
     if error is not None:
         warnings.warn(

@@ -243,6 +243,6 @@ def test_array_literals_are_built_from_tuples_where_only_np_array_takes_them() -
 )
 def test_compiled_callables_return_what_python_returns(fn) -> None:  # type: ignore[no-untyped-def]
     x = np.array([0.5, -0.7])
-    got, want = _jit(fn)(x), fn(x)
+    got, want = _jit(fn, "test")(x), fn(x)
     assert got.dtype == want.dtype and got.shape == want.shape
     assert np.array_equal(got, want)
