@@ -125,6 +125,7 @@ class Search:
         self.orient = np.arange(1.0, m + 1.0) - 0.5 * (m + 1.0)
         self.reopened = np.zeros(m, dtype=int)  # releases by the curvature test, per mode
         self.just_reopened = False
+        self.reopening: list[int] = []  # the modes the second-order test last reopened
         self.eager = False
         self.ev = evaluate(self.delta, 2)
         self.initial_cost = self.ev.cost
@@ -193,6 +194,7 @@ class Search:
         self.reopened[reopen[0]] += 1
         self.rad = max(self.rad, 0.1 * self.tol.horizon)
         self.just_reopened = True
+        self.reopening = reopen[0]
         names = " and ".join(str(i) for i in reopen[0])
         self._no_step(record, f"released bound on mode {names} (second-order test)")
         return True
@@ -223,7 +225,8 @@ class Search:
             Z = face_basis(free)
             if Z.shape[1] == 0:
                 continue
-            sub = solve_trust_region(Z.T @ g, Z.T @ Hd @ Z, radius, orient=Z.T @ self.orient)
+            gz, orient = self._reopening_gradient(Z, g, group)
+            sub = solve_trust_region(gz, Z.T @ Hd @ Z, radius, orient=orient)
             p = Z @ sub.p
             if np.any(p[group] <= tol):
                 continue
@@ -235,11 +238,34 @@ class Search:
                 best = (group, pred)
         return best
 
+    def _reopening_gradient(
+        self, Z: NDArray[np.float64], g: NDArray[np.float64], group: list[int]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The reduced gradient and the hard case's orientation of a subproblem on the face
+        ``Z`` with the closed modes ``group`` free (the second-order test's, and the steps after
+        it reopened them).
+
+        ``Z.T @ g`` and the fixed orientation, except where the reduced gradient is below
+        ``gtol``: then the group's multipliers vanish too, g on this face is zero to the
+        tolerance and its direction is rounding, and so would be the sign of a step along
+        negative curvature (which way the optimizer goes from the corner). There g is taken as
+        zero, the model has the step and its opposite alike, and the orientation is the one that
+        opens the group (docs/method/trust-region.md, "Reopening at an indefinite point")."""
+        gz = Z.T @ g
+        if vector_norm(gz) > self.tol.gtol:
+            return gz, Z.T @ self.orient
+        opening = np.zeros(g.size)
+        opening[group] = 1.0
+        return np.zeros_like(gz), Z.T @ opening
+
     def _step(self, face: Face, record: dict[str, Any]) -> str | None:
         """The trust-region step on the face, ratio-tested (or polished), taken or not."""
         tol = self.tol
         T = tol.horizon
-        sub = solve_trust_region(face.gz, face.Hz, self.rad, orient=face.Z.T @ self.orient)
+        gz, orient = face.gz, face.Z.T @ self.orient
+        if self.just_reopened:  # the first step from a corner the second-order test left
+            gz, orient = self._reopening_gradient(face.Z, face.g, self.reopening)
+        sub = solve_trust_region(gz, face.Hz, self.rad, orient=orient)
         p = face.Z @ sub.p
         if not np.isfinite(p).all():  # a failed subproblem: no step, a smaller region
             self.rad *= 0.25

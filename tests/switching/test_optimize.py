@@ -85,6 +85,27 @@ def test_fishing_problem_from_the_published_switching_times() -> None:
     assert np.all(np.diff(r.tau) >= 0)
 
 
+@pytest.mark.parametrize("steps", [20, 40, 60])
+def test_fishing_from_equal_spacing_reaches_the_optimum_on_any_grid(steps: int) -> None:
+    """At 20 to 40 steps the optimizer meets a corner (modes 6 and 7 closed, J = 1.34632) where
+    the gradient on the face with both open is rounding (1e-12); the second-order test and the
+    step after it take it as zero and open both, whatever the rounding (a 1e-12 change of the
+    cost weight here), and go on to the optimum (docs/guide/user-modes.md)."""
+    seq = [0, 1] * 4 + [0]
+    found = []
+    for scale in (1.0, 1.0 + 1e-12):
+        cost = QuadraticTracking.constant(scale * np.eye(2), np.ones(2))
+        problem = SwitchingProblem(fishing_modes(), seq, [0.5, 0.7], 0.0, 12.0, cost)
+        r = optimize_switching_times(problem, np.linspace(0.0, 12.0, 10)[1:-1], steps=steps)
+        assert r.converged
+        assert r.active == ()
+        found.append((r.cost / scale, r.tau))
+    (j, tau), (j_perturbed, tau_perturbed) = found
+    assert FISH_RELAXED - 1e-4 <= j <= 1.3454  # 1.34530 (the corner: 1.34632)
+    assert j_perturbed == pytest.approx(j, rel=1e-10)
+    assert np.abs(tau_perturbed - tau).max() <= 1e-8
+
+
 def test_a_useless_mode_collapses_to_an_exact_active_bound() -> None:
     decay, grow = linear_mode(-np.eye(2)), linear_mode(np.eye(2))
     r = optimize_switching_times(
