@@ -288,6 +288,8 @@ class Search:
         )
         if polishing:
             accepted = actual >= -floor
+            if not accepted:  # the same step would come again: ratio-test the next, inside it
+                self.rad = 0.25 * step_norm
         else:
             self.rad = _updated_radius(self.rad, ratio, step_norm, T)
             accepted = ratio > tol.eta and actual >= 0
