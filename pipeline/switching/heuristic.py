@@ -34,6 +34,11 @@ from .problem import TrackingProblem
 from .sequences import COLLAPSED, ModeDurations, ModeTimes, drop_collapsed, merge_identical
 from .tangent import initial_schedule, other_landmark
 
+#: Relative difference of cost below which two rounds' schedules tie: the earlier stays the best.
+#: A removal round that drops only modes of zero length costs what the round before did, to the
+#: last bits, and which of the two was kept followed those bits.
+COST_TIE = 1e-10
+
 
 class Spent(ABC):
     """Newton iterations and trajectory simulations summed over the parts of a result."""
@@ -192,7 +197,7 @@ def _run_rounds(
         res = run.optimize(seq, dur)
         results.append(res)
         improved = best is None or res.cost < best[0] * (1.0 - opt.min_improvement)
-        if best is None or res.cost < best[0]:
+        if best is None or res.cost < best[0] * (1.0 - COST_TIE):
             best = (res.cost, list(seq), res.durations.copy())
         action, following = _next_schedule(run, seq, res, last_action, improved)
         rounds.append(
