@@ -293,6 +293,12 @@ class OptimizeSpec:
     inner_max_iter: int = documented(
         _HEURISTIC.inner_max_iter, "", "Newton iterations per heuristic round"
     )
+    cut_radius: bool = documented(
+        _HEURISTIC.cut_radius,
+        "",
+        "the heuristic's optimizations shrink the trust radius after a step cut at a closing mode "
+        "(for long horizons of repeated loops, where rounding otherwise steers the path)",
+    )
     bound: bool = documented(
         False,
         "",

@@ -141,6 +141,7 @@ def read_optimize(t: TableReader, *, has_schedule: bool, sim: SimulationSpec) ->
         max_modes=t.integer("max_modes", d.max_modes, low=1),
         min_segment=t.number("min_segment", d.min_segment, nonnegative=True),
         inner_max_iter=t.integer("inner_max_iter", d.inner_max_iter, low=1),
+        cut_radius=t.boolean("cut_radius", d.cut_radius),
         bound=t.boolean("bound", d.bound),
         bound_step=t.number("bound_step", d.bound_step, positive=True, high=sim.duration),
         bound_rtol=t.number("bound_rtol", d.bound_rtol, positive=True, high=1.0),

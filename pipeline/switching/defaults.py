@@ -69,6 +69,11 @@ class HeuristicOptions:
     gtol
         Reduced-gradient tolerance of each round's optimization (J/s): tight, so that a round
         ends at its stationary point and the decisions that follow do not depend on rounding.
+    cut_radius
+        Each round's optimization shrinks its trust radius after a step cut at a closing mode
+        (eq. (N.10a) of docs/method/trust-region.md): a long horizon of repeated loops needs it
+        for a schedule that does not depend on rounding; off, a short horizon keeps the local
+        optimum its wider steps reach.
     min_improvement
         Stop when an insertion round lowers the best cost by less than this fraction (the
         insert/remove cycle has stopped paying); the best schedule seen is returned.
@@ -85,6 +90,7 @@ class HeuristicOptions:
     steps: int = DEFAULT_STEPS
     min_improvement: float = 0.01
     gtol: float = GTOL
+    cut_radius: bool = False
 
 
 __all__ = [

@@ -93,6 +93,7 @@ class _Run:
             steps=opt.steps,
             gtol=opt.gtol,
             ftol=0.0,
+            cut_radius=opt.cut_radius,
         )
 
     def evaluate(self, seq: list[int], tau: NDArray[np.float64]) -> CostEvaluation:

@@ -54,6 +54,7 @@ class Tolerances:
     collapse: float
     eta: float
     horizon: float
+    cut_radius: bool = False
 
 
 class Face(NamedTuple):
@@ -102,6 +103,23 @@ def _updated_radius(rad: float, ratio: float, step_norm: float, T: float) -> flo
     if ratio > 0.75 and step_norm >= 0.99 * rad:
         return min(2.0 * rad, T)
     return rad
+
+
+#: Fraction of the horizon T below which a cut step does not shrink the trust radius.
+CUT_RADIUS_FLOOR = 1e-3
+
+
+def _cut_radius(rad: float, step_norm: float, T: float) -> float:
+    """The trust radius after an accepted step cut at a closing mode (α < 1 in eq. (N.9)): at
+    most twice the step taken, ``‖αp‖`` (not below ``CUT_RADIUS_FLOOR`` × T).
+
+    The model was tried only as far as the cut. Left at its value (T/10 at the start), the
+    radius is far beyond the steps taken, so every subproblem sits near the pole λ = −λ_min of
+    the secular equation and its step follows the eigenvector of λ_min; on a long horizon of
+    repeated loops the low eigenvalues come in near-equal clusters, whose eigenvectors turn with
+    the last bits of H, and the optimizer's path amplified a relative 1e-14 difference of the
+    cost to 1e-3 within 55 steps (docs/method/trust-region.md, "Cut steps")."""
+    return min(rad, max(2.0 * step_norm, CUT_RADIUS_FLOOR * T))
 
 
 class Search:
@@ -296,6 +314,8 @@ class Search:
         event = "polish" if polishing else ""
         if accepted and hit >= 0:
             event = f"mode {hit} collapsed"
+            if tol.cut_radius:
+                self.rad = _cut_radius(self.rad, step_norm, T)
         record.update(accepted=bool(accepted), ratio=float(ratio), step=step_norm, event=event)
         self.history.append(record)
         self.eager = bool(accepted and ratio > 0.75)

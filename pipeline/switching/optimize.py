@@ -107,6 +107,7 @@ def optimize_switching_times(
     radius: float | None = None,
     steps: int = DEFAULT_STEPS,
     eta: float = 1e-4,
+    cut_radius: bool = False,
 ) -> SwitchingResult:
     """Minimize J(τ) (eq. 16, squared) over ordered switching times in ``[t0, tf]``.
 
@@ -141,10 +142,14 @@ def optimize_switching_times(
         Initial trust radius (s); default a tenth of the horizon.
     eta
         Smallest actual/predicted reduction ratio for accepting a step.
+    cut_radius
+        After an accepted step cut at a closing mode, shrink the trust radius to at most twice
+        the step taken (eq. (N.10a) of docs/method/trust-region.md): on long horizons of
+        repeated loops the path otherwise amplifies rounding.
     """
     started = time.perf_counter()
     t0, tf = problem.t0, problem.tf
-    tol = Tolerances(gtol, ftol, polish, collapse, eta, horizon=float(tf - t0))
+    tol = Tolerances(gtol, ftol, polish, collapse, eta, float(tf - t0), cut_radius)
     delta, pinned = _initial_durations(tau0, t0, tf, len(problem.sequence), fixed)
     evaluate = Evaluator(problem, steps)
     search = Search(evaluate, delta, pinned, radius, tol)

@@ -1,5 +1,5 @@
-"""The bound and rounding options of ``[optimize]``: defaults (both off), and a one-line error
-naming the field for each bad value."""
+"""The bound, rounding and cut-radius options of ``[optimize]``: defaults (all off), and a
+one-line error naming the field for each bad value."""
 
 from __future__ import annotations
 
@@ -24,6 +24,17 @@ def test_bound_and_rounding_off_by_default() -> None:
     assert not opt.bound and not opt.rounding
     assert parse({"method": "heuristic", "bound": True}).optimize.bound  # type: ignore[attr-defined]
     assert opt.bound_step == 0.5 and opt.rounding_step == 0.5 and opt.bound_rtol == 1e-3
+
+
+def test_cut_radius_off_by_default_and_reaches_the_heuristic() -> None:
+    from pipeline.planning import heuristic_options
+
+    opt = parse({"method": "heuristic"}).optimize  # type: ignore[attr-defined]
+    assert not opt.cut_radius and not heuristic_options(opt).cut_radius
+    opt = parse({"method": "heuristic", "cut_radius": True}).optimize  # type: ignore[attr-defined]
+    assert opt.cut_radius and heuristic_options(opt).cut_radius
+    with pytest.raises(InputError, match=r"optimize\.cut_radius"):
+        parse({"cut_radius": "yes"})
 
 
 @pytest.mark.parametrize(

@@ -28,7 +28,7 @@ from ..conftest import SCENARIOS
 
 REFERENCE_SCHEDULES = SCENARIOS.parent / "results" / "reference" / "schedules"
 
-#: Largest difference of switching times (s) allowed (measured: 2e-12 on fig6, 3e-11 on fig7).
+#: Largest difference of switching times (s) allowed (measured: 7e-11 on fig6, 2e-12 on fig7).
 TIME_TOL = 1e-9
 
 
@@ -60,17 +60,8 @@ def assert_same(name: str, a: dict[str, object], b: dict[str, object]) -> None:
     assert float(b["cost"]) == pytest.approx(float(a["cost"]), rel=1e-8)  # type: ignore[arg-type]
 
 
-#: fig7 over a dozen loops (720 s, 405 modes) is not rounding-stable: a 1e-12 change of its
-#: initial state or another BLAS kernel gives a different mode sequence (measured: two more
-#: modes, the first difference at mode 39), so its planning check can fail on another machine.
-#: A known defect of the heuristic on long horizons, kept visible here until it is fixed.
-FIG7_UNSTABLE = pytest.mark.xfail(
-    strict=True, reason="the 720 s fig7 heuristic schedule changes under 1e-12 rounding"
-)
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["fig6", pytest.param("fig7", marks=FIG7_UNSTABLE)])
+@pytest.mark.parametrize("name", ["fig6", "fig7"])
 def test_heuristic_survives_rounding(name: str) -> None:
     reference = json.loads((REFERENCE_SCHEDULES / f"{name}.json").read_text())
     code = (

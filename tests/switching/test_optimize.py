@@ -117,6 +117,28 @@ def test_a_useless_mode_collapses_to_an_exact_active_bound() -> None:
     assert any("collapsed" in h.get("event", "") for h in r.history)
 
 
+def test_the_trust_radius_after_a_cut_step_is_at_most_twice_the_step() -> None:
+    """Eq. (N.10a): the model was tried only as far as the cut, and a radius left far beyond the
+    steps taken makes every step follow the lowest eigenvectors (docs/method/trust-region.md)."""
+    decay, grow = linear_mode(-np.eye(2)), linear_mode(np.eye(2))
+    seq = [0, 1, 0, 1, 0]  # the growing modes are useless: both collapse, each cutting a step
+    T = 2.0
+    r = optimize_switching_times(
+        SwitchingProblem([decay, grow], seq, [1, 0.5], 0.0, T, ZERO),
+        [0.3, 0.8, 1.2, 1.7],
+        cut_radius=True,
+    )
+    assert r.converged and r.active == (1, 3)
+    cut = [
+        (h, after)
+        for h, after in itertools.pairwise(r.history)
+        if h["accepted"] and h["event"].endswith("collapsed")
+    ]
+    assert any(2.0 * h["step"] < h["radius"] for h, _ in cut)  # a cut well inside the region
+    for h, after in cut:
+        assert after["radius"] <= max(2.0 * h["step"], 1e-3 * T)
+
+
 def test_a_collapsed_mode_is_released_when_it_pays() -> None:
     decay, grow = linear_mode(-np.eye(2)), linear_mode(np.eye(2))
     # start with the decaying mode collapsed: reopening it lowers the cost
