@@ -127,8 +127,8 @@ def _insert_modes(
     run: _Run, seq: list[int], dur: NDArray[np.float64], tau: NDArray[np.float64]
 ) -> tuple[ModeDurations, int] | None:
     """The schedule with the other landmark inserted in the middle third of every mode whose
-    segment cost exceeds the threshold (costliest first, up to ``max_modes``), and how many
-    were inserted, or None if none was."""
+    segment cost exceeds the threshold (in time order while the schedule stays within
+    ``max_modes``), and how many were inserted, or None if none was."""
     opt, problem = run.opt, run.problem
     lm, t, xd = problem.landmarks, problem.desired_t, problem.desired_x
     ev = run.evaluate(seq, tau)
