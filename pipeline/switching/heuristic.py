@@ -34,6 +34,11 @@ from .problem import TrackingProblem
 from .sequences import COLLAPSED, ModeDurations, ModeTimes, drop_collapsed, merge_identical
 from .tangent import initial_schedule, other_landmark
 
+#: Relative difference of cost below which two rounds' schedules tie: the earlier stays the best.
+#: A removal round that drops only modes of zero length costs what the round before did, to the
+#: last bits, and which of the two was kept followed those bits.
+COST_TIE = 1e-10
+
 
 class Spent(ABC):
     """Newton iterations and trajectory simulations summed over the parts of a result."""
@@ -88,6 +93,7 @@ class _Run:
             steps=opt.steps,
             gtol=opt.gtol,
             ftol=0.0,
+            cut_radius=opt.cut_radius,
         )
 
     def evaluate(self, seq: list[int], tau: NDArray[np.float64]) -> CostEvaluation:
@@ -121,8 +127,8 @@ def _insert_modes(
     run: _Run, seq: list[int], dur: NDArray[np.float64], tau: NDArray[np.float64]
 ) -> tuple[ModeDurations, int] | None:
     """The schedule with the other landmark inserted in the middle third of every mode whose
-    segment cost exceeds the threshold (costliest first, up to ``max_modes``), and how many
-    were inserted, or None if none was."""
+    segment cost exceeds the threshold (in time order while the schedule stays within
+    ``max_modes``), and how many were inserted, or None if none was."""
     opt, problem = run.opt, run.problem
     lm, t, xd = problem.landmarks, problem.desired_t, problem.desired_x
     ev = run.evaluate(seq, tau)
@@ -192,7 +198,7 @@ def _run_rounds(
         res = run.optimize(seq, dur)
         results.append(res)
         improved = best is None or res.cost < best[0] * (1.0 - opt.min_improvement)
-        if best is None or res.cost < best[0]:
+        if best is None or res.cost < best[0] * (1.0 - COST_TIE):
             best = (res.cost, list(seq), res.durations.copy())
         action, following = _next_schedule(run, seq, res, last_action, improved)
         rounds.append(

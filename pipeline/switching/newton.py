@@ -54,6 +54,7 @@ class Tolerances:
     collapse: float
     eta: float
     horizon: float
+    cut_radius: bool = False
 
 
 class Face(NamedTuple):
@@ -104,6 +105,23 @@ def _updated_radius(rad: float, ratio: float, step_norm: float, T: float) -> flo
     return rad
 
 
+#: Fraction of the horizon T below which a cut step does not shrink the trust radius.
+CUT_RADIUS_FLOOR = 1e-3
+
+
+def _cut_radius(rad: float, step_norm: float, T: float) -> float:
+    """The trust radius after an accepted step cut at a closing mode (α < 1 in eq. (N.9)): at
+    most twice the step taken, ``‖αp‖`` (not below ``CUT_RADIUS_FLOOR`` × T).
+
+    The model was tried only as far as the cut. Left at its value (T/10 at the start), the
+    radius is far beyond the steps taken, so every subproblem sits near the pole λ = −λ_min of
+    the secular equation and its step follows the eigenvector of λ_min; on a long horizon of
+    repeated loops the low eigenvalues come in near-equal clusters, whose eigenvectors turn with
+    the last bits of H, and the optimizer's path amplified a relative 1e-14 difference of the
+    cost to 1e-3 within 55 steps (docs/method/trust-region.md, "Cut steps")."""
+    return min(rad, max(2.0 * step_norm, CUT_RADIUS_FLOOR * T))
+
+
 class Search:
     """The state of one optimization: durations, active bounds, trust radius, last evaluation,
     history. :meth:`iterate` takes one iteration."""
@@ -125,6 +143,7 @@ class Search:
         self.orient = np.arange(1.0, m + 1.0) - 0.5 * (m + 1.0)
         self.reopened = np.zeros(m, dtype=int)  # releases by the curvature test, per mode
         self.just_reopened = False
+        self.reopening: list[int] = []  # the modes the second-order test last reopened
         self.eager = False
         self.ev = evaluate(self.delta, 2)
         self.initial_cost = self.ev.cost
@@ -195,6 +214,7 @@ class Search:
         self.reopened[reopen[0]] += 1
         self.rad = max(self.rad, 0.1 * self.tol.horizon)
         self.just_reopened = True
+        self.reopening = reopen[0]
         names = " and ".join(str(i) for i in reopen[0])
         self._no_step(record, f"released bound on mode {names} (second-order test)")
         return True
@@ -225,7 +245,8 @@ class Search:
             Z = face_basis(free)
             if Z.shape[1] == 0:
                 continue
-            sub = solve_trust_region(Z.T @ g, Z.T @ Hd @ Z, radius, orient=Z.T @ self.orient)
+            gz, orient = self._reopening_gradient(Z, g, group)
+            sub = solve_trust_region(gz, Z.T @ Hd @ Z, radius, orient=orient)
             p = Z @ sub.p
             if np.any(p[group] <= tol):
                 continue
@@ -237,11 +258,34 @@ class Search:
                 best = (group, pred)
         return best
 
+    def _reopening_gradient(
+        self, Z: NDArray[np.float64], g: NDArray[np.float64], group: list[int]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The reduced gradient and the hard case's orientation of a subproblem on the face
+        ``Z`` with the closed modes ``group`` free (the second-order test's, and the steps after
+        it reopened them).
+
+        ``Z.T @ g`` and the fixed orientation, except where the reduced gradient is below
+        ``gtol``: then the group's multipliers vanish too, g on this face is zero to the
+        tolerance and its direction is rounding, and so would be the sign of a step along
+        negative curvature (which way the optimizer goes from the corner). There g is taken as
+        zero, the model has the step and its opposite alike, and the orientation is the one that
+        opens the group (docs/method/trust-region.md, "Reopening at an indefinite point")."""
+        gz = Z.T @ g
+        if vector_norm(gz) > self.tol.gtol:
+            return gz, Z.T @ self.orient
+        opening = np.zeros(g.size)
+        opening[group] = 1.0
+        return np.zeros_like(gz), Z.T @ opening
+
     def _step(self, face: Face, record: dict[str, Any]) -> str | None:
         """The trust-region step on the face, ratio-tested (or polished), taken or not."""
         tol = self.tol
         T = tol.horizon
-        sub = solve_trust_region(face.gz, face.Hz, self.rad, orient=face.Z.T @ self.orient)
+        gz, orient = face.gz, face.Z.T @ self.orient
+        if self.just_reopened:  # the first step from a corner the second-order test left
+            gz, orient = self._reopening_gradient(face.Z, face.g, self.reopening)
+        sub = solve_trust_region(gz, face.Hz, self.rad, orient=orient)
         p = face.Z @ sub.p
         if not np.isfinite(p).all():  # a failed subproblem: no step, a smaller region
             self.rad *= 0.25
@@ -264,12 +308,16 @@ class Search:
         )
         if polishing:
             accepted = actual >= -floor
+            if not accepted:  # the same step would come again: ratio-test the next, inside it
+                self.rad = 0.25 * step_norm
         else:
             self.rad = _updated_radius(self.rad, ratio, step_norm, T)
             accepted = ratio > tol.eta and actual >= 0
         event = "polish" if polishing else ""
         if accepted and hit >= 0:
             event = f"mode {hit} collapsed"
+            if tol.cut_radius:
+                self.rad = _cut_radius(self.rad, step_norm, T)
         record.update(accepted=bool(accepted), ratio=float(ratio), step=step_norm, event=event)
         self.history.append(record)
         self.eager = bool(accepted and ratio > 0.75)
