@@ -12,6 +12,7 @@ import pandas as pd
 
 from ..errors import InputError
 from ..sim.epuck.config import EpuckConfig
+from .error import ErrorObjective, misspecified
 from .layouts import Layout, LayoutSpace
 from .nominal import NominalPath, nominal_path
 from .objective import LayoutObjective, expected_covariance_stepwise
@@ -115,13 +116,14 @@ def run_design(
     echo: Callable[[str], None] | None = None,
 ) -> Design:
     """Design ``space.markings`` markings for ``cfg``'s planned path once per filter of
-    ``filters``, each with that filter's own objective (:class:`LayoutObjective` of the
-    filter: the same code, another registry entry), then validate every designed layout with
-    every filter (see the module docstrings of :mod:`pipeline.design`)."""
+    ``filters``, each with that filter's own objective (:func:`layout_objective`: the error
+    covariance of a pose-only filter, the covariance of one whose state holds the ratios), then
+    validate every designed layout with every filter, each layout's ``objective_m`` that
+    filter's objective (see the module docstrings of :mod:`pipeline.design`)."""
     say = echo or (lambda _m: None)
     path = nominal_path(cfg)
     conditions = validated_filters(filters, validation)
-    objectives = {c: LayoutObjective(cfg, path, c) for c in dict.fromkeys([*filters, *conditions])}
+    objectives = {c: layout_objective(cfg, path, c) for c in dict.fromkeys([*filters, *conditions])}
     searches: dict[str, SearchResult] = {}
     for f in filters:
         searches[f] = chained_search(objectives[f].scores, space, search, scenario_layout, progress)
@@ -173,6 +175,19 @@ def run_design(
     )
     series = series[["filter", *[c for c in series.columns if c != "filter"]]]
     return Design(searches, runs, summary, paired, ranking, series, path)
+
+
+def layout_objective(
+    cfg: EpuckConfig, path: NominalPath, condition: str
+) -> LayoutObjective | ErrorObjective:
+    """The objective a layout is designed and ranked by for the filter ``condition``: its
+    error covariance (:class:`ErrorObjective`) for a pose-only filter, whose covariance is a
+    belief under the robots' unmodelled ratios; its own covariance
+    (:class:`LayoutObjective`) for a filter whose state holds them (eqs. (G.1), (G.6)-(G.7) of
+    docs/method/layout-design.md)."""
+    if misspecified(condition):
+        return ErrorObjective(cfg, path, condition)
+    return LayoutObjective(cfg, path, condition)
 
 
 def chained_search(

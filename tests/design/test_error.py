@@ -1,21 +1,24 @@
 """The pose-only filter's error-covariance objective: closed form against the stepwise
 recursion, equal to the filter's own covariance when its model is the world's, the Joseph
-update with the filter's gain against the batched Kalman update."""
+update with the filter's gain against the batched Kalman update, and which filters it scores."""
 
 from __future__ import annotations
 
 import dataclasses
 
 import numpy as np
+import pytest
 
 from pipeline.design.error import (
     ErrorObjective,
     error_update,
     expected_error_stepwise,
     filter_gain,
+    misspecified,
 )
 from pipeline.design.nominal import NominalPath, nominal_path
 from pipeline.design.objective import LayoutObjective
+from pipeline.design.plan import layout_objective
 from pipeline.estimation.batched import kalman_update
 from pipeline.sim.epuck.config import EpuckConfig
 
@@ -100,3 +103,19 @@ def test_the_update_leaves_the_ratios_and_scales_their_correlation() -> None:
     np.testing.assert_allclose(out[:, 3:, 3:], C[:, 3:, 3:], atol=1e-12)
     IKH = np.eye(3)[None] - K[:, :, None] * H[:, None, :]
     np.testing.assert_allclose(out[:, :3, 3:], IKH @ C[:, :3, 3:], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("condition", "expected"),
+    [("beam-updates", True), ("self-calibrating", False), ("odometry-only", False)],
+)
+def test_which_filters_are_scored_by_their_error(
+    short_run: tuple[EpuckConfig, NominalPath], condition: str, expected: bool
+) -> None:
+    assert misspecified(condition) is expected
+    if condition == "odometry-only":
+        with pytest.raises(ValueError, match="does not use detections"):
+            layout_objective(*short_run, condition)
+        return
+    obj = layout_objective(*short_run, condition)
+    assert isinstance(obj, ErrorObjective) is expected
