@@ -33,8 +33,9 @@ pose-only ``beam-updates`` (3 states, its heading random walk) and for ``self-ca
 Grazing is decided by that filter's own heading variance before the crossing, so a filter with
 a large heading random walk (fig7's q_θ = 0.3 rad²/m) has more crossings whose side it cannot
 tell, each a weak update. For a filter whose model is not the world's (the pose-only filter on
-robots with ratio errors) the covariance is the filter's belief, not its error's: see
-docs/method/layout-design.md.
+robots with ratio errors) the covariance is the filter's belief, not its error's; such a
+filter is designed for by its error covariance (:mod:`pipeline.design.error`), which runs this
+class for the filter's gains.
 
 Many layouts are scored in one pass: the batch dimension of the estimator is the layout, and
 all layouts' markings are sensed together along the one path.
