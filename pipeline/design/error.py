@@ -30,6 +30,7 @@ closed form of :class:`~.objective.LayoutObjective` serves both; a layout costs 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -205,17 +206,29 @@ def _unpack(v: Array, obj: LayoutObjective) -> Array:
     return P
 
 
+class ErrorSeries(NamedTuple):
+    """The error and belief of a pose-only filter along the path for L layouts, at every step
+    boundary, (L, N + 1) each: ``error_trace`` ``tr C_xy`` (m²) and ``error_heading``
+    ``C_θθ`` (rad²) of the error covariance (G.6)-(G.7), ``belief_trace`` ``tr P_xy`` (m²) of
+    the filter's own covariance."""
+
+    error_trace: Array
+    error_heading: Array
+    belief_trace: Array
+
+
 def expected_error_stepwise(
     cfg: EpuckConfig,
     path: NominalPath,
     layouts: Sequence[Layout],
     condition: str,
     world: str = WORLD_MODEL,
-) -> tuple[Array, Array]:
-    """The position traces ``tr C_xy`` of the error and ``tr P_xy`` of the filter (m²) at every
-    boundary, (L, N + 1) each, step by step: both registered filters predict every step and
-    each crossing (:meth:`ErrorObjective.crossings`) updates them, eqs. (G.6)-(G.7). The
-    reference :class:`ErrorObjective` is held equal to."""
+) -> ErrorSeries:
+    """The error and the belief of the pose-only filter ``condition`` along ``path`` for each
+    of ``layouts``, step by step: both registered filters predict every step and each crossing
+    (:meth:`ErrorObjective.crossings`) updates them, eqs. (G.6)-(G.7). The reference
+    :class:`ErrorObjective` is held equal to, and the source of the series the design's
+    figures show."""
     obj = ErrorObjective(cfg, path, condition, world)
     L, N = len(layouts), cfg.n_steps
     crs = [obj.crossings(lay) for lay in layouts]
@@ -223,7 +236,7 @@ def expected_error_stepwise(
     _, p0 = initial_estimate(cfg, np.zeros((1, 3)))
     filt = estimator(condition).batched(model, np.tile(path.pose[0], (L, 1)), p0)
     true = estimator(world).batched(model, np.tile(path.pose[0], (L, 1)), p0)
-    err, bel = np.empty((L, N + 1)), np.empty((L, N + 1))
+    err, head, bel = np.empty((L, N + 1)), np.empty((L, N + 1)), np.empty((L, N + 1))
     r_sensor = cfg.sensor_sigma**2
     offsets = cfg.params.sensor_offsets()
     dl, dr = np.empty(L), np.empty(L)
@@ -231,6 +244,7 @@ def expected_error_stepwise(
     def log(j: int) -> None:
         C, P = true.covariance, filt.covariance
         err[:, j] = C[:, 0, 0] + C[:, 1, 1]
+        head[:, j] = C[:, 2, 2]
         bel[:, j] = P[:, 0, 0] + P[:, 1, 1]
 
     log(0)
@@ -259,4 +273,4 @@ def expected_error_stepwise(
                 true.set_covariance(C)
                 filt.update(idx, m.h, m.h, m.H, R)
         log(k + 1)
-    return err, bel
+    return ErrorSeries(err, head, bel)

@@ -12,7 +12,7 @@ import pandas as pd
 
 from ..errors import InputError
 from ..sim.epuck.config import EpuckConfig
-from .error import ErrorObjective, misspecified
+from .error import ErrorObjective, expected_error_stepwise, misspecified
 from .layouts import Layout, LayoutSpace
 from .nominal import NominalPath, nominal_path
 from .objective import LayoutObjective, expected_covariance_stepwise
@@ -80,9 +80,11 @@ class Design:
         objective-vs-Monte-Carlo rank correlation per filter
         (:mod:`pipeline.design.validation`).
     series
-        Each design filter's expected position σ (``sqrt(tr P_xy)``, m) along the path for the
-        layout designed for it and the scenario's (columns ``filter``, ``t``, ``layout``,
-        ``position_sigma_m``, ``heading_sigma_rad``).
+        Each design filter's expected position σ (m) along the path for the layout designed
+        for it and the scenario's: of its error for a pose-only filter (``sqrt(tr C_xy)``), of
+        its covariance otherwise (``sqrt(tr P_xy)``) (columns ``filter``, ``t``, ``layout``,
+        ``position_sigma_m``, ``heading_sigma_rad``, and ``belief_sigma_m``, the filter's own
+        ``sqrt(tr P_xy)``).
     path
         The nominal path.
     """
@@ -238,16 +240,25 @@ def chained_search(
 def _series(
     cfg: EpuckConfig, path: NominalPath, condition: str, layouts: Sequence[tuple[str, Layout]]
 ) -> pd.DataFrame:
-    """The expected σ along the path of ``layouts`` (every 10th step)."""
-    ec = expected_covariance_stepwise(cfg, path, [lay for _, lay in layouts], condition)
+    """The expected σ along the path of ``layouts`` (every 10th step): of the error for a
+    pose-only filter (its objective, eqs. (G.6)-(G.7)), of the filter's covariance otherwise;
+    ``belief_sigma_m`` is the filter's own position σ either way."""
+    lays = [lay for _, lay in layouts]
+    if misspecified(condition):
+        es = expected_error_stepwise(cfg, path, lays, condition)
+        trace, heading, belief = es.error_trace, es.error_heading, es.belief_trace
+    else:
+        ec = expected_covariance_stepwise(cfg, path, lays, condition)
+        trace, heading, belief = ec.position_trace, ec.heading_variance, ec.position_trace
     every = slice(None, None, 10)
     parts = [
         pd.DataFrame(
             {
-                "t": ec.t[every],
+                "t": path.t[every],
                 "layout": label,
-                "position_sigma_m": np.sqrt(ec.position_trace[i][every]),
-                "heading_sigma_rad": np.sqrt(ec.heading_variance[i][every]),
+                "position_sigma_m": np.sqrt(trace[i][every]),
+                "heading_sigma_rad": np.sqrt(heading[i][every]),
+                "belief_sigma_m": np.sqrt(belief[i][every]),
             }
         )
         for i, (label, _) in enumerate(layouts)

@@ -34,7 +34,9 @@ def test_closed_form_equals_the_stepwise_recursion(
 ) -> None:
     cfg, path = short_run
     layouts = some_layouts(cfg)
-    err, bel = expected_error_stepwise(cfg, path, layouts, "beam-updates")
+    series = expected_error_stepwise(cfg, path, layouts, "beam-updates")
+    err, bel = series.error_trace, series.belief_trace
+    assert np.all(series.error_heading > 0)
     fast = ErrorObjective(cfg, path, "beam-updates").evaluate_many(layouts)
     assert max(s.updates for s in fast) > 0
     np.testing.assert_allclose([s.score for s in fast], _time_mean(err, path.t), rtol=1e-9)
@@ -119,3 +121,22 @@ def test_which_filters_are_scored_by_their_error(
         return
     obj = layout_objective(*short_run, condition)
     assert isinstance(obj, ErrorObjective) is expected
+
+
+def test_the_design_series_of_a_pose_only_filter_is_its_error(
+    short_run: tuple[EpuckConfig, NominalPath],
+) -> None:
+    """The design's σ series shows each filter's objective: the error's σ for the pose-only
+    filter beside its belief, the covariance's for the self-calibrating filter (both columns)."""
+    from pipeline.design.plan import _series
+
+    cfg, path = short_run
+    lays = [("a", some_layouts(cfg)[0]), ("b", some_layouts(cfg)[1])]
+    pose = _series(cfg, path, "beam-updates", lays)
+    es = expected_error_stepwise(cfg, path, [lay for _, lay in lays], "beam-updates")
+    got = pose[pose["layout"] == "b"]
+    np.testing.assert_allclose(got["position_sigma_m"], np.sqrt(es.error_trace[1][::10]))
+    np.testing.assert_allclose(got["belief_sigma_m"], np.sqrt(es.belief_trace[1][::10]))
+    assert np.any(np.abs(got["position_sigma_m"] - got["belief_sigma_m"]) > 1e-4)
+    cal = _series(cfg, path, "self-calibrating", lays)
+    np.testing.assert_array_equal(cal["position_sigma_m"], cal["belief_sigma_m"])
