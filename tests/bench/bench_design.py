@@ -1,8 +1,9 @@
 """Layout-design objective cost (``make bench``): milliseconds per layout of the closed form
 (:class:`~pipeline.design.objective.LayoutObjective`, batches of 1 and of a CMA-ES generation)
 against the stepwise recursion through the engines' sensing, on fig6's whole planned path, for
-both filters; and the one-off cost of reading the prediction's affine map. Writes
-results/bench/design_objective.csv."""
+both filters, and of the pose-only filter's error covariance
+(:class:`~pipeline.design.error.ErrorObjective`, objective ``error``); and the one-off cost of
+reading the predictions' affine maps. Writes results/bench/design_objective.csv."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pipeline.design.error import ErrorObjective, expected_error_stepwise
 from pipeline.design.layouts import Box, Layout, LayoutSpace
 from pipeline.design.nominal import nominal_path
 from pipeline.design.objective import LayoutObjective, expected_covariance_stepwise
@@ -37,9 +39,18 @@ def test_bench_design_objective() -> None:
     rng = np.random.default_rng(0)
     layouts: list[Layout] = [space.decode(rng.random(space.dimension)) for _ in range(GENERATION)]
     rows = []
-    for cond in ("beam-updates", "self-calibrating"):
+    kinds = [
+        ("beam-updates", "covariance"),
+        ("self-calibrating", "covariance"),
+        ("beam-updates", "error"),
+    ]
+    for cond, kind in kinds:
         t0 = time.perf_counter()
-        obj = LayoutObjective(cfg, path, cond)
+        obj = (
+            LayoutObjective(cfg, path, cond)
+            if kind == "covariance"
+            else ErrorObjective(cfg, path, cond)
+        )
         setup = time.perf_counter() - t0
         t0 = time.perf_counter()
         for lay in layouts:
@@ -49,11 +60,15 @@ def test_bench_design_objective() -> None:
         obj.evaluate_many(layouts)
         batch = (time.perf_counter() - t0) / len(layouts)
         t0 = time.perf_counter()
-        expected_covariance_stepwise(cfg, path, layouts[:3], cond)
+        if kind == "covariance":
+            expected_covariance_stepwise(cfg, path, layouts[:3], cond)
+        else:
+            expected_error_stepwise(cfg, path, layouts[:3], cond)
         stepwise = (time.perf_counter() - t0) / 3
         rows.append(
             {
                 "condition": cond,
+                "objective": kind,
                 "steps": cfg.n_steps,
                 "affine_map_s": setup,
                 "closed_form_ms": 1000 * one,
