@@ -125,7 +125,8 @@ def design(
 
     For each filter designed for (default: the tuned pose-only beam-updates and the
     self-calibrating filter), minimizes that filter's expected RMS position error along the
-    path (its covariance propagated without sampling) with CMA-ES, and validates every designed
+    path (without sampling: the self-calibrating filter's covariance, the pose-only filter's
+    error covariance under the robots' ratio errors) with CMA-ES, and validates every designed
     layout with every filter by Monte Carlo against the scenario's layout and random ones on
     robots drawn from the prior.
     Writes results/design/NAME/KEY/ (layout-FILTER.toml to paste into a scenario, tables,

@@ -27,8 +27,10 @@ class DesignRequest:
         ``line`` or ``segment``.
     filters
         The filters a layout is designed for (registry names that use detections): one search
-        per filter, each minimizing that filter's own expected covariance; every designed layout
-        is validated with every filter (:class:`~pipeline.design.plan.ValidationOptions`).
+        per filter, each minimizing that filter's objective (its expected covariance, or for a
+        pose-only filter its error's: :func:`~pipeline.design.plan.layout_objective`); every
+        designed layout is validated with every filter
+        (:class:`~pipeline.design.plan.ValidationOptions`).
     floor
         The floor's bounds (m; None: the planned path's and landmarks' bounding box with
         :data:`FLOOR_MARGIN`).
