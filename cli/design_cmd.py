@@ -106,6 +106,18 @@ def design(
         int | None, typer.Option("--generations", help="Generations per run.")
     ] = None,
     seed: Annotated[int | None, typer.Option("--seed", help="Root seed of the search.")] = None,
+    objective: Annotated[
+        str | None,
+        typer.Option(
+            "--objective",
+            help="linear (the linearized score) or sampled (then the Monte Carlo RMS on design "
+            "robots).",
+        ),
+    ] = None,
+    design_robots: Annotated[
+        int | None,
+        typer.Option("--design-robots", help="Design robots of the sampled objective."),
+    ] = None,
     validate_seeds: Annotated[
         int | None, typer.Option("--validate-seeds", help="Robots of the validation.")
     ] = None,
@@ -173,7 +185,13 @@ def design(
         changes["min_angle_deg"] = min_angle
     if directions is not None:
         changes["directions_deg"] = tuple(float(d) for d in directions.split(","))
-    search = {"restarts": restarts, "generations": generations, "seed": seed}
+    search = {
+        "restarts": restarts,
+        "generations": generations,
+        "seed": seed,
+        "objective": objective,
+        "robots": design_robots,
+    }
     search = {k: v for k, v in search.items() if v is not None}
     if search:
         changes["search"] = dataclasses.replace(req.search, **search)  # type: ignore[arg-type]

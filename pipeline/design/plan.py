@@ -16,6 +16,7 @@ from .error import ErrorObjective, expected_error_stepwise, misspecified
 from .layouts import Layout, LayoutSpace
 from .nominal import NominalPath, nominal_path
 from .objective import LayoutObjective, expected_covariance_stepwise
+from .sampled import SampledObjective
 from .search import (
     Progress,
     SearchOptions,
@@ -87,6 +88,10 @@ class Design:
         ``sqrt(tr P_xy)``).
     path
         The nominal path.
+    sampled
+        Per filter designed for by the sampled objective, that objective (m, the Monte Carlo
+        RMS on the design robots) for the designed layout and the scenario's (None: it has not
+        K lines); empty for a design by the linear objective.
     """
 
     searches: dict[str, SearchResult]
@@ -96,6 +101,7 @@ class Design:
     ranking: pd.DataFrame
     series: pd.DataFrame
     path: NominalPath
+    sampled: dict[str, tuple[float, float | None]] = dataclasses.field(default_factory=dict)
 
 
 def validated_filters(filters: Sequence[str], validation: ValidationOptions) -> tuple[str, ...]:
@@ -127,10 +133,24 @@ def run_design(
     conditions = validated_filters(filters, validation)
     objectives = {c: layout_objective(cfg, path, c) for c in dict.fromkeys([*filters, *conditions])}
     searches: dict[str, SearchResult] = {}
+    sampled: dict[str, tuple[float, float | None]] = {}
     for f in filters:
-        searches[f] = chained_search(objectives[f].scores, space, search, scenario_layout, progress)
-        res = searches[f]
+        res = chained_search(objectives[f].scores, space, search, scenario_layout, progress)
         say(f"design for {f}: best {res.score * 1000:.2f} mm after {res.evaluations} evaluations")
+        if search.objective == "sampled":
+            obj = SampledObjective(
+                cfg, f, robots=search.robots, seed=search.seed, scenario=scenario
+            )
+            res = sampled_search(obj, space, search, res, scenario_layout, progress)
+            own_mc = None
+            if scenario_layout is not None and scenario_layout.lines.shape[0] == space.markings:
+                own_mc = float(obj.scores([scenario_layout])[0])
+            sampled[f] = (res.score, own_mc)
+            say(
+                f"design for {f}: sampled best {res.score * 1000:.2f} mm on "
+                f"{search.robots} design robots after {res.evaluations} evaluations"
+            )
+        searches[f] = res
     rng = np.random.default_rng(np.random.SeedSequence(validation.seed, spawn_key=(1,)))
     layouts: list[tuple[str, Layout, str]] = [
         (designed_label(f), res.layout, f) for f, res in searches.items()
@@ -176,7 +196,40 @@ def run_design(
         ignore_index=True,
     )
     series = series[["filter", *[c for c in series.columns if c != "filter"]]]
-    return Design(searches, runs, summary, paired, ranking, series, path)
+    return Design(searches, runs, summary, paired, ranking, series, path, sampled)
+
+
+def sampled_search(
+    objective: SampledObjective,
+    space: LayoutSpace,
+    options: SearchOptions,
+    linear: SearchResult,
+    scenario_layout: Layout | None,
+    progress: Progress | None,
+) -> SearchResult:
+    """The second stage of a design by the sampled objective: CMA-ES on ``objective`` (the
+    filter's Monte Carlo RMS on the design robots, m) for ``space.markings`` markings, with
+    ``options``' restarts and generations, started from the linear search's best layout
+    (``linear``) and from the scenario's layout when it has as many lines; both are candidates
+    themselves, so the result is never worse on the design robots than either. The history is
+    the linear search's (``objective`` ``linear``) then this one's (``sampled``); the
+    evaluations are both searches'."""
+    starts = [linear.u]
+    if scenario_layout is not None:
+        own = encode_lines(space, scenario_layout.lines)
+        if own is not None:
+            starts.append(own)
+    res = search_layout(space, objective.scores, options, starts=starts, progress=progress)
+    history = pd.concat(
+        [
+            linear.history.assign(objective="linear"),
+            res.history.assign(markings=space.markings, objective="sampled"),
+        ],
+        ignore_index=True,
+    )
+    return dataclasses.replace(
+        res, history=history, evaluations=linear.evaluations + res.evaluations
+    )
 
 
 def layout_objective(

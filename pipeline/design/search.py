@@ -31,6 +31,9 @@ from .layouts import Layout, LayoutSpace
 
 Array = NDArray[np.float64]
 
+#: The objectives a search may minimize (:class:`SearchOptions`).
+OBJECTIVES = ("linear", "sampled")
+
 #: ``(description, completed, total)`` during the search.
 Progress = Callable[[str, int, int], None]
 
@@ -54,6 +57,14 @@ class SearchOptions:
         Root seed of the search.
     penalty
         Fitness added per unit of constraint violation (m per m or rad).
+    objective
+        ``"linear"``: the search minimizes the filter's linearized score alone
+        (:func:`~pipeline.design.plan.layout_objective`). ``"sampled"``: after it, a second
+        search for the K markings minimizes the filter's Monte Carlo RMS on ``robots`` design
+        robots (:class:`~pipeline.design.sampled.SampledObjective`), started from the linear
+        search's best layout and the scenario's (:func:`~pipeline.design.plan.sampled_search`).
+    robots
+        Design robots of the sampled objective (unused by ``"linear"``).
     """
 
     restarts: int = 2
@@ -62,8 +73,18 @@ class SearchOptions:
     sigma0: float = 0.25
     seed: int = 0
     penalty: float = 1.0
+    objective: str = "linear"
+    robots: int = 30
 
     def __post_init__(self) -> None:
+        if self.objective not in OBJECTIVES:
+            raise InputError(
+                "command line",
+                "--objective",
+                f"expected one of {', '.join(OBJECTIVES)}, got {self.objective!r}",
+            )
+        if self.robots < 2:
+            raise InputError("command line", "--design-robots", "must be at least 2")
         for name in ("restarts", "generations"):
             if getattr(self, name) < 1:
                 raise InputError("command line", f"--{name}", "must be at least 1")

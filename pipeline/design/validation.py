@@ -7,7 +7,9 @@ about nominal with the standard deviations the self-calibrating filter assumes f
 the nominal robot, and the validation asks how the layouts do on the robots that prior
 describes. The world's random wheel error, its sensor and the filter's models are the
 scenario's. The validation seeds come from their own root (``seed``), disjoint from anything
-the search used (the search samples no robots at all).
+the search used: the linear objective samples no robots at all, and the sampled one's design
+robots have spawn keys of two words where the validation's have one
+(:mod:`pipeline.design.sampled`).
 
 **Common random numbers.** Every layout runs on the same seeds, and a seed's true motion does
 not depend on the markings (:class:`~pipeline.sim.epuck.config.SeedStreams`), so layouts are
@@ -63,6 +65,12 @@ def prior_robots(cfg: EpuckConfig) -> EpuckConfig:
     )
 
 
+def validation_trials(seed: int, seeds: int) -> list[np.random.SeedSequence]:
+    """The seed sequences of the validation's ``seeds`` robots of the root ``seed``: spawn keys
+    of one word, ``(i,)`` (the design's robots have two, :mod:`pipeline.design.sampled`)."""
+    return [np.random.SeedSequence(seed, spawn_key=(i,)) for i in range(seeds)]
+
+
 def run_candidates(
     cfg: EpuckConfig,
     candidates: Sequence[Candidate],
@@ -76,7 +84,7 @@ def run_candidates(
     candidate's ``layout`` label, ``designed_for`` and ``objective_m``), on robots from the
     prior."""
     world = prior_robots(cfg)
-    trial = [np.random.SeedSequence(seed, spawn_key=(i,)) for i in range(seeds)]
+    trial = validation_trials(seed, seeds)
     ids = np.arange(seeds, dtype=np.int64)
     tables = []
     for cand in candidates:

@@ -13,7 +13,8 @@ rerun as written (``beamtrack design designs/NAME``, and ``make reproduce``).
     goals = [0.02, 0.05]           # RMS goals (m) for which the sweep states the K needed
 
     [search]                       # SearchOptions: restarts, generations, population, sigma0,
-    restarts = 2                   # seed, penalty
+    restarts = 2                   # seed, penalty, objective ("linear" or "sampled"), robots
+    objective = "sampled"          # (the sampled objective's design robots)
     [validation]                   # ValidationOptions: seeds, random_layouts, seed
     seeds = 30
 
@@ -50,6 +51,8 @@ OPTION_FIELDS = {
     "--generations": "search.generations",
     "--population": "search.population",
     "--sigma0": "search.sigma0",
+    "--objective": "search.objective",
+    "--design-robots": "search.robots",
     "--validate-seeds": "validation.seeds",
     "--random-layouts": "validation.random_layouts",
     "constraints": "<constraints>",
@@ -146,6 +149,8 @@ def _options(t: TableReader, cls: Any) -> Any:
             values[f.name] = t.integer(f.name, f.default, low=0)
         elif isinstance(f.default, float):
             values[f.name] = t.number(f.name, f.default)
+        elif isinstance(f.default, str):
+            values[f.name] = t.string(f.name, f.default)
     return t.finish(cls(**values))
 
 

@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from ..design.layouts import Box, Layout, LayoutSpace
-from ..design.plan import Design, run_design
+from ..design.plan import Design, designed_label, run_design
 from ..design.request import DesignRequest
 from ..errors import InputError
 from ..geometry import Beam
@@ -169,12 +169,18 @@ def _design(
     with ctx.store.open(STAGE, scenario.name, key) as w:
         for f, res in design.searches.items():
             beams = res.layout.beams(prefix="design")
+            how = (
+                f"Monte Carlo RMS {res.score * 1000:.3f} mm on {req.search.robots} design robots"
+                if f in design.sampled
+                else f"expected RMS {res.score * 1000:.3f} mm"
+            )
             comment = (
                 f"{k} {req.kind} marking(s) designed for {scenario.name} with {f}: "
-                f"expected RMS {res.score * 1000:.3f} mm (beamtrack design)"
+                f"{how} (beamtrack design)"
             )
             w.write_text(f"layout-{f}.toml", layout_toml(beams, comment))
             mine = objective.get((f, "scenario"))
+            linear = objective.get((f, designed_label(f)), res.score)
             w.write_figure(
                 f"figures/layout-{f}.png",
                 layout_figure(
@@ -182,7 +188,7 @@ def _design(
                     scen_beams,
                     design.path.pose,
                     cfg.landmarks,
-                    (res.score * 1000, None if mine is None else mine * 1000),
+                    (linear * 1000, None if mine is None else mine * 1000),
                     title=f"designed for {f}",
                 ),
             )
@@ -230,10 +236,15 @@ def design_summary(design: Design, req: DesignRequest, floor: Box) -> dict[str, 
         "path_length_m": design.path.length,
         "objective_m": {
             f: {
-                "designed": res.score,
+                "designed": objective.get((f, designed_label(f)), res.score),
                 "scenario": objective.get((f, "scenario")),
             }
             for f, res in design.searches.items()
+        },
+        "search_objective": req.search.objective,
+        "sampled_m": {
+            f: {"designed": d, "scenario": o, "robots": req.search.robots}
+            for f, (d, o) in design.sampled.items()
         },
         "evaluations": {f: res.evaluations for f, res in design.searches.items()},
         "spearman": {

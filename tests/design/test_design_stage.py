@@ -141,6 +141,8 @@ def test_design_writes_a_layout_to_paste_and_a_sweep(tiny_world: Path, tmp_path:
         (["--markings", "2", "--filter", "odometry-only"], "--filter"),
         (["--markings", "2", "--filter", "nope"], "unknown condition"),
         ([], "--markings: missing"),
+        (["--markings", "2", "--objective", "mc"], "--objective: expected one of linear, sampled"),
+        (["--markings", "2", "--objective", "sampled", "--design-robots", "1"], "--design-robots"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(
@@ -179,6 +181,9 @@ def test_the_shipped_design_files_read(tmp_path: Path) -> None:
         ('scenario = "fig6"\nmarkings = [3]\n[search]\nrestarts = 0\n', "search.restarts"),
         ('scenario = "fig6"\nmarkings = [3]\ncolour = "red"\n', "colour"),
         ('scenario = "fig6"\nmarkings = [3]\n[validation]\nseedz = 3\n', "validation.seedz"),
+        ('scenario = "fig6"\nmarkings = [3]\n[search]\nobjective = "mc"\n', "search.objective"),
+        ('scenario = "fig6"\nmarkings = [3]\n[search]\nobjective = 1\n', "search.objective"),
+        ('scenario = "fig6"\nmarkings = [3]\n[search]\nrobots = 1\n', "search.robots"),
     ],
 )
 def test_bad_design_files_name_the_file_and_field(tmp_path: Path, text: str, field: str) -> None:
