@@ -64,10 +64,20 @@ class SampledObjective:
         The search's root seed (:func:`design_trials`).
     scenario
         The scenario's name (a column of the runs).
+    n_threads
+        Threads of the compiled engine (default: :func:`~pipeline.sim.threads.threads`); the
+        scores do not depend on it.
     """
 
     def __init__(
-        self, cfg: EpuckConfig, condition: str, *, robots: int, seed: int, scenario: str
+        self,
+        cfg: EpuckConfig,
+        condition: str,
+        *,
+        robots: int,
+        seed: int,
+        scenario: str,
+        n_threads: int | None = None,
     ) -> None:
         self.world = prior_robots(cfg)
         self.condition = condition
@@ -75,12 +85,18 @@ class SampledObjective:
         self.ids = np.arange(robots, dtype=np.int64)
         self.scenario = scenario
         self.evaluations = 0
+        self.n_threads = n_threads
 
     def robot_rms(self, layout: Layout) -> Array:
         """Each design robot's RMS position error over the run (m) with ``layout``, (robots,)."""
         marked = dataclasses.replace(self.world, markings=MarkingSet.from_beams(layout.beams()))
         mc = run_monte_carlo(
-            marked, self.trials, self.ids, self.scenario, conditions=[self.condition]
+            marked,
+            self.trials,
+            self.ids,
+            self.scenario,
+            conditions=[self.condition],
+            n_threads=self.n_threads,
         )
         self.evaluations += 1
         runs = mc.runs.sort_values("seed")

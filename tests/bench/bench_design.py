@@ -3,7 +3,8 @@
 against the stepwise recursion through the engines' sensing, on fig6's whole planned path, for
 both filters, and of the pose-only filter's error covariance
 (:class:`~pipeline.design.error.ErrorObjective`, objective ``error``); and the one-off cost of
-reading the predictions' affine maps. Writes results/bench/design_objective.csv."""
+reading the predictions' affine maps. Writes results/bench/design_objective.csv; and the sampled
+objective's cost per layout (results/bench/design_sampled.csv)."""
 
 from __future__ import annotations
 
@@ -79,5 +80,42 @@ def test_bench_design_objective() -> None:
     table = pd.DataFrame(rows)
     OUT.mkdir(parents=True, exist_ok=True)
     table.to_csv(OUT / "design_objective.csv", index=False)
+    print()
+    print(table.to_string(index=False))
+
+
+def test_bench_sampled_objective() -> None:
+    """The sampled objective's cost per layout on fig6's whole planned path (30 design robots,
+    the pose-only filter on the compiled engine), wall and CPU seconds, one thread. Writes
+    results/bench/design_sampled.csv."""
+    from pipeline.design.sampled import SampledObjective
+
+    sc = load_scenario(SCENARIOS / "fig6.toml")
+    sched = json.loads((REPO / "results" / "reference" / "schedules" / "fig6.json").read_text())
+    _, desired = desired_trajectory(sc)
+    cfg = epuck_config(sc, list(sched["sequence"]), list(sched["times"]), desired)
+    space = LayoutSpace(3, "line", Box(-0.4, 0.4, -0.4, 0.4))
+    rng = np.random.default_rng(0)
+    layouts = [space.decode(rng.random(space.dimension)) for _ in range(GENERATION)]
+    robots = 30
+    obj = SampledObjective(cfg, "beam-updates", robots=robots, seed=1, scenario="fig6", n_threads=1)
+    obj.scores(layouts[:1])  # the kernel's first compilation is not a layout's cost
+    t0, c0 = time.perf_counter(), time.process_time()
+    obj.scores(layouts)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    table = pd.DataFrame(
+        [
+            {
+                "condition": "beam-updates",
+                "robots": robots,
+                "steps": cfg.n_steps,
+                "wall_ms_per_layout": 1000 * wall / len(layouts),
+                "cpu_ms_per_layout": 1000 * cpu / len(layouts),
+                "robot_steps_per_cpu_s": robots * cfg.n_steps * len(layouts) / cpu,
+            }
+        ]
+    )
+    OUT.mkdir(parents=True, exist_ok=True)
+    table.to_csv(OUT / "design_sampled.csv", index=False)
     print()
     print(table.to_string(index=False))
