@@ -246,3 +246,23 @@ def test_the_filter_field_takes_a_name_or_names(tmp_path: Path) -> None:
     assert load_design(path).request.filters == ("self-calibrating",)
     path.write_text('scenario = "fig6"\nmarkings = [3]\n')
     assert load_design(path).request.filters == ("beam-updates", "self-calibrating")
+
+
+@pytest.mark.slow
+def test_a_sampled_design_records_its_objective(tiny_world: Path, tmp_path: Path) -> None:
+    results = tmp_path / "results"
+    args = ["design", "tinypuck", "--markings", "1", "--filter", "beam-updates", *FAST]
+    base = ("--results", str(results), "--scenarios", str(tiny_world))
+    res = run(*base, *args, "--objective", "sampled", "--design-robots", "2")
+    assert res.exit_code == 0, res.output
+    (art,) = [Path(p).parent for p in (results / "design" / "tinypuck").glob("*/design.json")]
+    summary = json.loads((art / "design.json").read_text())
+    assert summary["search_objective"] == "sampled"
+    sampled = summary["sampled_m"]["beam-updates"]
+    assert sampled["robots"] == 2 and sampled["designed"] > 0.0
+    history = pd.read_csv(art / "history.csv")
+    assert list(dict.fromkeys(history["objective"])) == ["linear", "sampled"]
+    assert "Monte Carlo RMS" in (art / "layout-beam-updates.toml").read_text()
+    # the linear design is another artifact (the objective is in the key)
+    assert run(*base, *args).exit_code == 0
+    assert len(list((results / "design" / "tinypuck").glob("*/design.json"))) == 2
