@@ -221,6 +221,13 @@ def _objectives(design: Design) -> dict[tuple[str, str], float]:
     }
 
 
+def _finite(x: object) -> float | None:
+    """``x`` as a float, None when it is not finite (JSON has no NaN: a rank correlation over
+    two layouts has no p-value)."""
+    v = float(x)  # type: ignore[arg-type]
+    return v if math.isfinite(v) else None
+
+
 def design_summary(design: Design, req: DesignRequest, floor: Box) -> dict[str, Any]:
     """The numbers of ``design.json``: per filter designed for, the objective of its layout and
     of the scenario's under that filter, the search's evaluations, and the paired Monte Carlo
@@ -249,8 +256,8 @@ def design_summary(design: Design, req: DesignRequest, floor: Box) -> dict[str, 
         "evaluations": {f: res.evaluations for f, res in design.searches.items()},
         "spearman": {
             str(r["condition"]): {
-                "rho": float(r["spearman"]),
-                "p": float(r["p_value"]),
+                "rho": _finite(r["spearman"]),
+                "p": _finite(r["p_value"]),
                 "layouts": int(r["layouts"]),
             }
             for r in design.ranking.to_dict("records")

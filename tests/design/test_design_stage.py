@@ -253,7 +253,9 @@ def test_a_sampled_design_records_its_objective(tiny_world: Path, tmp_path: Path
     results = tmp_path / "results"
     args = ["design", "tinypuck", "--markings", "1", "--filter", "beam-updates", *FAST]
     base = ("--results", str(results), "--scenarios", str(tiny_world))
-    res = run(*base, *args, "--objective", "sampled", "--design-robots", "2")
+    # no random layouts: a rank correlation over two layouts or fewer has no p-value (null)
+    extra = ["--objective", "sampled", "--design-robots", "2", "--random-layouts", "0"]
+    res = run(*base, *args, *extra)
     assert res.exit_code == 0, res.output
     (art,) = [Path(p).parent for p in (results / "design" / "tinypuck").glob("*/design.json")]
     summary = json.loads((art / "design.json").read_text())
