@@ -110,8 +110,8 @@ def design(
         str | None,
         typer.Option(
             "--objective",
-            help="linear (the linearized score) or sampled (then the Monte Carlo RMS on design "
-            "robots).",
+            help="linear (the linearized score), sampled (then the Monte Carlo RMS on design "
+            "robots) or auto (sampled for a pose-only filter; the default).",
         ),
     ] = None,
     design_robots: Annotated[
@@ -140,9 +140,9 @@ def design(
     path (without sampling: the self-calibrating filter's covariance, the pose-only filter's
     error covariance under the robots' ratio errors) with CMA-ES, and validates every designed
     layout with every filter by Monte Carlo against the scenario's layout and random ones on
-    robots drawn from the prior. With --objective sampled a second search, from the linear
-    one's best layout, minimizes the filter's Monte Carlo RMS on --design-robots robots of
-    their own (never the validation's).
+    robots drawn from the prior. With --objective sampled (by default for the pose-only
+    filter) a second search, from the linear one's best layout, minimizes the filter's Monte
+    Carlo RMS on --design-robots robots of their own (never the validation's).
     Writes results/design/NAME/KEY/ (layout-FILTER.toml to paste into a scenario, tables,
     figures);
     with several K also results/design-sweep/NAME/KEY/ (the K needed for each goal)."""

@@ -137,7 +137,7 @@ def run_design(
     for f in filters:
         res = chained_search(objectives[f].scores, space, search, scenario_layout, progress)
         say(f"design for {f}: best {res.score * 1000:.2f} mm after {res.evaluations} evaluations")
-        if search.objective == "sampled":
+        if uses_sampled(search, f):
             obj = SampledObjective(
                 cfg, f, robots=search.robots, seed=search.seed, scenario=scenario
             )
@@ -197,6 +197,13 @@ def run_design(
     )
     series = series[["filter", *[c for c in series.columns if c != "filter"]]]
     return Design(searches, runs, summary, paired, ranking, series, path, sampled)
+
+
+def uses_sampled(search: SearchOptions, condition: str) -> bool:
+    """Whether the layout for the filter ``condition`` is designed by the sampled objective:
+    ``search.objective`` ``"sampled"``, or ``"auto"`` and a pose-only filter
+    (:class:`SearchOptions`)."""
+    return search.objective == "sampled" or (search.objective == "auto" and misspecified(condition))
 
 
 def sampled_search(

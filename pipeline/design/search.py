@@ -32,7 +32,7 @@ from .layouts import Layout, LayoutSpace
 Array = NDArray[np.float64]
 
 #: The objectives a search may minimize (:class:`SearchOptions`).
-OBJECTIVES = ("linear", "sampled")
+OBJECTIVES = ("auto", "linear", "sampled")
 
 #: ``(description, completed, total)`` during the search.
 Progress = Callable[[str, int, int], None]
@@ -63,8 +63,11 @@ class SearchOptions:
         search for the K markings minimizes the filter's Monte Carlo RMS on ``robots`` design
         robots (:class:`~pipeline.design.sampled.SampledObjective`), started from the linear
         search's best layout and the scenario's (:func:`~pipeline.design.plan.sampled_search`).
+        ``"auto"`` (the default): ``"sampled"`` for a pose-only filter (whose linearized error
+        covariance does not predict its Monte Carlo on the prior's tails,
+        :func:`~pipeline.design.error.misspecified`), ``"linear"`` for the others.
     robots
-        Design robots of the sampled objective (unused by ``"linear"``).
+        Design robots of the sampled objective (unused by a linear design).
     """
 
     restarts: int = 2
@@ -73,7 +76,7 @@ class SearchOptions:
     sigma0: float = 0.25
     seed: int = 0
     penalty: float = 1.0
-    objective: str = "linear"
+    objective: str = "auto"
     robots: int = 30
 
     def __post_init__(self) -> None:

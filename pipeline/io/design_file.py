@@ -13,8 +13,8 @@ rerun as written (``beamtrack design designs/NAME``, and ``make reproduce``).
     goals = [0.02, 0.05]           # RMS goals (m) for which the sweep states the K needed
 
     [search]                       # SearchOptions: restarts, generations, population, sigma0,
-    restarts = 2                   # seed, penalty, objective ("linear" or "sampled"), robots
-    objective = "sampled"          # (the sampled objective's design robots)
+    restarts = 2                   # seed, penalty, objective ("auto", "linear", "sampled"),
+    objective = "sampled"          # robots (the sampled objective's design robots)
     [validation]                   # ValidationOptions: seeds, random_layouts, seed
     seeds = 30
 

@@ -141,7 +141,7 @@ def test_design_writes_a_layout_to_paste_and_a_sweep(tiny_world: Path, tmp_path:
         (["--markings", "2", "--filter", "odometry-only"], "--filter"),
         (["--markings", "2", "--filter", "nope"], "unknown condition"),
         ([], "--markings: missing"),
-        (["--markings", "2", "--objective", "mc"], "--objective: expected one of linear, sampled"),
+        (["--markings", "2", "--objective", "mc"], "--objective: expected one of auto, linear"),
         (["--markings", "2", "--objective", "sampled", "--design-robots", "1"], "--design-robots"),
     ],
 )

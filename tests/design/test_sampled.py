@@ -66,14 +66,23 @@ def test_the_sampled_search_never_ends_worse_than_its_starts() -> None:
     assert set(res.history["objective"]) == {"linear", "sampled"}
 
 
-def test_the_objective_field_reads_and_defaults_to_linear(tmp_path: Path) -> None:
+def test_the_objective_field_reads_and_defaults_to_auto(tmp_path: Path) -> None:
     path = tmp_path / "designs" / "one.toml"
     path.parent.mkdir()
     path.write_text('scenario = "fig6"\nmarkings = [3]\n')
-    assert load_design(path).request.search.objective == "linear"
+    assert load_design(path).request.search.objective == "auto"
     path.write_text(
         'scenario = "fig6"\nmarkings = [3]\n[search]\nobjective = "sampled"\nrobots = 8\n'
     )
     search = load_design(path).request.search
     assert (search.objective, search.robots) == ("sampled", 8)
     assert dataclasses.asdict(search)["objective"] == "sampled"  # in the artifact's key
+
+
+def test_auto_samples_for_the_pose_only_filter_alone() -> None:
+    from pipeline.design.plan import uses_sampled
+
+    auto, linear = SearchOptions(), SearchOptions(objective="linear")
+    assert uses_sampled(auto, "beam-updates") and not uses_sampled(auto, "self-calibrating")
+    assert not uses_sampled(linear, "beam-updates")
+    assert uses_sampled(SearchOptions(objective="sampled"), "self-calibrating")
