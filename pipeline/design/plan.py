@@ -125,9 +125,11 @@ def run_design(
 ) -> Design:
     """Design ``space.markings`` markings for ``cfg``'s planned path once per filter of
     ``filters``, each with that filter's own objective (:func:`layout_objective`: the error
-    covariance of a pose-only filter, the covariance of one whose state holds the ratios), then
-    validate every designed layout with every filter, each layout's ``objective_m`` that
-    filter's objective (see the module docstrings of :mod:`pipeline.design`)."""
+    covariance of a pose-only filter, the covariance of one whose state holds the ratios) and,
+    when :func:`uses_sampled` says so, then by its Monte Carlo RMS on the design robots
+    (:func:`sampled_search`), then validate every designed layout with every filter, each
+    layout's ``objective_m`` that filter's linear objective (see the module docstrings of
+    :mod:`pipeline.design`)."""
     say = echo or (lambda _m: None)
     path = nominal_path(cfg)
     conditions = validated_filters(filters, validation)
