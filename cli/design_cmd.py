@@ -106,6 +106,18 @@ def design(
         int | None, typer.Option("--generations", help="Generations per run.")
     ] = None,
     seed: Annotated[int | None, typer.Option("--seed", help="Root seed of the search.")] = None,
+    objective: Annotated[
+        str | None,
+        typer.Option(
+            "--objective",
+            help="linear (the linearized score), sampled (then the Monte Carlo RMS on design "
+            "robots) or auto (sampled for a pose-only filter; the default).",
+        ),
+    ] = None,
+    design_robots: Annotated[
+        int | None,
+        typer.Option("--design-robots", help="Design robots of the sampled objective."),
+    ] = None,
     validate_seeds: Annotated[
         int | None, typer.Option("--validate-seeds", help="Robots of the validation.")
     ] = None,
@@ -125,9 +137,12 @@ def design(
 
     For each filter designed for (default: the tuned pose-only beam-updates and the
     self-calibrating filter), minimizes that filter's expected RMS position error along the
-    path (its covariance propagated without sampling) with CMA-ES, and validates every designed
+    path (without sampling: the self-calibrating filter's covariance, the pose-only filter's
+    error covariance under the robots' ratio errors) with CMA-ES, and validates every designed
     layout with every filter by Monte Carlo against the scenario's layout and random ones on
-    robots drawn from the prior.
+    robots drawn from the prior. With --objective sampled (by default for the pose-only
+    filter) a second search, from the linear one's best layout, minimizes the filter's Monte
+    Carlo RMS on --design-robots robots of their own (never the validation's).
     Writes results/design/NAME/KEY/ (layout-FILTER.toml to paste into a scenario, tables,
     figures);
     with several K also results/design-sweep/NAME/KEY/ (the K needed for each goal)."""
@@ -172,7 +187,13 @@ def design(
         changes["min_angle_deg"] = min_angle
     if directions is not None:
         changes["directions_deg"] = tuple(float(d) for d in directions.split(","))
-    search = {"restarts": restarts, "generations": generations, "seed": seed}
+    search = {
+        "restarts": restarts,
+        "generations": generations,
+        "seed": seed,
+        "objective": objective,
+        "robots": design_robots,
+    }
     search = {k: v for k, v in search.items() if v is not None}
     if search:
         changes["search"] = dataclasses.replace(req.search, **search)  # type: ignore[arg-type]

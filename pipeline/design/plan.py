@@ -12,9 +12,11 @@ import pandas as pd
 
 from ..errors import InputError
 from ..sim.epuck.config import EpuckConfig
+from .error import ErrorObjective, expected_error_stepwise, misspecified
 from .layouts import Layout, LayoutSpace
 from .nominal import NominalPath, nominal_path
 from .objective import LayoutObjective, expected_covariance_stepwise
+from .sampled import SampledObjective
 from .search import (
     Progress,
     SearchOptions,
@@ -79,11 +81,17 @@ class Design:
         objective-vs-Monte-Carlo rank correlation per filter
         (:mod:`pipeline.design.validation`).
     series
-        Each design filter's expected position σ (``sqrt(tr P_xy)``, m) along the path for the
-        layout designed for it and the scenario's (columns ``filter``, ``t``, ``layout``,
-        ``position_sigma_m``, ``heading_sigma_rad``).
+        Each design filter's expected position σ (m) along the path for the layout designed
+        for it and the scenario's: of its error for a pose-only filter (``sqrt(tr C_xy)``), of
+        its covariance otherwise (``sqrt(tr P_xy)``) (columns ``filter``, ``t``, ``layout``,
+        ``position_sigma_m``, ``heading_sigma_rad``, and ``belief_sigma_m``, the filter's own
+        ``sqrt(tr P_xy)``).
     path
         The nominal path.
+    sampled
+        Per filter designed for by the sampled objective, that objective (m, the Monte Carlo
+        RMS on the design robots) for the designed layout and the scenario's (None: it has not
+        K lines); empty for a design by the linear objective.
     """
 
     searches: dict[str, SearchResult]
@@ -93,6 +101,7 @@ class Design:
     ranking: pd.DataFrame
     series: pd.DataFrame
     path: NominalPath
+    sampled: dict[str, tuple[float, float | None]] = dataclasses.field(default_factory=dict)
 
 
 def validated_filters(filters: Sequence[str], validation: ValidationOptions) -> tuple[str, ...]:
@@ -115,18 +124,35 @@ def run_design(
     echo: Callable[[str], None] | None = None,
 ) -> Design:
     """Design ``space.markings`` markings for ``cfg``'s planned path once per filter of
-    ``filters``, each with that filter's own objective (:class:`LayoutObjective` of the
-    filter: the same code, another registry entry), then validate every designed layout with
-    every filter (see the module docstrings of :mod:`pipeline.design`)."""
+    ``filters``, each with that filter's own objective (:func:`layout_objective`: the error
+    covariance of a pose-only filter, the covariance of one whose state holds the ratios) and,
+    when :func:`uses_sampled` says so, then by its Monte Carlo RMS on the design robots
+    (:func:`sampled_search`), then validate every designed layout with every filter, each
+    layout's ``objective_m`` that filter's linear objective (see the module docstrings of
+    :mod:`pipeline.design`)."""
     say = echo or (lambda _m: None)
     path = nominal_path(cfg)
     conditions = validated_filters(filters, validation)
-    objectives = {c: LayoutObjective(cfg, path, c) for c in dict.fromkeys([*filters, *conditions])}
+    objectives = {c: layout_objective(cfg, path, c) for c in dict.fromkeys([*filters, *conditions])}
     searches: dict[str, SearchResult] = {}
+    sampled: dict[str, tuple[float, float | None]] = {}
     for f in filters:
-        searches[f] = chained_search(objectives[f].scores, space, search, scenario_layout, progress)
-        res = searches[f]
+        res = chained_search(objectives[f].scores, space, search, scenario_layout, progress)
         say(f"design for {f}: best {res.score * 1000:.2f} mm after {res.evaluations} evaluations")
+        if uses_sampled(search, f):
+            obj = SampledObjective(
+                cfg, f, robots=search.robots, seed=search.seed, scenario=scenario
+            )
+            res = sampled_search(obj, space, search, res, scenario_layout, progress)
+            own_mc = None
+            if scenario_layout is not None and scenario_layout.lines.shape[0] == space.markings:
+                own_mc = float(obj.scores([scenario_layout])[0])
+            sampled[f] = (res.score, own_mc)
+            say(
+                f"design for {f}: sampled best {res.score * 1000:.2f} mm on "
+                f"{search.robots} design robots after {res.evaluations} evaluations"
+            )
+        searches[f] = res
     rng = np.random.default_rng(np.random.SeedSequence(validation.seed, spawn_key=(1,)))
     layouts: list[tuple[str, Layout, str]] = [
         (designed_label(f), res.layout, f) for f, res in searches.items()
@@ -172,7 +198,60 @@ def run_design(
         ignore_index=True,
     )
     series = series[["filter", *[c for c in series.columns if c != "filter"]]]
-    return Design(searches, runs, summary, paired, ranking, series, path)
+    return Design(searches, runs, summary, paired, ranking, series, path, sampled)
+
+
+def uses_sampled(search: SearchOptions, condition: str) -> bool:
+    """Whether the layout for the filter ``condition`` is designed by the sampled objective:
+    ``search.objective`` ``"sampled"``, or ``"auto"`` and a pose-only filter
+    (:class:`SearchOptions`)."""
+    return search.objective == "sampled" or (search.objective == "auto" and misspecified(condition))
+
+
+def sampled_search(
+    objective: SampledObjective,
+    space: LayoutSpace,
+    options: SearchOptions,
+    linear: SearchResult,
+    scenario_layout: Layout | None,
+    progress: Progress | None,
+) -> SearchResult:
+    """The second stage of a design by the sampled objective: CMA-ES on ``objective`` (the
+    filter's Monte Carlo RMS on the design robots, m) for ``space.markings`` markings, with
+    ``options``' restarts and generations, started from the linear search's best layout
+    (``linear``) and from the scenario's layout when it has as many lines; both are candidates
+    themselves, so the result is never worse on the design robots than either. The history is
+    the linear search's (``objective`` ``linear``) then this one's (``sampled``); the
+    evaluations are both searches'."""
+    starts = [linear.u]
+    if scenario_layout is not None:
+        own = encode_lines(space, scenario_layout.lines)
+        if own is not None:
+            starts.append(own)
+    res = search_layout(space, objective.scores, options, starts=starts, progress=progress)
+    history = pd.concat(
+        [
+            linear.history.assign(objective="linear"),
+            res.history.assign(markings=space.markings, objective="sampled"),
+        ],
+        ignore_index=True,
+    )
+    return dataclasses.replace(
+        res, history=history, evaluations=linear.evaluations + res.evaluations
+    )
+
+
+def layout_objective(
+    cfg: EpuckConfig, path: NominalPath, condition: str
+) -> LayoutObjective | ErrorObjective:
+    """The objective a layout is designed and ranked by for the filter ``condition``: its
+    error covariance (:class:`ErrorObjective`) for a pose-only filter, whose covariance is a
+    belief under the robots' unmodelled ratios; its own covariance
+    (:class:`LayoutObjective`) for a filter whose state holds them (eqs. (G.1), (G.6)-(G.7) of
+    docs/method/layout-design.md)."""
+    if misspecified(condition):
+        return ErrorObjective(cfg, path, condition)
+    return LayoutObjective(cfg, path, condition)
 
 
 def chained_search(
@@ -223,16 +302,25 @@ def chained_search(
 def _series(
     cfg: EpuckConfig, path: NominalPath, condition: str, layouts: Sequence[tuple[str, Layout]]
 ) -> pd.DataFrame:
-    """The expected σ along the path of ``layouts`` (every 10th step)."""
-    ec = expected_covariance_stepwise(cfg, path, [lay for _, lay in layouts], condition)
+    """The expected σ along the path of ``layouts`` (every 10th step): of the error for a
+    pose-only filter (its objective, eqs. (G.6)-(G.7)), of the filter's covariance otherwise;
+    ``belief_sigma_m`` is the filter's own position σ either way."""
+    lays = [lay for _, lay in layouts]
+    if misspecified(condition):
+        es = expected_error_stepwise(cfg, path, lays, condition)
+        trace, heading, belief = es.error_trace, es.error_heading, es.belief_trace
+    else:
+        ec = expected_covariance_stepwise(cfg, path, lays, condition)
+        trace, heading, belief = ec.position_trace, ec.heading_variance, ec.position_trace
     every = slice(None, None, 10)
     parts = [
         pd.DataFrame(
             {
-                "t": ec.t[every],
+                "t": path.t[every],
                 "layout": label,
-                "position_sigma_m": np.sqrt(ec.position_trace[i][every]),
-                "heading_sigma_rad": np.sqrt(ec.heading_variance[i][every]),
+                "position_sigma_m": np.sqrt(trace[i][every]),
+                "heading_sigma_rad": np.sqrt(heading[i][every]),
+                "belief_sigma_m": np.sqrt(belief[i][every]),
             }
         )
         for i, (label, _) in enumerate(layouts)

@@ -141,6 +141,8 @@ def test_design_writes_a_layout_to_paste_and_a_sweep(tiny_world: Path, tmp_path:
         (["--markings", "2", "--filter", "odometry-only"], "--filter"),
         (["--markings", "2", "--filter", "nope"], "unknown condition"),
         ([], "--markings: missing"),
+        (["--markings", "2", "--objective", "mc"], "--objective: expected one of auto, linear"),
+        (["--markings", "2", "--objective", "sampled", "--design-robots", "1"], "--design-robots"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(
@@ -179,6 +181,9 @@ def test_the_shipped_design_files_read(tmp_path: Path) -> None:
         ('scenario = "fig6"\nmarkings = [3]\n[search]\nrestarts = 0\n', "search.restarts"),
         ('scenario = "fig6"\nmarkings = [3]\ncolour = "red"\n', "colour"),
         ('scenario = "fig6"\nmarkings = [3]\n[validation]\nseedz = 3\n', "validation.seedz"),
+        ('scenario = "fig6"\nmarkings = [3]\n[search]\nobjective = "mc"\n', "search.objective"),
+        ('scenario = "fig6"\nmarkings = [3]\n[search]\nobjective = 1\n', "search.objective"),
+        ('scenario = "fig6"\nmarkings = [3]\n[search]\nrobots = 1\n', "search.robots"),
     ],
 )
 def test_bad_design_files_name_the_file_and_field(tmp_path: Path, text: str, field: str) -> None:
@@ -241,3 +246,25 @@ def test_the_filter_field_takes_a_name_or_names(tmp_path: Path) -> None:
     assert load_design(path).request.filters == ("self-calibrating",)
     path.write_text('scenario = "fig6"\nmarkings = [3]\n')
     assert load_design(path).request.filters == ("beam-updates", "self-calibrating")
+
+
+@pytest.mark.slow
+def test_a_sampled_design_records_its_objective(tiny_world: Path, tmp_path: Path) -> None:
+    results = tmp_path / "results"
+    args = ["design", "tinypuck", "--markings", "1", "--filter", "beam-updates", *FAST]
+    base = ("--results", str(results), "--scenarios", str(tiny_world))
+    # no random layouts: a rank correlation over two layouts or fewer has no p-value (null)
+    extra = ["--objective", "sampled", "--design-robots", "2", "--random-layouts", "0"]
+    res = run(*base, *args, *extra)
+    assert res.exit_code == 0, res.output
+    (art,) = [Path(p).parent for p in (results / "design" / "tinypuck").glob("*/design.json")]
+    summary = json.loads((art / "design.json").read_text())
+    assert summary["search_objective"] == "sampled"
+    sampled = summary["sampled_m"]["beam-updates"]
+    assert sampled["robots"] == 2 and sampled["designed"] > 0.0
+    history = pd.read_csv(art / "history.csv")
+    assert list(dict.fromkeys(history["objective"])) == ["linear", "sampled"]
+    assert "Monte Carlo RMS" in (art / "layout-beam-updates.toml").read_text()
+    # the linear design is another artifact (the objective is in the key)
+    assert run(*base, *args).exit_code == 0
+    assert len(list((results / "design" / "tinypuck").glob("*/design.json"))) == 2
