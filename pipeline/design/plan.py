@@ -27,6 +27,18 @@ from .search import (
 )
 from .validation import Candidate, layout_table, paired_table, ranking_table, run_candidates
 
+#: The first word of the random layouts' spawn key (``(RANDOM_LAYOUT_BRANCH, 0)`` of the
+#: validation's root): two words, so never a validation robot's ``(i,)``, and another first word
+#: than the design robots' (:data:`~pipeline.design.sampled.DESIGN_BRANCH`).
+RANDOM_LAYOUT_BRANCH = 8
+
+
+def random_layout_seed(seed: int) -> np.random.SeedSequence:
+    """The seed sequence the random layouts are drawn from: ``(RANDOM_LAYOUT_BRANCH, 0)`` of the
+    validation's root ``seed``, never a validation or design robot's."""
+    return np.random.SeedSequence(seed, spawn_key=(RANDOM_LAYOUT_BRANCH, 0))
+
+
 #: The filters a layout is validated with: the pose-only filter and the self-calibrating one.
 VALIDATION_CONDITIONS = ("beam-updates", "self-calibrating")
 
@@ -153,7 +165,7 @@ def run_design(
                 f"{search.robots} design robots after {res.evaluations} evaluations"
             )
         searches[f] = res
-    rng = np.random.default_rng(np.random.SeedSequence(validation.seed, spawn_key=(1,)))
+    rng = np.random.default_rng(random_layout_seed(validation.seed))
     layouts: list[tuple[str, Layout, str]] = [
         (designed_label(f), res.layout, f) for f, res in searches.items()
     ]

@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from pipeline.design.layouts import Box, Layout, LayoutSpace
-from pipeline.design.plan import sampled_search
+from pipeline.design.plan import random_layout_seed, sampled_search
 from pipeline.design.sampled import SampledObjective, design_trials
 from pipeline.design.search import SearchOptions, SearchResult, encode_lines
 from pipeline.design.validation import validation_trials
@@ -32,6 +32,8 @@ def test_design_robots_are_never_validation_robots(design_seed: int, validation_
     assert not design & valid
     # the validation's robots are the spawn keys (i,) of its root, as before the design had any
     assert [s.spawn_key for s in validation_trials(validation_seed, 3)] == [(0,), (1,), (2,)]
+    # the random layouts come from a stream of their own
+    assert _state(random_layout_seed(validation_seed)) not in design | valid
 
 
 def test_the_sampled_objective_is_a_deterministic_function_of_the_layout() -> None:
