@@ -69,10 +69,15 @@ class PlanResult:
     bound_time
         Seconds spent on the bound (and the rounding route).
     bound_simulated
-        J of the relaxed optimum's weights simulated with the true fields; the bound is
-        trustworthy only where it agrees with the optimum (``bound_validated``).
+        J of the relaxed optimum's weights integrated from x0 with a tight adaptive integrator
+        (:func:`pipeline.switching.relaxed.check_relaxed`).
+    bound_defect
+        The largest mismatch (∞-norm, state units) between an interval of the collocated
+        trajectory and its integration from the interval's start.
     bound_validated
-        Whether it does (:attr:`pipeline.switching.relaxed_problem.RelaxedBound.validated`).
+        Whether the optimum is a trajectory of the relaxed system (small defects, the J
+        reproduced; :attr:`pipeline.switching.relaxed_problem.RelaxedBound.validated`): only
+        then is the bound to be trusted.
     """
 
     method: str
@@ -93,6 +98,7 @@ class PlanResult:
     route_costs: dict[str, float] = field(default_factory=dict)
     bound_time: float = 0.0
     bound_simulated: float | None = None
+    bound_defect: float | None = None
     bound_validated: bool | None = None
 
     @property
@@ -327,6 +333,7 @@ def _with_bound(problem: _Problem, plan: PlanResult, started: float) -> PlanResu
         bound=bound.bound,
         bound_accuracy=bound.accuracy,
         bound_simulated=bound.simulated,
+        bound_defect=bound.check.defect if bound.check is not None else None,
         bound_validated=bound.validated,
         route_costs=costs,
         bound_time=time.perf_counter() - t_bound,

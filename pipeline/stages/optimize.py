@@ -232,6 +232,7 @@ def compute_job(
         "bound": plan.bound,
         "bound_accuracy": plan.bound_accuracy,
         "bound_simulated": plan.bound_simulated,
+        "bound_defect": plan.bound_defect,
         "bound_validated": plan.bound_validated,
         "gap": plan.gap,
         **metrics,

@@ -29,6 +29,15 @@ reports the finest optimum less the last change as the bound, with that change a
 accuracy. IPOPT finds a local optimum of a nonconvex program: the value is a certified bound
 where that optimum is global, which is checked against the schedules found (none may lie
 below it).
+
+**The check** (:func:`check_relaxed`). The finest optimum's weights are integrated with a
+tight adaptive integrator, interval by interval from the collocated states (the defects) and
+from x0 (its J), each field on the branch the NLP used. The optimum of the chase fields rides
+the bearing's cut: it steers a landmark to straight behind the robot, where that field turns
+hardest, and leaves on the side it came from. An integrator re-reading the branch from the
+state picks a side by the last bits of θ, the robot then turns the other way (a jump of about
+0.5 rad/s in ω on fig1), and the open-loop J is no longer the optimum's. The reported bound
+is the finest optimum less the last mesh change and less the check's J discrepancy.
 """
 
 from __future__ import annotations
@@ -39,8 +48,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from .relaxed_collocation import solve_relaxed
-from .relaxed_problem import RelaxedBound, RelaxedProblem, RelaxedSolution
+from .relaxed_collocation import WEIGHT_FLOOR, solve_relaxed
+from .relaxed_problem import RelaxedBound, RelaxedCheck, RelaxedProblem, RelaxedSolution
 
 
 def relaxed_bound(
@@ -83,57 +92,89 @@ def relaxed_bound(
         if change <= rtol * abs(sols[-1].cost):
             break
     fine = sols[-1]
+    check = check_relaxed(problem, fine)
     return RelaxedBound(
-        bound=max(0.0, fine.cost - change),
+        bound=max(0.0, fine.cost - change - abs(check.cost - fine.cost)),
         accuracy=change,
         converged=change <= rtol * abs(fine.cost),
         solutions=sols,
         wall_time=time.perf_counter() - started,
-        simulated=simulate_relaxed(problem, fine),
+        check=check,
     )
 
 
-def simulate_relaxed(
-    problem: RelaxedProblem, solution: RelaxedSolution, substeps: int = 20
-) -> float:
-    """J of the relaxed control ``solution.weights`` (held on each mesh interval) integrated
-    from x0 by classical RK4, ``substeps`` steps per interval, with every field on its true
-    branch at every stage (the branches re-read from the state): the check of a collocation
-    optimum against the system it discretizes."""
+#: The check's integrator tolerances (CVODES, relative and absolute).
+CHECK_RTOL, CHECK_ATOL = 1e-10, 1e-12
+#: Output points per mesh interval of the check (the cost by Simpson's rule on them; even).
+CHECK_SUBSTEPS = 20
+
+
+def check_relaxed(
+    problem: RelaxedProblem, solution: RelaxedSolution, substeps: int = CHECK_SUBSTEPS
+) -> RelaxedCheck:
+    """The a-posteriori check of a collocation optimum against the relaxed system.
+
+    The weights ``solution.weights``, held on each mesh interval, are integrated with CVODES
+    (relative tolerance :data:`CHECK_RTOL`) twice: from each interval's collocated start state
+    over that interval alone (multiple shooting: ``defect`` is the largest distance, ∞-norm
+    in the state's units, between where the integration ends and the collocated end state),
+    and from x0 over the whole horizon (single shooting: ``cost`` is that trajectory's J, by
+    Simpson's rule on ``substeps`` points per interval). Each field is evaluated on the
+    branch the NLP used on that interval (``solution.branches``): at the bearing's cut
+    (φ = ±π) the field is discontinuous and a trajectory touching it from one side is the
+    limit of trajectories that stay on that side, while an integrator that re-read the
+    branch from the state would take whichever side its last bits fall on. ``guard`` is the
+    largest guard value (rad² for the chase fields, ``φ² − π²``) of a field in use along the
+    single-shooting trajectory: how far the trajectory went past the cut on a continued
+    branch.
+    """
     n, m = problem.x0.size, len(problem.fields)
+    N, S = solution.intervals, max(2, substeps + substeps % 2)
+    h = float(solution.grid[1] - solution.grid[0])
     x, w, b = ca.SX.sym("x", n), ca.SX.sym("w", m), ca.SX.sym("b", m)
     mix = sum((w[i] * problem.fields[i](x, b[i]) for i in range(m)), ca.SX.zeros(n))
-    F = ca.Function("F", [x, w, b], [mix])
-    W = problem.cost.matrix()
-
-    def rhs(xx: NDArray[np.float64], ww: NDArray[np.float64]) -> NDArray[np.float64]:
-        br = problem.branch_values(xx[None, :])[:, 0]
-        return np.asarray(F(xx, ww, br), dtype=float).reshape(-1)
-
-    def loss(t: float, xx: NDArray[np.float64]) -> float:
-        e = xx - np.asarray(problem.cost.desired(t), dtype=float)
-        return float(e @ W @ e)
-
+    out = list(np.linspace(0.0, h, S + 1)[1:])
+    opts = {"abstol": CHECK_ATOL, "reltol": CHECK_RTOL}
+    step = ca.integrator(
+        "check", "cvodes", {"x": x, "p": ca.vertcat(w, b), "ode": mix}, 0.0, out, opts
+    )
+    weights = np.clip(solution.weights, 0.0, 1.0)
+    branches = (
+        np.zeros((N, m)) if solution.branches is None else np.asarray(solution.branches, float)
+    )
+    params = np.hstack([weights, branches]).T
+    ends = np.asarray(step.map(N)(x0=solution.states[:-1].T, p=params)["xf"], dtype=float)
+    ends = ends.reshape(n, N, S)[:, :, -1].T
+    defect = float(np.max(np.abs(ends - solution.states[1:]))) if N else 0.0
+    # single shooting from x0, the states at every output point
+    path = np.empty((N, S + 1, n))
     xs = problem.x0.copy()
-    J = 0.0
-    for k in range(solution.intervals):
-        ww = solution.weights[k]
-        a, h = solution.grid[k], (solution.grid[k + 1] - solution.grid[k]) / substeps
-        for s in range(substeps):
-            t = a + s * h
-            k1 = rhs(xs, ww)
-            k2 = rhs(xs + h / 2 * k1, ww)
-            k3 = rhs(xs + h / 2 * k2, ww)
-            k4 = rhs(xs + h * k3, ww)
-            J += (
-                h
-                / 6
-                * (
-                    loss(t, xs)
-                    + 2 * loss(t + h / 2, xs + h / 2 * k1)
-                    + 2 * loss(t + h / 2, xs + h / 2 * k2)
-                    + loss(t + h, xs + h * k3)
-                )
-            )
-            xs = xs + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return float(J)
+    for k in range(N):
+        xf = np.asarray(step(x0=xs, p=params[:, k])["xf"], dtype=float).T
+        path[k, 0], path[k, 1:] = xs, xf
+        xs = xf[-1]
+    times = solution.grid[:-1, None] + np.linspace(0.0, h, S + 1)[None, :]
+    ref = _desired(problem, times.reshape(-1)).reshape(N, S + 1, n)
+    e = path - ref
+    loss = np.einsum("kpi,ij,kpj->kp", e, problem.cost.matrix(), e)
+    simpson = np.ones(S + 1)
+    simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
+    cost = float(np.sum(loss @ simpson) * h / S / 3.0)
+    guard = float("-inf")
+    if problem.guard is not None:
+        bb = ca.SX.sym("bb", m)
+        G = ca.Function("guard", [x, bb], [problem.guard(x, bb)]).map(N * (S + 1))
+        pts = path.reshape(-1, n).T
+        g = np.asarray(G(pts, np.repeat(branches, S + 1, axis=0).T), dtype=float).T
+        used = np.repeat(weights > WEIGHT_FLOOR, S + 1, axis=0)
+        guard = float(np.max(np.where(used, g, -np.inf)))
+    return RelaxedCheck(cost=cost, defect=defect, guard=guard)
+
+
+def _desired(problem: RelaxedProblem, times: NDArray[np.float64]) -> NDArray[np.float64]:
+    """x_d at ``times`` (P,) s: (P, n), interpolated in its samples where it has them."""
+    samples = problem.cost.samples
+    if samples is not None:
+        ts, xd = samples
+        return np.stack([np.interp(times, ts, xd[:, k]) for k in range(xd.shape[1])], axis=1)
+    return np.stack([np.asarray(problem.cost.desired(float(t)), dtype=float) for t in times])

@@ -185,6 +185,7 @@ def solve_relaxed(
         status=str(stats.get("return_status", "")),
         success=bool(stats.get("success", False)),
         wall_time=time.perf_counter() - started,
+        branches=continued[:, d - 1 :: d].T.copy(),
     )
 
 

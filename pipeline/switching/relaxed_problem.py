@@ -104,6 +104,10 @@ class RelaxedSolution:
         Whether IPOPT reports a (locally) optimal point.
     wall_time
         Seconds spent (building and solving).
+    branches
+        The branch value (rad) of each field on each interval (N, m), on the sheet the NLP
+        used there (the field's continued bearing at the interval's end); None for a start
+        that is no NLP solution, or fields without branches.
     """
 
     cost: float
@@ -114,11 +118,44 @@ class RelaxedSolution:
     status: str
     success: bool
     wall_time: float
+    branches: NDArray[np.float64] | None = None
 
     @property
     def intervals(self) -> int:
         """N, the number of mesh intervals."""
         return int(self.weights.shape[0])
+
+
+#: The largest state defect (∞-norm, the state's units: m, rad, m/s, rad/s) at which the
+#: collocated trajectory counts as a trajectory of the relaxed system.
+DEFECT_TOL = 1e-4
+#: The largest guard value (rad² for the chase fields, ``φ² − π²``; 1e-2 is about 1.6 mrad
+#: past the cut) tolerated along the checked trajectory for a field in use.
+GUARD_TOL = 1e-2
+#: The relative agreement of the checked J with the collocation optimum, at least.
+COST_RTOL = 1e-2
+
+
+@dataclass(frozen=True)
+class RelaxedCheck:
+    """The a-posteriori check of a collocation optimum (:func:`~.relaxed.check_relaxed`).
+
+    Attributes
+    ----------
+    cost
+        J of the optimum's weights integrated from x0 with a tight adaptive integrator, each
+        field on the NLP's branch (units of J).
+    defect
+        The largest mismatch (∞-norm, state units) between the collocated end state of an
+        interval and the integration of that interval from its collocated start.
+    guard
+        The largest guard value of a field in use along the integrated trajectory (≤ 0: every
+        field on its true branch; rad² for the chase fields).
+    """
+
+    cost: float
+    defect: float
+    guard: float
 
 
 @dataclass(frozen=True)
@@ -138,10 +175,8 @@ class RelaxedBound:
         The optimum on each mesh, coarsest first; the last is the finest.
     wall_time
         Seconds spent over all meshes.
-    simulated
-        J of the finest optimum's weights simulated with the true fields
-        (:func:`~.relaxed.simulate_relaxed`): the a-posteriori check that the collocation
-        optimum is a trajectory of the relaxed system.
+    check
+        The finest optimum checked against the relaxed system (:func:`~.relaxed.check_relaxed`).
     """
 
     bound: float
@@ -149,14 +184,28 @@ class RelaxedBound:
     converged: bool
     solutions: list[RelaxedSolution] = field(default_factory=list)
     wall_time: float = 0.0
-    simulated: float = float("nan")
+    check: RelaxedCheck | None = None
+
+    @property
+    def simulated(self) -> float:
+        """J of the finest optimum's weights integrated from x0 (:attr:`RelaxedCheck.cost`)."""
+        return self.check.cost if self.check is not None else float("nan")
 
     @property
     def validated(self) -> bool:
-        """Whether the simulated J agrees with the finest optimum to within the accuracy
-        (at least 1 % of it): only then is the collocation optimum a relaxed trajectory."""
+        """Whether the finest collocation optimum is a trajectory of the relaxed system: its
+        interval defects are at most :data:`DEFECT_TOL`, no field in use goes past its cut by
+        more than :data:`GUARD_TOL`, and its weights integrated from x0 give its J to within
+        the accuracy (at least :data:`COST_RTOL` of it)."""
+        c = self.check
+        if c is None:
+            return False
         fine = self.finest.cost
-        return bool(abs(self.simulated - fine) <= max(self.accuracy, 0.01 * abs(fine)))
+        return bool(
+            c.defect <= DEFECT_TOL
+            and c.guard <= GUARD_TOL
+            and abs(c.cost - fine) <= max(self.accuracy, COST_RTOL * abs(fine))
+        )
 
     @property
     def finest(self) -> RelaxedSolution:

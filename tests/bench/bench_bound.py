@@ -84,6 +84,7 @@ def test_bound_and_rounding_time(name: str) -> None:
             "ipopt_iterations": sum(s.iterations for s in bound.solutions),
             "bound_time_s": bound_time,
             "bound_simulated": bound.simulated,
+            "bound_defect": bound.check.defect if bound.check is not None else float("nan"),
             "bound_validated": bound.validated,
             "rounding_cost": cost,
             "rounding_modes": len(rounded.sequence),

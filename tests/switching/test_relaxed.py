@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from dataclasses import replace
 
 import casadi as ca
 import numpy as np
@@ -18,10 +19,10 @@ from pipeline.planning import plan_schedule
 from pipeline.scenario_numerics import desired_trajectory
 from pipeline.stages.optimize import given_schedule
 from pipeline.switching import QuadraticTracking, SwitchingProblem, optimize_switching_times
-from pipeline.switching.relaxed import relaxed_bound
+from pipeline.switching.relaxed import check_relaxed, relaxed_bound
 from pipeline.switching.relaxed_collocation import schedule_start, solve_relaxed
 from pipeline.switching.relaxed_problem import RelaxedProblem
-from pipeline.switching.symbolic_chase import chase_bearings, symbolic_fields
+from pipeline.switching.symbolic_chase import chase_bearings, chase_guard, symbolic_fields
 
 from ..conftest import SMALL
 from .test_cost import fishing_modes
@@ -54,9 +55,10 @@ def test_fishing_relaxed_optimum_is_the_known_value() -> None:
     assert b.accuracy == pytest.approx(abs(costs[-1] - costs[-2]))
     assert b.bound <= FISH_RELAXED + 1e-6
     assert b.bound >= FISH_RELAXED - 1e-4
-    # the optimum's weights, simulated with the true fields, give the optimum's J
+    # the optimum's weights, integrated from x0, give the optimum's J; its intervals match
     assert b.validated
     assert b.simulated == pytest.approx(costs[-1], rel=1e-4)
+    assert b.check is not None and b.check.defect < 1e-6
     # and it bounds the switched optimum (SwitchTimeOpt.jl's schedule, optimized)
     cost = QuadraticTracking(np.eye(2), lambda t: np.ones(2))
     seq = [0, 1] * 4 + [0]
@@ -72,6 +74,22 @@ def test_fishing_relaxed_weights_are_on_the_simplex() -> None:
     assert np.all(s.weights >= -1e-8) and np.all(s.weights <= 1 + 1e-8)
     assert np.allclose(s.weights.sum(axis=1), 1.0, atol=1e-8)
     assert s.states.shape == (61, 2) and np.allclose(s.states[0], [0.5, 0.7])
+
+
+def test_check_flags_a_collocated_trajectory_that_is_not_one() -> None:
+    s = solve_relaxed(fishing_relaxed(), 60)
+    good = check_relaxed(fishing_relaxed(), s)
+    # the collocated states are the trajectory of the weights: small defects, the same J
+    assert good.defect < 1e-4
+    assert good.cost == pytest.approx(s.cost, rel=1e-3)
+    # the same weights with states moved off the trajectory in one interval
+    states = s.states.copy()
+    states[30] += [0.01, -0.02]
+    bad = check_relaxed(fishing_relaxed(), replace(s, states=states))
+    assert bad.defect == pytest.approx(0.02, rel=0.2)
+    # the weights of another mode: the J integrated from x0 is not the optimum's
+    other = check_relaxed(fishing_relaxed(), replace(s, weights=s.weights[:, ::-1]))
+    assert abs(other.cost - s.cost) > 0.1 and other.defect > 1e-2
 
 
 LANDMARKS = np.array([[1.0, 0.5], [-0.7, 1.2], [0.2, -1.0]])
@@ -123,6 +141,26 @@ def test_schedule_start_is_the_indicator_of_the_active_mode() -> None:
     grid = np.linspace(0.0, 4.0, 5)
     s = schedule_start(grid, np.zeros((5, 2)), [1, 0, 1], [1.2, 2.2], 2)
     assert s.weights.tolist() == [[0, 1], [1, 0], [0, 1], [0, 1]]
+
+
+def test_check_integrates_each_field_on_the_branch_the_nlp_used() -> None:
+    # the landmark straight behind the robot: its chase field is discontinuous there (φ = ±π)
+    lm = np.array([[-1.0, 0.0]])
+    modes = chase_modes(lm, ChaseParameters(q=(0.1, 1, 1, 1), cos_power=2.0))
+    x0 = np.array([0.0, 0.0, 0.0, 0.2, 0.0])
+    xd = lambda t: np.array([0.2 * t, 0.1 * t, 0.0, 0.0, 0.0])  # noqa: E731
+    cost = QuadraticTracking(np.diag([1.0, 1.0, 0.0, 0.0, 0.0]), xd)
+    p = RelaxedProblem(
+        symbolic_fields(modes), x0, 0.0, 4.0, cost, chase_bearings(lm), chase_guard(lm)
+    )
+    s = solve_relaxed(p, 40)
+    assert s.success and s.branches is not None and s.branches.shape == (40, 1)
+    c = check_relaxed(p, s)
+    assert c.defect < 1e-6 and c.guard <= 0.0
+    assert c.cost == pytest.approx(s.cost, rel=1e-6)
+    # on the other side of the cut the robot turns the other way: not the collocated path
+    other = check_relaxed(p, replace(s, branches=-s.branches))
+    assert other.defect > 0.1 and abs(other.cost - s.cost) > 0.1
 
 
 def small(method: str) -> tuple:  # type: ignore[type-arg]
