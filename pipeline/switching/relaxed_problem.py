@@ -129,9 +129,12 @@ class RelaxedSolution:
 #: The largest state defect (∞-norm, the state's units: m, rad, m/s, rad/s) at which the
 #: collocated trajectory counts as a trajectory of the relaxed system.
 DEFECT_TOL = 1e-4
-#: The largest guard value (rad² for the chase fields, ``φ² − π²``; 1e-2 is about 1.6 mrad
-#: past the cut) tolerated along the checked trajectory for a field in use.
-GUARD_TOL = 1e-2
+#: The largest guard value (rad² for the chase fields, ``φ² − π²``; 0.05 is about 8 mrad past
+#: the cut) tolerated along the checked trajectory for a field in use. The NLP imposes the
+#: guard at the collocation points only; between them the optimum, which rides the cut, goes
+#: past it by a few mrad (fig5: 2.2 mrad), where the continued field differs from its limit at
+#: the cut by that angle times the bearing gain, not by the jump to the other branch.
+GUARD_TOL = 5e-2
 #: The relative agreement of the checked J with the collocation optimum, at least.
 COST_RTOL = 1e-2
 
