@@ -300,13 +300,15 @@ def _with_bound(problem: _Problem, plan: PlanResult, started: float) -> PlanResu
     out = replace(plan, route=plan.method)
     if plan.method == "heuristic" and opt.rounding:
         fine = bound.finest
-        rounded = rounded_schedule(
+        rounding = rounded_schedule(
             problem.tracking,
             fine.weights,
             fine.grid,
             step=opt.rounding_step,
             options=heuristic_options(opt),
-        ).result
+            states=fine.states,
+        )
+        rounded = rounding.result
         cost = problem.evaluate(rounded.sequence, rounded.tau).cost
         costs["rounding"] = cost
         if cost < plan.cost * (1.0 - 1e-9):
@@ -316,8 +318,8 @@ def _with_bound(problem: _Problem, plan: PlanResult, started: float) -> PlanResu
                 sequence=_names(scenario, rounded.sequence),
                 times=[float(v) for v in rounded.tau],
                 cost=cost,
-                iterations=out.iterations + rounded.iterations,
-                evaluations=out.evaluations + rounded.evaluations,
+                iterations=out.iterations + rounding.iterations,
+                evaluations=out.evaluations + rounding.evaluations,
             )
             if cost < bound.bound:  # a better local relaxed optimum lies below this schedule
                 other = _bound_from(problem, rounded.sequence, rounded.tau)
@@ -325,8 +327,8 @@ def _with_bound(problem: _Problem, plan: PlanResult, started: float) -> PlanResu
         else:
             out = replace(
                 out,
-                iterations=out.iterations + rounded.iterations,
-                evaluations=out.evaluations + rounded.evaluations,
+                iterations=out.iterations + rounding.iterations,
+                evaluations=out.evaluations + rounding.evaluations,
             )
     return replace(
         out,

@@ -71,6 +71,7 @@ def test_bound_and_rounding_time(name: str) -> None:
             fine.grid,
             step=prob.opt.rounding_step,
             options=heuristic_options(prob.opt),
+            states=fine.states,
         ).result
         cost = prob.evaluate(rounded.sequence, rounded.tau).cost
         rounding_time = time.perf_counter() - started

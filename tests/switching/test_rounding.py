@@ -10,7 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.switching.rounding import coarsen, sum_up_rounding
+from pipeline.switching.rounding import coarsen, sum_up_rounding, tracking_rounding
+
+from .test_cost import fishing_modes
 
 
 @settings(deadline=None, max_examples=50)
@@ -56,3 +58,24 @@ def test_coarsening_keeps_the_integrals() -> None:
     assert np.allclose(cw.sum(1), 1.0)
     with pytest.raises(ValueError, match="weights"):
         sum_up_rounding(w, grid[:-1])
+
+
+def test_tracking_rounding_recovers_the_schedule_a_trajectory_came_from() -> None:
+    modes = fishing_modes()
+    grid = np.linspace(0.0, 3.0, 13)
+    chosen = [0, 0, 0, 1, 1, 1, 1, 0, 0, 1, 1, 1]
+    states = [np.array([0.5, 0.7])]
+    for k, i in enumerate(chosen):
+        y, h = states[-1].copy(), (grid[k + 1] - grid[k]) / 8
+        for _ in range(8):
+            k1 = modes[i].f(y)
+            k2 = modes[i].f(y + h / 2 * k1)
+            k3 = modes[i].f(y + h / 2 * k2)
+            k4 = modes[i].f(y + h * k3)
+            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        states.append(y)
+    seq, dur = tracking_rounding(modes, states[0], np.array(states), grid, np.ones(2))
+    assert seq == [0, 1, 0, 1]
+    assert dur == pytest.approx([0.75, 1.0, 0.5, 0.75])
+    with pytest.raises(ValueError, match="states"):
+        tracking_rounding(modes, states[0], np.array(states)[:-1], grid, np.ones(2))
