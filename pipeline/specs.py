@@ -297,7 +297,7 @@ class OptimizeSpec:
         False,
         "",
         "also compute the relaxed lower bound on J (direct collocation, CasADi/IPOPT), with its "
-        "simulation check",
+        "check by integration interval by interval",
     )
     bound_step: float = documented(0.5, "s", "the bound's first collocation mesh interval")
     bound_rtol: float = documented(
@@ -306,10 +306,10 @@ class OptimizeSpec:
     rounding: bool = documented(
         False,
         "",
-        "with `heuristic`, also build a schedule by sum-up rounding the relaxed weights and keep "
-        "the better (needs `bound`)",
+        "with `heuristic`, also build schedules by sum-up and tracking rounding of the relaxed "
+        "optimum and keep the best (needs `bound`)",
     )
-    rounding_step: float = documented(0.5, "s", "the sum-up rounding grid")
+    rounding_step: float = documented(0.5, "s", "the rounding grid (and half of it)")
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,9 @@ rounding route (sum-up rounding of the relaxed optimum, then the heuristic's rou
 :func:`pipeline.switching.rounding.rounded_schedule`) is run and timed beside it. Writes
 results/bench/bound_timing.csv: per scenario the reference J, the bound, its accuracy, the
 meshes and IPOPT iterations, the bound's solve time (s), its a-posteriori check (the relaxed
-weights simulated with the true fields, and whether that reproduces the optimum), the rounding
-route's J, modes and time (s), and each schedule's gap to the bound. Times depend on the
+weights integrated from x0 and interval by interval, each field on the NLP's branch: J, largest
+defect, and whether the optimum passes), the rounding route's J, modes and time (s), and each
+schedule's gap to the bound. Times depend on the
 machine and its load: measured, never asserted.
 """
 
