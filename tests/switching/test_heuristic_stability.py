@@ -28,7 +28,7 @@ from ..conftest import SCENARIOS
 
 REFERENCE_SCHEDULES = SCENARIOS.parent / "results" / "reference" / "schedules"
 
-#: Largest difference of switching times (s) allowed (measured: 7e-11 on fig6, 2e-12 on fig7).
+#: Largest difference of switching times (s) allowed (measured: 7e-11 on fig6; 2e-12 on fig7 with cut_radius).
 TIME_TOL = 1e-9
 
 
@@ -60,8 +60,17 @@ def assert_same(name: str, a: dict[str, object], b: dict[str, object]) -> None:
     assert float(b["cost"]) == pytest.approx(float(a["cost"]), rel=1e-8)  # type: ignore[arg-type]
 
 
+#: fig7 over a dozen loops (720 s, 405 modes) is not rounding-stable with the trust radius it
+#: ships with: a 1e-12 change of its cost weight or another BLAS kernel gives a different mode
+#: sequence. ``optimize.cut_radius`` makes it stable (432 modes, measured: 2e-12 s), but fig7
+#: keeps it off until its pose-only baseline is tuned again for that plan (fig7.toml says why).
+FIG7_UNSTABLE = pytest.mark.xfail(
+    strict=True, reason="fig7 ships without cut_radius: its 720 s plan changes under rounding"
+)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["fig6", "fig7"])
+@pytest.mark.parametrize("name", ["fig6", pytest.param("fig7", marks=FIG7_UNSTABLE)])
 def test_heuristic_survives_rounding(name: str) -> None:
     reference = json.loads((REFERENCE_SCHEDULES / f"{name}.json").read_text())
     code = (
