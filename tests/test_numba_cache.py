@@ -21,6 +21,7 @@ IMPORT_ORDER = (
     "pipeline.switching.forward_pass",
     "pipeline.switching.adjoint",
     "pipeline.estimation.markov_kernels",
+    "pipeline.estimation.particle_kernels",
     "pipeline.sim.epuck.formulas",
     "pipeline.sim.epuck.compiled_step",
 )

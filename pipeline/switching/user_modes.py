@@ -263,19 +263,16 @@ class _UserModeCompiler(CompilerBase):
 
 
 def family_tag(key: str | None) -> str:
-    """The suffix of the names of a family's compiled functions: its cache key, or a token unique
-    to this call for a family compiled once per process (see :func:`_tagged`)."""
+    """Suffix of a family's compiled names: its cache key, else a unique token (:func:`_tagged`)."""
     return key if key is not None else uuid.uuid4().hex
 
 
 def _tagged(fn: Callable[..., Any], tag: str) -> types.FunctionType:
     """A copy of ``fn`` (the same code, globals, defaults and closure) named ``QUALNAME_TAG``.
 
-    numba names a compiled function's symbol by its module, qualified name and a counter of
-    the process that compiles it. Two families of modes made by one factory (closures of one
-    ``lambda``), each compiled and cached by its own process, would otherwise carry the same
-    symbols, and a process loading both from the cache would run the first one loaded for both
-    (the kernels of the second family computing the first family's fields)."""
+    numba names a compiled symbol by module, qualified name and a counter of the compiling
+    process: two families of one factory (closures of one ``lambda``), each cached by its own
+    process, would share symbols, and a process loading both would run the first for both."""
     if not isinstance(fn, types.FunctionType):
         raise TypeError(f"not a Python function: {fn!r:.60}")
     copy = types.FunctionType(

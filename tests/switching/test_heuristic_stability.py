@@ -28,7 +28,8 @@ from ..conftest import SCENARIOS
 
 REFERENCE_SCHEDULES = SCENARIOS.parent / "results" / "reference" / "schedules"
 
-#: Largest difference of switching times (s) allowed (measured: 7e-11 on fig6; 2e-12 on fig7 with cut_radius).
+#: Largest difference of switching times (s) allowed (measured: 7e-11 on fig6; 2e-12 on fig7
+#: with cut_radius).
 TIME_TOL = 1e-9
 
 

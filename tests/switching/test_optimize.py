@@ -85,6 +85,7 @@ def test_fishing_problem_from_the_published_switching_times() -> None:
     assert np.all(np.diff(r.tau) >= 0)
 
 
+@pytest.mark.slow  # compiles the Python fishing family: about a minute in a fresh clone
 @pytest.mark.parametrize("steps", [20, 40, 60])
 def test_fishing_from_equal_spacing_reaches_the_optimum_on_any_grid(steps: int) -> None:
     """At 20 to 40 steps the optimizer meets a corner (modes 6 and 7 closed, J = 1.34632) where
