@@ -50,7 +50,7 @@ def sweeps() -> pd.DataFrame:
 def test_fig6_schedule_modes() -> None:
     modes = json.loads((REFERENCE / "schedules" / "fig6.json").read_text())["modes"]
     assert f"fig6's reference schedule has {modes}" in flat(DIFFERENCES)
-    assert modes == 187
+    assert modes == 238
 
 
 def test_the_dozen_loops_goal_is_declared_on_robots_from_the_prior() -> None:
