@@ -40,8 +40,9 @@ class TuningChoice:
         :data:`INSIDE`, :data:`BELOW_TOP` or ``"none"``.
     table
         Per grid value: ``value``, ``robots``, ``nees_mean`` (the average over robots of each
-        robot's time-averaged pose NEES), ``band_low``, ``band_high``, ``inside``,
-        ``estimate_rms_m_median`` (when given) and ``chosen``.
+        robot's time-averaged pose NEES; the rule's quantity), ``nees_median`` (their median,
+        for reading beside it: one diverged robot sets the mean), ``band_low``,
+        ``band_high``, ``inside``, ``estimate_rms_m_median`` (when given) and ``chosen``.
     """
 
     value: float
@@ -68,6 +69,7 @@ def choose(
             "value": float(values[i]),
             "robots": int(v.size),
             "nees_mean": mean,
+            "nees_median": float(np.median(v)) if v.size else float("nan"),
             "band_low": float(lo),
             "band_high": float(hi),
             "inside": bool(float(lo) <= mean <= float(hi)),

@@ -83,3 +83,14 @@ def test_from_a_runs_table() -> None:
         choose_from_runs(runs, "heading_variance", "odometry-only")
     with pytest.raises(ValueError, match="no column"):
         choose_from_runs(runs, "wheel_sigma", "beam-updates")
+
+
+def test_one_diverged_robot_sets_the_mean_not_the_median() -> None:
+    """The rule's quantity is the mean over robots (E.8): one robot far off moves it out of the
+    band while the median, reported beside it, stays with the others."""
+    nees = np.full(30, 3.0)
+    nees[0] = 300.0
+    row = choose(GRID[:1], [nees]).table.iloc[0]
+    assert row["nees_mean"] == pytest.approx((29 * 3.0 + 300.0) / 30)
+    assert not row["inside"]
+    assert row["nees_median"] == 3.0
