@@ -31,7 +31,7 @@ instant alike (a layout that is good late but poor early scores by its whole run
 registry entry (its prediction, update and state): the same code scores a layout for the
 pose-only ``beam-updates`` (3 states, its heading random walk) and for ``self-calibrating``.
 Grazing is decided by that filter's own heading variance before the crossing, so a filter with
-a large heading random walk (fig7's q_θ = 0.3 rad²/m) has more crossings whose side it cannot
+a large heading random walk (fig7's q_θ = 1 rad²/m) has more crossings whose side it cannot
 tell, each a weak update. For a filter whose model is not the world's (the pose-only filter on
 robots with ratio errors) the covariance is the filter's belief, not its error's; such a
 filter is designed for by its error covariance (:mod:`pipeline.design.error`), which runs this

@@ -46,7 +46,7 @@ def test_closed_form_equals_the_stepwise_recursion(
 def test_grazing_crossings_of_the_pose_only_filter(
     short_run: tuple[EpuckConfig, NominalPath],
 ) -> None:
-    """With fig7's heading random walk (q_θ = 0.3 rad²/m) the pose-only filter's heading
+    """With a large heading random walk (q_θ = 0.3 rad²/m) the pose-only filter's heading
     variance is large enough that some crossing's side is unknown to it: the objective counts
     it as grazing (the weak update of variance R + w²/4) exactly as the stepwise recursion does,
     and a grazing crossing is the filter's own: the self-calibrating filter, whose heading

@@ -142,14 +142,15 @@ def test_the_entry_spread_sweep(sweeps: pd.DataFrame) -> None:
 
 
 def test_the_tuning_grid_of_the_method() -> None:
-    """(E.8)'s grid: 0 and log-spaced values from 1e-4 to 0.3; N = 30 tuning robots."""
+    """(E.8)'s grid: 0 and log-spaced values from 1e-4 to 0.3 (fig7's on to 1); N = 30 tuning
+    robots."""
     method = flat((REPO / "docs" / "method" / "consistency.md").read_text())
-    assert "0 and log-spaced values from $10^{-4}$ to $0.3$ rad²/m" in method
+    assert "0 and log-spaced values from $10^{-4}$ to $0.3$ rad²/m, fig7's on to 1 rad²/m" in method
     assert "$N = 30$ robots drawn from the filters' prior" in method
-    for name in ("fig6", "fig7"):
+    for name, top in (("fig6", 0.3), ("fig7", 1.0)):
         tuning = sweep_file(f"{name}-tuning")
         grid = tuning["axes"][0]["values"]  # type: ignore[index]
-        assert grid[0] == 0.0 and grid[1] == 1e-4 and grid[-1] == 0.3
+        assert grid[0] == 0.0 and grid[1] == 1e-4 and grid[-1] == top
         steps = [b / a for a, b in itertools.pairwise(grid[1:])]
         assert all(2.9 < r < 3.4 for r in steps)  # log-spaced: about √10 apart
         assert tuning["seeds"] == 30
@@ -219,13 +220,13 @@ def test_seeds_of_the_shipped_sweeps(sweeps: pd.DataFrame) -> None:
 def test_tuning_roots_and_grid() -> None:
     text = flat(SWEEPS)
     assert "SeedSequence roots 2206 and 2207, disjoint from the evaluation roots 6 and 7" in text
-    assert "over a grid from 0 to 0.3 rad²/m" in text
-    for name, root, evaluation in (("fig6", 2206, 6), ("fig7", 2207, 7)):
+    assert "over a grid from 0 to 0.3 rad²/m (fig7's to 1 rad²/m)" in text
+    for name, root, evaluation, top in (("fig6", 2206, 6, 0.3), ("fig7", 2207, 7, 1.0)):
         tuning = sweep_file(f"{name}-tuning")
         assert tuning["seed"] == root
+        assert tuning["axes"][0]["values"][0] == 0.0  # type: ignore[index]
+        assert max(tuning["axes"][0]["values"]) == top  # type: ignore[index]
         assert scenario(name)["simulation"]["seed"] == evaluation  # type: ignore[index]
-        grid = tuning["axes"][0]["values"]  # type: ignore[index]
-        assert min(grid) == 0.0 and max(grid) == 0.3
 
 
 def test_the_odometry_only_curve_of_the_beams_sweeps_is_flat(sweeps: pd.DataFrame) -> None:

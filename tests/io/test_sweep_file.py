@@ -261,7 +261,7 @@ def test_the_baseline_sweeps_parse() -> None:
 
     for name, points in (
         ("fig6-tuning", 9),
-        ("fig7-tuning", 9),
+        ("fig7-tuning", 10),
         ("fig6-misspecification", 5),
         ("fig6-ablation", 1),
     ):

@@ -61,17 +61,8 @@ def assert_same(name: str, a: dict[str, object], b: dict[str, object]) -> None:
     assert float(b["cost"]) == pytest.approx(float(a["cost"]), rel=1e-8)  # type: ignore[arg-type]
 
 
-#: fig7 over a dozen loops (720 s, 405 modes) is not rounding-stable with the trust radius it
-#: ships with: a 1e-12 change of its cost weight or another BLAS kernel gives a different mode
-#: sequence. ``optimize.cut_radius`` makes it stable (432 modes, measured: 2e-12 s), but fig7
-#: keeps it off until its pose-only baseline is tuned again for that plan (fig7.toml says why).
-FIG7_UNSTABLE = pytest.mark.xfail(
-    strict=True, reason="fig7 ships without cut_radius: its 720 s plan changes under rounding"
-)
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["fig6", pytest.param("fig7", marks=FIG7_UNSTABLE)])
+@pytest.mark.parametrize("name", ["fig6", "fig7"])
 def test_heuristic_survives_rounding(name: str) -> None:
     reference = json.loads((REFERENCE_SCHEDULES / f"{name}.json").read_text())
     code = (
