@@ -74,8 +74,9 @@ def test_the_tuned_against_the_untuned_filter(summary: pd.DataFrame) -> None:
     """The shipped 100-robot results of fig6 and fig7, tuned against untuned pose-only filter."""
     text = flat(DIFFERENCES)
     assert (
-        "on fig7, whose choice is the grid's largest value, the tuned filter's median estimate"
-        " RMS is below the untuned filter's but it loses more robots" in text
+        "on fig7, whose choice is the grid's largest value (one of the 30 tuning robots diverges"
+        " at every value and sets the average), the tuned filter's median estimate RMS is not"
+        " distinguishable from the untuned filter's and it loses more robots" in text
     )
     assert (
         "on fig6 its median estimate RMS is below the untuned filter's and the fractions lost"
@@ -88,7 +89,8 @@ def test_the_tuned_against_the_untuned_filter(summary: pd.DataFrame) -> None:
         )
 
     tuned, untuned = "beam-updates", "beam-updates-untuned"
-    assert apart("fig7", tuned, untuned, "estimate_rms_m")
+    assert not apart("fig7", tuned, untuned, "estimate_rms_m")
+    assert not apart("fig7", untuned, tuned, "estimate_rms_m")
     assert apart("fig7", untuned, tuned, "fraction_lost")
     assert apart("fig6", tuned, untuned, "estimate_rms_m")
     assert not apart("fig6", tuned, untuned, "fraction_lost")
