@@ -20,7 +20,7 @@ from ..tables import read_table
 BENCH_TABLES = ("switching_baselines", "switching_scaling")
 
 
-def _claims_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, pd.DataFrame]:
+def claims_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, pd.DataFrame]:
     """``claims_parameters``: trials per beam source and the root seed of the sec. III
     checks (the claims manifest's parameters)."""
     art = next((a for a in inputs if a.startswith("claims/")), None)
@@ -38,7 +38,7 @@ def _claims_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, pd.
     return {"claims_parameters": pd.DataFrame([row])}
 
 
-def _planning_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, pd.DataFrame]:
+def planning_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, pd.DataFrame]:
     """``planning``: per scenario, the optimize stage's wall time (``planning_time_s`` of its
     manifest; the time of the run that made the artifact, on whatever machine made it)."""
     rows = []
@@ -59,7 +59,7 @@ def _planning_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, p
     return tables
 
 
-def _replay_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, pd.DataFrame]:
+def replay_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, pd.DataFrame]:
     """``replay_evaluation``: per dataset, the goal (m) and the travel skipped before errors
     count (m), from the replay's dataset parameters; ``replay_step_ms``: per dataset and
     estimator, the median and 95th percentile CPU time of an update (ms, ``step_ms`` of the
@@ -86,7 +86,7 @@ def _replay_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, pd.
     return out
 
 
-def _sweeps_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, pd.DataFrame]:
+def sweeps_extra(store: ArtifactStore, inputs: dict[str, str]) -> dict[str, pd.DataFrame]:
     """``sweeps``: per sweep, its description, base scenario, axes (comma-separated) and seeds
     per point, from the sweep file stored in its artifact."""
     rows = []

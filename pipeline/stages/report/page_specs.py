@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import pandas as pd
 
 from ...artifacts import ArtifactStore
-from .page_extras import _claims_extra, _planning_extra, _replay_extra, _sweeps_extra
+from .page_extras import claims_extra, planning_extra, replay_extra, sweeps_extra
 
 
 @dataclass(frozen=True)
@@ -65,7 +65,7 @@ PAGES: tuple[PageSpec, ...] = (
         lambda f: f == "swap_lines.png",
         lambda ts: "claims" in ts,
         "beamtrack claims",
-        _claims_extra,
+        claims_extra,
     ),
     PageSpec(
         "switching",
@@ -74,7 +74,7 @@ PAGES: tuple[PageSpec, ...] = (
         lambda f: f.endswith("_schedule.png"),
         lambda ts: "schedules" in ts,
         "beamtrack simulate SCENARIO (every scenario: make reproduce)",
-        _planning_extra,
+        planning_extra,
     ),
     PageSpec(
         "epuck",
@@ -91,7 +91,7 @@ PAGES: tuple[PageSpec, ...] = (
         _is_sweep_figure,
         lambda ts: any(t.startswith("sweep_") for t in ts),
         "beamtrack sweep SWEEP (every shipped sweep: make reproduce)",
-        _sweeps_extra,
+        sweeps_extra,
     ),
     PageSpec(
         "baseline",
@@ -100,7 +100,7 @@ PAGES: tuple[PageSpec, ...] = (
         lambda f: f.endswith("-tuning-choice.png"),
         lambda ts: any(t.startswith("tuning_") for t in ts),
         "beamtrack sweep fig6-tuning (and fig7-tuning, fig6-misspecification, fig6-ablation)",
-        _sweeps_extra,
+        sweeps_extra,
     ),
     PageSpec(
         "real-robot-data",
@@ -109,6 +109,6 @@ PAGES: tuple[PageSpec, ...] = (
         lambda f: f.startswith("replay_"),
         lambda ts: "replay_summary" in ts,
         "beamtrack replay DATASET (every shipped dataset: make reproduce)",
-        _replay_extra,
+        replay_extra,
     ),
 )
