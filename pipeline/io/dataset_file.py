@@ -332,7 +332,17 @@ def _recovery(t: TableReader) -> RecoveryConfig:
         ),
         max_travel=t.number("max_travel", d.max_travel, positive=True),
         track=t.boolean("track", d.track),
+        lost_travel=t.number("lost_travel", d.lost_travel, nonnegative=True),
+        lost_colour_likelihood=t.number(
+            "lost_colour_likelihood", d.lost_colour_likelihood, positive=True, high=1.0
+        ),
+        lost_crossing_likelihood=t.number(
+            "lost_crossing_likelihood", d.lost_crossing_likelihood, positive=True, high=1.0
+        ),
+        lost_crossings=t.integer("lost_crossings", d.lost_crossings, low=1),
     )
+    if spec.lost_travel > 0.0 and not spec.track:
+        raise t.error("lost_travel", "the cloud's own alarm needs track = true")
     return t.finish(spec)
 
 

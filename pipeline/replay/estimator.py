@@ -130,6 +130,8 @@ class _Estimator:
         self.tracker: Search | None = None
         self.events: list[RecoveryEvent] = []
         self.history: deque[tuple[Array, Array]] = deque(maxlen=inp.alarm_window)
+        #: time (s) the motion taken so far reaches (set by the replay loop)
+        self.clock = float(inp.t[0]) if len(inp.t) else 0.0
         #: an unknown start: no pose yet, the search starts at the first detection
         self.lost = cfg.unknown_start
         if self.lost:
@@ -174,6 +176,8 @@ class _Estimator:
         for search in (self.search, self.tracker):
             if search is not None:
                 search.add_motion(part * dl, part * dr, part * dt)
+        if self.tracker is not None and self.tracker.lost:
+            self._cloud_alarm(None, None)
 
     def detect(self, i: int, dl: float, dr: float) -> None:
         """Detection ``i``, inside a step of wheel travels ``dl``, ``dr`` (m)."""
@@ -202,8 +206,15 @@ class _Estimator:
             self._search_report(i, j, white, off, ds, dth)
             return
         if self.tracker is not None:
-            self.tracker.report(j, white, body_velocity((float(off[0]), float(off[1])), ds, dth))
-        if self._update(i, white, off, ds, dth):
+            vb = body_velocity((float(off[0]), float(off[1])), ds, dth)
+            self.tracker.report(j, white, vb)
+            if self.tracker.lost:
+                self._cloud_alarm(i, vb)
+                return
+        alarm = self._update(i, white, off, ds, dth)
+        if alarm and self.tracker is not None and self.tracker.cfg.lost_travel > 0.0:
+            alarm = False  # the tracking cloud watches itself: the EKF's alarm is not used
+        if alarm:
             self.alarms.append(float(det.time[i]))
             self.tracker = None  # a new search replaces it
             if self.cfg.recovery is not None and self.rng is not None and inp.cells is not None:
@@ -251,6 +262,33 @@ class _Estimator:
                 if em is not None:
                     self.filter.update(em.z, 0.0, em.H, em.R)
         return self.monitor.add(a.status == NO_CANDIDATE or nis > CHI2_1_99)
+
+    def _cloud_alarm(self, i: int | None, velocity_body: Array | None) -> None:
+        """The tracking cloud found itself lost (at detection ``i``, its sensor's body-frame
+        displacement ``velocity_body``; or between detections, at :attr:`clock`: None): drop
+        it and start a new search, from detection ``i`` or from the next one."""
+        inp = self.inp
+        assert self.cfg.recovery is not None and self.rng is not None and inp.cells is not None
+        time_now = float(inp.detections.time[i]) if i is not None else self.clock
+        self.alarms.append(time_now)
+        self.tracker = None
+        self.monitor.clear()
+        self.search = Search(
+            self.cfg.recovery,
+            self.rng,
+            inp.cells,
+            inp.p0,
+            inp.p1,
+            inp.normal,
+            inp.offsets,
+            axle=inp.axle,
+            colour=self.colour,
+            alarm_time=time_now,
+        )
+        if i is not None and velocity_body is not None:
+            self.out.status[i] = STATUS_CODES["searching"]
+            j = int(inp.detections.sensor[i])
+            self.search.report(j, bool(inp.detections.white[i]), velocity_body)
 
     def _start_search(self, i: int, j: int, white: bool, off: Array, ds: float, dth: float) -> None:
         """Answer the alarm at detection ``i`` with a global search, started from it."""
@@ -385,10 +423,12 @@ def run_estimator(cfg: EstimatorConfig, inp: ReplayInputs) -> EstimatorRun:
             frac = float(np.clip((det_time[i] - t0) / dt, done, 1.0))
             part = frac - done
             if part > 0.0:
+                est.clock = t0 + frac * dt
                 est.advance(part, dl, dr, dt)
                 done = frac
             est.detect(i, dl, dr)
         if done < 1.0:
+            est.clock = t1
             est.advance(1.0 - done, dl, dr, dt)
         states[k + 1], variances[k + 1] = est.output()
         searching[k + 1] = est.search is not None

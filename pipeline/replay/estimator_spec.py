@@ -82,6 +82,15 @@ class RecoveryConfig:
         After the hand-back the particle filter keeps running on the same odometry and
         detections and its cloud is the estimator's output; the EKF only watches for the
         next alarm (which starts a new search).
+    lost_travel
+        With ``track``: the tracking cloud watches itself and the EKF's alarm is not used
+        (0: the EKF's alarm, as without ``track``). The cloud is lost when its colour checks
+        have disagreed with the sensors for this much sensor travel in a row (m), a check
+        disagreeing when the cloud's mean colour likelihood is below
+        ``lost_colour_likelihood``; or when ``lost_crossings`` detections in a row had a mean
+        crossing likelihood below ``lost_crossing_likelihood`` (:mod:`pipeline.replay.recovery`).
+    lost_colour_likelihood, lost_crossing_likelihood, lost_crossings
+        See ``lost_travel``.
     """
 
     seed: int = required("", "entropy of the `SeedSequence` of the estimator's generator")
@@ -100,6 +109,21 @@ class RecoveryConfig:
     )
     track: bool = documented(
         False, "", "the particles keep running after the hand-back and are the output"
+    )
+    lost_travel: float = documented(
+        0.0,
+        "m",
+        "with `track`: the cloud's own alarm after this much travel of colour disagreement"
+        " (0: the EKF's alarm)",
+    )
+    lost_colour_likelihood: float = documented(
+        0.75, "", "a colour check disagrees below this mean likelihood of the cloud"
+    )
+    lost_crossing_likelihood: float = documented(
+        0.45, "", "a detection disagrees below this mean crossing likelihood of the cloud"
+    )
+    lost_crossings: int = documented(
+        3, "", "the cloud's alarm after this many disagreeing detections in a row"
     )
 
     def to_dict(self) -> dict[str, Any]:

@@ -11,8 +11,9 @@ recovering estimator clears the window when it takes a recovered pose, so the ne
 started from the detection that raised it, over the whole map and every heading, and fed the
 same odometry and detections as the EKF. Meanwhile the EKF only predicts: its associations
 from a wrong pose would be wrong (its state stays the estimator's output until the hand-back).
-Odometry steps are merged until the wheels have
-travelled ``colour_spacing`` or a detection comes, so a standing robot costs nothing. A
+Odometry steps are merged until a sensor has travelled ``colour_spacing`` (the axle's middle's
+travel plus the turn times the sensor's distance from it: a robot turning on the spot moves its
+sensors across the floor) or a detection comes, so a standing robot costs nothing. A
 detection whose sensor has moved less than ``hit_sigma`` since that sensor's previous
 detection is not used by the search (a sensor flickering on a boundary while the robot stands
 repeats one observation; counting it again would make the search overconfident).
@@ -42,6 +43,21 @@ cloud's (D.9): its particles carry their own wheel ratios and a wheel noise wide
 EKF's, so it holds a heading the EKF, once confident, lets drift. The EKF still associates
 and updates as before, only to watch for the next alarm, which drops the tracking cloud and
 starts a new search.
+
+**The cloud's own alarm** (``lost_travel`` > 0, with ``track``). The EKF's alarm needs
+``window`` detections, more than a kidnapping lasts, and after a hand-back the EKF's heading
+variance is too small for its NIS to be trusted. So the tracking cloud watches itself, with
+the mean likelihoods its updates already compute (the weighted mean of ``L`` over the cloud):
+a colour check *disagrees* when the cloud's mean colour likelihood is below
+``lost_colour_likelihood`` (with ``colour_miss`` 0.5 and two sensors, 0.4 means more than
+about half the cloud has both sensors on the wrong colour, or all of it one sensor and part of
+it the other); a detection disagrees when its mean crossing likelihood is below
+``lost_crossing_likelihood``. The cloud is lost after ``lost_travel`` metres of sensor travel
+of disagreeing colour checks in a row, or ``lost_crossings`` disagreeing detections in a row;
+that is an alarm: the tracking cloud is dropped and a new search starts, from the detection
+that raised it or from the next one. The EKF's own alarm is not used while the cloud tracks.
+The same readings serve as for the search (the colour each sensor last entered, the
+detections): nothing the Markov grid does not see.
 """
 
 from __future__ import annotations
@@ -178,6 +194,8 @@ class Search:
         self.pending = np.zeros(3)  # merged odometry (d_l, d_r, dt) not yet applied
         self.since_colour = 0.0
         self.sensor_moved = np.full(len(offsets), np.inf)
+        #: (k,) each sensor's distance from the axle's middle (m): how far it sweeps per rad
+        self.reach = np.hypot(offsets[:, 0], offsets[:, 1])
         self.used = 0
         self.travelled = 0.0
         self.since_start = 0.0
@@ -185,6 +203,11 @@ class Search:
         #: after a hand-back with ``track``: the cloud follows the robot and never restarts
         self.tracking = False
         self._estimate: pf.PoseEstimate | None = None  # of the particles as they are now
+        #: while tracking: odometry travel (m) of the colour checks disagreeing in a row, and
+        #: the disagreeing detections in a row; :attr:`lost` once either is over its limit
+        self.disagreeing = 0.0
+        self.bad_crossings = 0
+        self.lost = False
 
     # ---------------------------------------------------------------- odometry
     def add_motion(self, d_l: float, d_r: float, dt: float) -> None:
@@ -194,9 +217,9 @@ class Search:
         dth = abs(d_r - d_l) / self.axle
         self.travelled += ds
         self.since_start += ds
-        self.since_colour += ds
-        reach = np.hypot(self.offsets[:, 0], self.offsets[:, 1])
-        self.sensor_moved += ds + dth * reach
+        swept = ds + dth * self.reach
+        self.since_colour += float(swept.max())
+        self.sensor_moved += swept
         if (
             self.particles is not None
             and not self.tracking
@@ -210,9 +233,16 @@ class Search:
             return
         if self.particles is not None and self.since_colour >= self.model.colour_spacing:
             self._flush()
+            step = self.since_colour
             self.since_colour = 0.0
-            pf.weigh_colours(self.particles, self.cmap, self.model, self.offsets, self.colour)
+            mean = pf.weigh_colours(
+                self.particles, self.cmap, self.model, self.offsets, self.colour
+            )
             self._estimate = None
+            if self.tracking:
+                bad = mean < np.log(self.cfg.lost_colour_likelihood)
+                self.disagreeing = self.disagreeing + step if bad else 0.0
+                self._watch()
             self._maybe_resample()
 
     def _flush(self) -> None:
@@ -240,13 +270,25 @@ class Search:
             if self.sensor_moved[sensor] < self.model.hit_sigma:
                 return
             self._flush()
-            pf.weigh_crossing(
+            mean = pf.weigh_crossing(
                 self.particles, self.cmap, self.model, off, velocity_body, entered_white
             )
+            if self.tracking:
+                bad = mean < np.log(self.cfg.lost_crossing_likelihood)
+                self.bad_crossings = self.bad_crossings + 1 if bad else 0
+                self._watch()
             self._maybe_resample()
         self._estimate = None
         self.sensor_moved[sensor] = 0.0
         self.used += 1
+
+    def _watch(self) -> None:
+        """Raise :attr:`lost` when the tracking cloud's evidence says so (module docstring)."""
+        cfg = self.cfg
+        if cfg.lost_travel > 0.0 and (
+            self.disagreeing >= cfg.lost_travel or self.bad_crossings >= cfg.lost_crossings
+        ):
+            self.lost = True
 
     def _maybe_resample(self) -> None:
         assert self.particles is not None
