@@ -206,6 +206,17 @@ def test_odometry_only_cannot_recover(tmp_path: Path) -> None:
             "estimators[4].markov",
             "only a markov-grid has one",
         ),
+        (
+            {"track = ": "track = false"},
+            "estimators[5].recovery.lost_travel",
+            "needs track = true",
+        ),
+        ({"lost_crossings = ": "lost_crossings = 0"}, "estimators[5].recovery.lost_crossings", "1"),
+        (
+            {"lost_colour_likelihood = ": "lost_colour_likelihood = 1.5"},
+            "estimators[5].recovery.lost_colour_likelihood",
+            "1.5",
+        ),
     ],
 )
 def test_bad_global_localization_field_is_one_line_exit_2(
@@ -242,6 +253,7 @@ def test_the_shipped_global_estimators_parse() -> None:
     glob = by["beam-updates-global"]
     assert glob.unknown_start and glob.recovery is not None
     assert glob.recovery.track and glob.recovery.model.particles == 30000
+    assert glob.recovery.lost_travel == 0.02 and glob.recovery.lost_crossings == 3
     recovering = by["beam-updates-recovery"].recovery
     assert recovering is not None and not recovering.track  # the default
     grid = by["markov-grid"]

@@ -169,6 +169,61 @@ def test_a_search_is_reproducible_from_its_seed_and_restarts_after_max_travel() 
     assert short.restarts >= 1 and short.used < a.used
 
 
+def _tracking_search(colour: np.ndarray, **cfg: float) -> Search:
+    """A search on :func:`small_map` whose cloud sits at one known pose and tracks it."""
+    cmap, p0, p1, normal = small_map()
+    offsets = np.array([[0.072, 0.011], [0.072, -0.011]])
+    model = dataclasses.replace(RECOVERY_PARTICLES, particles=500, min_particles=500)
+    rc = RecoveryConfig(seed=9, model=model, track=True, **cfg)  # type: ignore[arg-type]
+    rng = np.random.default_rng(np.random.SeedSequence(rc.seed))
+    sr = Search(rc, rng, cmap, p0, p1, normal, offsets, axle=0.095, colour=colour, alarm_time=0.0)
+    pose = np.array([0.2, 0.18, 0.3])
+    state = np.tile(np.r_[pose, 1.0, 1.0][:, None], (1, 500))
+    state[:2] += 1e-4 * rng.standard_normal((2, 500))
+    sr.particles = pf.Particles(state, np.zeros(500))
+    sr.tracking = True
+    return sr
+
+
+def _sensor_colours(pose: np.ndarray) -> np.ndarray:
+    """The map's colour under each sensor of :func:`_tracking_search` at ``pose``."""
+    cmap, *_ = small_map()
+    st = np.r_[pose, 1.0, 1.0][:, None]
+    return np.array(
+        [pf.colours(cmap, pf.sensor_points(st, (0.072, lat)))[0] for lat in (0.011, -0.011)],
+        dtype=np.int8,
+    )
+
+
+def test_a_tracking_cloud_on_the_wrong_colours_raises_its_own_alarm() -> None:
+    right = _sensor_colours(np.array([0.2, 0.18, 0.3]))
+    # the readings agree with the cloud: never lost, whatever the travel
+    sr = _tracking_search(right.copy(), lost_travel=0.02, lost_colour_likelihood=0.4)
+    for _ in range(10):
+        sr.add_motion(1e-4, -1e-4, 0.1)  # turning on the spot still moves the sensors
+    assert sr.disagreeing == 0.0 and not sr.lost
+    # both sensors on the other colour: lost after 2 cm of sensor travel, not before
+    sr = _tracking_search(1 - right, lost_travel=0.02, lost_colour_likelihood=0.4)
+    sr.add_motion(0.011, 0.011, 0.1)  # one check (1.1 cm): not yet
+    assert 0.0 < sr.disagreeing < 0.02 and not sr.lost
+    sr.add_motion(0.011, 0.011, 0.1)
+    assert sr.lost
+    # without lost_travel the cloud never raises it (the EKF's alarm is used)
+    sr = _tracking_search(1 - right)
+    for _ in range(5):
+        sr.add_motion(0.011, 0.011, 0.1)
+    assert sr.disagreeing > 0.02 and not sr.lost
+
+
+def test_colour_checks_follow_the_sensors_on_a_turn_on_the_spot() -> None:
+    sr = _tracking_search(_sensor_colours(np.array([0.2, 0.18, 0.3])))
+    reach = float(np.hypot(0.072, 0.011))
+    turn = 0.5 * 0.012 / reach * 0.095  # wheel travels of a turn sweeping the sensors 1.2 cm
+    sr.add_motion(-turn, turn, 0.1)
+    assert sr.since_colour == 0.0  # a check was made (the pending motion applied)
+    assert not sr.pending.any()
+
+
 def test_online_alarm_is_the_offline_rule() -> None:
     rng = np.random.default_rng(np.random.SeedSequence(11))
     bad = rng.random(400) < np.repeat([0.2, 0.9, 0.3, 0.8], 100)
