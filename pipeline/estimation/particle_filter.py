@@ -42,8 +42,10 @@ weights, which would need far more particles.
 
 **Resampling** (systematic) happens when the effective sample size falls below half the
 particle count; the new count is a fixed number per occupied cell of a coarse pose grid,
-between a floor and the initial count (a simplified KLD-sampling, Fox 2003), so the filter
-slims down once it has converged. Eqs. (D.6)-(D.7) of docs/method/replay.md.
+between a floor and ``particles`` (a simplified KLD-sampling, Fox 2003), so the filter
+slims down once it has converged; a search may start with more (``initial_particles``), which
+the first resampling brings down to at most ``particles``. Eqs. (D.6)-(D.7) of
+docs/method/replay.md.
 """
 
 from __future__ import annotations
@@ -99,7 +101,8 @@ class ParticleModel:
     Attributes
     ----------
     particles
-        Particles drawn at initialisation (and the most ever kept).
+        Particles drawn at initialisation (unless ``initial_particles``), and the most kept
+        after resampling.
     min_particles
         Fewest particles kept after resampling.
     per_bin
@@ -120,6 +123,10 @@ class ParticleModel:
     direction_tolerance
         Angle (rad) past perpendicular by which the sensor's motion may point against the
         crossing direction its colour change implies.
+    initial_particles
+        Particles drawn at initialisation, when more than ``particles`` (0: ``particles``):
+        many while the cloud covers every beam of the map, down to at most ``particles`` at
+        the first resampling, once the first reports have thinned it.
     """
 
     particles: int = 50000
@@ -133,6 +140,7 @@ class ParticleModel:
     colour_miss: float = 0.3
     colour_spacing: float = 0.01
     direction_tolerance: float = 0.1
+    initial_particles: int = 0
 
 
 @dataclass
@@ -188,8 +196,8 @@ def initialise(
     rng
         The random generator (the only source of randomness).
     model
-        Sizes and noise (``particles``, ``hit_sigma``, ``direction_tolerance``,
-        ``scale_sigma`` are used).
+        Sizes and noise (``particles`` or ``initial_particles``, ``hit_sigma``,
+        ``direction_tolerance``, ``scale_sigma`` are used).
     p0, p1, normal
         (m, 2) the map's beams in the world frame (m) and their unit normals into white.
     offset
@@ -200,7 +208,7 @@ def initialise(
     entered_white
         The colour it entered.
     """
-    n = model.particles
+    n = max(model.particles, model.initial_particles)
     seg = rng.integers(0, len(p0), size=n)
     u = rng.random(n)
     across = rng.normal(0.0, model.hit_sigma, size=n)

@@ -356,8 +356,12 @@ def _particle_model(t: TableReader, d: ParticleModel) -> ParticleModel:
         raise t.error(
             "min_particles", f"must be at most particles ({particles}), got {min_particles}"
         )
+    initial = t.integer("initial_particles", d.initial_particles, low=0)
+    if initial > 2_000_000:
+        raise t.error("initial_particles", f"at most 2000000, got {initial}")
     return ParticleModel(
         particles=particles,
+        initial_particles=initial,
         min_particles=min_particles,
         per_bin=t.integer("per_bin", d.per_bin, low=1),
         wheel_variance_per_metre=t.number(

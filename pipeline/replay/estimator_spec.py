@@ -56,6 +56,11 @@ RECOVERY_MODEL_DOCS: dict[str, tuple[str, str]] = {
     "colour_miss": ("", "weight of a particle whose sensor is on the wrong colour"),
     "colour_spacing": ("m", "odometry travel between colour checks"),
     "direction_tolerance": ("rad", "as for the EKFs"),
+    "initial_particles": (
+        "",
+        "particles drawn at a (re)start when more than `particles` (0: `particles`); the"
+        " first resampling keeps at most `particles`",
+    ),
 }
 
 

@@ -213,6 +213,11 @@ def test_odometry_only_cannot_recover(tmp_path: Path) -> None:
         ),
         ({"lost_crossings = ": "lost_crossings = 0"}, "estimators[5].recovery.lost_crossings", "1"),
         (
+            {"initial_particles = ": "initial_particles = 3000000"},
+            "estimators[5].recovery.initial_particles",
+            "at most 2000000",
+        ),
+        (
             {"lost_colour_likelihood = ": "lost_colour_likelihood = 1.5"},
             "estimators[5].recovery.lost_colour_likelihood",
             "1.5",
@@ -253,6 +258,7 @@ def test_the_shipped_global_estimators_parse() -> None:
     glob = by["beam-updates-global"]
     assert glob.unknown_start and glob.recovery is not None
     assert glob.recovery.track and glob.recovery.model.particles == 30000
+    assert glob.recovery.model.initial_particles == 60000
     assert glob.recovery.lost_travel == 0.02 and glob.recovery.lost_crossings == 3
     recovering = by["beam-updates-recovery"].recovery
     assert recovering is not None and not recovering.track  # the default

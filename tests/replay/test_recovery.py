@@ -169,6 +169,25 @@ def test_a_search_is_reproducible_from_its_seed_and_restarts_after_max_travel() 
     assert short.restarts >= 1 and short.used < a.used
 
 
+def test_a_larger_initial_cloud_is_brought_down_to_particles_at_its_first_resampling() -> None:
+    _, p0, p1, normal = small_map()
+    off = (0.072, 0.011)
+    vb = pf.body_velocity(off, 0.006, 0.01)
+    model = dataclasses.replace(
+        RECOVERY_PARTICLES, particles=1500, min_particles=500, initial_particles=3000
+    )
+    rng = np.random.default_rng(np.random.SeedSequence(11))
+    cloud = pf.initialise(rng, model, p0, p1, normal, off, vb, True)
+    assert len(cloud) == 3000
+    thinned = pf.resample(cloud, rng, model)
+    assert 500 <= len(thinned) <= 1500
+    # without it (0) the initial count is particles
+    plain = pf.initialise(
+        rng, dataclasses.replace(model, initial_particles=0), p0, p1, normal, off, vb, True
+    )
+    assert len(plain) == 1500
+
+
 def _tracking_search(colour: np.ndarray, **cfg: float) -> Search:
     """A search on :func:`small_map` whose cloud sits at one known pose and tracks it."""
     cmap, p0, p1, normal = small_map()
