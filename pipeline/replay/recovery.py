@@ -44,20 +44,20 @@ EKF's, so it holds a heading the EKF, once confident, lets drift. The EKF still 
 and updates as before, only to watch for the next alarm, which drops the tracking cloud and
 starts a new search.
 
-**The cloud's own alarm** (``lost_travel`` > 0, with ``track``). The EKF's alarm needs
-``window`` detections, more than a kidnapping lasts, and after a hand-back the EKF's heading
-variance is too small for its NIS to be trusted. So the tracking cloud watches itself, with
-the mean likelihoods its updates already compute (the weighted mean of ``L`` over the cloud):
-a colour check *disagrees* when the cloud's mean colour likelihood is below
-``lost_colour_likelihood`` (with ``colour_miss`` 0.5 and two sensors, 0.4 means more than
-about half the cloud has both sensors on the wrong colour, or all of it one sensor and part of
-it the other); a detection disagrees when its mean crossing likelihood is below
-``lost_crossing_likelihood``. The cloud is lost after ``lost_travel`` metres of sensor travel
-of disagreeing colour checks in a row, or ``lost_crossings`` disagreeing detections in a row;
-that is an alarm: the tracking cloud is dropped and a new search starts, from the detection
-that raised it or from the next one. The EKF's own alarm is not used while the cloud tracks.
-The same readings serve as for the search (the colour each sensor last entered, the
-detections): nothing the Markov grid does not see.
+**The cloud's own alarm** (``lost_travel`` > 0, with ``track``; (D.10) of
+docs/method/replay.md). The EKF's alarm needs ``window`` detections, more than a kidnapping
+lasts, and after a hand-back the EKF's heading variance is too small for its NIS to be trusted.
+So the tracking cloud watches itself, with the mean likelihoods its updates already compute
+(the weighted mean of ``L`` over the cloud): a colour check *disagrees* when the cloud's mean
+colour likelihood is below ``lost_colour_likelihood`` (with ``colour_miss`` 0.5 and two
+sensors, 0.4 means more than about half the cloud has both sensors on the wrong colour); a
+detection disagrees when its mean crossing likelihood is below ``lost_crossing_likelihood``.
+The cloud is lost after ``lost_travel`` metres of sensor travel of disagreeing colour checks in
+a row, or ``lost_crossings`` disagreeing detections in a row; that is an alarm: the tracking
+cloud is dropped and a new search starts, from the detection that raised it or from the next
+one. The EKF's own alarm is not used while the cloud tracks. The same readings serve as for the
+search (the colour each sensor last entered, the detections): nothing the Markov grid does not
+see.
 """
 
 from __future__ import annotations
