@@ -340,6 +340,7 @@ def _recovery(t: TableReader) -> RecoveryConfig:
             "lost_crossing_likelihood", d.lost_crossing_likelihood, positive=True, high=1.0
         ),
         lost_crossings=t.integer("lost_crossings", d.lost_crossings, low=1),
+        off_floor_below=t.number("off_floor_below", d.off_floor_below, nonnegative=True),
     )
     if spec.lost_travel > 0.0 and not spec.track:
         raise t.error("lost_travel", "the cloud's own alarm needs track = true")

@@ -130,6 +130,8 @@ class _Estimator:
         self.tracker: Search | None = None
         self.events: list[RecoveryEvent] = []
         self.history: deque[tuple[Array, Array]] = deque(maxlen=inp.alarm_window)
+        #: the robot is off the floor (every sensor below ``off_floor_below`` at the last sample)
+        self.lifted = False
         #: time (s) the motion taken so far reaches (set by the replay loop)
         self.clock = float(inp.t[0]) if len(inp.t) else 0.0
         #: an unknown start: no pose yet, the search starts at the first detection
@@ -199,6 +201,11 @@ class _Estimator:
             self.out.status[i] = STATUS_CODES["searching"]
             self._start_search(i, j, white, off, ds, dth)
             return
+        if self.lifted and (self.search is not None or self.tracker is not None):
+            # off the floor: not a crossing of the map (the search waits for the floor)
+            if self.search is not None:
+                self.out.status[i] = STATUS_CODES["searching"]
+            return
         if self.search is not None:
             # lost: the EKF only predicts (updates from a wrong pose would be wrong, and a
             # self-calibrating filter's scales would absorb them); the search takes it
@@ -262,6 +269,21 @@ class _Estimator:
                 if em is not None:
                     self.filter.update(em.z, 0.0, em.H, em.R)
         return self.monitor.add(a.status == NO_CANDIDATE or nis > CHI2_1_99)
+
+    def sample(self, k: int) -> None:
+        """After sample ``k``: whether the robot is off the floor by its readings (every sensor
+        below ``off_floor_below``); lifted, a tracking cloud raises its alarm and a search
+        drops its particles (:mod:`pipeline.replay.recovery`)."""
+        rec, readings = self.cfg.recovery, self.inp.readings
+        if rec is None or rec.off_floor_below <= 0.0 or readings is None:
+            return
+        self.lifted = bool(np.all(readings[k] < rec.off_floor_below))
+        if not self.lifted:
+            return
+        if self.tracker is not None:
+            self._cloud_alarm(None, None)
+        if self.search is not None:
+            self.search.drop()
 
     def _cloud_alarm(self, i: int | None, velocity_body: Array | None) -> None:
         """The tracking cloud found itself lost (at detection ``i``, its sensor's body-frame
@@ -430,6 +452,7 @@ def run_estimator(cfg: EstimatorConfig, inp: ReplayInputs) -> EstimatorRun:
         if done < 1.0:
             est.clock = t1
             est.advance(1.0 - done, dl, dr, dt)
+        est.sample(k + 1)
         states[k + 1], variances[k + 1] = est.output()
         searching[k + 1] = est.search is not None
         converged[k + 1] = est.localized

@@ -96,6 +96,11 @@ class RecoveryConfig:
         crossing likelihood below ``lost_crossing_likelihood`` (:mod:`pipeline.replay.recovery`).
     lost_colour_likelihood, lost_crossing_likelihood, lost_crossings
         See ``lost_travel``.
+    off_floor_below
+        Raw reading (the sensor's units) below which every sensor at once means the robot is
+        off the floor, lifted (0: never): a tracking cloud raises its alarm, a search drops its
+        particles, and neither uses a detection until the robot is back on the floor; the
+        search starts again from the first detection after (:mod:`pipeline.replay.recovery`).
     """
 
     seed: int = required("", "entropy of the `SeedSequence` of the estimator's generator")
@@ -129,6 +134,11 @@ class RecoveryConfig:
     )
     lost_crossings: int = documented(
         3, "", "the cloud's alarm after this many disagreeing detections in a row"
+    )
+    off_floor_below: float = documented(
+        0.0,
+        "raw",
+        "every sensor below it: the robot is lifted, the search waits for the floor (0: never)",
     )
 
     def to_dict(self) -> dict[str, Any]:

@@ -22,6 +22,14 @@ repeats one observation; counting it again would make the search overconfident).
 travel starts over from the next detection: the robot may have been carried again meanwhile,
 or the particles lost the true pose. Restarts are counted.
 
+**Off the floor** (``off_floor_below`` > 0). A lifted robot's ground sensors see no floor and
+read far below the black level (on the Thymio about 0-30 against 60 on black), and the
+colour changes they report meanwhile are no crossings of the map's boundaries. When every
+sensor reads below ``off_floor_below`` at a sample, the search forgets its particles and uses
+no detection until a sample with the robot back on the floor; the next detection then starts
+it again. (A search started from a detection made in the air has no particle near the pose the
+robot is put down at, and would only start over after ``max_travel``.)
+
 **Hand-back.** Once at least ``min_detections`` detections have been used and the particle
 cloud is concentrated (the largest position standard deviation below
 ``converged_position_sigma``, the heading's below ``converged_heading_sigma``), the EKF takes
@@ -281,6 +289,16 @@ class Search:
         self._estimate = None
         self.sensor_moved[sensor] = 0.0
         self.used += 1
+
+    def drop(self) -> None:
+        """The robot is off the floor: forget the particles (the next detection, back on the
+        floor, starts them again; counted as a restart when there were any)."""
+        if self.particles is not None:
+            self.restarts += 1
+        self.particles = None
+        self._estimate = None
+        self.used = 0
+        self.pending[:] = 0.0
 
     def _watch(self) -> None:
         """Raise :attr:`lost` when the tracking cloud's evidence says so (module docstring)."""
