@@ -11,12 +11,16 @@ import numpy as np
 import pytest
 
 from pipeline.estimation import particle_filter as pf
+from pipeline.estimation.odometry_filters import WheelTravels
 from pipeline.io.robot_logs import read_log
 from pipeline.plots.replay import recovery_figure
 from pipeline.replay import run as replay_run
 from pipeline.replay.analysis import divergence_alarms
 from pipeline.replay.association import direction_ok, nearest_on_segments
-from pipeline.replay.estimator_spec import RECOVERY_PARTICLES, RecoveryConfig
+from pipeline.replay.detections import Detections
+from pipeline.replay.estimator import _Estimator
+from pipeline.replay.estimator_records import STATUS_CODES, ReplayInputs
+from pipeline.replay.estimator_spec import RECOVERY_PARTICLES, EstimatorConfig, RecoveryConfig
 from pipeline.replay.groundmap import grid_from_cells
 from pipeline.replay.recovery import AlarmMonitor, Search
 from pipeline.replay.recovery_judging import RecoveryOutcome, judge_recoveries, kidnap_recoveries
@@ -241,6 +245,63 @@ def test_colour_checks_follow_the_sensors_on_a_turn_on_the_spot() -> None:
     sr.add_motion(-turn, turn, 0.1)
     assert sr.since_colour == 0.0  # a check was made (the pending motion applied)
     assert not sr.pending.any()
+
+
+def test_a_lifted_robot_drops_the_cloud_and_the_search_waits_for_the_floor() -> None:
+    cmap, p0, p1, normal = small_map()
+    n = 8
+    readings = np.full((n, 2), 600.0)
+    readings[3:5] = [5.0, 12.0]  # samples 3 and 4: off the floor
+    readings[6, 1] = 10.0  # one sensor alone that low: still on the floor
+    inp = ReplayInputs(
+        np.arange(n) * 0.1,
+        WheelTravels(np.full(n - 1, 0.005), np.full(n - 1, 0.005), np.zeros(n - 1)),
+        Detections(
+            np.array([0.35, 0.55]), np.array([0, 0]), np.array([True, False]), np.array([4, 6])
+        ),
+        np.array([[0.072, 0.011], [0.072, -0.011]]),
+        p0,
+        p1,
+        normal,
+        0.095,
+        np.array([0.2, 0.18, 0.3]),
+        cmap,
+        readings=readings,
+    )
+    rec = RecoveryConfig(
+        seed=1,
+        model=dataclasses.replace(RECOVERY_PARTICLES, particles=500, min_particles=500),
+        track=True,
+        lost_travel=0.02,
+        off_floor_below=30.0,
+    )
+    est = _Estimator(EstimatorConfig(name="e", kind="beam-updates", recovery=rec), inp)
+    est.tracker = _tracking_search(est.colour)
+    est.sample(2)
+    assert est.tracker is not None and not est.lifted and not est.alarms
+    est.clock = 0.3
+    est.sample(3)  # lifted: the tracking cloud's alarm, a search without particles
+    assert est.lifted and est.tracker is None and est.alarms == [0.3]
+    assert est.search is not None and est.search.particles is None
+    est.detect(0, 0.005, 0.005)  # a colour change in the air: not a crossing
+    assert est.search.particles is None and est.out.status[0] == STATUS_CODES["searching"]
+    est.sample(5)
+    est.sample(6)  # one sensor low is no lift
+    assert not est.lifted
+    est.detect(1, 0.005, 0.005)  # back on the floor: the search starts from it
+    assert est.search.particles is not None and est.search.used == 1
+    est.sample(4)  # lifted again: the particles are dropped, counted as a restart
+    assert est.search.particles is None and est.search.restarts == 1
+    # without off_floor_below the readings are not looked at
+    plain = _Estimator(
+        EstimatorConfig(
+            name="p", kind="beam-updates", recovery=dataclasses.replace(rec, off_floor_below=0.0)
+        ),
+        inp,
+    )
+    plain.tracker = _tracking_search(plain.colour)
+    plain.sample(3)
+    assert not plain.lifted and plain.tracker is not None
 
 
 def test_online_alarm_is_the_offline_rule() -> None:
