@@ -66,6 +66,29 @@ def test_compiled_colour_weights_are_the_numpy_ones(seed: int) -> None:
         assert steps.min() == 0 and steps.max() <= np.count_nonzero(want >= 0)
 
 
+@pytest.mark.parametrize("seed", [3, 4])
+def test_the_mean_colour_likelihood_is_the_weighted_mean_of_the_factors(seed: int) -> None:
+    """(D.10): the value the tracking cloud's alarm reads, ``log Σ w_i miss^{m_i}`` under the
+    weights before, in both forms; a cloud on one point gets ``miss^m`` exactly."""
+    cmap, a = cloud(seed)
+    model = pf.ParticleModel(colour_miss=0.5)
+    want = np.array([1, 0], dtype=np.int8)
+    w = a.weights()
+    miss = np.zeros(len(a))
+    for j in range(2):
+        col = pf.colours(cmap, pf.sensor_points(a.state, (OFFSETS[j, 0], OFFSETS[j, 1])))
+        miss += col != want[j]
+    expect = float(np.log(np.sum(w * model.colour_miss**miss)))
+    for compiled in (True, False):
+        got = pf.weigh_colours(twin(a), cmap, model, OFFSETS, want, compiled=compiled)
+        assert got == pytest.approx(expect, abs=1e-12)
+    # every particle at one pose: the mean is miss to the number of sensors wrong there
+    one = pf.Particles(np.repeat(a.state[:, :1], 50, axis=1), np.zeros(50))
+    for compiled in (True, False):
+        got = pf.weigh_colours(twin(one), cmap, model, OFFSETS, want, compiled=compiled)
+        assert got == pytest.approx(miss[0] * np.log(model.colour_miss), abs=1e-12)
+
+
 @pytest.mark.parametrize("seed", [5, 6])
 def test_compiled_crossing_weights_are_the_numpy_ones(seed: int) -> None:
     cmap, a = cloud(seed)
