@@ -332,7 +332,18 @@ def _recovery(t: TableReader) -> RecoveryConfig:
         ),
         max_travel=t.number("max_travel", d.max_travel, positive=True),
         track=t.boolean("track", d.track),
+        lost_travel=t.number("lost_travel", d.lost_travel, nonnegative=True),
+        lost_colour_likelihood=t.number(
+            "lost_colour_likelihood", d.lost_colour_likelihood, positive=True, high=1.0
+        ),
+        lost_crossing_likelihood=t.number(
+            "lost_crossing_likelihood", d.lost_crossing_likelihood, positive=True, high=1.0
+        ),
+        lost_crossings=t.integer("lost_crossings", d.lost_crossings, low=1),
+        off_floor_below=t.number("off_floor_below", d.off_floor_below, nonnegative=True),
     )
+    if spec.lost_travel > 0.0 and not spec.track:
+        raise t.error("lost_travel", "the cloud's own alarm needs track = true")
     return t.finish(spec)
 
 
@@ -346,8 +357,12 @@ def _particle_model(t: TableReader, d: ParticleModel) -> ParticleModel:
         raise t.error(
             "min_particles", f"must be at most particles ({particles}), got {min_particles}"
         )
+    initial = t.integer("initial_particles", d.initial_particles, low=0)
+    if initial > 2_000_000:
+        raise t.error("initial_particles", f"at most 2000000, got {initial}")
     return ParticleModel(
         particles=particles,
+        initial_particles=initial,
         min_particles=min_particles,
         per_bin=t.integer("per_bin", d.per_bin, low=1),
         wheel_variance_per_metre=t.number(

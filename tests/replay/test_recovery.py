@@ -11,12 +11,16 @@ import numpy as np
 import pytest
 
 from pipeline.estimation import particle_filter as pf
+from pipeline.estimation.odometry_filters import WheelTravels
 from pipeline.io.robot_logs import read_log
 from pipeline.plots.replay import recovery_figure
 from pipeline.replay import run as replay_run
 from pipeline.replay.analysis import divergence_alarms
 from pipeline.replay.association import direction_ok, nearest_on_segments
-from pipeline.replay.estimator_spec import RECOVERY_PARTICLES, RecoveryConfig
+from pipeline.replay.detections import Detections
+from pipeline.replay.estimator import _Estimator
+from pipeline.replay.estimator_records import STATUS_CODES, ReplayInputs
+from pipeline.replay.estimator_spec import RECOVERY_PARTICLES, EstimatorConfig, RecoveryConfig
 from pipeline.replay.groundmap import grid_from_cells
 from pipeline.replay.recovery import AlarmMonitor, Search
 from pipeline.replay.recovery_judging import RecoveryOutcome, judge_recoveries, kidnap_recoveries
@@ -167,6 +171,137 @@ def test_a_search_is_reproducible_from_its_seed_and_restarts_after_max_travel() 
     assert not np.array_equal(a.particles.state[:, :100], c.particles.state[:, :100])
     short = run(4, max_travel=0.05)  # 12 cm of travel in all: it starts over
     assert short.restarts >= 1 and short.used < a.used
+
+
+def test_a_larger_initial_cloud_is_brought_down_to_particles_at_its_first_resampling() -> None:
+    _, p0, p1, normal = small_map()
+    off = (0.072, 0.011)
+    vb = pf.body_velocity(off, 0.006, 0.01)
+    model = dataclasses.replace(
+        RECOVERY_PARTICLES, particles=1500, min_particles=500, initial_particles=3000
+    )
+    rng = np.random.default_rng(np.random.SeedSequence(11))
+    cloud = pf.initialise(rng, model, p0, p1, normal, off, vb, True)
+    assert len(cloud) == 3000
+    thinned = pf.resample(cloud, rng, model)
+    assert 500 <= len(thinned) <= 1500
+    # without it (0) the initial count is particles
+    plain = pf.initialise(
+        rng, dataclasses.replace(model, initial_particles=0), p0, p1, normal, off, vb, True
+    )
+    assert len(plain) == 1500
+
+
+def _tracking_search(colour: np.ndarray, **cfg: float) -> Search:
+    """A search on :func:`small_map` whose cloud sits at one known pose and tracks it."""
+    cmap, p0, p1, normal = small_map()
+    offsets = np.array([[0.072, 0.011], [0.072, -0.011]])
+    model = dataclasses.replace(RECOVERY_PARTICLES, particles=500, min_particles=500)
+    rc = RecoveryConfig(seed=9, model=model, track=True, **cfg)  # type: ignore[arg-type]
+    rng = np.random.default_rng(np.random.SeedSequence(rc.seed))
+    sr = Search(rc, rng, cmap, p0, p1, normal, offsets, axle=0.095, colour=colour, alarm_time=0.0)
+    pose = np.array([0.2, 0.18, 0.3])
+    state = np.tile(np.r_[pose, 1.0, 1.0][:, None], (1, 500))
+    state[:2] += 1e-4 * rng.standard_normal((2, 500))
+    sr.particles = pf.Particles(state, np.zeros(500))
+    sr.tracking = True
+    return sr
+
+
+def _sensor_colours(pose: np.ndarray) -> np.ndarray:
+    """The map's colour under each sensor of :func:`_tracking_search` at ``pose``."""
+    cmap, *_ = small_map()
+    st = np.r_[pose, 1.0, 1.0][:, None]
+    return np.array(
+        [pf.colours(cmap, pf.sensor_points(st, (0.072, lat)))[0] for lat in (0.011, -0.011)],
+        dtype=np.int8,
+    )
+
+
+def test_a_tracking_cloud_on_the_wrong_colours_raises_its_own_alarm() -> None:
+    right = _sensor_colours(np.array([0.2, 0.18, 0.3]))
+    # the readings agree with the cloud: never lost, whatever the travel
+    sr = _tracking_search(right.copy(), lost_travel=0.02, lost_colour_likelihood=0.4)
+    for _ in range(10):
+        sr.add_motion(1e-4, -1e-4, 0.1)  # turning on the spot still moves the sensors
+    assert sr.disagreeing == 0.0 and not sr.lost
+    # both sensors on the other colour: lost after 2 cm of sensor travel, not before
+    sr = _tracking_search(1 - right, lost_travel=0.02, lost_colour_likelihood=0.4)
+    sr.add_motion(0.011, 0.011, 0.1)  # one check (1.1 cm): not yet
+    assert 0.0 < sr.disagreeing < 0.02 and not sr.lost
+    sr.add_motion(0.011, 0.011, 0.1)
+    assert sr.lost
+    # without lost_travel the cloud never raises it (the EKF's alarm is used)
+    sr = _tracking_search(1 - right)
+    for _ in range(5):
+        sr.add_motion(0.011, 0.011, 0.1)
+    assert sr.disagreeing > 0.02 and not sr.lost
+
+
+def test_colour_checks_follow_the_sensors_on_a_turn_on_the_spot() -> None:
+    sr = _tracking_search(_sensor_colours(np.array([0.2, 0.18, 0.3])))
+    reach = float(np.hypot(0.072, 0.011))
+    turn = 0.5 * 0.012 / reach * 0.095  # wheel travels of a turn sweeping the sensors 1.2 cm
+    sr.add_motion(-turn, turn, 0.1)
+    assert sr.since_colour == 0.0  # a check was made (the pending motion applied)
+    assert not sr.pending.any()
+
+
+def test_a_lifted_robot_drops_the_cloud_and_the_search_waits_for_the_floor() -> None:
+    cmap, p0, p1, normal = small_map()
+    n = 8
+    readings = np.full((n, 2), 600.0)
+    readings[3:5] = [5.0, 12.0]  # samples 3 and 4: off the floor
+    readings[6, 1] = 10.0  # one sensor alone that low: still on the floor
+    inp = ReplayInputs(
+        np.arange(n) * 0.1,
+        WheelTravels(np.full(n - 1, 0.005), np.full(n - 1, 0.005), np.zeros(n - 1)),
+        Detections(
+            np.array([0.35, 0.55]), np.array([0, 0]), np.array([True, False]), np.array([4, 6])
+        ),
+        np.array([[0.072, 0.011], [0.072, -0.011]]),
+        p0,
+        p1,
+        normal,
+        0.095,
+        np.array([0.2, 0.18, 0.3]),
+        cmap,
+        readings=readings,
+    )
+    rec = RecoveryConfig(
+        seed=1,
+        model=dataclasses.replace(RECOVERY_PARTICLES, particles=500, min_particles=500),
+        track=True,
+        lost_travel=0.02,
+        off_floor_below=30.0,
+    )
+    est = _Estimator(EstimatorConfig(name="e", kind="beam-updates", recovery=rec), inp)
+    est.tracker = _tracking_search(est.colour)
+    est.sample(2)
+    assert est.tracker is not None and not est.lifted and not est.alarms
+    est.clock = 0.3
+    est.sample(3)  # lifted: the tracking cloud's alarm, a search without particles
+    assert est.lifted and est.tracker is None and est.alarms == [0.3]
+    assert est.search is not None and est.search.particles is None
+    est.detect(0, 0.005, 0.005)  # a colour change in the air: not a crossing
+    assert est.search.particles is None and est.out.status[0] == STATUS_CODES["searching"]
+    est.sample(5)
+    est.sample(6)  # one sensor low is no lift
+    assert not est.lifted
+    est.detect(1, 0.005, 0.005)  # back on the floor: the search starts from it
+    assert est.search.particles is not None and est.search.used == 1
+    est.sample(4)  # lifted again: the particles are dropped, counted as a restart
+    assert est.search.particles is None and est.search.restarts == 1
+    # without off_floor_below the readings are not looked at
+    plain = _Estimator(
+        EstimatorConfig(
+            name="p", kind="beam-updates", recovery=dataclasses.replace(rec, off_floor_below=0.0)
+        ),
+        inp,
+    )
+    plain.tracker = _tracking_search(plain.colour)
+    plain.sample(3)
+    assert not plain.lifted and plain.tracker is not None
 
 
 def test_online_alarm_is_the_offline_rule() -> None:
