@@ -25,6 +25,8 @@ COMPILED_MODULES = (
     "switching/adjoint.py",
     "switching/forward_pass.py",
     "switching/compiled_linalg.py",
+    "switching/trust_region.py",
+    "switching/faces.py",
     "switching/user_modes.py",
     "estimation/kernel_formulas.py",
     "estimation/filter_definition.py",

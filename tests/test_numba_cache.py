@@ -17,6 +17,8 @@ from .conftest import REPO
 #: The compiled modules in an order in which each is imported after the ones it imports.
 IMPORT_ORDER = (
     "pipeline.switching.compiled_linalg",
+    "pipeline.switching.trust_region",
+    "pipeline.switching.faces",
     "pipeline.switching.kernels",
     "pipeline.switching.forward_pass",
     "pipeline.switching.adjoint",

@@ -18,15 +18,16 @@ from numpy.typing import NDArray
 
 from .cost import CostEvaluation, cost_function
 from .faces import (
-    duration_derivatives,
     face_basis,
+    face_derivatives,
+    face_step,
     feasible_fraction,
     newton_decrement,
     predicted_decrease,
-    to_tau,
+    time_bounds,
 )
 from .problem import SwitchingProblem
-from .trust_region import solve_trust_region, vector_norm
+from .trust_region import subproblem, vector_norm
 
 
 class Evaluator:
@@ -36,12 +37,11 @@ class Evaluator:
         self.problem, self.steps = problem, steps
         self.count = 0
         self._cost = cost_function(problem, steps=steps)
-        self._ends = np.array([problem.t0]), np.array([problem.tf])
+        self._ends = float(problem.t0), float(problem.tf)
 
     def __call__(self, delta: NDArray[np.float64], order: int) -> CostEvaluation:
         self.count += 1
-        tau = to_tau(delta, self.problem.t0, self.problem.tf)  # ordered inside [t0, tf]
-        return self._cost(np.concatenate((self._ends[0], tau, self._ends[1])), order)
+        return self._cost(time_bounds(delta, *self._ends), order)  # ordered inside [t0, tf]
 
 
 @dataclass(frozen=True)
@@ -76,23 +76,6 @@ class Face(NamedTuple):
     gnorm: float
     Hz: NDArray[np.float64]
     decrement: float
-
-
-def _trial_durations(
-    delta: NDArray[np.float64],
-    p: NDArray[np.float64],
-    alpha: float,
-    hit: int,
-    free: NDArray[np.bool_],
-    T: float,
-) -> NDArray[np.float64]:
-    """``δ + αp``, the mode ``hit`` closed exactly, kept ≥ 0 and summing to T exactly."""
-    trial = delta + alpha * p
-    if hit >= 0:
-        trial[hit] = 0.0
-    trial = np.maximum(trial, 0.0)
-    trial[free] += (T - trial.sum()) / max(int(free.sum()), 1)  # keep Σδ = T exactly
-    return np.maximum(trial, 0.0)
 
 
 def _updated_radius(rad: float, ratio: float, step_norm: float, T: float) -> float:
@@ -152,17 +135,12 @@ class Search:
         self.converged = False
 
     def _face(self) -> Face:
-        g, Hd = duration_derivatives(self.ev.gradient, self.ev.hessian)
-        free = ~self.bound & ~self.pinned
+        Z = face_basis(~self.bound & ~self.pinned)
+        g, Hd, free, lam, gz, gnorm = face_derivatives(
+            self.ev.gradient, self.ev.hessian, self.bound, self.pinned, Z
+        )
         # multipliers of the active bounds: g = μ·1 + λ on the face, λ_i ≥ 0 at bound i
-        # the mean as numpy's (its sum divided by the count) without its dispatch
-        n_free = int(np.count_nonzero(free))
-        mu = float(g[free].sum()) / n_free if n_free else 0.0
-        lam = np.where(self.bound, g - mu, 0.0)
         release = (self.bound & (lam < -self.tol.gtol)).nonzero()[0]
-        Z = face_basis(free)
-        gz = Z.T @ g
-        gnorm = vector_norm(gz)
         Hz = Z.T @ Hd @ Z
         return Face(g, Hd, free, lam, release, Z, gz, gnorm, Hz, newton_decrement(gz, Hz))
 
@@ -246,8 +224,7 @@ class Search:
             if Z.shape[1] == 0:
                 continue
             gz, orient = self._reopening_gradient(Z, g, group)
-            sub = solve_trust_region(gz, Z.T @ Hd @ Z, radius, orient=orient)
-            p = Z @ sub.p
+            p = Z @ subproblem(gz, Z.T @ Hd @ Z, radius, orient, True)[0]
             if np.any(p[group] <= tol):
                 continue
             others = free.copy()
@@ -285,26 +262,23 @@ class Search:
         gz, orient = face.gz, face.Z.T @ self.orient
         if self.just_reopened:  # the first step from a corner the second-order test left
             gz, orient = self._reopening_gradient(face.Z, face.g, self.reopening)
-        sub = solve_trust_region(gz, face.Hz, self.rad, orient=orient)
-        p = face.Z @ sub.p
-        if not np.isfinite(p).all():  # a failed subproblem: no step, a smaller region
+        pz, _, _, on_boundary = subproblem(gz, face.Hz, self.rad, orient, True)
+        step = face_step(self.delta, face.Z, pz, face.free, face.g, face.Hd, tol.collapse * T, T)
+        _, finite, _, hit, trial, pred, step_norm = step
+        if not finite:  # a failed subproblem: no step, a smaller region
             self.rad *= 0.25
             self._no_step(record, "no finite step")
             return "trust region collapsed" if self.rad < 1e-14 * T else None
-        alpha, hit = feasible_fraction(self.delta, p, face.free, tol.collapse * T)
-        trial = _trial_durations(self.delta, p, alpha, hit, face.free, T)
-        pred = predicted_decrease(alpha, face.g, face.Hd, p)
         # the cost alone decides, derivatives only where accepted; after a step the model
         # predicted well the next is likely accepted too, and its derivatives come at once
         new = self.evaluate(trial, 2 if self.eager else 0)
         actual = self.ev.cost - new.cost
         ratio = actual / pred if pred > 0 else (1.0 if actual >= 0 else -1.0)
-        step_norm = alpha * vector_norm(p)
         floor = tol.polish * abs(self.ev.cost)
         # an interior Newton step on a positive-definite face whose predicted decrease is below
         # what the discretized cost resolves: taken without the ratio test
         polishing = (
-            not sub.on_boundary and np.isfinite(face.decrement) and hit < 0 and 0.0 < pred <= floor
+            not on_boundary and np.isfinite(face.decrement) and hit < 0 and 0.0 < pred <= floor
         )
         if polishing:
             accepted = actual >= -floor
