@@ -24,7 +24,7 @@ from numba.np.linalg import _LAPACK
 from numpy.typing import NDArray
 
 from ..numba_cache import use_numba_cache
-from .trust_region import pairwise_sum, vector_norm
+from .trust_region import matvec, pairwise_sum, subproblem, vector_norm
 
 use_numba_cache()  # before the first cached compiled function (pipeline.numba_cache)
 
@@ -143,7 +143,7 @@ def face_derivatives(
     lam = np.where(bound, g - mu, 0.0)
     if Z.shape[1] == 0:
         return g, Hd, free, lam, np.zeros(0), 0.0
-    gz = Z.T @ g
+    gz = matvec(Z.T, g)
     return g, Hd, free, lam, gz, vector_norm(gz)
 
 
@@ -183,15 +183,29 @@ def trial_durations(delta: Array, p: Array, alpha: float, hit: int, free: Flags,
 
 @numba.njit(cache=True)
 def face_step(
-    delta: Array, Z: Array, pz: Array, free: Flags, g: Array, Hd: Array, collapse: float, T: float
-) -> tuple[Array, bool, float, int, Array, float, float]:
-    """The step ``p = Z pz`` of the face's subproblem solution ``pz`` in the durations:
-    ``(p, finite, α, closed mode, trial durations, predicted decrease, ‖αp‖)`` (eqs. (N.9)-
-    (N.11)); a step leaving a duration below ``collapse`` (s) closes it."""
+    delta: Array,
+    Z: Array,
+    gz: Array,
+    Hz: Array,
+    radius: float,
+    orient: Array,
+    free: Flags,
+    g: Array,
+    Hd: Array,
+    collapse: float,
+    T: float,
+) -> tuple[bool, bool, int, Array, float, float]:
+    """The trust-region step on the face of basis Z: the subproblem of the reduced gradient and
+    Hessian ``gz``, ``Hz`` in ``radius`` (hard case oriented by ``orient``,
+    :func:`pipeline.switching.trust_region.subproblem`), its step ``p = Z pz`` in the durations
+    cut where it closes a mode (eqs. (N.9)-(N.11); a duration left below ``collapse`` (s)
+    closes too): ``(on the boundary, finite, closed mode, trial durations, predicted decrease,
+    ‖αp‖)``."""
+    pz, _, _, on_boundary = subproblem(gz, Hz, radius, orient, True)
     p = Z @ pz if Z.shape[1] else np.zeros(delta.size)
     if not np.isfinite(p).all():
-        return p, False, 0.0, -1, delta.copy(), 0.0, 0.0
+        return on_boundary, False, -1, delta.copy(), 0.0, 0.0
     alpha, hit = feasible_fraction(delta, p, free, collapse)
     trial = trial_durations(delta, p, alpha, hit, free, T)
     pred = predicted_decrease(alpha, g, Hd, p)
-    return p, True, alpha, hit, trial, pred, alpha * vector_norm(p)
+    return on_boundary, True, hit, trial, pred, alpha * vector_norm(p)

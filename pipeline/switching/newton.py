@@ -262,9 +262,19 @@ class Search:
         gz, orient = face.gz, face.Z.T @ self.orient
         if self.just_reopened:  # the first step from a corner the second-order test left
             gz, orient = self._reopening_gradient(face.Z, face.g, self.reopening)
-        pz, _, _, on_boundary = subproblem(gz, face.Hz, self.rad, orient, True)
-        step = face_step(self.delta, face.Z, pz, face.free, face.g, face.Hd, tol.collapse * T, T)
-        _, finite, _, hit, trial, pred, step_norm = step
+        on_boundary, finite, hit, trial, pred, step_norm = face_step(
+            self.delta,
+            face.Z,
+            gz,
+            face.Hz,
+            self.rad,
+            orient,
+            face.free,
+            face.g,
+            face.Hd,
+            tol.collapse * T,
+            T,
+        )
         if not finite:  # a failed subproblem: no step, a smaller region
             self.rad *= 0.25
             self._no_step(record, "no finite step")

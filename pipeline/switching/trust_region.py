@@ -115,12 +115,21 @@ def vector_norm(v: Array) -> float:
 
 
 @numba.njit(cache=True)
+def matvec(A: Array, x: Array) -> Array:
+    """``A @ x`` as numpy's ``matmul`` computes it: BLAS ``ddot`` when A has one row (numpy takes
+    a 1 × n product for a dot product), else ``dgemv``."""
+    if A.shape[0] == 1:
+        return np.array([np.dot(np.ascontiguousarray(A[0]), x)])
+    return A @ x
+
+
+@numba.njit(cache=True)
 def _hard_direction(V: Array, orient: Array, oriented: bool) -> Array:
     """A unit vector of the eigenspace spanned by the columns of V, fixed by the problem rather
     than by the eigensolver's arbitrary basis and signs: the projection of ``orient`` on it (if
     ``oriented``), or else its first basis vector with its largest component positive."""
     if oriented:
-        u = V @ (V.T @ orient)
+        u = V @ matvec(V.T, orient)
         nu = vector_norm(u)
         if nu > 1e-6 * vector_norm(orient):
             return u / nu
@@ -168,10 +177,10 @@ def _hard_case(
     if norm > radius:
         return none
     tau = np.sqrt(max(radius**2 - norm**2, 0.0))
-    V = np.ascontiguousarray(Q[:, np.flatnonzero(small)])
+    V = np.asfortranarray(Q[:, np.flatnonzero(small)])  # column order, as numpy's Q[:, small]
     if g_on_min > HARD_CASE * vector_norm(g):
         # g's share there is no rounding noise (only tiny): it says which way is down
-        down = -(V @ (V.T @ g))
+        down = -(V @ matvec(V.T, g))
         direction = down / vector_norm(down)
     else:
         direction = _hard_direction(V, orient, oriented)
@@ -231,7 +240,7 @@ def subproblem(
     Hs = 0.5 * (H + H.T)
     evals, Qf = np.linalg.eigh(Hs)
     Q = np.ascontiguousarray(Qf)
-    gq = Q.T @ g
+    gq = matvec(Q.T, g)
     scale = max(np.abs(evals).max(), 1e-300)
     if evals[0] > 1e-12 * scale:
         pq = -(gq / evals)

@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.switching import solve_trust_region
-from pipeline.switching.trust_region import vector_norm
+from pipeline.switching.faces import newton_decrement
+from pipeline.switching.trust_region import matvec, pairwise_sum, vector_norm
 
 
 def check_optimality(g, H, radius, step) -> None:  # type: ignore[no-untyped-def]
@@ -73,3 +74,41 @@ def test_vector_norm_is_numpys_norm_to_the_bit() -> None:
         v = rng.standard_normal(2 * n) * 10.0 ** rng.integers(-150, 150)
         for w in (v, v[::2], v[1::2].copy()):  # contiguous, strided, a copy
             assert vector_norm(w) == float(np.linalg.norm(w))
+
+
+def test_pairwise_sum_is_numpys_sum_to_the_bit() -> None:
+    """Below 8 terms, up to the 128 of one block, and trees of blocks (numpy splits beyond)."""
+    rng = np.random.default_rng(np.random.SeedSequence(12))
+    for n in (0, 1, 7, 8, 9, 127, 128, 129, 136, 255, 300, 1031):
+        v = rng.standard_normal(2 * n) * 10.0 ** rng.uniform(-8, 8, 2 * n)
+        for w in (v, v[::2]):
+            assert pairwise_sum(w) == w.sum()
+
+
+def test_compiled_face_quantities_are_numpys_to_the_bit() -> None:
+    """The Newton decrement (numpy's Cholesky factor and solve) and the subproblem (numpy's
+    eigendecomposition) on faces past the sizes where other factorization orders round
+    differently."""
+    rng = np.random.default_rng(np.random.SeedSequence(13))
+    for n in (1, 2, 4, 9, 40, 150):
+        M = rng.normal(size=(n, n))
+        H = M @ M.T + 0.1 * np.eye(n)
+        g = rng.normal(size=n)
+        y = np.linalg.solve(np.linalg.cholesky(H), g)
+        assert newton_decrement(g, H) == 0.5 * float(y @ y)
+        assert newton_decrement(g, M + M.T - 10.0 * np.eye(n)) == np.inf
+        evals, Q = np.linalg.eigh(H)
+        s = solve_trust_region(g, H, 1e3)  # interior: the Newton step in the eigenbasis
+        assert not s.on_boundary
+        assert np.array_equal(s.p, Q @ -((Q.T @ g) / evals))
+
+
+def test_matvec_is_numpys_matmul_to_the_bit() -> None:
+    """numpy computes a product with one row as a dot product (``ddot``), others by ``dgemv``,
+    which sums in another order: a face of two free modes, a one-dimensional eigenspace."""
+    rng = np.random.default_rng(np.random.SeedSequence(14))
+    for rows, n in ((1, 300), (1, 2), (3, 300), (40, 40)):
+        A = rng.standard_normal((n, rows)).T  # a transposed (column-order) view, as Z.T
+        x = rng.standard_normal(n)
+        for B in (A, np.ascontiguousarray(A)):  # the layout decides dgemv's order, too
+            assert np.array_equal(matvec(B, x), B @ x)
