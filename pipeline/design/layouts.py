@@ -24,7 +24,14 @@ marking's direction is its line's direction, ``φ + π/2`` for a line).
   normal minus the distance of its centre from the line, when positive; a segment: the largest
   depth of points along it);
 * a minimum angle between markings: for every pair, by how much their angle (of lines,
-  in [0, π/2]) falls short of it.
+  in [0, π/2]) falls short of it;
+* clear points: by how much a marking comes nearer than the clearance to the nearest of them
+  (per marking; a line's distance is the perpendicular one, a segment's the distance to its
+  nearest point). The design makes the robot's ground sensors at its start clear points, with
+  the detection reach as the clearance: a robot that starts on a marking has a sensor inside it
+  at the first sensed step, which the engines report as an entry and the filters take for a
+  crossing of the edge, up to half the marking's width from where the sensor is (eq. (G.9) of
+  docs/method/layout-design.md).
 """
 
 from __future__ import annotations
@@ -98,6 +105,11 @@ class LayoutSpace:
         Smallest angle between two markings (rad, in [0, π/2]).
     directions
         The allowed marking directions (rad, the direction along the tape), or empty for any.
+    clear_of
+        Points ``(x, y)`` (m) no marking may come within ``clearance`` of (the robot's ground
+        sensors at its start, :func:`~pipeline.design.crossings.start_sensors`).
+    clearance
+        The least distance (m) of every marking from every point of ``clear_of``.
     """
 
     markings: int
@@ -107,6 +119,8 @@ class LayoutSpace:
     keep_out: tuple[Box, ...] = ()
     min_angle: float = 0.0
     directions: tuple[float, ...] = field(default=())
+    clear_of: tuple[tuple[float, float], ...] = ()
+    clearance: float = 0.0
 
     def __post_init__(self) -> None:
         if self.markings < 1:
@@ -124,6 +138,8 @@ class LayoutSpace:
             raise InputError(
                 "command line", "--max-length", "segments need a positive, finite maximum length"
             )
+        if not self.clearance >= 0.0:
+            raise InputError("command line", "clearance", "must not be negative")
         if not 0.0 <= self.min_angle <= 0.5 * math.pi:
             raise InputError("command line", "--min-angle", "must be between 0 and 90 degrees")
         if self.directions and self.min_angle > 0.0 and self.markings > 1:
@@ -196,6 +212,9 @@ class LayoutSpace:
             psi = np.arctan2(layout.direction[:, 1], layout.direction[:, 0])
             i, j = np.triu_indices(self.markings, k=1)
             total += float(np.sum(np.maximum(self.min_angle - line_angle(psi[i], psi[j]), 0.0)))
+        if self.clear_of and self.clearance > 0.0:
+            near = layout.distance(np.asarray(self.clear_of, dtype=float)).min(axis=1)
+            total += float(np.sum(np.maximum(self.clearance - near, 0.0)))
         return total
 
 
@@ -254,6 +273,17 @@ class Layout:
                 p1 = p0 + self.length[i] * self.direction[i]
                 out.append(Beam.from_points(f"{prefix}{i}", p0, p1, "segment"))
         return tuple(out)
+
+    def distance(self, points: Array) -> Array:
+        """Each marking's distance (m) from each of ``points`` (P, 2), (K, P): a line's
+        perpendicular distance, a segment's distance to its nearest point."""
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        if self.kind == "line":
+            return np.asarray(np.abs(p @ self.lines[:, :2].T + self.lines[:, 2]).T)
+        rel = p[None, :, :] - self.start[:, None, :]  # (K, P, 2)
+        along = np.clip(np.einsum("kpi,ki->kp", rel, self.direction), 0.0, self.length[:, None])
+        nearest = self.start[:, None, :] + along[..., None] * self.direction[:, None, :]
+        return np.asarray(np.linalg.norm(p[None, :, :] - nearest, axis=-1))
 
     def depth_into(self, box: Box) -> Array:
         """How deep each marking runs into ``box`` (m, (K,))."""

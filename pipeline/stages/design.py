@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..design.crossings import start_sensors
 from ..design.layouts import Box, Layout, LayoutSpace
 from ..design.plan import Design, designed_label, run_design
 from ..design.request import DesignRequest
@@ -57,7 +58,12 @@ def default_floor(cfg: EpuckConfig, path_xy: np.ndarray) -> Box:
     return Box(float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
 
 
-def _space(req: DesignRequest, k: int, floor: Box) -> LayoutSpace:
+def layout_space(
+    req: DesignRequest, k: int, floor: Box, cfg: EpuckConfig, pose: np.ndarray
+) -> LayoutSpace:
+    """The layout space of ``req`` for K = ``k``, its markings clear of the ground sensors at
+    the start of the planned path ``pose`` by the detection reach (no robot starts on a marking,
+    :func:`~pipeline.design.crossings.start_sensors`)."""
     return LayoutSpace(
         k,
         req.kind,
@@ -66,6 +72,8 @@ def _space(req: DesignRequest, k: int, floor: Box) -> LayoutSpace:
         keep_out=req.keep_out,
         min_angle=math.radians(req.min_angle_deg),
         directions=tuple(math.radians(d) for d in req.directions_deg),
+        clear_of=start_sensors(pose, cfg.params.sensor_offsets()),
+        clearance=cfg.entry_reach(),
     )
 
 
@@ -146,8 +154,9 @@ def _design(
     from ..plots.design import covariance_figure, history_figure, layout_figure
 
     k = req.markings[0]
-    floor = req.floor or default_floor(cfg, nominal_path(cfg).pose[:, :2])
-    space = _space(req, k, floor)
+    pose = nominal_path(cfg).pose
+    floor = req.floor or default_floor(cfg, pose[:, :2])
+    space = layout_space(req, k, floor, cfg, pose)
     ms = cfg.markings
     own = Layout("line", ms.lines, ms.start, ms.direction, ms.length) if ms.kind.size else None
     if own is not None and np.any(ms.kind != 0):

@@ -268,3 +268,21 @@ def test_a_sampled_design_records_its_objective(tiny_world: Path, tmp_path: Path
     # the linear design is another artifact (the objective is in the key)
     assert run(*base, *args).exit_code == 0
     assert len(list((results / "design" / "tinypuck").glob("*/design.json"))) == 2
+
+
+def test_the_layout_space_keeps_clear_of_the_start_sensors() -> None:
+    """Every K's markings keep the detection reach from the ground sensors at the planned path's
+    start (no robot starts on a marking)."""
+    from pipeline.design.crossings import start_sensors
+    from pipeline.design.layouts import Box
+    from pipeline.design.nominal import nominal_path
+    from pipeline.stages.design import layout_space
+
+    from .conftest import short_config
+
+    cfg = short_config(50)
+    pose = nominal_path(cfg).pose
+    space = layout_space(DesignRequest(markings=(2,)), 2, Box(-0.4, 0.4, -0.4, 0.4), cfg, pose)
+    assert space.clear_of == start_sensors(pose, cfg.params.sensor_offsets())
+    assert len(space.clear_of) == cfg.params.sensor_offsets().shape[0]
+    assert space.clearance == cfg.entry_reach() > 0.5 * cfg.width

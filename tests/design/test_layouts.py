@@ -109,3 +109,24 @@ def test_impossible_requests_are_one_line_errors(kwargs: dict[str, object], fiel
     with pytest.raises(InputError) as err:
         LayoutSpace(**args)  # type: ignore[arg-type]
     assert err.value.field == field and "\n" not in str(err.value)
+
+
+def test_clear_points_keep_every_marking_at_the_clearance() -> None:
+    points = ((0.0, 0.0), (0.2, 0.0))
+    space = LayoutSpace(2, "line", FLOOR, clear_of=points, clearance=0.02)
+    # y = 0.005 passes 5 mm from both points, x = 0.1 is 0.1 m from both
+    lay = space.decode(encode_lines(space, np.array([[0.0, 1.0, -0.005], [1.0, 0.0, -0.1]])))  # type: ignore[arg-type]
+    assert lay.distance(np.array(points)) == pytest.approx(np.array([[0.005, 0.005], [0.1, 0.1]]))
+    assert space.violation(lay) == pytest.approx(0.015)
+    clear = space.decode(encode_lines(space, np.array([[0.0, 1.0, -0.03], [1.0, 0.0, -0.1]])))  # type: ignore[arg-type]
+    assert space.violation(clear) == 0.0
+    # without a clearance the points constrain nothing
+    assert LayoutSpace(2, "line", FLOOR, clear_of=points).violation(lay) == 0.0
+
+
+def test_a_segment_is_as_far_from_a_point_as_its_nearest_point() -> None:
+    space = LayoutSpace(1, "segment", FLOOR, max_length=0.2)
+    lay = space.decode(np.array([0.5, 0.5, 0.0]))  # along x, centred on the floor's centre
+    c = FLOOR.centre
+    pts = c + np.array([[0.0, 0.03], [0.1 + 0.04, 0.03], [-0.1 - 0.05, 0.0]])
+    assert lay.distance(pts)[0] == pytest.approx([0.03, 0.05, 0.05])

@@ -6,9 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pipeline.design.crossings import start_sensors
 from pipeline.design.layouts import Box, Layout, LayoutSpace
 from pipeline.design.nominal import NominalPath, nominal_path
 from pipeline.design.objective import LayoutObjective, expected_covariance_stepwise
+from pipeline.design.search import encode_lines
 from pipeline.sim.epuck.batched import run_epuck
 from pipeline.sim.epuck.config import EpuckConfig
 
@@ -148,3 +150,28 @@ def test_a_filter_without_updates_is_refused(short_run: tuple[EpuckConfig, Nomin
     cfg, path = short_run
     with pytest.raises(ValueError, match="does not use detections"):
         LayoutObjective(cfg, path, "odometry-only")
+
+
+def test_a_marking_under_a_start_sensor_is_detected_at_once_and_is_infeasible(
+    short_run: tuple[EpuckConfig, NominalPath],
+) -> None:
+    """A line through a ground sensor's start position is detected at the first sensed
+    boundary with the sensor inside it (no entry at its edge): the design's layout space, clear
+    of the start sensors by the reach, refuses it, and accepts it moved off by the reach, when
+    its first detection is a later entry."""
+    cfg, path = short_run
+    sensors = start_sensors(path.pose, cfg.params.sensor_offsets())
+    reach = cfg.entry_reach()
+    space = LayoutSpace(1, "line", FLOOR, clear_of=sensors, clearance=reach)
+    theta = float(path.pose[0, 2])
+    n = np.array([-np.sin(theta + 1.0), np.cos(theta + 1.0)])  # 1 rad off the heading
+    obj = LayoutObjective(cfg, path, "self-calibrating")
+    on = np.array([[n[0], n[1], -float(n @ np.array(sensors[1]))]])
+    lay = space.decode(encode_lines(space, on))  # type: ignore[arg-type]
+    assert lay.distance(np.array(sensors)).min() == pytest.approx(0.0, abs=1e-12)
+    assert obj.crossings(lay).step[0] == 1
+    assert space.violation(lay) == pytest.approx(reach)
+    off = on - np.array([[0.0, 0.0, reach + 0.005]])
+    moved = space.decode(encode_lines(space, off))  # type: ignore[arg-type]
+    assert space.violation(moved) == 0.0
+    assert obj.crossings(moved).step[0] > 1
