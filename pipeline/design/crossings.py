@@ -44,9 +44,9 @@ def sensor_tracks(pose: Array, offsets: Array) -> Array:
 def start_sensors(pose: Array, offsets: Array) -> tuple[tuple[float, float], ...]:
     """The ground sensors' world positions (m) at the start pose ``pose[0]`` of a path (N + 1,
     3), for robot-frame offsets (n_sensors, 2): the points a layout keeps its markings clear of
-    (:class:`~pipeline.design.layouts.LayoutSpace`). A marking within the reach of one of them
-    has that sensor on it at the first sensed boundary, a detection the engines report as an
-    entry and the filters update with as one at the edge, though the sensor is anywhere inside
+    (:class:`~pipeline.design.layouts.LayoutSpace`). A marking nearer than half its width to one
+    of them has that sensor on it at the first sensed boundary, a detection the engines report as
+    an entry and the filters update with as one at the edge, though the sensor is anywhere inside
     (eq. (G.9) of docs/method/layout-design.md)."""
     at = sensor_tracks(np.asarray(pose, dtype=float)[:1], offsets)[0]
     return tuple((float(x), float(y)) for x, y in at)

@@ -28,7 +28,7 @@ marking's direction is its line's direction, ``φ + π/2`` for a line).
 * clear points: by how much a marking comes nearer than the clearance to the nearest of them
   (per marking; a line's distance is the perpendicular one, a segment's the distance to its
   nearest point). The design makes the robot's ground sensors at its start clear points, with
-  the detection reach as the clearance: a robot that starts on a marking has a sensor inside it
+  half a marking's width as the clearance: a robot that starts on a marking has a sensor inside it
   at the first sensed step, which the engines report as an entry and the filters take for a
   crossing of the edge, up to half the marking's width from where the sensor is (eq. (G.9) of
   docs/method/layout-design.md).

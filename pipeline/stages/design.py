@@ -62,8 +62,8 @@ def layout_space(
     req: DesignRequest, k: int, floor: Box, cfg: EpuckConfig, pose: np.ndarray
 ) -> LayoutSpace:
     """The layout space of ``req`` for K = ``k``, its markings clear of the ground sensors at
-    the start of the planned path ``pose`` by the detection reach (no robot starts on a marking,
-    :func:`~pipeline.design.crossings.start_sensors`)."""
+    the start of the planned path ``pose`` by half a marking's width (no ground sensor starts on a
+    marking, :func:`~pipeline.design.crossings.start_sensors`)."""
     return LayoutSpace(
         k,
         req.kind,
@@ -73,7 +73,7 @@ def layout_space(
         min_angle=math.radians(req.min_angle_deg),
         directions=tuple(math.radians(d) for d in req.directions_deg),
         clear_of=start_sensors(pose, cfg.params.sensor_offsets()),
-        clearance=cfg.entry_reach(),
+        clearance=0.5 * cfg.width,
     )
 
 

@@ -271,8 +271,8 @@ def test_a_sampled_design_records_its_objective(tiny_world: Path, tmp_path: Path
 
 
 def test_the_layout_space_keeps_clear_of_the_start_sensors() -> None:
-    """Every K's markings keep the detection reach from the ground sensors at the planned path's
-    start (no robot starts on a marking)."""
+    """Every K's markings keep half a marking's width from the ground sensors at the planned
+    path's start (no sensor starts on a marking)."""
     from pipeline.design.crossings import start_sensors
     from pipeline.design.layouts import Box
     from pipeline.design.nominal import nominal_path
@@ -285,4 +285,4 @@ def test_the_layout_space_keeps_clear_of_the_start_sensors() -> None:
     space = layout_space(DesignRequest(markings=(2,)), 2, Box(-0.4, 0.4, -0.4, 0.4), cfg, pose)
     assert space.clear_of == start_sensors(pose, cfg.params.sensor_offsets())
     assert len(space.clear_of) == cfg.params.sensor_offsets().shape[0]
-    assert space.clearance == cfg.entry_reach() > 0.5 * cfg.width
+    assert space.clearance == 0.5 * cfg.width > 0.0

@@ -157,12 +157,12 @@ def test_a_marking_under_a_start_sensor_is_detected_at_once_and_is_infeasible(
 ) -> None:
     """A line through a ground sensor's start position is detected at the first sensed
     boundary with the sensor inside it (no entry at its edge): the design's layout space, clear
-    of the start sensors by the reach, refuses it, and accepts it moved off by the reach, when
-    its first detection is a later entry."""
+    of the start sensors by half the width, refuses it, and accepts it moved off by the
+    detection reach, when its first detection is a later entry."""
     cfg, path = short_run
     sensors = start_sensors(path.pose, cfg.params.sensor_offsets())
-    reach = cfg.entry_reach()
-    space = LayoutSpace(1, "line", FLOOR, clear_of=sensors, clearance=reach)
+    half, reach = 0.5 * cfg.width, cfg.entry_reach()
+    space = LayoutSpace(1, "line", FLOOR, clear_of=sensors, clearance=half)
     theta = float(path.pose[0, 2])
     n = np.array([-np.sin(theta + 1.0), np.cos(theta + 1.0)])  # 1 rad off the heading
     obj = LayoutObjective(cfg, path, "self-calibrating")
@@ -170,7 +170,7 @@ def test_a_marking_under_a_start_sensor_is_detected_at_once_and_is_infeasible(
     lay = space.decode(encode_lines(space, on))  # type: ignore[arg-type]
     assert lay.distance(np.array(sensors)).min() == pytest.approx(0.0, abs=1e-12)
     assert obj.crossings(lay).step[0] == 1
-    assert space.violation(lay) == pytest.approx(reach)
+    assert space.violation(lay) == pytest.approx(half)
     off = on - np.array([[0.0, 0.0, reach + 0.005]])
     moved = space.decode(encode_lines(space, off))  # type: ignore[arg-type]
     assert space.violation(moved) == 0.0
