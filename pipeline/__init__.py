@@ -36,5 +36,6 @@ COMPILED_MODULES = (
     "estimation/markov_kernels.py",
     "estimation/particle_kernels.py",
     "sim/epuck/formulas.py",
+    "sim/epuck/compiled_turn.py",
     "sim/epuck/compiled_step.py",
 )

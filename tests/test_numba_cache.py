@@ -25,6 +25,7 @@ IMPORT_ORDER = (
     "pipeline.estimation.markov_kernels",
     "pipeline.estimation.particle_kernels",
     "pipeline.sim.epuck.formulas",
+    "pipeline.sim.epuck.compiled_turn",
     "pipeline.sim.epuck.compiled_step",
 )
 

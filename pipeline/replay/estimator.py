@@ -34,7 +34,6 @@ from collections import deque
 import numpy as np
 from numpy.typing import NDArray
 
-from ..estimation.batched import EstimatorModel
 from ..estimation.filter_definition import SingleRun
 from ..estimation.odometry_filters import (
     extent_measurement,
@@ -47,53 +46,11 @@ from ..estimation.self_calibrating import RATIO_NAMES
 from .association import ACCEPTED, CHI2_1_99, NO_CANDIDATE, associate, segment_runs
 from .estimator_kinds import REPLAY_ONLY, definition_of, state_size, uses_detections
 from .estimator_records import STATUS_CODES, DetectionOutcomes, EstimatorRun, ReplayInputs
-from .estimator_spec import EstimatorConfig
+from .estimator_spec import EstimatorConfig, replay_model
+from .handback import hand_back, restore_scales, unknown_prior
 from .recovery import AlarmMonitor, RecoveryEvent, Search
 
 Array = NDArray[np.float64]
-
-
-def replay_model(cfg: EstimatorConfig, axle: float) -> EstimatorModel:
-    """The model a dataset's estimator ``cfg`` gives its filter's definition: its wheel
-    variance per metre ``q_d`` for the pose-only and the self-calibrating filters alike, its
-    per-second wheel variance ``q_t`` and ratio random walk ``q_k``, the prior of the ratios,
-    no heading random walk, and the nominal axle ``axle`` (m). The dataset's noise model
-    replaces the filter's own (``DefinedFilter.own_model`` is the simulation's)."""
-    q = cfg.wheel_variance_per_metre
-    return EstimatorModel(
-        axle_length=axle,
-        wheel_variance=q,
-        calibrating_wheel_variance=q,
-        wheel_scale_sigma=cfg.scale_sigma,
-        axle_scale_sigma=cfg.axle_sigma,
-        wheel_variance_per_second=cfg.wheel_variance_per_second,
-        scale_variance=cfg.scale_variance_per_metre,
-    )
-
-
-def _hand_back(s: Array, P: Array, pose: Array, cov: Array) -> tuple[Array, Array]:
-    """The EKF state and covariance after taking a recovered ``pose`` (3,) with covariance
-    ``cov`` (3, 3): the heading on the EKF's unwrapped branch; a six-state filter keeps its
-    scale ratios and their covariance, uncorrelated with the new pose."""
-    s = s.copy()
-    s[:2] = pose[:2]
-    s[2] += float(np.remainder(pose[2] - s[2] + np.pi, 2 * np.pi) - np.pi)
-    new = np.zeros_like(P)
-    new[:3, :3] = cov
-    new[3:, 3:] = P[3:, 3:]
-    return s, new
-
-
-def _restore_scales(s: Array, P: Array, scales: Array, cov: Array) -> tuple[Array, Array]:
-    """The state with the scale ratios (and their covariance, uncorrelated with the pose) of
-    an earlier moment."""
-    s = s.copy()
-    s[3:] = scales
-    P = P.copy()
-    P[3:, :] = 0.0
-    P[:, 3:] = 0.0
-    P[3:, 3:] = cov
-    return s, P
 
 
 class _Estimator:
@@ -137,20 +94,8 @@ class _Estimator:
         #: an unknown start: no pose yet, the search starts at the first detection
         self.lost = cfg.unknown_start
         if self.lost:
-            self._unknown_prior()
-
-    def _unknown_prior(self) -> None:
-        """The state before the first hand-back from an unknown start: the map's centre,
-        heading 0, with the spread of a uniform prior over the map and the headings (what the
-        EKF predicts meanwhile is not used for anything but the output)."""
-        cells = self.inp.cells
-        assert cells is not None
-        nx, ny = cells.white.shape
-        size = np.array([nx, ny], dtype=float) * cells.cell
-        self.s[:2] = 0.5 * size - cells.offset
-        self.s[2] = 0.0
-        self.P[:2, :2] = np.diag(size**2 / 12.0)
-        self.P[2, 2] = np.pi**2 / 3.0
+            assert inp.cells is not None
+            self.s, self.P = unknown_prior(inp.cells, self.s, self.P)
 
     @property
     def s(self) -> Array:
@@ -285,6 +230,23 @@ class _Estimator:
         if self.search is not None:
             self.search.drop()
 
+    def _new_search(self, alarm_time: float) -> Search:
+        """A global search over the map, answering an alarm at ``alarm_time`` (s)."""
+        inp = self.inp
+        assert self.cfg.recovery is not None and self.rng is not None and inp.cells is not None
+        return Search(
+            self.cfg.recovery,
+            self.rng,
+            inp.cells,
+            inp.p0,
+            inp.p1,
+            inp.normal,
+            inp.offsets,
+            axle=inp.axle,
+            colour=self.colour,
+            alarm_time=alarm_time,
+        )
+
     def _cloud_alarm(self, i: int | None, velocity_body: Array | None) -> None:
         """The tracking cloud found itself lost (at detection ``i``, its sensor's body-frame
         displacement ``velocity_body``; or between detections, at :attr:`clock`: None): drop
@@ -295,18 +257,7 @@ class _Estimator:
         self.alarms.append(time_now)
         self.tracker = None
         self.monitor.clear()
-        self.search = Search(
-            self.cfg.recovery,
-            self.rng,
-            inp.cells,
-            inp.p0,
-            inp.p1,
-            inp.normal,
-            inp.offsets,
-            axle=inp.axle,
-            colour=self.colour,
-            alarm_time=time_now,
-        )
+        self.search = self._new_search(time_now)
         if i is not None and velocity_body is not None:
             self.out.status[i] = STATUS_CODES["searching"]
             j = int(inp.detections.sensor[i])
@@ -319,19 +270,8 @@ class _Estimator:
         if self.ratios and self.history:
             # the scales as they were before the detections that raised the alarm (since the
             # loss they have been absorbing wrong updates)
-            self.s, self.P = _restore_scales(self.s, self.P, *self.history[0])
-        self.search = Search(
-            self.cfg.recovery,
-            self.rng,
-            inp.cells,
-            inp.p0,
-            inp.p1,
-            inp.normal,
-            inp.offsets,
-            axle=inp.axle,
-            colour=self.colour,
-            alarm_time=float(inp.detections.time[i]),
-        )
+            self.s, self.P = restore_scales(self.s, self.P, *self.history[0])
+        self.search = self._new_search(float(inp.detections.time[i]))
         self.search.report(j, white, body_velocity((float(off[0]), float(off[1])), ds, dth))
 
     def _search_report(
@@ -343,7 +283,7 @@ class _Estimator:
         search.report(j, white, body_velocity((float(off[0]), float(off[1])), ds, dth))
         est = search.converged()
         if est is not None:
-            self.s, self.P = _hand_back(self.s, self.P, est.mean, search.handback_covariance(est))
+            self.s, self.P = hand_back(self.s, self.P, est.mean, search.handback_covariance(est))
             self.events.append(search.event(float(self.inp.detections.time[i]), est))
             self.search = None
             if search.cfg.track:

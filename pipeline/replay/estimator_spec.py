@@ -10,6 +10,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from ..estimation.batched import EstimatorModel
 from ..estimation.markov_grid import MarkovModel
 from ..estimation.particle_filter import ParticleModel
 from ..fields import documented, required
@@ -311,4 +312,22 @@ class EstimatorConfig:
         "",
         "`markov-grid`: the `[estimators.markov]` table (the grid and its noise)",
         shown="none (the defaults)",
+    )
+
+
+def replay_model(cfg: EstimatorConfig, axle: float) -> EstimatorModel:
+    """The model a dataset's estimator ``cfg`` gives its filter's definition: its wheel
+    variance per metre ``q_d`` for the pose-only and the self-calibrating filters alike, its
+    per-second wheel variance ``q_t`` and ratio random walk ``q_k``, the prior of the ratios,
+    no heading random walk, and the nominal axle ``axle`` (m). The dataset's noise model
+    replaces the filter's own (``DefinedFilter.own_model`` is the simulation's)."""
+    q = cfg.wheel_variance_per_metre
+    return EstimatorModel(
+        axle_length=axle,
+        wheel_variance=q,
+        calibrating_wheel_variance=q,
+        wheel_scale_sigma=cfg.scale_sigma,
+        axle_scale_sigma=cfg.axle_sigma,
+        wheel_variance_per_second=cfg.wheel_variance_per_second,
+        scale_variance=cfg.scale_variance_per_metre,
     )

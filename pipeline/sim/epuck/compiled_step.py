@@ -24,6 +24,7 @@ from ...estimation.kernel_formulas import (
 )
 from ...estimation.kernels import BUILT_IN, definitions_key, dispatchers, predict, update
 from ...numba_cache import use_numba_cache
+from .compiled_turn import turned_midpoint_step
 from .formulas import chase_features_jit, chase_law_jit, wheel_travel_jit
 
 use_numba_cache()  # before the first cached compiled function (pipeline.numba_cache)
@@ -325,46 +326,6 @@ def _apply_events(loop: Loop, n_ev: int, step: int) -> None:
         ev_f[r] = nu * nu / var
 
 
-#: Half-turns (rad) up to which :func:`_turned_midpoint_step` turns the midpoint heading's
-#: cosine and sine by its series (larger ones call the cosine and sine).
-_SERIES_TURN = 0.125
-
-
-@_inline
-def _turned_midpoint_step(
-    x: float, y: float, th: float, ds: float, dth: float
-) -> tuple[float, float, float, float, float]:
-    """:func:`~pipeline.sim.epuck.formulas.midpoint_step` (the same operations: the same bits
-    of the pose) and the cosine and sine of the new heading for the sensors, turned from those
-    of the midpoint heading ``θ_m = θ + Δθ/2`` by the half-turn ``h = Δθ/2``:
-    ``cos θ' = c_m cos h − s_m sin h``, ``sin θ' = s_m cos h + c_m sin h``, with ``cos h`` and
-    ``sin h`` by their Taylor series to ``h¹²`` and ``h¹¹`` (truncation below ``h¹³/13! <
-    1e-21`` for ``|h| ≤`` :data:`_SERIES_TURN`; larger turns call the cosine and sine).
-
-    This saves one of a step's four ``sincos`` calls. The pair is the cosine and sine of the
-    exact sum ``θ_m + h``, not of its rounding ``θ'``, so it differs from ``cos θ'``, ``sin θ'``
-    by up to half a unit in the last place of ``θ'`` (about 3e-15 at headings of tens of
-    radians) and a few units in its own last place: the sensors' world positions move by less
-    than 1e-16 m (offsets of a few cm). They enter the run only through comparisons with the
-    entry thresholds and the reach, whose outcomes such a difference changes only for a sensor
-    within 1e-16 m of one, so the runs' outputs keep their bits (the digest tests hold them)."""
-    th_m = th + 0.5 * dth
-    c, s = np.cos(th_m), np.sin(th_m)
-    h = 0.5 * dth
-    if abs(h) <= _SERIES_TURN:  # Horner: cos h = Σ (−1)ⁱ h²ⁱ/(2i)!, sin h = h Σ (−1)ⁱ h²ⁱ/(2i+1)!
-        h2 = h * h
-        ch = 1.0 / 479001600.0
-        for coef in (-1.0 / 3628800.0, 1.0 / 40320.0, -1.0 / 720.0, 1.0 / 24.0, -0.5, 1.0):
-            ch = ch * h2 + coef
-        sh = -1.0 / 39916800.0
-        for coef in (1.0 / 362880.0, -1.0 / 5040.0, 1.0 / 120.0, -1.0 / 6.0, 1.0):
-            sh = sh * h2 + coef
-        sh = sh * h
-    else:
-        ch, sh = np.cos(h), np.sin(h)
-    return x + ds * c, y + ds * s, th + dth, c * ch - s * sh, s * ch + c * sh
-
-
 # numba's type stubs do not list its `_nrt` flag
 @numba.njit(cache=True, nogil=True, _nrt=False, error_model="numpy")  # type: ignore[call-overload, untyped-decorator]
 def advance(k0: int, k1: int, c0: int, loop: Loop) -> tuple[int, int]:
@@ -390,7 +351,7 @@ def advance(k0: int, k1: int, c0: int, loop: Loop) -> tuple[int, int]:
         ds_t, dth_t = wheel_travel_jit(
             dl, dr, normals[row, 0], normals[row, 1], q, ratios[0], ratios[1], ratios[2], L
         )
-        tx, ty, tth, ct, st = _turned_midpoint_step(tx, ty, tth, ds_t, dth_t)
+        tx, ty, tth, ct, st = turned_midpoint_step(tx, ty, tth, ds_t, dth_t)
         predict(loop.flags[CODE], kernel, dl, dr)
         for i in range(offsets.shape[0]):
             sens[0, i], sens[1, i] = sensor_position_jit(
