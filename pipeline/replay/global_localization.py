@@ -24,6 +24,10 @@ Definitions (docs/method/markov-grid.md, (W.8)-(W.9)):
 - A **declaration** is a maximal run of samples the estimator reports itself localized (its
   ``converged`` flag); it is a **false convergence** when, at its first sample, the position
   error exceeds ``false_position`` (the dataset's ``false_recovery``, 5 cm).
+- ``position_nees_declared``: the mean over the segment's declared samples (those with the
+  ``converged`` flag) of the position NEES from the reported variances,
+  ``e_x²/σ_x² + e_y²/σ_y²`` (2 degrees of freedom: 2 on average when the variances are
+  honest; (D.12) of docs/method/replay.md). NaN without a declared sample.
 """
 
 from __future__ import annotations
@@ -58,6 +62,13 @@ class SegmentScore:
     heading_max_after: float
     declarations: int
     false_convergences: int
+    position_nees_declared: float = float("nan")
+
+
+def position_nees(error: Array, variance: Array) -> Array:
+    """(n,) position NEES ``e_x²/σ_x² + e_y²/σ_y²`` of the (n, 2) position errors (m) and
+    the (n, 2) reported variances (m², the covariance's diagonal); (D.12)."""
+    return np.asarray(np.sum(error**2 / variance, axis=1))
 
 
 def convergence_index(within: NDArray[np.bool_], distance: Array, excursion: float) -> int | None:
@@ -102,9 +113,11 @@ def score_segment(
     goal_heading: float,
     excursion: float,
     false_position: float,
+    nees: Array | None = None,
 ) -> SegmentScore:
     """Score samples ``start:end`` (see the module docstring); errors in m and rad (signed
-    heading), ``distance`` the truth's travel (m), ``converged`` the estimator's flag."""
+    heading), ``distance`` the truth's travel (m), ``converged`` the estimator's flag,
+    ``nees`` the position NEES per sample (:func:`position_nees`; None: not scored)."""
     pos = position_error[start:end]
     head = np.abs(heading_error[start:end])
     dist = distance[start:end] - distance[start]
@@ -121,6 +134,10 @@ def score_segment(
         hrms, hmx = float(np.sqrt(np.mean(h**2))), float(np.max(h))
     starts = declarations(converged[start:end])
     false = int(np.count_nonzero(pos[starts] > false_position)) if len(starts) else 0
+    declared = converged[start:end]
+    nees_declared = (
+        float(np.mean(nees[start:end][declared])) if nees is not None and declared.any() else nan
+    )
     return SegmentScore(
         start,
         end,
@@ -135,6 +152,7 @@ def score_segment(
         hmx,
         len(starts),
         false,
+        nees_declared,
     )
 
 
@@ -188,6 +206,7 @@ GLOBAL_COLUMNS = [
     "heading_max_after_deg",
     "declarations",
     "false_convergences",
+    "position_nees_declared",
 ]
 
 
@@ -209,6 +228,8 @@ def global_table(r: ReplayResult) -> pd.DataFrame:
         if not uses_detections(e.run.kind):
             continue
         flag = e.run.converged if e.run.converged is not None else np.ones(n, dtype=bool)
+        assert r.log.truth is not None
+        nees = position_nees(e.run.states[:, :2] - r.log.truth[:, :2], e.run.variances[:, :2])
         for i, (a, b) in enumerate(segs):
             s = score_segment(
                 e.position_error,
@@ -221,6 +242,7 @@ def global_table(r: ReplayResult) -> pd.DataFrame:
                 goal_heading=GOAL_HEADING,
                 excursion=EXCURSION,
                 false_position=ev.false_recovery,
+                nees=nees,
             )
             rows.append(
                 {
@@ -243,6 +265,7 @@ def global_table(r: ReplayResult) -> pd.DataFrame:
                     "heading_max_after_deg": float(np.degrees(s.heading_max_after)),
                     "declarations": s.declarations,
                     "false_convergences": s.false_convergences,
+                    "position_nees_declared": s.position_nees_declared,
                 }
             )
     return pd.DataFrame(rows, columns=GLOBAL_COLUMNS)
@@ -266,6 +289,7 @@ GLOBAL_SUMMARY_COLUMNS = [
     "converged_position_max_m",
     "position_rms_after_max_m",
     "false_convergences",
+    "position_nees_declared_median",
 ]
 
 
@@ -274,7 +298,8 @@ def global_summary(table: pd.DataFrame) -> pd.DataFrame:
     (``start``, ``kidnapping``) of the :func:`global_table` rows of several runs: segments,
     those whose position converged and stayed, the median distances (m; a segment that never
     converged counts as its whole length, a lower bound), the largest position-only distance,
-    the largest RMS error after, and the false convergences."""
+    the largest RMS error after, the false convergences, and the median over the segments of
+    their mean position NEES on the declared samples (NaN segments left out)."""
     rows: list[dict[str, Any]] = []
     if table.empty:
         return pd.DataFrame(rows, columns=GLOBAL_SUMMARY_COLUMNS)
@@ -301,6 +326,7 @@ def global_summary(table: pd.DataFrame) -> pd.DataFrame:
                     "converged_position_max_m": float(g["converged_position_m"].max()),
                     "position_rms_after_max_m": float(g["position_rms_after_m"].max()),
                     "false_convergences": int(g["false_convergences"].sum()),
+                    "position_nees_declared_median": float(g["position_nees_declared"].median()),
                 }
             )
     return pd.DataFrame(rows, columns=GLOBAL_SUMMARY_COLUMNS)

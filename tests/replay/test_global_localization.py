@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from pipeline.replay import global_localization as gl
 
@@ -100,6 +101,7 @@ def test_the_summary_counts_an_unconverged_segment_as_its_length() -> None:
             "converged_position_m": 0.1,
             "position_rms_after_m": 0.01,
             "false_convergences": 1,
+            "position_nees_declared": 3.0,
         },
         {
             "estimator": "a",
@@ -112,6 +114,7 @@ def test_the_summary_counts_an_unconverged_segment_as_its_length() -> None:
             "converged_position_m": 0.3,
             "position_rms_after_m": 0.02,
             "false_convergences": 0,
+            "position_nees_declared": float("nan"),
         },
     ]
     s = gl.global_summary(pd.DataFrame(rows))
@@ -120,4 +123,21 @@ def test_the_summary_counts_an_unconverged_segment_as_its_length() -> None:
     assert every["converged_median_m"] == 0.85  # median of 0.2 and the 1.5 m segment
     assert every["converged_position_median_m"] == 0.2
     assert every["false_convergences"] == 1
+    assert every["position_nees_declared_median"] == 3.0  # the segment without one left out
     assert set(s["split"]) == {"development", "held-out", "all"}
+
+
+def test_the_position_nees_is_averaged_over_the_declared_samples_only() -> None:
+    err = np.array([[0.1, 0.0], [0.01, 0.01], [0.0, 0.02], [0.03, 0.0]])
+    var = np.array([[1e-4, 1e-4], [1e-4, 4e-4], [1e-4, 1e-4], [9e-4, 1e-4]])
+    nees = gl.position_nees(err, var)
+    assert nees == pytest.approx([100.0, 1.25, 4.0, 1.0])
+    pos = np.hypot(*err.T)
+    flag = np.array([False, True, True, False])
+    kw = dict(goal_position=0.03, goal_heading=0.1, excursion=0.0, false_position=0.05)
+    s = gl.score_segment(pos, np.zeros(4), np.arange(4) * 0.1, flag, 0, 4, nees=nees, **kw)
+    assert s.position_nees_declared == pytest.approx((1.25 + 4.0) / 2)
+    none = gl.score_segment(
+        pos, np.zeros(4), np.arange(4) * 0.1, np.zeros(4, dtype=bool), 0, 4, nees=nees, **kw
+    )
+    assert math.isnan(none.position_nees_declared)

@@ -65,7 +65,9 @@ REPLAY_TEXT = (
     "project's global search handing back to the EKF), per segment (from the start, after "
     "each kidnapping): truth travel until within 3 cm and 5° for good (`converged_m`), the "
     "same tolerating excursions of up to 5 cm of travel, and with the position alone; the "
-    "errors after; declared and false convergences (docs/method/markov-grid.md); "
+    "errors after; declared and false convergences (docs/method/markov-grid.md); the mean "
+    "position NEES over the declared samples (2 when the reported variances are honest; "
+    "(D.12) of docs/method/replay.md); "
     "`replay_global_summary` per estimator and split."
 )
 
