@@ -201,6 +201,25 @@ def pooled_registration(
     return best_offset(np.mean(grids, axis=0), offsets, lags)
 
 
+def offset_spread(
+    grids: list[NDArray[np.float64]],
+    offsets: NDArray[np.float64],
+    lags: NDArray[np.int64],
+    lag: int,
+) -> NDArray[np.float64]:
+    """The covariance (2, 2) (m²) of the map offset of a further run of the set-up about the
+    pooled one: each calibration run's own best offset at the pooled ``lag`` (ties as
+    :func:`best_offset`), their sample covariance ``S`` over the ``m`` runs, and the
+    prediction covariance of one more run ``S (1 + 1/m)`` ((D.11) of docs/method/replay.md).
+    Zero for fewer than two runs (no spread to estimate)."""
+    m = len(grids)
+    if m < 2:
+        return np.zeros((2, 2))
+    li = int(np.flatnonzero(lags == lag)[0])
+    own = np.array([best_offset(g[li : li + 1], offsets, lags[li : li + 1])[0] for g in grids])
+    return np.asarray(np.cov(own, rowvar=False) * (1.0 + 1.0 / m))
+
+
 def initial_pose(truth: NDArray[np.float64], *, samples: int) -> NDArray[np.float64]:
     """Median of the first ``samples`` truth poses (heading unwrapped about the first)."""
     head = truth[:samples].copy()

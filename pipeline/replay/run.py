@@ -5,7 +5,7 @@ results out (the stage writes them)."""
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -57,6 +57,11 @@ class Calibration:
         Names of the runs it was fitted on (none for ``fixed``).
     agreement
         Mean agreement over those runs at ``offset`` and ``lag`` (NaN for ``fixed``).
+    offset_covariance
+        (2, 2) covariance (m²) of this run's own map offset about ``offset``, from the spread
+        of the calibration runs' own offsets
+        (:func:`~pipeline.replay.registration.offset_spread`; zero for ``fixed``): added to the
+        position variances every map-relative estimator reports (D.11).
     """
 
     method: str
@@ -64,6 +69,7 @@ class Calibration:
     lag: int
     runs: tuple[str, ...] = ()
     agreement: float = float("nan")
+    offset_covariance: Array = field(default_factory=lambda: np.zeros((2, 2)))
 
 
 @dataclass(frozen=True)
@@ -164,10 +170,13 @@ def _score(
     lag: int,
     *,
     global_estimators: bool = True,
+    offset_covariance: Array | None = None,
 ) -> _Scored:
     """Every estimator of ``ds`` run and judged with the map moved by ``offset`` (m) and the
     detections (and the sensor readings) moved back by ``lag`` samples; without
-    ``global_estimators``, only those that start from the initial pose."""
+    ``global_estimators``, only those that start from the initial pose. The diagonal of
+    ``offset_covariance`` (m², the offset's own uncertainty) is added to the position
+    variances of the estimators that use the map (D.11)."""
     truth = _checked_truth(ds, log)
     t = log.t
     dt = float(np.median(np.diff(t)))
@@ -201,6 +210,10 @@ def _score(
             continue
         with threadpool_limits(limits=1, user_api="blas"):  # small matrices: threads only cost
             run = (runner(cfg.kind) or run_estimator)(cfg, inputs)
+        if offset_covariance is not None and uses_detections(cfg.kind):
+            var = run.variances.copy()
+            var[:, :2] += np.diag(offset_covariance)
+            run = dataclasses.replace(run, variances=var)
         results.append(judge(cfg, run))
     return _Scored(inputs, det_time, tseg, tdist, tuple(results))
 
@@ -231,7 +244,16 @@ def replay(
     per_run = register_map(problem, ds.registration)
     start = initial_pose(truth, samples=ds.registration.initial_samples)
     det = detect_all(t, log.sensors, low=sens.low, high=sens.high)
-    scored = _score(ds, log, gmap, det, start, calibration.offset, calibration.lag)
+    scored = _score(
+        ds,
+        log,
+        gmap,
+        det,
+        start,
+        calibration.offset,
+        calibration.lag,
+        offset_covariance=calibration.offset_covariance,
+    )
     diagnostic: tuple[EstimatorResult, ...] = ()
     if per_run_diagnostic:
         same = calibration.lag == per_run.lag and np.array_equal(calibration.offset, per_run.offset)

@@ -55,7 +55,12 @@ from ..replay.recovery_tables import (
     kidnaps_table,
     recoveries_table,
 )
-from ..replay.registration import agreement_grid, pooled_registration, search_grid
+from ..replay.registration import (
+    agreement_grid,
+    offset_spread,
+    pooled_registration,
+    search_grid,
+)
 from ..replay.registration_tables import registration_grid, registration_record
 from ..replay.run import Calibration, ReplayResult, is_global, registration_problem, replay
 from ..replay.summary_tables import per_run_fit_table, ratios_table, summary_table
@@ -193,7 +198,10 @@ def calibration_of(ds: Dataset) -> Calibration:
     runs = ds.calibration_runs()
     grids = [_calibration_grid(f, offsets, lags) for f in runs]
     offset, lag, agreement = pooled_registration(grids, offsets, lags)
-    return Calibration(cal.method, offset, lag, tuple(Path(f).stem for f in runs), agreement)
+    spread = offset_spread(grids, offsets, lags, lag)
+    return Calibration(
+        cal.method, offset, lag, tuple(Path(f).stem for f in runs), agreement, spread
+    )
 
 
 def run_replay(ctx: StageContext, ds: Dataset) -> StageResult:

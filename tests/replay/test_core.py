@@ -27,6 +27,7 @@ from pipeline.replay.registration import (
     agreement,
     agreement_grid,
     align_odometry,
+    offset_spread,
     pooled_registration,
     register_map,
     search_grid,
@@ -130,6 +131,21 @@ def test_the_pooled_registration_counts_each_run_once() -> None:
     assert alone == pytest.approx([-0.01, -0.01]) and lag_alone == 2 and best == 1.0
     with pytest.raises(ValueError, match="no calibration runs"):
         pooled_registration([], offsets, lags)
+
+
+def test_the_offset_spread_is_the_prediction_covariance_of_the_runs_own_offsets() -> None:
+    offsets = np.arange(-4, 5) * 0.005
+    lags = np.array([0, 1])
+    own = [(0.01, 0.0), (-0.005, 0.005), (0.0, -0.01), (0.02, 0.015)]
+    grids = []
+    for k, (dx, dy) in enumerate(own):
+        g = np.full((2, 9, 9), 0.5)
+        g[1, np.searchsorted(offsets, dx - 1e-9), np.searchsorted(offsets, dy - 1e-9)] = 0.9
+        g[0, 8 - k, k] = 0.95  # a better cell at another lag: not the pooled lag's
+        grids.append(g)
+    want = np.cov(np.array(own), rowvar=False) * (1 + 1 / 4)
+    assert offset_spread(grids, offsets, lags, 1) == pytest.approx(want)
+    assert np.all(offset_spread(grids[:1], offsets, lags, 1) == 0.0)
 
 
 def _predicted(
