@@ -20,7 +20,7 @@ from .dataset_spec import Dataset
 from .detections import Detections, detect_all, hysteresis_colour
 from .estimator import run_estimator
 from .estimator_kinds import always_unknown, runner, uses_detections
-from .estimator_records import ReplayInputs
+from .estimator_records import EstimatorRun, ReplayInputs
 from .estimator_spec import EstimatorConfig
 from .groundmap import GroundMap
 from .log import RobotLog
@@ -211,11 +211,23 @@ def _score(
         with threadpool_limits(limits=1, user_api="blas"):  # small matrices: threads only cost
             run = (runner(cfg.kind) or run_estimator)(cfg, inputs)
         if offset_covariance is not None and uses_detections(cfg.kind):
-            var = run.variances.copy()
-            var[:, :2] += np.diag(offset_covariance)
-            run = dataclasses.replace(run, variances=var)
+            run = with_offset_uncertainty(run, offset_covariance)
         results.append(judge(cfg, run))
     return _Scored(inputs, det_time, tseg, tdist, tuple(results))
+
+
+def with_offset_uncertainty(run: EstimatorRun, offset_covariance: Array) -> EstimatorRun:
+    """``run`` with the map offset's covariance ``offset_covariance`` (2, 2) (m²) added to
+    what it reports of its position (D.11): the diagonal to its position variances, the
+    whole to the position block of each hand-back covariance of its searches."""
+    var = run.variances.copy()
+    var[:, :2] += np.diag(offset_covariance)
+    block = np.zeros((3, 3))
+    block[:2, :2] = offset_covariance
+    events = tuple(
+        dataclasses.replace(e, covariance=np.asarray(e.covariance) + block) for e in run.recoveries
+    )
+    return dataclasses.replace(run, variances=var, recoveries=events)
 
 
 def replay(

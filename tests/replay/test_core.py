@@ -3,6 +3,8 @@ estimators' prediction and beam update, association."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -271,3 +273,30 @@ def test_association_respects_the_colour_entered_and_the_gate() -> None:
     assert a.status == ACCEPTED and p0[a.segment][0] == pytest.approx(0.06)
     a = at(0.045, True, c=np.eye(2) * 0.02**2, v=np.zeros(2), ambiguity=2.0)
     assert a.status == AMBIGUOUS
+
+
+def test_the_offset_uncertainty_widens_only_what_a_run_reports_of_its_position() -> None:
+    from pipeline.replay.estimator_records import DetectionOutcomes, EstimatorRun
+    from pipeline.replay.recovery import RecoveryEvent
+    from pipeline.replay.run import with_offset_uncertainty
+
+    rng = np.random.default_rng(np.random.SeedSequence(23))
+    states = rng.normal(size=(5, 3))
+    variances = rng.uniform(1e-5, 1e-4, size=(5, 3))
+    handed = np.diag([1e-5, 2e-5, 1e-3])
+    events = (
+        RecoveryEvent(1.0, 2.0, states[2], handed, 10, 0.5, 2000),
+        RecoveryEvent(3.0, float("nan"), np.full(3, np.nan), np.full((3, 3), np.nan), 4, 0.1, 0),
+    )
+    run = EstimatorRun("a", "beam-updates", states, variances, DetectionOutcomes.unused(0))
+    run = dataclasses.replace(run, recoveries=events)
+    cov = np.array([[4e-5, 1e-5], [1e-5, 9e-5]])
+    out = with_offset_uncertainty(run, cov)
+    assert np.array_equal(out.states, states)
+    assert out.variances[:, :2] == pytest.approx(variances[:, :2] + [4e-5, 9e-5])
+    assert np.array_equal(out.variances[:, 2], variances[:, 2])
+    assert out.recoveries[0].covariance[:2, :2] == pytest.approx(handed[:2, :2] + cov)
+    assert out.recoveries[0].covariance[2, 2] == handed[2, 2]
+    assert np.all(out.recoveries[0].covariance[2, :2] == 0.0)
+    assert np.all(np.isnan(out.recoveries[1].covariance))
+    assert np.array_equal(run.variances, variances)  # the run given is left as it was
