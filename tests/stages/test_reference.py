@@ -297,20 +297,15 @@ def _config(scenario: Scenario) -> EpuckConfig:
     return epuck_config(scenario, schedule["sequence"], schedule["times"], desired)
 
 
-#: The power test's run length (s) where it is shorter than the scenario's: fig7's first two
-#: loops of its figure eight (the scenario runs a dozen, 720 s; two keep the test affordable).
-POWER_DURATION = {"fig7": 120.0}
-
-
 @pytest.mark.parametrize("name", ["fig6", "fig7"])
 def test_ten_percent_more_wheel_noise_is_caught_and_an_unchanged_rerun_is_not(
     name: str,
 ) -> None:
     t0 = time.perf_counter()
+    """The whole scenario (fig7's dozen loops, 720 s, about 4 s with the compiled engine): on
+    its first two loops alone, with the pose-only filter tuned at 1 rad²/m, 10 % more wheel
+    noise moved no statistic past its tolerance."""
     scenario = load_scenario(SCENARIOS / f"{name}.toml")
-    if name in POWER_DURATION:
-        sim = dataclasses.replace(scenario.simulation, duration=POWER_DURATION[name])
-        scenario = dataclasses.replace(scenario, simulation=sim)
     cfg = _config(scenario)
     reference = _epuck_runs(scenario, cfg)
     ref_summary = summarize(reference)
