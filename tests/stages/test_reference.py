@@ -301,10 +301,10 @@ def _config(scenario: Scenario) -> EpuckConfig:
 def test_ten_percent_more_wheel_noise_is_caught_and_an_unchanged_rerun_is_not(
     name: str,
 ) -> None:
-    t0 = time.perf_counter()
     """The whole scenario (fig7's dozen loops, 720 s, about 4 s with the compiled engine): on
     its first two loops alone, with the pose-only filter tuned at 1 rad²/m, 10 % more wheel
     noise moved no statistic past its tolerance."""
+    t0 = time.perf_counter()
     scenario = load_scenario(SCENARIOS / f"{name}.toml")
     cfg = _config(scenario)
     reference = _epuck_runs(scenario, cfg)
